@@ -1,0 +1,67 @@
+//! `ommscope bench TARGET`: measured tables, printed as Markdown or JSON.
+
+use std::process::ExitCode;
+
+use anyhow::{Result, bail};
+use ommscope::bench::index;
+
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    /// What to measure: `index` (the uv2index variants).
+    target: String,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Points per set.
+    #[arg(long, default_value_t = 1 << 20)]
+    points: usize,
+    /// Timed passes per measurement (the median is reported).
+    #[arg(long, default_value_t = 7)]
+    repetitions: usize,
+    /// Seed of the point sets.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+pub fn run(args: BenchArgs) -> Result<ExitCode> {
+    match args.target.as_str() {
+        "index" => {
+            let config = index::Config {
+                points: args.points.max(1),
+                repetitions: args.repetitions.max(1),
+                seed: args.seed,
+                ..index::Config::default()
+            };
+            let rows = index::run(&config, |label| eprintln!("measuring {label}"));
+            if args.json {
+                let doc = serde_json::json!({
+                    "benchmark": "index",
+                    "config": config,
+                    "machine": machine_description(),
+                    "rows": rows,
+                });
+                println!("{}", serde_json::to_string_pretty(&doc)?);
+            } else {
+                println!("machine: {}", machine_description());
+                print!("{}", index::table(&rows));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        other => bail!("unknown benchmark target '{other}': expected `index`"),
+    }
+}
+
+/// CPU model and core count, for the tables' provenance.
+fn machine_description() -> String {
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_owned())
+        })
+        .unwrap_or_else(|| "unknown CPU".to_owned());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!("{model}, {cores} cores")
+}

@@ -1,0 +1,129 @@
+//! Index → micro-triangle: the inverse of `uv2index` (the `index2dbary` / `index2bary` pair of
+//! the Vulkan and OptiX reference code), with corners as exact integers over `2^level`.
+
+use std::cmp::Ordering;
+
+use super::{IndexError, Level, gather_even_bits, prefix_xor};
+
+/// One micro-triangle of a subdivided triangle.
+///
+/// Corners are barycentric `(u, v)` numerators over `N = 2^level`: corner `k` lies at
+/// `(corners[k][0] / N, corners[k][1] / N)`. An upright micro-triangle of cell `(a, b)` has
+/// corners `(a, b), (a+1, b), (a, b+1)`; an inverted one `(a+1, b+1), (a, b+1), (a+1, b)`
+/// (the order of the Vulkan reference code).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct MicroTriangle {
+    /// Its subdivision level.
+    pub level: Level,
+    /// Its index along the bird curve, `0..4^level`.
+    pub index: u32,
+    /// Whether it points the same way as the macro triangle.
+    pub upright: bool,
+    /// Its corners, numerators over `2^level`.
+    pub corners: [[u32; 2]; 3],
+}
+
+/// Discrete barycentrics `(u, v, w)` of a curve index (the reference code's `index2dbary`);
+/// only the low `level` bits are meaningful.
+fn index_to_discrete_barycentrics(index: u32) -> (u32, u32, u32) {
+    let b0 = gather_even_bits(index);
+    let b1 = gather_even_bits(index >> 1);
+    let fx = prefix_xor(b0);
+    let fy = prefix_xor(b0 & !b1);
+    let t = fy ^ b1;
+    let u = (fx & !t) | (b0 & !t) | (!b0 & !fx & t);
+    let v = fy ^ b0;
+    let w = (!fx & !t) | (b0 & !t) | (!b0 & fx & t);
+    (u, v, w)
+}
+
+impl MicroTriangle {
+    /// The micro-triangle with curve index `index` at `level`. O(1), ~30 integer ops.
+    pub fn from_index(index: u32, level: Level) -> Result<MicroTriangle, IndexError> {
+        let count = level.micro_triangle_count();
+        if index >= count {
+            return Err(IndexError::IndexOutOfRange {
+                index,
+                level: level.get(),
+                count,
+            });
+        }
+        if level.get() == 0 {
+            return Ok(MicroTriangle {
+                level,
+                index,
+                upright: true,
+                corners: [[0, 0], [1, 0], [0, 1]],
+            });
+        }
+        let mask = level.segments() - 1;
+        let (iu, iv, iw) = index_to_discrete_barycentrics(index);
+        let (mut iu, mut iv, iw) = (iu & mask, iv & mask, iw & mask);
+        let upright = ((iu ^ iv ^ iw) & 1) == 1;
+        let corners = if upright {
+            [[iu, iv], [iu + 1, iv], [iu, iv + 1]]
+        } else {
+            iu += 1;
+            iv += 1;
+            [[iu, iv], [iu - 1, iv], [iu, iv - 1]]
+        };
+        Ok(MicroTriangle {
+            level,
+            index,
+            upright,
+            corners,
+        })
+    }
+
+    /// The grid cell `(iu, iv)` that holds it: the corner nearest the `w` vertex.
+    pub fn cell(&self) -> (u32, u32) {
+        if self.upright {
+            (self.corners[0][0], self.corners[0][1])
+        } else {
+            (self.corners[0][0] - 1, self.corners[0][1] - 1)
+        }
+    }
+
+    /// Corner `k` as f32 barycentrics `(u, v)` (exact: dyadic with at most 13 bits).
+    pub fn corner_uv(&self, k: usize) -> [f32; 2] {
+        let n = self.level.segments() as f32;
+        [self.corners[k][0] as f32 / n, self.corners[k][1] as f32 / n]
+    }
+
+    /// The centroid as f64 `(u, v)`.
+    pub fn centroid(&self) -> [f64; 2] {
+        let n = self.level.segments() as f64;
+        let su: u32 = self.corners.iter().map(|c| c[0]).sum();
+        let sv: u32 = self.corners.iter().map(|c| c[1]).sum();
+        [su as f64 / (3.0 * n), sv as f64 / (3.0 * n)]
+    }
+
+    /// Whether the closed micro-triangle holds `(u, v)`, decided exactly for finite f32 input
+    /// with `|u|, |v| <= 2`.
+    pub fn contains(&self, u: f32, v: f32) -> bool {
+        let n = self.level.segments() as f32;
+        // Power-of-two scaling: exact.
+        let (su, sv) = (u * n, v * n);
+        let (a, b) = (self.corners[0][0] as f32, self.corners[0][1] as f32);
+        let diagonal = a + b + if self.upright { 1.0 } else { -1.0 };
+        if self.upright {
+            su >= a && sv >= b && cmp_sum_exact(su, sv, diagonal) != Ordering::Greater
+        } else {
+            su <= a && sv <= b && cmp_sum_exact(su, sv, diagonal) != Ordering::Less
+        }
+    }
+}
+
+/// Compares `a + b` with `c` exactly, where `c` is an f32 value and `a + b` cannot overflow.
+///
+/// Rounding is monotone, so `fl(a + b) > c` implies `a + b > c` (and likewise for `<`); when
+/// `fl(a + b) == c`, the sign of the exact rounding error (Knuth's TwoSum) decides.
+pub fn cmp_sum_exact(a: f32, b: f32, c: f32) -> Ordering {
+    let s = a + b;
+    if s != c {
+        return s.partial_cmp(&c).unwrap_or(Ordering::Equal);
+    }
+    let bb = s - a;
+    let err = (a - (s - bb)) + (b - bb);
+    err.partial_cmp(&0.0).unwrap_or(Ordering::Equal)
+}

@@ -1,0 +1,10 @@
+//! The opacity micromap format itself: no scenes, no GPU, no files, no windows.
+//!
+//! - [`index`]: barycentric point ⇄ micro-triangle along the bird space-filling curve
+//!   (the talk's `uv2index`, the Vulkan reference code, and an exact variant).
+//! - [`state`]: 2-state and 4-state opacity values and the four special indices.
+//! - [`raw`]: the packed per-triangle array of the Vulkan format.
+
+pub mod index;
+pub mod raw;
+pub mod state;
