@@ -59,8 +59,9 @@ fn time_variant(variant: Variant, pts: &[[f32; 2]], level: Level, reps: usize) -
     for _ in 0..reps.max(1) {
         let start = Instant::now();
         let mut acc = 0u32;
+        let level = black_box(level);
         for &[u, v] in black_box(pts) {
-            acc = acc.wrapping_add(variant.index_unchecked(u, v, black_box(level)));
+            acc = acc.wrapping_add(variant.index_unchecked(u, v, level));
         }
         black_box(acc);
         samples.push(start.elapsed().as_secs_f64() * 1e9 / pts.len() as f64);

@@ -39,6 +39,16 @@ fn index_to_discrete_barycentrics(index: u32) -> (u32, u32, u32) {
 
 impl MicroTriangle {
     /// The micro-triangle with curve index `index` at `level`. O(1), ~30 integer ops.
+    ///
+    /// ```
+    /// use ommscope::micromap::index::{Level, MicroTriangle};
+    ///
+    /// let t = MicroTriangle::from_index(7, Level::new(2)?)?;
+    /// assert!(!t.upright);
+    /// assert_eq!(t.corners, [[2, 1], [1, 1], [2, 0]]); // over 2^2
+    /// assert_eq!(t.cell(), (1, 0));
+    /// # Ok::<(), ommscope::micromap::index::IndexError>(())
+    /// ```
     pub fn from_index(index: u32, level: Level) -> Result<MicroTriangle, IndexError> {
         let count = level.micro_triangle_count();
         if index >= count {

@@ -256,6 +256,18 @@ impl FromStr for Variant {
 /// The checked look-up: validates the point ([`check_point`]), then indexes it with `variant`.
 ///
 /// Returns a micro-triangle index in `0..4^level`.
+///
+/// ```
+/// use ommscope::micromap::index::{IndexError, Level, Variant, uv2index};
+///
+/// let level = Level::new(2)?;
+/// // The middle child of the middle child (path M, M): index 4·1 + 1.
+/// assert_eq!(uv2index(Variant::Exact, 0.28, 0.4, level)?, 5);
+/// // On the diagonal micro-edge u + v = 1/2 the inverted side owns the point.
+/// assert_eq!(uv2index(Variant::Exact, 0.25, 0.25, Level::new(1)?)?, 1);
+/// assert!(matches!(uv2index(Variant::Exact, f32::NAN, 0.0, level), Err(IndexError::NotANumber("u"))));
+/// # Ok::<(), IndexError>(())
+/// ```
 pub fn uv2index(variant: Variant, u: f32, v: f32, level: Level) -> Result<u32, IndexError> {
     check_point(u, v)?;
     Ok(variant.index_unchecked(u, v, level))
