@@ -8,6 +8,7 @@
 //! | module | holds | knows nothing of |
 //! | --- | --- | --- |
 //! | [`micromap`] | the format: bird-curve indexing, opacity states, the packed raw layout | files, GPUs, windows |
+//! | [`scene`] | glTF/glb loading, materials, textures, lights, the project's generated scenes | GPUs, windows |
 //! | [`bench`] | measurement harnesses behind `ommscope bench` (point sets, timings, error rates) | GPUs, windows |
 //! | `cli` (binary only) | argument parsing and the commands | — |
 //!
@@ -15,3 +16,4 @@
 
 pub mod bench;
 pub mod micromap;
+pub mod scene;

@@ -2,6 +2,7 @@
 //! command-line contracts are listed in the README and in `DESIGN.md`.
 
 mod bench;
+mod generate;
 mod index;
 
 use std::process::ExitCode;
@@ -22,6 +23,8 @@ enum Command {
     Index(index::IndexArgs),
     /// Benchmarks that print a table (or JSON) measured in one run.
     Bench(bench::BenchArgs),
+    /// Writes the project's own scenes (the built-in scene, forests of leaf cards).
+    Generate(generate::GenerateArgs),
 }
 
 /// Parses the arguments and runs the command; errors are printed once, here.
@@ -30,6 +33,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Index(args)) => index::run(args),
         Some(Command::Bench(args)) => bench::run(args),
+        Some(Command::Generate(args)) => generate::run(args),
         None => {
             use clap::CommandFactory;
             let mut cmd = Cli::command();

@@ -4,7 +4,9 @@
 //!   (the talk's `uv2index`, the Vulkan reference code, and an exact variant).
 //! - [`state`]: 2-state and 4-state opacity values and the four special indices.
 //! - [`raw`]: the packed per-triangle array of the Vulkan format.
+//! - [`alpha`]: the alpha test (texel conventions, wrap, filter) that the baker classifies.
 
+pub mod alpha;
 pub mod index;
 pub mod raw;
 pub mod state;

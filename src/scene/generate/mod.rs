@@ -1,0 +1,1 @@
+//! The project's own scenes. (Being written: see the generator helper.)

@@ -1,0 +1,245 @@
+//! Scenes: what a glTF file holds that matters for alpha-tested ray tracing, flattened into
+//! world-space triangles.
+//!
+//! - [`load`] reads `.gltf` / `.glb` files (the `gltf` crate for the document and buffers, the
+//!   `image` crate for textures), applies node transforms, expands instances and applies
+//!   `KHR_texture_transform` to the base-colour UVs.
+//! - [`generate`] writes the project's own scenes: the built-in default scene
+//!   (`assets/builtin.glb`, opened by the app with no arguments and named `builtin` wherever a
+//!   command takes a SCENE) and Ecosys-like forests of N leaf cards.
+//!
+//! ## What each alpha mode gets
+//!
+//! - `OPAQUE`: no alpha test at all, no micromap; the renderer runs no any-hit code for it.
+//! - `MASK`: an alpha test `alpha >= alphaCutoff` (default 0.5) with
+//!   `alpha = baseColorFactor.a × texture alpha`; only these triangles get micromaps.
+//! - `BLEND`: traced as opaque, with no micromap. Blending needs ordered compositing of every
+//!   layer along the ray, not a binary test, and an opacity micromap can only describe a binary
+//!   test; treating BLEND as a MASK would invent a cutoff the asset never asked for.
+
+pub mod generate;
+pub mod load;
+
+use glam::{Vec2, Vec3};
+
+use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Wrap};
+
+/// A scene ready for baking and tracing.
+#[derive(Clone, Debug, Default)]
+pub struct Scene {
+    /// A short name (the file stem, or `builtin`).
+    pub name: String,
+    /// World-space triangles, every instance of every mesh expanded.
+    pub triangles: Vec<Triangle>,
+    /// Materials, indexed by [`Triangle::material`]. Index order follows the file, with one
+    /// default material appended when a primitive has none.
+    pub materials: Vec<Material>,
+    /// Decoded textures, indexed by [`TextureBinding::texture`].
+    pub textures: Vec<Texture>,
+    /// Punctual lights (`KHR_lights_punctual`), world space.
+    pub lights: Vec<Light>,
+    /// Things that were handled rather than refused (skipped point/line primitives, …), to be
+    /// shown to the user.
+    pub warnings: Vec<String>,
+}
+
+/// One world-space triangle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Triangle {
+    /// Corner positions, world space (node transforms applied).
+    pub positions: [Vec3; 3],
+    /// Base-colour texture coordinates of the corners, `KHR_texture_transform` applied (the
+    /// UV set the base-colour texture names; zeros when the material has no texture).
+    pub uvs: [Vec2; 3],
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+}
+
+/// glTF `alphaMode`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub enum AlphaMode {
+    /// No alpha test.
+    Opaque,
+    /// Alpha test against the cutoff.
+    Mask {
+        /// `alphaCutoff`.
+        cutoff: f32,
+    },
+    /// Alpha blending (traced as opaque, see the module docs).
+    Blend,
+}
+
+/// The part of a glTF material that ray tracing with an alpha test needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    /// The material's name, or `material N`.
+    pub name: String,
+    /// Its alpha mode.
+    pub alpha_mode: AlphaMode,
+    /// `pbrMetallicRoughness.baseColorFactor` (linear RGBA).
+    pub base_color_factor: [f32; 4],
+    /// `pbrMetallicRoughness.baseColorTexture`.
+    pub base_color_texture: Option<TextureBinding>,
+    /// `doubleSided`.
+    pub double_sided: bool,
+}
+
+/// A texture as a material uses it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureBinding {
+    /// Index into [`Scene::textures`].
+    pub texture: usize,
+    /// Wrap modes and filter.
+    pub sampler: Sampler,
+    /// Which `TEXCOORD_n` the material reads (the UVs in [`Triangle::uvs`] are that set).
+    pub tex_coord: u32,
+}
+
+/// A glTF sampler, reduced to what the alpha test uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Sampler {
+    /// `wrapS`.
+    pub wrap_s: Wrap,
+    /// `wrapT`.
+    pub wrap_t: Wrap,
+    /// From `magFilter` (see [`Filter`]).
+    pub filter: Filter,
+}
+
+impl Default for Sampler {
+    /// glTF's defaults: repeat, and the implementation's choice of filter, which is bilinear.
+    fn default() -> Sampler {
+        Sampler {
+            wrap_s: Wrap::Repeat,
+            wrap_t: Wrap::Repeat,
+            filter: Filter::Bilinear,
+        }
+    }
+}
+
+/// A decoded image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Texture {
+    /// The image's name or URI, for messages.
+    pub name: String,
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// `width · height` RGBA8 texels (sRGB colour as stored), row 0 first; images without
+    /// alpha get 255, grey-scale images are expanded to RGB.
+    pub rgba8: Vec<[u8; 4]>,
+    /// `width · height` alpha values normalised to `[0, 1]` at the image's own precision
+    /// (8 or 16 bit); 1.0 for images without an alpha channel.
+    pub alpha: Vec<f32>,
+    /// Whether the image had an alpha channel.
+    pub has_alpha: bool,
+}
+
+/// A punctual light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Light {
+    /// What kind, with its world-space placement.
+    pub kind: LightKind,
+    /// Linear RGB colour.
+    pub color: Vec3,
+    /// glTF intensity (lux for directional lights, candela otherwise).
+    pub intensity: f32,
+}
+
+/// Where a light is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    /// A sun: light travels along `direction` (unit, world space).
+    Directional {
+        /// Direction the light travels.
+        direction: Vec3,
+    },
+    /// A point light.
+    Point {
+        /// World position.
+        position: Vec3,
+    },
+    /// A spot light.
+    Spot {
+        /// World position.
+        position: Vec3,
+        /// Direction the light travels.
+        direction: Vec3,
+    },
+}
+
+/// The premultiplied alpha texels of one material: `baseColorFactor.a × texture alpha`,
+/// computed once in f32 so that the CPU and GPU alpha tests read identical values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AlphaSource {
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// The texel values.
+    pub texels: Vec<f32>,
+    /// The sampler.
+    pub sampler: Sampler,
+}
+
+impl Scene {
+    /// The first directional light, if the scene has one.
+    pub fn sun(&self) -> Option<Vec3> {
+        self.lights.iter().find_map(|l| match l.kind {
+            LightKind::Directional { direction } => Some(direction),
+            _ => None,
+        })
+    }
+
+    /// Indices of the triangles whose material is `MASK`, in order: the triangles that get
+    /// micromaps.
+    pub fn masked_triangles(&self) -> Vec<u32> {
+        (0..self.triangles.len() as u32)
+            .filter(|&t| {
+                let m = self.triangles[t as usize].material as usize;
+                matches!(self.materials[m].alpha_mode, AlphaMode::Mask { .. })
+            })
+            .collect()
+    }
+
+    /// World-space bounds `(min, max)` of all triangles; `None` for an empty scene.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let mut it = self.triangles.iter().flat_map(|t| t.positions);
+        let first = it.next()?;
+        Some(it.fold((first, first), |(lo, hi), p| (lo.min(p), hi.max(p))))
+    }
+
+    /// The premultiplied alpha texels of material `m`, or `None` when it has no base-colour
+    /// texture (then its alpha is the factor alone).
+    pub fn alpha_source(&self, m: usize) -> Option<AlphaSource> {
+        let material = &self.materials[m];
+        let binding = material.base_color_texture?;
+        let texture = &self.textures[binding.texture];
+        let factor = material.base_color_factor[3];
+        Some(AlphaSource {
+            width: texture.width,
+            height: texture.height,
+            texels: texture.alpha.iter().map(|&a| factor * a).collect(),
+            sampler: binding.sampler,
+        })
+    }
+}
+
+impl AlphaSource {
+    /// The alpha test this source gives with `cutoff`.
+    pub fn test(&self, cutoff: f32) -> AlphaTest<'_> {
+        AlphaTest {
+            texture: Some(AlphaTexture {
+                width: self.width,
+                height: self.height,
+                texels: &self.texels,
+                wrap_s: self.sampler.wrap_s,
+                wrap_t: self.sampler.wrap_t,
+                filter: self.sampler.filter,
+            }),
+            constant: 1.0,
+            cutoff,
+        }
+    }
+}
