@@ -2,5 +2,6 @@
 //! code under test in one run (so results are ratios on the same machine state) and measures
 //! its accuracy against an oracle.
 
+pub mod bake;
 pub mod index;
 pub mod points;

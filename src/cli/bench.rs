@@ -3,11 +3,12 @@
 use std::process::ExitCode;
 
 use anyhow::{Result, bail};
-use ommscope::bench::index;
+use ommscope::bench::{bake, index};
+use ommscope::scene::load;
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// What to measure: `index` (the uv2index variants).
+    /// What to measure: `index` (the uv2index variants) or `bake` (bake throughput).
     target: String,
     /// Print JSON instead of a table.
     #[arg(long)]
@@ -47,7 +48,37 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        other => bail!("unknown benchmark target '{other}': expected `index`"),
+        "bake" => {
+            let builtin = load::open("builtin")?;
+            let lamp = concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../shared/scenes/StainedGlassLamp/StainedGlassLamp.gltf"
+            );
+            let flowers = concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../shared/scenes/GlassVaseFlowers/GlassVaseFlowers.gltf"
+            );
+            let largest = load::open(lamp).ok();
+            let flowers = load::open(flowers).ok();
+            // The quad's alpha: the foliage texture of GlassVaseFlowers, thresholded (procedural
+            // blobs when the shared scenes are absent).
+            let quad_texture = flowers
+                .as_ref()
+                .and_then(|s| s.textures.iter().find(|t| t.has_alpha));
+            let cases = bake::default_cases(builtin, largest, quad_texture);
+            let rows = bake::run(&cases, args.repetitions.clamp(1, 3), |label| {
+                eprintln!("measuring {label}")
+            });
+            if args.json {
+                let doc = serde_json::json!({ "benchmark": "bake", "machine": machine_description(), "rows": rows });
+                println!("{}", serde_json::to_string_pretty(&doc)?);
+            } else {
+                println!("machine: {}", machine_description());
+                print!("{}", bake::table(&rows));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        other => bail!("unknown benchmark target '{other}': expected `index` or `bake`"),
     }
 }
 

@@ -1,6 +1,7 @@
 //! Argument parsing and the commands. Each command is a function over the library; the
 //! command-line contracts are listed in the README and in `DESIGN.md`.
 
+mod bake;
 mod bench;
 mod generate;
 mod index;
@@ -21,6 +22,10 @@ struct Cli {
 enum Command {
     /// Barycentric point → micro-triangle index along the bird curve.
     Index(index::IndexArgs),
+    /// Bakes a scene's masked triangles into micromaps and writes them as a container file.
+    Bake(bake::BakeArgs),
+    /// Bakes a scene and prints its counts and sizes.
+    Stats(bake::StatsArgs),
     /// Benchmarks that print a table (or JSON) measured in one run.
     Bench(bench::BenchArgs),
     /// Writes the project's own scenes (the built-in scene, forests of leaf cards).
@@ -32,6 +37,8 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Index(args)) => index::run(args),
+        Some(Command::Bake(args)) => bake::run_bake(args),
+        Some(Command::Stats(args)) => bake::run_stats(args),
         Some(Command::Bench(args)) => bench::run(args),
         Some(Command::Generate(args)) => generate::run(args),
         None => {

@@ -17,6 +17,21 @@
 //! the material's `baseColorFactor` alpha (once, in f32, when the scene is loaded), so both
 //! twins read the same numbers.
 
+/// `floor(x)` as an integer, without a libm call (`f32::floor` is one on x86-64 without
+/// SSE 4.1). Saturates far outside the `i64` range; NaN gives 0.
+#[inline]
+pub fn floor_to_int(x: f32) -> i64 {
+    let i = x as i64;
+    if (i as f32) > x { i - 1 } else { i }
+}
+
+/// `floor(x)` for f64, the same way.
+#[inline]
+pub fn floor_to_int_f64(x: f64) -> i64 {
+    let i = x as i64;
+    if (i as f64) > x { i - 1 } else { i }
+}
+
 /// How texel coordinates outside the image wrap (glTF sampler `wrapS` / `wrapT`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 pub enum Wrap {
@@ -33,6 +48,9 @@ impl Wrap {
     #[inline]
     pub fn texel(self, i: i64, n: u32) -> u32 {
         let n = n as i64;
+        if (0..n).contains(&i) {
+            return i as u32;
+        }
         let t = match self {
             Wrap::Repeat => i.rem_euclid(n),
             Wrap::ClampToEdge => i.clamp(0, n - 1),
@@ -96,17 +114,12 @@ impl AlphaTexture<'_> {
     pub fn alpha_at(&self, uv: [f32; 2]) -> f32 {
         let (w, h) = (self.width as f32, self.height as f32);
         match self.filter {
-            Filter::Nearest => {
-                let x = (uv[0] * w).floor() as i64;
-                let y = (uv[1] * h).floor() as i64;
-                self.texel(x, y)
-            }
+            Filter::Nearest => self.texel(floor_to_int(uv[0] * w), floor_to_int(uv[1] * h)),
             Filter::Bilinear => {
                 let x = uv[0] * w - 0.5;
                 let y = uv[1] * h - 0.5;
-                let (x0, y0) = (x.floor(), y.floor());
-                let (fx, fy) = (x - x0, y - y0);
-                let (i, j) = (x0 as i64, y0 as i64);
+                let (i, j) = (floor_to_int(x), floor_to_int(y));
+                let (fx, fy) = (x - i as f32, y - j as f32);
                 let a00 = self.texel(i, j);
                 let a10 = self.texel(i + 1, j);
                 let a01 = self.texel(i, j + 1);

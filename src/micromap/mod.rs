@@ -5,8 +5,13 @@
 //! - [`state`]: 2-state and 4-state opacity values and the four special indices.
 //! - [`raw`]: the packed per-triangle array of the Vulkan format.
 //! - [`alpha`]: the alpha test (texel conventions, wrap, filter) that the baker classifies.
+//! - [`bake`]: alpha test → micro-triangle states (exact, conservative and tight; or sampled).
+//! - [`micromaps`]: a scene's deduplicated micromaps; [`container`]: their binary file format.
 
 pub mod alpha;
+pub mod bake;
+pub mod container;
 pub mod index;
+pub mod micromaps;
 pub mod raw;
 pub mod state;

@@ -17,8 +17,10 @@
 //!   layer along the ray, not a binary test, and an opacity micromap can only describe a binary
 //!   test; treating BLEND as a MASK would invent a cutoff the asset never asked for.
 
+pub mod bake;
 pub mod generate;
 pub mod load;
+pub mod stats;
 
 use glam::{Vec2, Vec3};
 

@@ -86,7 +86,8 @@ pub const MAX_LEVEL: u32 = 12;
 pub const TOLERANCE: f32 = 1.0 / 65536.0;
 
 /// A subdivision level, `0..=12`: `4^level` micro-triangles, `2^level` segments per edge.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[serde(transparent)]
 pub struct Level(u8);
 
 impl Level {

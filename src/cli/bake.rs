@@ -1,0 +1,128 @@
+//! `ommscope bake` and `ommscope stats`: bake a scene's masked triangles into micromaps.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use ommscope::micromap::bake::{LevelChoice, Mode};
+use ommscope::micromap::container;
+use ommscope::micromap::index::Level;
+use ommscope::micromap::state::Format;
+use ommscope::scene::bake::{Bake, BakeSettings, bake_scene};
+use ommscope::scene::stats::Stats;
+use ommscope::scene::{Scene, load};
+
+/// How to bake (shared by `bake` and `stats`).
+#[derive(Debug, clap::Args)]
+pub struct BakeOptions {
+    /// A fixed subdivision level for every triangle, 0..=12.
+    #[arg(long, conflicts_with = "auto")]
+    level: Option<Level>,
+    /// Choose each triangle's level from its area in texels (the default).
+    #[arg(long)]
+    auto: bool,
+    /// With --auto: target micro-triangle size, `scale × scale` texels of area.
+    #[arg(long, default_value_t = 2.0)]
+    scale: f32,
+    /// With --auto: the deepest level allowed.
+    #[arg(long, default_value = "12")]
+    max_level: Level,
+    /// 2 or 4 states per micro-triangle.
+    #[arg(long, default_value = "4", value_parser = parse_format)]
+    format: Format,
+    /// exact (conservative and tight) or sampled (one test at each centroid).
+    #[arg(long, default_value = "exact")]
+    mode: Mode,
+}
+
+fn parse_format(s: &str) -> Result<Format, String> {
+    match s {
+        "2" => Ok(Format::TwoState),
+        "4" => Ok(Format::FourState),
+        _ => Err(format!("'{s}' is not a format: expected 2 or 4 (states)")),
+    }
+}
+
+impl BakeOptions {
+    fn settings(&self) -> BakeSettings {
+        BakeSettings {
+            level: match self.level {
+                Some(l) => LevelChoice::Fixed(l),
+                None => LevelChoice::Auto {
+                    scale: self.scale,
+                    max: self.max_level,
+                },
+            },
+            format: self.format,
+            mode: self.mode,
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct BakeArgs {
+    /// A .gltf or .glb file, or `builtin`.
+    scene: String,
+    #[command(flatten)]
+    options: BakeOptions,
+    /// Where to write the micromap container (.omm).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct StatsArgs {
+    /// A .gltf or .glb file, or `builtin`.
+    scene: String,
+    #[command(flatten)]
+    options: BakeOptions,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Loads and bakes with a progress bar on standard error.
+fn load_and_bake(spec: &str, options: &BakeOptions) -> Result<(Scene, Bake)> {
+    let scene = load::open(spec).with_context(|| format!("loading scene '{spec}'"))?;
+    let total = scene.masked_triangles().len() as u64;
+    let bar = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template("baking {bar:40} {pos}/{len} triangles, {eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let bake = bake_scene(&scene, &options.settings(), &|done, _| {
+        if done % 64 == 0 {
+            bar.set_position(done as u64);
+        }
+    });
+    bar.finish_and_clear();
+    Ok((scene, bake))
+}
+
+pub fn run_bake(args: BakeArgs) -> Result<ExitCode> {
+    let (scene, bake) = load_and_bake(&args.scene, &args.options)?;
+    let bytes = container::encode(&bake.micromaps);
+    std::fs::write(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
+    let stats = Stats::new(&scene, &bake);
+    eprintln!(
+        "wrote {} ({} bytes): {} masked triangles, {} unique micromaps, {} special, {:.3} s",
+        args.out.display(),
+        bytes.len(),
+        stats.masked_triangles,
+        stats.unique_micromaps,
+        stats.special_triangles.total(),
+        stats.bake_seconds
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn run_stats(args: StatsArgs) -> Result<ExitCode> {
+    let (scene, bake) = load_and_bake(&args.scene, &args.options)?;
+    let stats = Stats::new(&scene, &bake);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&stats)?);
+    } else {
+        print!("{}", stats.table());
+    }
+    Ok(ExitCode::SUCCESS)
+}

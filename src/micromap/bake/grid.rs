@@ -1,0 +1,242 @@
+//! The texel-square grid of an alpha texture: every unit square of texel space classified as
+//! surely opaque, surely transparent or mixed, with 2D prefix counts so that any axis-aligned
+//! rectangle of squares (wrapped as the sampler wraps) is classified in O(1).
+//!
+//! For **bilinear** filtering the squares lie between texel centres (texel space shifted by
+//! -0.5): square `(i, j)` has the four texels `(i..=i+1, j..=j+1)` as corners, and the
+//! filtered alpha on it is the bilinear patch of those four values, so it lies between their
+//! minimum and maximum. For **nearest** filtering a square is one texel.
+//!
+//! A square is *surely opaque* when its lowest corner is `>= cutoff + margin`, *surely
+//! transparent* when its highest is `<= cutoff - margin`, *mixed* otherwise.
+//!
+//! Memory: two `u32` prefix tables of `(gw + 1)·(gh + 1)` entries, where `gw × gh` is the
+//! texture's period (`W × H` for repeat, `2W × 2H` for mirrored repeat, `W + 1` for clamp
+//! with bilinear filtering): 8 MiB for a 1024² repeating texture.
+
+use crate::micromap::alpha::{AlphaTexture, Filter, Wrap};
+
+/// Class of a square.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum SquareClass {
+    /// The alpha test fails everywhere on it, with margin.
+    Transparent = 0,
+    /// The alpha test passes everywhere on it, with margin.
+    Opaque = 1,
+    /// Neither: the patch crosses (or nears) the cutoff.
+    Mixed = 2,
+}
+
+/// How integer square coordinates along one axis map to grid columns.
+#[derive(Clone, Copy, Debug)]
+enum Axis {
+    /// The pattern repeats every `period` squares.
+    Periodic { period: i64 },
+    /// Squares below `lo` equal square `lo`, above `lo + n - 1` equal the last one.
+    Clamped { lo: i64, n: i64 },
+}
+
+impl Axis {
+    fn new(wrap: Wrap, texels: u32, filter: Filter) -> Axis {
+        let n = texels as i64;
+        match (wrap.period(texels), filter) {
+            (Some(p), _) => Axis::Periodic { period: p as i64 },
+            (None, Filter::Bilinear) => Axis::Clamped { lo: -1, n: n + 1 },
+            (None, Filter::Nearest) => Axis::Clamped { lo: 0, n },
+        }
+    }
+
+    fn len(self) -> usize {
+        match self {
+            Axis::Periodic { period } => period as usize,
+            Axis::Clamped { n, .. } => n as usize,
+        }
+    }
+
+    /// The texel-space coordinate of grid column `g` (any representative).
+    fn coordinate(self, g: usize) -> i64 {
+        match self {
+            Axis::Periodic { .. } => g as i64,
+            Axis::Clamped { lo, .. } => lo + g as i64,
+        }
+    }
+
+    #[inline]
+    fn column(self, i: i64) -> usize {
+        match self {
+            Axis::Periodic { period } if (0..period).contains(&i) => i as usize,
+            Axis::Periodic { period } => i.rem_euclid(period) as usize,
+            Axis::Clamped { lo, n } => (i.clamp(lo, lo + n - 1) - lo) as usize,
+        }
+    }
+
+    /// Splits squares `i0..=i1` into at most three runs of grid columns `(g0, g1, times)`.
+    #[inline]
+    fn runs(self, i0: i64, i1: i64) -> ([(usize, usize, u64); 3], usize) {
+        let mut out = [(0, 0, 0); 3];
+        let mut k = 0;
+        let mut push = |g0: usize, g1: usize, times: u64| {
+            if times > 0 {
+                out[k] = (g0, g1, times);
+                k += 1;
+            }
+        };
+        match self {
+            Axis::Periodic { period } if i0 >= 0 && i1 < period => {
+                push(i0 as usize, i1 as usize, 1);
+            }
+            Axis::Periodic { period } => {
+                let len = i1 - i0 + 1;
+                let full = len / period;
+                let rem = len % period;
+                push(0, period as usize - 1, full as u64);
+                if rem > 0 {
+                    let a = i0.rem_euclid(period);
+                    if a + rem <= period {
+                        push(a as usize, (a + rem - 1) as usize, 1);
+                    } else {
+                        push(a as usize, period as usize - 1, 1);
+                        push(0, (a + rem - period - 1) as usize, 1);
+                    }
+                }
+            }
+            Axis::Clamped { lo, n } => {
+                let hi = lo + n - 1;
+                if i0 < lo {
+                    push(0, 0, (i1.min(lo - 1) - i0 + 1) as u64);
+                }
+                let (m0, m1) = (i0.max(lo), i1.min(hi));
+                if m0 <= m1 {
+                    push((m0 - lo) as usize, (m1 - lo) as usize, 1);
+                }
+                if i1 > hi {
+                    push(
+                        n as usize - 1,
+                        n as usize - 1,
+                        (i1 - i0.max(hi + 1) + 1) as u64,
+                    );
+                }
+            }
+        }
+        (out, k)
+    }
+}
+
+/// Counts of squares by class in a rectangle.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counts {
+    /// Surely opaque squares.
+    pub opaque: u64,
+    /// Surely transparent squares.
+    pub transparent: u64,
+    /// Mixed squares.
+    pub mixed: u64,
+}
+
+/// The classified square grid of one alpha texture and cutoff.
+#[derive(Clone, Debug)]
+pub struct SquareGrid {
+    axis_x: Axis,
+    axis_y: Axis,
+    gw: usize,
+    classes: Vec<SquareClass>,
+    /// Prefix counts of opaque squares, `(gw + 1) × (gh + 1)`.
+    prefix_opaque: Vec<u32>,
+    /// Prefix counts of transparent squares.
+    prefix_transparent: Vec<u32>,
+}
+
+impl SquareGrid {
+    /// Classifies every square of `texture`'s period against `cutoff ± margin`.
+    /// O(period area).
+    pub fn new(texture: &AlphaTexture<'_>, cutoff: f64, margin: f64) -> SquareGrid {
+        let axis_x = Axis::new(texture.wrap_s, texture.width, texture.filter);
+        let axis_y = Axis::new(texture.wrap_t, texture.height, texture.filter);
+        let (gw, gh) = (axis_x.len(), axis_y.len());
+        let mut classes = Vec::with_capacity(gw * gh);
+        for gy in 0..gh {
+            let j = axis_y.coordinate(gy);
+            for gx in 0..gw {
+                let i = axis_x.coordinate(gx);
+                let (lo, hi) = match texture.filter {
+                    Filter::Nearest => {
+                        let a = texture.texel(i, j) as f64;
+                        (a, a)
+                    }
+                    Filter::Bilinear => {
+                        let c = [
+                            texture.texel(i, j),
+                            texture.texel(i + 1, j),
+                            texture.texel(i, j + 1),
+                            texture.texel(i + 1, j + 1),
+                        ];
+                        let lo = c.iter().copied().fold(f32::INFINITY, f32::min) as f64;
+                        let hi = c.iter().copied().fold(f32::NEG_INFINITY, f32::max) as f64;
+                        (lo, hi)
+                    }
+                };
+                classes.push(if lo >= cutoff + margin {
+                    SquareClass::Opaque
+                } else if hi <= cutoff - margin {
+                    SquareClass::Transparent
+                } else {
+                    SquareClass::Mixed
+                });
+            }
+        }
+        let prefix = |want: SquareClass| {
+            let mut p = vec![0u32; (gw + 1) * (gh + 1)];
+            for gy in 0..gh {
+                let mut row = 0u32;
+                for gx in 0..gw {
+                    row += (classes[gy * gw + gx] == want) as u32;
+                    p[(gy + 1) * (gw + 1) + gx + 1] = p[gy * (gw + 1) + gx + 1] + row;
+                }
+            }
+            p
+        };
+        let prefix_opaque = prefix(SquareClass::Opaque);
+        let prefix_transparent = prefix(SquareClass::Transparent);
+        SquareGrid {
+            axis_x,
+            axis_y,
+            gw,
+            classes,
+            prefix_opaque,
+            prefix_transparent,
+        }
+    }
+
+    /// The class of square `(i, j)`.
+    #[inline]
+    pub fn class(&self, i: i64, j: i64) -> SquareClass {
+        self.classes[self.axis_y.column(j) * self.gw + self.axis_x.column(i)]
+    }
+
+    #[inline]
+    fn rect(p: &[u32], w1: usize, (x0, x1): (usize, usize), (y0, y1): (usize, usize)) -> u64 {
+        let at = |x: usize, y: usize| p[y * w1 + x] as u64;
+        at(x1 + 1, y1 + 1) + at(x0, y0) - at(x0, y1 + 1) - at(x1 + 1, y0)
+    }
+
+    /// Counts the squares `i0..=i1 × j0..=j1` by class, wrapping as the sampler does. O(1).
+    pub fn count(&self, (i0, i1): (i64, i64), (j0, j1): (i64, i64)) -> Counts {
+        let (xr, nx) = self.axis_x.runs(i0, i1);
+        let (yr, ny) = self.axis_y.runs(j0, j1);
+        let w1 = self.gw + 1;
+        let mut c = Counts::default();
+        for &(x0, x1, tx) in &xr[..nx] {
+            for &(y0, y1, ty) in &yr[..ny] {
+                let t = tx * ty;
+                let area = ((x1 - x0 + 1) * (y1 - y0 + 1)) as u64;
+                let o = Self::rect(&self.prefix_opaque, w1, (x0, x1), (y0, y1));
+                let tr = Self::rect(&self.prefix_transparent, w1, (x0, x1), (y0, y1));
+                c.opaque += t * o;
+                c.transparent += t * tr;
+                c.mixed += t * (area - o - tr);
+            }
+        }
+        c
+    }
+}

@@ -1,0 +1,144 @@
+//! Small convex polygons in texel space (f64): clipping a triangle to a strip or a square,
+//! and the exact range of a bilinear patch over the result.
+
+use glam::DVec2;
+
+/// A convex polygon of at most 10 vertices (a triangle clipped by four half-planes has at most
+/// seven).
+#[derive(Clone, Copy, Debug)]
+pub struct Polygon {
+    pts: [DVec2; 10],
+    len: usize,
+}
+
+impl Polygon {
+    /// The triangle `t`.
+    pub fn triangle(t: &[DVec2; 3]) -> Polygon {
+        let mut pts = [DVec2::ZERO; 10];
+        pts[..3].copy_from_slice(t);
+        Polygon { pts, len: 3 }
+    }
+
+    /// The vertices.
+    pub fn points(&self) -> &[DVec2] {
+        &self.pts[..self.len]
+    }
+
+    /// Keeps the part with `coordinate(axis) >= bound` (`keep_above`) or `<= bound`.
+    /// Sutherland–Hodgman against one axis-aligned half-plane.
+    pub fn clip(&self, axis: usize, bound: f64, keep_above: bool) -> Polygon {
+        let mut out = Polygon {
+            pts: [DVec2::ZERO; 10],
+            len: 0,
+        };
+        let n = self.len;
+        let side = |p: DVec2| {
+            let d = p[axis] - bound;
+            if keep_above { d } else { -d }
+        };
+        for k in 0..n {
+            let (a, b) = (self.pts[k], self.pts[(k + 1) % n]);
+            let (da, db) = (side(a), side(b));
+            if da >= 0.0 {
+                out.push(a);
+            }
+            if (da >= 0.0) != (db >= 0.0) {
+                let t = da / (da - db);
+                let mut p = a + (b - a) * t;
+                p[axis] = bound;
+                out.push(p);
+            }
+        }
+        out
+    }
+
+    fn push(&mut self, p: DVec2) {
+        if self.len < self.pts.len() {
+            self.pts[self.len] = p;
+            self.len += 1;
+        }
+    }
+
+    /// Whether nothing is left.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// `(min, max)` of coordinate `axis` over the vertices; `None` when empty.
+    pub fn extent(&self, axis: usize) -> Option<(f64, f64)> {
+        let pts = self.points();
+        let first = pts.first()?[axis];
+        Some(pts.iter().fold((first, first), |(lo, hi), p| {
+            (lo.min(p[axis]), hi.max(p[axis]))
+        }))
+    }
+
+    /// The part inside the unit square `[i, i+1] × [j, j+1]`.
+    pub fn clip_to_square(&self, i: f64, j: f64) -> Polygon {
+        self.clip(0, i, true)
+            .clip(0, i + 1.0, false)
+            .clip(1, j, true)
+            .clip(1, j + 1.0, false)
+    }
+}
+
+/// The bilinear patch `f(s, t) = a + b·s + c·t + d·s·t` over square `(i, j)`, with
+/// `s = x - i`, `t = y - j`, from its corner values `a00, a10, a01, a11`.
+#[derive(Clone, Copy, Debug)]
+pub struct Bilinear {
+    origin: DVec2,
+    a: f64,
+    b: f64,
+    c: f64,
+    d: f64,
+}
+
+impl Bilinear {
+    /// The patch of square `(i, j)` with corners `[a00, a10, a01, a11]`.
+    pub fn new(i: f64, j: f64, corners: [f64; 4]) -> Bilinear {
+        let [a00, a10, a01, a11] = corners;
+        Bilinear {
+            origin: DVec2::new(i, j),
+            a: a00,
+            b: a10 - a00,
+            c: a01 - a00,
+            d: a00 - a10 - a01 + a11,
+        }
+    }
+
+    #[inline]
+    fn at(&self, p: DVec2) -> f64 {
+        let q = p - self.origin;
+        self.a + self.b * q.x + self.c * q.y + self.d * q.x * q.y
+    }
+
+    /// `(min, max)` of the patch over a non-empty convex polygon inside the square.
+    ///
+    /// A bilinear function is harmonic, so its extremes over a polygon lie on the boundary;
+    /// along each edge it is a quadratic, whose extreme is at an end or at its vertex.
+    pub fn range(&self, poly: &Polygon) -> (f64, f64) {
+        let pts = poly.points();
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for k in 0..pts.len() {
+            let p = pts[k];
+            let q = pts[(k + 1) % pts.len()];
+            let fp = self.at(p);
+            lo = lo.min(fp);
+            hi = hi.max(fp);
+            let e = q - p;
+            let pl = p - self.origin;
+            let lin = (self.b + self.d * pl.y) * e.x + (self.c + self.d * pl.x) * e.y;
+            let quad = self.d * e.x * e.y;
+            if quad != 0.0 {
+                let tau = -lin / (2.0 * quad);
+                if tau > 0.0 && tau < 1.0 {
+                    let f = fp + lin * tau + quad * tau * tau;
+                    lo = lo.min(f);
+                    hi = hi.max(f);
+                }
+            }
+        }
+        (lo, hi)
+    }
+}

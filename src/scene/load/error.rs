@@ -1,0 +1,248 @@
+//! [`SceneError`]: every way a scene file can be refused.
+
+use std::io;
+use std::path::PathBuf;
+
+/// Why a scene could not be loaded.
+///
+/// One variant per kind of problem. Every message names the file (`file`: the path as given to
+/// [`load_path`](super::load_path), or the name given to [`load_slice`](super::load_slice)) and
+/// the glTF object at fault, written as `mesh 3 "Leaves"` (index, then name when the file has
+/// one). Indices are the file's own (0-based JSON array positions).
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The scene file itself could not be read (missing, a directory, no permission).
+    #[error("cannot read {}: {source}", path.display())]
+    Io {
+        /// The path that was opened.
+        path: PathBuf,
+        /// The operating system's reason.
+        #[source]
+        source: io::Error,
+    },
+
+    /// The file starts like a `.glb` (magic `glTF`) but its header or chunks are broken
+    /// (truncated, wrong version, no JSON chunk).
+    #[error("{file}: not a valid .glb file: {reason}")]
+    Glb {
+        /// The file.
+        file: String,
+        /// What is wrong, with byte offsets.
+        reason: String,
+    },
+
+    /// The JSON (of a `.gltf`, or the JSON chunk of a `.glb`) does not parse as glTF: not JSON
+    /// at all, cut off, or a property of the wrong type.
+    #[error("{file}: not glTF JSON: {source}")]
+    Json {
+        /// The file.
+        file: String,
+        /// The parser's message, with line and column.
+        #[source]
+        source: serde_json::Error,
+    },
+
+    /// The JSON parses but breaks glTF 2.0 rules that the `gltf` crate checks (a reference to an
+    /// object that does not exist, a missing required property, an invalid enum value).
+    #[error("{file}: invalid glTF: {}", problems.join("; "))]
+    Invalid {
+        /// The file.
+        file: String,
+        /// One entry per problem: the JSON path and what is wrong there.
+        problems: Vec<String>,
+    },
+
+    /// The file lists an extension in `extensionsRequired` that the loader cannot honour
+    /// (Draco or meshopt compression, WebP or KTX2 images, …).
+    #[error("{file}: requires the glTF extension {extension}, which ommscope does not support")]
+    UnsupportedExtension {
+        /// The file.
+        file: String,
+        /// The extension's name.
+        extension: String,
+    },
+
+    /// A mesh primitive refers to an accessor that does not exist.
+    #[error("{file}: {user} refers to accessor {accessor}, but the file has {count} accessors")]
+    AccessorIndex {
+        /// The file.
+        file: String,
+        /// Who refers to it (`attribute POSITION of primitive 0 of mesh 1 "Leaves"`).
+        user: String,
+        /// The accessor index given.
+        accessor: usize,
+        /// How many accessors there are.
+        count: usize,
+    },
+
+    /// A texture refers to an image that does not exist.
+    #[error("{file}: texture {texture} refers to image {image}, but the file has {count} images")]
+    ImageIndex {
+        /// The file.
+        file: String,
+        /// The texture's index.
+        texture: usize,
+        /// The image index given.
+        image: usize,
+        /// How many images there are.
+        count: usize,
+    },
+
+    /// An external buffer file (`.bin`) could not be read.
+    #[error("{file}: buffer {buffer} ({uri}): cannot read {}: {source}", path.display())]
+    MissingBuffer {
+        /// The file.
+        file: String,
+        /// The buffer's index.
+        buffer: usize,
+        /// The buffer's URI as written.
+        uri: String,
+        /// The path it resolved to.
+        path: PathBuf,
+        /// The operating system's reason.
+        #[source]
+        source: io::Error,
+    },
+
+    /// A buffer's source is unusable: bad base64 in a data URI, an unsupported URI scheme, an
+    /// external file when loading from memory, no BIN chunk for a buffer without a URI.
+    #[error("{file}: buffer {buffer}: {reason}")]
+    BadBuffer {
+        /// The file.
+        file: String,
+        /// The buffer's index.
+        buffer: usize,
+        /// What is wrong.
+        reason: String,
+    },
+
+    /// A buffer holds fewer bytes than its `byteLength` says (a truncated `.bin` or BIN chunk).
+    #[error("{file}: buffer {buffer} holds {actual} bytes, but its byteLength is {expected}")]
+    BufferTooShort {
+        /// The file.
+        file: String,
+        /// The buffer's index.
+        buffer: usize,
+        /// `byteLength`.
+        expected: usize,
+        /// Bytes actually there.
+        actual: usize,
+    },
+
+    /// An accessor cannot be read as its user needs: its elements run past the end of its
+    /// buffer view or buffer, its stride is smaller than an element, or its type does not fit
+    /// (VEC2 positions, float indices, …).
+    #[error("{file}: accessor {accessor} ({user}): {reason}")]
+    BadAccessor {
+        /// The file.
+        file: String,
+        /// The accessor's index.
+        accessor: usize,
+        /// Who reads it (`POSITION of primitive 0 of mesh 1 "Leaves"`).
+        user: String,
+        /// What is wrong, with byte counts.
+        reason: String,
+    },
+
+    /// An image file that a material needs could not be read.
+    #[error("{file}: image {image} ({name}): cannot read {}: {source}", path.display())]
+    MissingImage {
+        /// The file.
+        file: String,
+        /// The image's index.
+        image: usize,
+        /// The image's name or URI.
+        name: String,
+        /// The path it resolved to.
+        path: PathBuf,
+        /// The operating system's reason.
+        #[source]
+        source: io::Error,
+    },
+
+    /// An image that a material needs is there but cannot be decoded (corrupt data, a format
+    /// other than PNG or JPEG, bad base64, a buffer view out of range).
+    #[error("{file}: image {image} ({name}) cannot be decoded: {reason}")]
+    BadImage {
+        /// The file.
+        file: String,
+        /// The image's index.
+        image: usize,
+        /// The image's name or URI.
+        name: String,
+        /// What is wrong.
+        reason: String,
+    },
+
+    /// A primitive with a textured `MASK` material lacks the UV set the texture reads, so its
+    /// alpha test cannot be evaluated.
+    #[error(
+        "{file}: primitive {primitive} of {mesh} uses MASK material {material}, which reads \
+         TEXCOORD_{set}, but has none"
+    )]
+    MissingTexCoord {
+        /// The file.
+        file: String,
+        /// The mesh (`mesh 1 "Leaves"`).
+        mesh: String,
+        /// The primitive's index in the mesh.
+        primitive: usize,
+        /// The material (`0 "Flowers"`: index, then name when it has one).
+        material: String,
+        /// The `TEXCOORD_n` set it reads.
+        set: u32,
+    },
+
+    /// A vertex position or texture coordinate is NaN or infinite (as stored, or after the node
+    /// transform or `KHR_texture_transform` overflowed).
+    #[error(
+        "{file}: vertex {vertex} of primitive {primitive} of {mesh} has a non-finite \
+         {attribute}: {value}"
+    )]
+    NonFinite {
+        /// The file.
+        file: String,
+        /// The mesh (`mesh 1 "Leaves"`).
+        mesh: String,
+        /// The primitive's index in the mesh.
+        primitive: usize,
+        /// The vertex index (into the primitive's attribute accessors).
+        vertex: usize,
+        /// Which value (`POSITION`, `TEXCOORD_0`, `world-space POSITION (node 4)`).
+        attribute: String,
+        /// The value, as printed by `{:?}`.
+        value: String,
+    },
+
+    /// An index of an indexed primitive names a vertex past the end of its attributes.
+    #[error(
+        "{file}: index {position} of primitive {primitive} of {mesh} is {index}, but the \
+         primitive has {vertex_count} vertices"
+    )]
+    VertexIndex {
+        /// The file.
+        file: String,
+        /// The mesh (`mesh 1 "Leaves"`).
+        mesh: String,
+        /// The primitive's index in the mesh.
+        primitive: usize,
+        /// The position in the index list.
+        position: usize,
+        /// The index found there.
+        index: u32,
+        /// The number of vertices (the POSITION accessor's count).
+        vertex_count: usize,
+    },
+
+    /// The node hierarchy is not a forest of trees (a cycle, or a node with two parents), or a
+    /// node's transform is not finite.
+    #[error("{file}: {node}: {reason}")]
+    BadNode {
+        /// The file.
+        file: String,
+        /// The node (`node 4 "Stem"`).
+        node: String,
+        /// What is wrong.
+        reason: String,
+    },
+}

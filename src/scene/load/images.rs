@@ -1,0 +1,159 @@
+//! Stage 3: the base-colour images, decoded into [`Texture`]s.
+
+use std::io::Cursor;
+use std::path::Path;
+
+use image::{DynamicImage, ImageFormat, ImageReader};
+
+use super::SceneError;
+use super::buffers::{Buffers, UriError, read_uri, short_uri, view_bytes};
+use crate::scene::Texture;
+
+/// The decoded textures, and for each one the glTF image it came from.
+pub(super) struct Images {
+    /// Decoded textures, in order of first use by a material's base-colour texture.
+    pub textures: Vec<Texture>,
+    /// `slots[k]` is the glTF image index of `textures[k]`.
+    pub slots: Vec<usize>,
+}
+
+/// Decodes every image that some material uses as its base-colour texture, once each.
+pub(super) fn decode(
+    document: &gltf::Document,
+    buffers: &Buffers<'_>,
+    base_dir: Option<&Path>,
+    file: &str,
+) -> Result<Images, SceneError> {
+    let mut slots = Vec::new();
+    for material in document.materials() {
+        if let Some(info) = material.pbr_metallic_roughness().base_color_texture() {
+            let image = info.texture().source().index();
+            if !slots.contains(&image) {
+                slots.push(image);
+            }
+        }
+    }
+    let textures = slots
+        .iter()
+        .map(|&image| decode_one(document, image, buffers, base_dir, file))
+        .collect::<Result<_, _>>()?;
+    Ok(Images { textures, slots })
+}
+
+/// Reads and decodes glTF image `index`.
+fn decode_one(
+    document: &gltf::Document,
+    index: usize,
+    buffers: &Buffers<'_>,
+    base_dir: Option<&Path>,
+    file: &str,
+) -> Result<Texture, SceneError> {
+    // The JSON is read directly: `gltf::Image::source` unwraps a missing mimeType.
+    let json = document.as_json().images.get(index);
+    let name = json
+        .and_then(|i| i.name.clone().or_else(|| i.uri.as_deref().map(short_uri)))
+        .unwrap_or_else(|| format!("image {index}"));
+    let bad = |reason: String| SceneError::BadImage {
+        file: file.to_owned(),
+        image: index,
+        name: name.clone(),
+        reason,
+    };
+    let Some(json) = json else {
+        return Err(bad("no such image".to_owned()));
+    };
+    let mime_type = json.mime_type.as_ref().map(|m| m.0.as_str());
+    let owned;
+    let bytes: &[u8] = if let Some(view) = json.buffer_view {
+        let view = document
+            .views()
+            .nth(view.value())
+            .ok_or_else(|| bad(format!("its buffer view {} does not exist", view.value())))?;
+        view_bytes(&view, buffers).map_err(bad)?
+    } else if let Some(uri) = json.uri.as_deref() {
+        owned = read_uri(uri, base_dir).map_err(|e| match e {
+            UriError::Io { path, source } => SceneError::MissingImage {
+                file: file.to_owned(),
+                image: index,
+                name: name.clone(),
+                path,
+                source,
+            },
+            UriError::Bad(reason) => bad(reason),
+        })?;
+        &owned
+    } else {
+        return Err(bad("it has neither a uri nor a bufferView".to_owned()));
+    };
+    let image = decode_bytes(bytes, mime_type, json.uri.as_deref()).map_err(bad)?;
+    if image.width() == 0 || image.height() == 0 {
+        return Err(bad("it has no texels".to_owned()));
+    }
+    Ok(texture(name, &image))
+}
+
+/// Decodes PNG or JPEG bytes. The format is sniffed from the data first (files with a wrong
+/// `mimeType` are common), then taken from `mimeType`, a data URI's media type or the URI's
+/// extension.
+fn decode_bytes(
+    bytes: &[u8],
+    mime_type: Option<&str>,
+    uri: Option<&str>,
+) -> Result<DynamicImage, String> {
+    let mut reader = ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| e.to_string())?;
+    if reader.format().is_none() {
+        let data_uri_type = uri
+            .and_then(|u| u.strip_prefix("data:"))
+            .and_then(|rest| rest.split([';', ',']).next());
+        let extension = uri.and_then(|u| u.rsplit_once('.')).map(|(_, ext)| ext);
+        let hinted = mime_type
+            .or(data_uri_type)
+            .and_then(ImageFormat::from_mime_type)
+            .or_else(|| extension.and_then(ImageFormat::from_extension));
+        match hinted {
+            Some(format) => reader.set_format(format),
+            None => return Err("the data is neither PNG nor JPEG".to_owned()),
+        }
+    }
+    reader.decode().map_err(|e| e.to_string())
+}
+
+/// Converts a decoded image to a [`Texture`]: RGBA8 colour (grey expanded, 16-bit scaled) and
+/// alpha at the image's own precision (`a / 255` or `a / 65535`; 1.0 without an alpha
+/// channel). Row 0 stays row 0.
+fn texture(name: String, image: &DynamicImage) -> Texture {
+    let rgba8: Vec<[u8; 4]> = image.to_rgba8().pixels().map(|p| p.0).collect();
+    let alpha: Option<Vec<f32>> = match image {
+        DynamicImage::ImageLumaA8(b) => Some(b.pixels().map(|p| p.0[1] as f32 / 255.0).collect()),
+        DynamicImage::ImageRgba8(b) => Some(b.pixels().map(|p| p.0[3] as f32 / 255.0).collect()),
+        DynamicImage::ImageLumaA16(b) => {
+            Some(b.pixels().map(|p| p.0[1] as f32 / 65535.0).collect())
+        }
+        DynamicImage::ImageRgba16(b) => Some(b.pixels().map(|p| p.0[3] as f32 / 65535.0).collect()),
+        other if other.color().has_alpha() => Some(
+            other
+                .to_rgba32f()
+                .pixels()
+                .map(|p| {
+                    if p.0[3].is_nan() {
+                        0.0
+                    } else {
+                        p.0[3].clamp(0.0, 1.0)
+                    }
+                })
+                .collect(),
+        ),
+        _ => None,
+    };
+    let has_alpha = alpha.is_some();
+    Texture {
+        name,
+        width: image.width(),
+        height: image.height(),
+        alpha: alpha.unwrap_or_else(|| vec![1.0; rgba8.len()]),
+        rgba8,
+        has_alpha,
+    }
+}

@@ -1,0 +1,126 @@
+//! Reading `.gltf` / `.glb` files into a [`Scene`].
+//!
+//! The loader runs in stages, one module each, every stage a plain function of the previous
+//! stages' output:
+//!
+//! 1. `document`: the container (GLB header and chunks, or plain JSON) → a validated
+//!    `gltf::Document`, plus the GLB `BIN` chunk.
+//! 2. `buffers`: every buffer's bytes (the `BIN` chunk, a base64 `data:` URI or a file beside
+//!    the scene).
+//! 3. `images`: the images that materials use as base-colour textures, decoded with the
+//!    `image` crate into [`Texture`](super::Texture)s.
+//! 4. `materials`: [`Material`](super::Material)s with their samplers, and the UV set and
+//!    `KHR_texture_transform` each one reads.
+//! 5. `nodes`: the node hierarchy of the default scene → world matrices.
+//! 6. `meshes`: every primitive of every mesh instance → world-space triangles.
+//! 7. `nodes::lights`: `KHR_lights_punctual` lights placed in world space.
+//!
+//! ## Conventions
+//!
+//! - Units and axes are the file's (glTF: metres, +Y up, right-handed); nothing is rescaled.
+//! - Texture space is glTF's: UV `(0, 0)` is the first texel of the image's first row; images
+//!   are never flipped.
+//! - Only images used as a base-colour texture are decoded (normal, occlusion, … maps are not
+//!   needed for the alpha test, and a missing normal map is not an error).
+//! - Triangle strips and fans become triangle lists with the glTF spec's vertex order; points
+//!   and lines are skipped with a warning in [`Scene::warnings`].
+//! - Zero-area triangles are kept as they are: a ray can never hit them, and the baker handles
+//!   them. UVs of any finite size are kept; only NaN and infinities are refused.
+//! - Skins and morph targets are ignored (the bind pose / base shape is loaded, with a warning).
+//! - Nothing in here panics on bad input: every problem is a [`SceneError`] naming the file and
+//!   the glTF object at fault.
+
+mod accessor;
+mod buffers;
+mod document;
+mod error;
+mod images;
+mod materials;
+mod meshes;
+mod nodes;
+
+use std::path::Path;
+
+pub use error::SceneError;
+
+use super::Scene;
+
+/// Loads a scene by its command-line name: the word `builtin` loads the built-in scene
+/// (`assets/builtin.glb`, compiled into the binary); anything else is a path to a `.gltf` or
+/// `.glb` file, loaded with [`load_path`].
+pub fn open(spec: &str) -> Result<Scene, SceneError> {
+    if spec == "builtin" {
+        load_slice(crate::scene::generate::builtin_glb_bytes(), None, "builtin")
+    } else {
+        load_path(Path::new(spec))
+    }
+}
+
+/// Loads a `.gltf` or `.glb` file (told apart by the GLB magic `glTF`, not by the extension).
+/// External buffers and images are resolved relative to the file's folder.
+/// [`Scene::name`] is the file stem.
+pub fn load_path(path: &Path) -> Result<Scene, SceneError> {
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let base_dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_stem()
+        .map(|stem| stem.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string());
+    load(&bytes, Some(base_dir), &path.display().to_string(), name)
+}
+
+/// Loads a scene from the bytes of a `.gltf` or `.glb` file.
+///
+/// `base_dir` is the folder that relative URIs (external `.bin` and image files) are resolved
+/// against; with `None`, every buffer and image must be embedded (GLB chunk or `data:` URI) and
+/// an external reference is a [`SceneError::BadBuffer`] / [`SceneError::BadImage`]. `name`
+/// becomes [`Scene::name`] and names the file in error messages.
+pub fn load_slice(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<Scene, SceneError> {
+    load(bytes, base_dir, name, name.to_owned())
+}
+
+/// The pipeline: document → buffers → images → materials → nodes → meshes → lights.
+fn load(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    file: &str,
+    name: String,
+) -> Result<Scene, SceneError> {
+    let (document, blob) = document::parse(bytes, file)?;
+    let buffers = buffers::resolve(&document, blob, base_dir, file)?;
+    let images = images::decode(&document, &buffers, base_dir, file)?;
+    let mut materials = materials::read(&document, &images.slots);
+    let instances = nodes::instances(&document, file)?;
+    let mut warnings = Vec::new();
+    let triangles = meshes::triangles(
+        &document,
+        &buffers,
+        &instances,
+        &mut materials,
+        &mut warnings,
+        file,
+    )?;
+    let lights = nodes::lights(&document, &instances, &mut warnings);
+    Ok(Scene {
+        name,
+        triangles,
+        materials: materials.list,
+        textures: images.textures,
+        lights,
+        warnings,
+    })
+}
+
+/// How messages name a glTF object: `mesh 3 "Leaves"`, or `mesh 3` when it has no name.
+fn label(kind: &str, index: usize, name: Option<&str>) -> String {
+    match name {
+        Some(name) => format!("{kind} {index} {name:?}"),
+        None => format!("{kind} {index}"),
+    }
+}

@@ -1,0 +1,227 @@
+//! What a scene holds and what its bake made of it: the numbers behind `ommscope stats`.
+
+use std::collections::BTreeMap;
+
+use super::bake::Bake;
+use super::{AlphaMode, Scene};
+use crate::micromap::micromaps::OmmIndex;
+use crate::micromap::state::OpacityState;
+
+/// Counts by opacity state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct StateCounts {
+    /// Opaque.
+    pub opaque: u64,
+    /// Transparent.
+    pub transparent: u64,
+    /// Unknown, leaning opaque.
+    pub unknown_opaque: u64,
+    /// Unknown, leaning transparent.
+    pub unknown_transparent: u64,
+}
+
+impl StateCounts {
+    fn add(&mut self, state: OpacityState, n: u64) {
+        match state {
+            OpacityState::Opaque => self.opaque += n,
+            OpacityState::Transparent => self.transparent += n,
+            OpacityState::UnknownOpaque => self.unknown_opaque += n,
+            OpacityState::UnknownTransparent => self.unknown_transparent += n,
+        }
+    }
+
+    /// All four together.
+    pub fn total(&self) -> u64 {
+        self.opaque + self.transparent + self.unknown_opaque + self.unknown_transparent
+    }
+}
+
+/// One material's part of the scene.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct MaterialStats {
+    /// Its name.
+    pub name: String,
+    /// `OPAQUE`, `MASK` or `BLEND`.
+    pub alpha_mode: &'static str,
+    /// The cutoff, for MASK.
+    pub cutoff: Option<f32>,
+    /// Triangles using it.
+    pub triangles: usize,
+    /// Its base-colour texture's size, if any.
+    pub texture: Option<[u32; 2]>,
+}
+
+/// The scene's counts and the bake's sizes (the JSON object of `ommscope stats --json`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Stats {
+    /// Scene name.
+    pub scene: String,
+    /// All triangles, instances expanded.
+    pub triangles: usize,
+    /// Triangles under MASK materials (the ones baked).
+    pub masked_triangles: usize,
+    /// Micro-triangle states over every masked triangle that is not a special index (a reused
+    /// micromap counts once per triangle that uses it).
+    pub micro_triangles: StateCounts,
+    /// Masked triangles stored as special indices, by state.
+    pub special_triangles: StateCounts,
+    /// Distinct micromaps stored.
+    pub unique_micromaps: usize,
+    /// Masked triangles that reuse a micromap another triangle stored first.
+    pub reused_triangles: usize,
+    /// Bytes of the unique micromaps in the Vulkan packed layout.
+    pub raw_bytes: usize,
+    /// Bytes without reuse (one map per non-special triangle).
+    pub raw_bytes_without_reuse: usize,
+    /// Wall time of the bake, seconds.
+    pub bake_seconds: f64,
+    /// Micro-triangles classified per second of bake wall time.
+    pub micro_triangles_per_second: f64,
+    /// Masked triangles per chosen subdivision level.
+    pub levels: BTreeMap<u32, usize>,
+    /// The bake's settings.
+    pub settings: super::bake::BakeSettings,
+    /// Per material.
+    pub materials: Vec<MaterialStats>,
+    /// Load warnings.
+    pub warnings: Vec<String>,
+}
+
+impl Stats {
+    /// Counts everything. O(triangles + unique map sizes).
+    pub fn new(scene: &Scene, bake: &Bake) -> Stats {
+        let mm = &bake.micromaps;
+        let mut per_map = vec![StateCounts::default(); mm.maps.len()];
+        for (counts, map) in per_map.iter_mut().zip(&mm.maps) {
+            for i in 0..map.level().micro_triangle_count() {
+                if let Some(s) = map.get(i) {
+                    counts.add(s, 1);
+                }
+            }
+        }
+        let mut micro = StateCounts::default();
+        let mut special = StateCounts::default();
+        let mut levels = BTreeMap::new();
+        let mut seen = vec![false; mm.maps.len()];
+        let mut reused = 0;
+        for e in &mm.entries {
+            *levels.entry(e.level.get()).or_insert(0) += 1;
+            match e.index {
+                OmmIndex::Special(s) => special.add(s.0, 1),
+                OmmIndex::Map(m) => {
+                    let c = per_map[m as usize];
+                    micro.opaque += c.opaque;
+                    micro.transparent += c.transparent;
+                    micro.unknown_opaque += c.unknown_opaque;
+                    micro.unknown_transparent += c.unknown_transparent;
+                    if std::mem::replace(&mut seen[m as usize], true) {
+                        reused += 1;
+                    }
+                }
+            }
+        }
+        let mut per_material = vec![0usize; scene.materials.len()];
+        for t in &scene.triangles {
+            per_material[t.material as usize] += 1;
+        }
+        let materials = scene
+            .materials
+            .iter()
+            .zip(per_material)
+            .map(|(m, triangles)| MaterialStats {
+                name: m.name.clone(),
+                alpha_mode: match m.alpha_mode {
+                    AlphaMode::Opaque => "OPAQUE",
+                    AlphaMode::Mask { .. } => "MASK",
+                    AlphaMode::Blend => "BLEND",
+                },
+                cutoff: match m.alpha_mode {
+                    AlphaMode::Mask { cutoff } => Some(cutoff),
+                    _ => None,
+                },
+                triangles,
+                texture: m.base_color_texture.map(|b| {
+                    let t = &scene.textures[b.texture];
+                    [t.width, t.height]
+                }),
+            })
+            .collect();
+        Stats {
+            scene: scene.name.clone(),
+            triangles: scene.triangles.len(),
+            masked_triangles: mm.entries.len(),
+            micro_triangles: micro,
+            special_triangles: special,
+            unique_micromaps: mm.maps.len(),
+            reused_triangles: reused,
+            raw_bytes: mm.raw_bytes(),
+            raw_bytes_without_reuse: mm.raw_bytes_without_reuse(),
+            bake_seconds: bake.seconds,
+            micro_triangles_per_second: bake.micro_triangles as f64 / bake.seconds.max(1e-9),
+            levels,
+            settings: bake.settings,
+            materials,
+            warnings: scene.warnings.clone(),
+        }
+    }
+
+    /// A table for people.
+    pub fn table(&self) -> String {
+        let m = &self.micro_triangles;
+        let s = &self.special_triangles;
+        let pct = |x: u64| 100.0 * x as f64 / m.total().max(1) as f64;
+        let mut out = String::new();
+        out += &format!("scene               {}\n", self.scene);
+        out += &format!(
+            "triangles           {} ({} under MASK)\n",
+            self.triangles, self.masked_triangles
+        );
+        out += &format!(
+            "micro-triangles     {} opaque {:.1}%, transparent {:.1}%, unknown-opaque {:.1}%, unknown-transparent {:.1}%\n",
+            m.total(),
+            pct(m.opaque),
+            pct(m.transparent),
+            pct(m.unknown_opaque),
+            pct(m.unknown_transparent)
+        );
+        out += &format!(
+            "special triangles   {} opaque, {} transparent, {} unknown-opaque, {} unknown-transparent\n",
+            s.opaque, s.transparent, s.unknown_opaque, s.unknown_transparent
+        );
+        out += &format!(
+            "micromaps           {} unique, {} triangles reuse one\n",
+            self.unique_micromaps, self.reused_triangles
+        );
+        out += &format!(
+            "raw bytes           {} ({} without reuse)\n",
+            self.raw_bytes, self.raw_bytes_without_reuse
+        );
+        let levels: Vec<String> = self
+            .levels
+            .iter()
+            .map(|(l, n)| format!("{l}: {n}"))
+            .collect();
+        out += &format!("levels              {}\n", levels.join(", "));
+        out += &format!(
+            "bake                {:.3} s, {:.1} M micro-triangles/s\n",
+            self.bake_seconds,
+            self.micro_triangles_per_second / 1e6
+        );
+        for mat in &self.materials {
+            out += &format!(
+                "material            {:<24} {:<6} {:>7} triangles{}{}\n",
+                mat.name,
+                mat.alpha_mode,
+                mat.triangles,
+                mat.cutoff
+                    .map_or(String::new(), |c| format!(", cutoff {c}")),
+                mat.texture
+                    .map_or(String::new(), |[w, h]| format!(", texture {w}×{h}"))
+            );
+        }
+        for w in &self.warnings {
+            out += &format!("warning             {w}\n");
+        }
+        out
+    }
+}

@@ -1,0 +1,135 @@
+//! The `ommscope bake` and `ommscope stats` command lines.
+
+use std::process::{Command, Output};
+
+fn ommscope(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ommscope"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn shared(name: &str) -> String {
+    format!(
+        "{}/../shared/scenes/{name}/{name}.gltf",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("ommscope-cli-bake-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn stats_json_has_the_contract_keys() {
+    let out = ommscope(&[
+        "stats",
+        &shared("AlphaBlendModeTest"),
+        "--json",
+        "--level",
+        "5",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "triangles",
+        "masked_triangles",
+        "micro_triangles",
+        "special_triangles",
+        "unique_micromaps",
+        "raw_bytes",
+        "bake_seconds",
+        "levels",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}: {v}");
+    }
+    for key in [
+        "opaque",
+        "transparent",
+        "unknown_opaque",
+        "unknown_transparent",
+    ] {
+        assert!(v["micro_triangles"].get(key).is_some());
+        assert!(v["special_triangles"].get(key).is_some());
+    }
+    assert_eq!(v["triangles"], 61);
+    assert_eq!(v["masked_triangles"], 6);
+    assert_eq!(v["levels"]["5"], 6);
+    // 6 triangles at level 5, 4-state: 1024 micro-triangles × 2 bits = 256 bytes per unique map.
+    assert_eq!(
+        v["raw_bytes"].as_u64().unwrap(),
+        256 * v["unique_micromaps"].as_u64().unwrap()
+    );
+    let table = ommscope(&[
+        "stats",
+        &shared("AlphaBlendModeTest"),
+        "--level",
+        "3",
+        "--format",
+        "2",
+    ]);
+    let text = String::from_utf8(table.stdout).unwrap();
+    assert!(text.contains("61 (6 under MASK)"), "{text}");
+}
+
+#[test]
+fn bake_writes_a_container_that_decodes() {
+    let dir = temp_dir("write");
+    let file = dir.join("window.omm");
+    let out = ommscope(&[
+        "bake",
+        &shared("GlassBrokenWindow"),
+        "--level",
+        "6",
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&file).unwrap();
+    let mm = ommscope::micromap::container::decode(&bytes).unwrap();
+    assert_eq!(mm.entries.len(), 2);
+    assert!(mm.entries.iter().all(|e| e.level.get() == 6));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn bad_input_is_a_clear_error() {
+    let dir = temp_dir("bad");
+    let out_file = dir.join("x.omm");
+    let out = ommscope(&[
+        "bake",
+        "/nonexistent/scene.gltf",
+        "--out",
+        out_file.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/nonexistent/scene.gltf"), "{err}");
+    for bad in [["--level", "13"], ["--format", "3"], ["--mode", "guess"]] {
+        let out = ommscope(&["stats", &shared("GlassBrokenWindow"), bad[0], bad[1]]);
+        assert!(!out.status.success(), "{bad:?} accepted");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(bad[0]),
+            "{bad:?}"
+        );
+    }
+    let out = ommscope(&[
+        "stats",
+        &shared("GlassBrokenWindow"),
+        "--level",
+        "3",
+        "--auto",
+    ]);
+    assert!(!out.status.success(), "--level and --auto together");
+    std::fs::remove_dir_all(dir).ok();
+}
