@@ -1,1 +1,149 @@
-//! The project's own scenes. (Being written: see the generator helper.)
+//! The project's own scenes, written as glTF 2.0 binary (`.glb`) files: the built-in default
+//! scene and Ecosys-like forests of N leaf cards.
+//!
+//! Every file is generated deterministically: the same bytes on every run and every machine
+//! (a fixed pseudo-random generator, a sine and cosine of our own, `f64` arithmetic rounded to
+//! `f32` once, JSON with sorted keys and shortest round-trip numbers, PNGs from pure-Rust
+//! encoders). `tests/scene_generate.rs` holds the committed `assets/builtin.glb` to
+//! [`builtin_glb`] byte for byte; regenerate it with
+//! `cargo run -- generate builtin --out assets/builtin.glb`.
+//!
+//! ## Conventions
+//!
+//! Y up, metres, counter-clockwise front faces, as glTF says. Each mesh has one primitive
+//! (triangles, `POSITION` with `min`/`max`, flat `NORMAL`s, `TEXCOORD_0` on textured meshes,
+//! `u16` indices, or `u32` once a mesh has 65535 vertices or more), every buffer view on a
+//! 4-byte boundary in the one binary buffer; the JSON chunk is padded with spaces, the BIN
+//! chunk with zeros. Textures are PNGs in the binary chunk (`bufferView` images,
+//! `image/png`), sRGB colour with straight alpha, row 0 at UV v = 0 (no flip; see
+//! [`crate::micromap::alpha`]). Every `MASK` material is double-sided, with
+//! `alphaCutoff` 0.5 and `baseColorFactor` alpha 1, so its alpha is the texture's.
+//!
+//! A **leaf card** is a square quad (2 triangles) carrying the whole leaf texture: a twig
+//! enters at the middle of its bottom edge (v = 1), eight teardrop leaves with midribs
+//! around it; about half the texels are transparent.
+//!
+//! ## The built-in scene ([`builtin_glb`], `assets/builtin.glb`)
+//!
+//! A 20 × 20 m clearing with five small trees, a chain-link fence and a raised grate, lit by
+//! a low sun: occluders whose alpha tests decide most shadow and visibility rays.
+//!
+//! | node | mesh | material | alpha mode | triangles |
+//! | --- | --- | --- | --- | ---: |
+//! | `ground` | `ground` (20 × 20 m at y = 0) | `ground` | OPAQUE | 2 |
+//! | `trunk 1` … `trunk 5` | `trunk` (unit box, scaled 0.22–0.30 × 3.3–4.3 m by the node, turned about Y) | `bark` | OPAQUE | 5 × 12 |
+//! | `leaf cards` | `leaf cards` (5 crowns × 64 cards, 1.0–1.75 m squares, world space) | `leaf` | MASK 0.5 | 320 × 2 |
+//! | `fence` › `fence panel` | `fence` (6 × 2 m, 24 × 8 texture repeats) | `chain link` | MASK 0.5 | 2 |
+//! | `fence` › `fence post 1` … `3` | `post` (the unit box, 0.08 × 2.2 m) | `metal` | OPAQUE | 3 × 12 |
+//! | `grate` › `grate deck` | `grate` (3 × 1.5 m, 1.2 m up, 6 × 3 repeats) | `grate` | MASK 0.5 | 2 |
+//! | `grate` › `grate post 1` … `4` | `post` (0.06 × 1.19 m) | `metal` | OPAQUE | 4 × 12 |
+//! | `sun` | — | — | `KHR_lights_punctual` directional, 3 lux | — |
+//!
+//! In all [`BUILTIN_TRIANGLES`] = 790 triangles once instances are expanded, of which
+//! [`BUILTIN_MASKED_TRIANGLES`] = 644 are `MASK`. The `fence` and `grate` nodes are turned
+//! about Y (12° and −20°) and their children placed within them, so a loader must compose
+//! transforms; `trunk` and `post` are two meshes sharing one set of accessors.
+//!
+//! | texture | size | sampler (mag / min, wrap S / T) | content |
+//! | --- | --- | --- | --- |
+//! | `leaf` | 256 × 256 RGBA | LINEAR / LINEAR_MIPMAP_LINEAR, CLAMP_TO_EDGE / CLAMP_TO_EDGE | the leaf twig; alpha 255 inside, 0 outside, a 2.5-texel linear ramp at every outline, a transparent border ≥ 4 texels |
+//! | `chain link` | 128 × 128 RGBA | LINEAR / LINEAR_MIPMAP_LINEAR, REPEAT / REPEAT | seamless diagonal wire mesh, 2 × 2 diamonds per tile, 4.4-texel wires with 1.5-texel ramps |
+//! | `grate` | 64 × 64 RGBA | NEAREST / NEAREST_MIPMAP_NEAREST, MIRRORED_REPEAT / REPEAT | 4 × 4 slanted slots per tile, alpha strictly 0 or 255 |
+//!
+//! Materials, in file order: `ground` (OPAQUE), `bark` (OPAQUE), `leaf` (MASK), `chain link`
+//! (MASK), `grate` (MASK), `metal` (OPAQUE). The sun's node is turned 50° below the horizon
+//! and 35° about Y; its light travels along the node's −Z, about `(-0.37, -0.77, -0.53)`.
+//!
+//! ## Forests ([`forest_glb`])
+//!
+//! `N` leaf cards in crowns of [`FOREST_CARDS_PER_TRUNK`] (the remainder spread one each over
+//! the first trees), one box trunk per crown (trees 3–6.5 m tall, crowns 0.86–1.28 m in radius), the trees on a jittered square
+//! grid of [`FOREST_CELL_METRES`]-metre cells, so the area grows with `N` and the density
+//! stays constant, on a ground quad 3 m wider than the grid on every side; the same sun.
+//! Nodes `ground`, `trunks`, `leaf cards` (all world space, one primitive each) and `sun`;
+//! materials `ground`, `bark` and `leaf` (the leaf texture and sampler above). The document's
+//! `extras` record `cards`, `trunks`, `seed` and `cardsPerTrunk`. See [`forest_counts`] for
+//! the triangle counts. About 190 bytes per card: 10⁶ cards make a 190 MB file.
+
+mod builtin;
+mod forest;
+mod glb;
+mod math;
+mod mesh;
+mod parts;
+mod textures;
+mod tree;
+
+/// Triangles in the built-in scene, every instance expanded (see the module's table).
+pub const BUILTIN_TRIANGLES: usize = 790;
+
+/// Triangles of the built-in scene under `MASK` materials: 320 leaf cards (640), the fence
+/// panel (2) and the grate deck (2).
+pub const BUILTIN_MASKED_TRIANGLES: usize = 644;
+
+/// Leaf cards in the built-in scene (5 crowns of 64).
+pub const BUILTIN_LEAF_CARDS: usize = builtin::TREES * builtin::CARDS_PER_TREE;
+
+/// Leaf cards per trunk in a forest.
+pub const FOREST_CARDS_PER_TRUNK: usize = 20;
+
+/// Side of a forest's grid cell, metres: one tree per cell, so a forest of `N` cards covers
+/// about `(N / 20) · 4.5²` m².
+pub const FOREST_CELL_METRES: f64 = 4.5;
+
+/// The most cards [`forest_glb`] accepts: 10⁷ cards make a file of about 1.9 GB (a `.glb`
+/// must stay under 4 GiB) and take about twice that in memory while being written.
+pub const MAX_FOREST_CARDS: usize = 10_000_000;
+
+/// The built-in default scene as a `.glb` file (about 85 KB; contents in the module docs),
+/// generated afresh. Same bytes on every run and machine; equal to [`builtin_glb_bytes`].
+pub fn builtin_glb() -> Vec<u8> {
+    builtin::glb()
+}
+
+/// The committed `assets/builtin.glb`, compiled in: what the app and every command open for
+/// the scene name `builtin`. A test keeps it equal to [`builtin_glb`].
+pub fn builtin_glb_bytes() -> &'static [u8] {
+    include_bytes!("../../../assets/builtin.glb")
+}
+
+/// Sizes of a forest of a given number of cards.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ForestCounts {
+    /// Leaf cards (each a quad of 2 `MASK` triangles).
+    pub cards: usize,
+    /// Trees, each one box trunk of 12 `OPAQUE` triangles: `ceil(cards / 20)`.
+    pub trunks: usize,
+    /// All triangles: `2 · cards + 12 · trunks + 2` (the ground).
+    pub triangles: usize,
+    /// Triangles under the `MASK` leaf material: `2 · cards`.
+    pub masked_triangles: usize,
+}
+
+/// The sizes [`forest_glb`] gives for `cards` cards.
+pub fn forest_counts(cards: usize) -> ForestCounts {
+    let trunks = cards.div_ceil(FOREST_CARDS_PER_TRUNK);
+    ForestCounts {
+        cards,
+        trunks,
+        triangles: 2 * cards + 12 * trunks + 2,
+        masked_triangles: 2 * cards,
+    }
+}
+
+/// A forest of `cards` leaf cards as a `.glb` file (contents in the module docs), laid out by
+/// `seed`: the same bytes for the same arguments on every machine, a different forest for
+/// another seed. Zero cards give the ground and the sun alone. Linear in `cards`: in an
+/// optimised build 10⁶ cards (2.6 M triangles, a 188 MB file) take about a second, written
+/// to disk, and under 0.4 GB of memory.
+///
+/// # Panics
+///
+/// When `cards` exceeds [`MAX_FOREST_CARDS`].
+pub fn forest_glb(cards: usize, seed: u64) -> Vec<u8> {
+    assert!(
+        cards <= MAX_FOREST_CARDS,
+        "a forest holds at most {MAX_FOREST_CARDS} cards, not {cards}"
+    );
+    forest::glb(cards, seed)
+}

@@ -1,0 +1,405 @@
+//! The generated scenes: the committed built-in asset is current, and every generated file is
+//! valid glTF with the documented contents.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use gltf::material::AlphaMode;
+use ommscope::scene::generate::{
+    BUILTIN_LEAF_CARDS, BUILTIN_MASKED_TRIANGLES, BUILTIN_TRIANGLES, builtin_glb,
+    builtin_glb_bytes, forest_counts, forest_glb,
+};
+
+/// What a test wants to know about a parsed file.
+#[derive(Debug, Default)]
+struct Summary {
+    triangles: usize,
+    masked: usize,
+    opaque: usize,
+    mask_materials: usize,
+    opaque_materials: usize,
+    directional_lights: usize,
+    /// The light direction (the light node's -Z) of the first directional light.
+    sun: Option<[f32; 3]>,
+    /// (alpha 0, alpha 255, in between) texel counts of each MASK material's texture.
+    mask_alpha: Vec<(String, usize, usize, usize)>,
+}
+
+fn rotate(q: [f32; 4], v: [f32; 3]) -> [f32; 3] {
+    let [x, y, z, w] = q;
+    let u = [x, y, z];
+    let cross = |a: [f32; 3], b: [f32; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let t = cross(u, v).map(|c| 2.0 * c);
+    let ut = cross(u, t);
+    [0, 1, 2].map(|k| v[k] + w * t[k] + ut[k])
+}
+
+/// Checks the GLB container by hand: header, two chunks, padding, aligned views.
+fn check_container(bytes: &[u8]) {
+    let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    assert_eq!(&bytes[0..4], b"glTF");
+    assert_eq!(word(4), 2, "GLB version");
+    assert_eq!(word(8), bytes.len(), "GLB length field");
+    let json_len = word(12);
+    assert_eq!(&bytes[16..20], b"JSON");
+    assert_eq!(json_len % 4, 0, "JSON chunk padded to 4 bytes");
+    let json = &bytes[20..20 + json_len];
+    let text = std::str::from_utf8(json).expect("JSON chunk is UTF-8");
+    assert_eq!(
+        text.trim_end_matches(' '),
+        text.trim_end(),
+        "JSON padded with spaces"
+    );
+    let doc: serde_json::Value = serde_json::from_str(text).expect("JSON chunk parses");
+    let bin_at = 20 + json_len;
+    let bin_len = word(bin_at);
+    assert_eq!(&bytes[bin_at + 4..bin_at + 8], b"BIN\0");
+    assert_eq!(bin_len % 4, 0, "BIN chunk padded to 4 bytes");
+    assert_eq!(
+        bin_at + 8 + bin_len,
+        bytes.len(),
+        "nothing after the BIN chunk"
+    );
+    assert_eq!(
+        doc["buffers"][0]["byteLength"].as_u64(),
+        Some(bin_len as u64)
+    );
+    assert_eq!(doc["asset"]["version"], "2.0");
+    assert_eq!(doc["asset"]["generator"], "ommscope");
+    for (i, view) in doc["bufferViews"].as_array().unwrap().iter().enumerate() {
+        let offset = view["byteOffset"].as_u64().unwrap_or(0);
+        assert_eq!(offset % 4, 0, "bufferView {i} starts on a 4-byte boundary");
+    }
+    assert!(
+        doc["extensionsUsed"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e == "KHR_lights_punctual")
+    );
+}
+
+/// Parses `bytes` with the `gltf` crate (document, then the full importer, which decodes the
+/// images) and summarises the default scene, instances expanded.
+fn summarise(bytes: &[u8]) -> Summary {
+    check_container(bytes);
+    let gltf = gltf::Gltf::from_slice(bytes).expect("gltf::Gltf::from_slice accepts the file");
+    assert!(gltf.blob.is_some());
+    let (doc, buffers, images) = gltf::import_slice(bytes).expect("gltf::import_slice accepts it");
+    let mut s = Summary::default();
+
+    for material in doc.materials() {
+        match material.alpha_mode() {
+            AlphaMode::Opaque => s.opaque_materials += 1,
+            AlphaMode::Mask => {
+                s.mask_materials += 1;
+                assert_eq!(material.alpha_cutoff(), Some(0.5));
+                assert!(material.double_sided(), "MASK materials are double-sided");
+                let pbr = material.pbr_metallic_roughness();
+                assert_eq!(pbr.base_color_factor()[3], 1.0);
+                let info = pbr
+                    .base_color_texture()
+                    .expect("MASK materials are textured");
+                let image = &images[info.texture().source().index()];
+                assert_eq!(image.format, gltf::image::Format::R8G8B8A8);
+                let alphas = image.pixels.chunks(4).map(|t| t[3]);
+                let zero = alphas.clone().filter(|&a| a == 0).count();
+                let full = alphas.clone().filter(|&a| a == 255).count();
+                let total = (image.width * image.height) as usize;
+                s.mask_alpha.push((
+                    material.name().unwrap_or("?").to_owned(),
+                    zero,
+                    full,
+                    total - zero - full,
+                ));
+            }
+            AlphaMode::Blend => panic!("no BLEND materials expected"),
+        }
+    }
+
+    fn walk(node: gltf::Node, buffers: &[gltf::buffer::Data], s: &mut Summary) {
+        if let Some(light) = node.light()
+            && let gltf::khr_lights_punctual::Kind::Directional = light.kind()
+        {
+            s.directional_lights += 1;
+            let (_, rotation, _) = node.transform().decomposed();
+            s.sun.get_or_insert(rotate(rotation, [0.0, 0.0, -1.0]));
+        }
+        if let Some(mesh) = node.mesh() {
+            assert!(mesh.name().is_some(), "meshes are named");
+            for primitive in mesh.primitives() {
+                assert_eq!(primitive.mode(), gltf::mesh::Mode::Triangles);
+                let indices = primitive.indices().expect("indexed").count();
+                assert_eq!(indices % 3, 0);
+                let triangles = indices / 3;
+                s.triangles += triangles;
+                match primitive.material().alpha_mode() {
+                    AlphaMode::Mask => s.masked += triangles,
+                    _ => s.opaque += triangles,
+                }
+                // The declared bounds are the data's bounds.
+                let accessor = primitive.get(&gltf::Semantic::Positions).unwrap();
+                let bounds = primitive.bounding_box();
+                let reader = primitive.reader(|b| Some(&buffers[b.index()]));
+                let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+                assert_eq!(positions.len(), accessor.count());
+                for k in 0..3 {
+                    let lo = positions.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min);
+                    let hi = positions
+                        .iter()
+                        .map(|p| p[k])
+                        .fold(f32::NEG_INFINITY, f32::max);
+                    assert_eq!((lo, hi), (bounds.min[k], bounds.max[k]), "POSITION min/max");
+                }
+                let count = positions.len() as u32;
+                let max_index = reader.read_indices().unwrap().into_u32().max().unwrap();
+                assert!(max_index < count);
+            }
+        }
+        assert!(node.name().is_some(), "nodes are named");
+        for child in node.children() {
+            walk(child, buffers, s);
+        }
+    }
+    let scene = doc.default_scene().expect("a default scene");
+    for node in scene.nodes() {
+        walk(node, &buffers, &mut s);
+    }
+    s
+}
+
+const REGENERATE: &str = "assets/builtin.glb is stale or missing: regenerate it with \
+     `cargo run -- generate builtin --out assets/builtin.glb` and commit it";
+
+#[test]
+fn committed_builtin_asset_is_current() {
+    let fresh = builtin_glb();
+    let committed = builtin_glb_bytes();
+    assert!(
+        committed == fresh.as_slice(),
+        "{REGENERATE} (committed {} bytes, generated {} bytes)",
+        committed.len(),
+        fresh.len()
+    );
+    let on_disk = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/builtin.glb"))
+        .expect("assets/builtin.glb exists");
+    assert!(on_disk == fresh, "{REGENERATE}");
+}
+
+#[test]
+fn builtin_is_deterministic() {
+    assert!(builtin_glb() == builtin_glb());
+}
+
+#[test]
+fn builtin_is_valid_gltf_with_the_documented_contents() {
+    let bytes = builtin_glb();
+    assert!(bytes.len() < 2 * 1024 * 1024, "{} bytes", bytes.len());
+    assert!(bytes.len() < 600 * 1024, "{} bytes", bytes.len());
+    let s = summarise(&bytes);
+    assert_eq!(s.triangles, BUILTIN_TRIANGLES);
+    assert_eq!(s.masked, BUILTIN_MASKED_TRIANGLES);
+    assert_eq!(s.opaque, BUILTIN_TRIANGLES - BUILTIN_MASKED_TRIANGLES);
+    assert_eq!(BUILTIN_LEAF_CARDS, 320);
+    assert_eq!(s.mask_materials, 3);
+    assert_eq!(s.opaque_materials, 3);
+    assert_eq!(s.directional_lights, 1);
+    let sun = s.sun.unwrap();
+    assert!(
+        sun[1] < -0.5 && sun[1] > -0.95,
+        "the sun shines down at an angle: {sun:?}"
+    );
+    // The leaf and fence textures have soft edges; the grate's alpha is binary.
+    let by_name = |n: &str| s.mask_alpha.iter().find(|m| m.0 == n).unwrap().clone();
+    for name in ["leaf", "chain link"] {
+        let (_, zero, full, partial) = by_name(name);
+        assert!(
+            zero > 0 && full > 0 && partial > 0,
+            "{name}: {zero} {full} {partial}"
+        );
+    }
+    let (_, zero, full, partial) = by_name("grate");
+    assert!(zero > 0 && full > 0 && partial == 0);
+
+    // Samplers: the leaf clamps, the fence repeats, the grate is NEAREST and mirrored.
+    let doc = gltf::Gltf::from_slice(&bytes).unwrap();
+    let sampler = |material: &str| {
+        let m = doc
+            .materials()
+            .find(|m| m.name() == Some(material))
+            .unwrap();
+        let texture = m
+            .pbr_metallic_roughness()
+            .base_color_texture()
+            .unwrap()
+            .texture();
+        let s = texture.sampler();
+        (s.mag_filter(), s.wrap_s(), s.wrap_t())
+    };
+    use gltf::texture::{MagFilter, WrappingMode};
+    assert_eq!(
+        sampler("leaf"),
+        (
+            Some(MagFilter::Linear),
+            WrappingMode::ClampToEdge,
+            WrappingMode::ClampToEdge
+        )
+    );
+    assert_eq!(
+        sampler("chain link"),
+        (
+            Some(MagFilter::Linear),
+            WrappingMode::Repeat,
+            WrappingMode::Repeat
+        )
+    );
+    assert_eq!(
+        sampler("grate"),
+        (
+            Some(MagFilter::Nearest),
+            WrappingMode::MirroredRepeat,
+            WrappingMode::Repeat
+        )
+    );
+    let names: Vec<&str> = doc.nodes().filter_map(|n| n.name()).collect();
+    for name in [
+        "ground",
+        "trunk 3",
+        "leaf cards",
+        "fence",
+        "fence panel",
+        "grate",
+        "sun",
+    ] {
+        assert!(names.contains(&name), "node {name} in {names:?}");
+    }
+}
+
+#[test]
+fn forest_is_valid_gltf_with_two_triangles_per_card() {
+    let bytes = forest_glb(1000, 7);
+    let s = summarise(&bytes);
+    let counts = forest_counts(1000);
+    assert_eq!(counts.trunks, 50);
+    assert_eq!(s.masked, 2000);
+    assert_eq!(s.masked, counts.masked_triangles);
+    assert_eq!(s.triangles, counts.triangles);
+    assert_eq!(s.opaque, 12 * counts.trunks + 2);
+    assert_eq!(s.mask_materials, 1);
+    assert_eq!(s.opaque_materials, 2);
+    assert_eq!(s.directional_lights, 1);
+    let (_, zero, full, partial) = s.mask_alpha[0].clone();
+    assert!(zero > 0 && full > 0 && partial > 0);
+}
+
+#[test]
+fn forest_is_deterministic_per_seed_and_differs_between_seeds() {
+    let a = forest_glb(1000, 7);
+    assert!(a == forest_glb(1000, 7), "same seed, same bytes");
+    let b = forest_glb(1000, 8);
+    assert!(a != b, "another seed gives another forest");
+}
+
+#[test]
+fn forest_sizes_and_u32_indices() {
+    // Few cards: one trunk; the remainder of cards is spread over the trees.
+    for cards in [0, 1, 19, 20, 21, 57] {
+        let s = summarise(&forest_glb(cards, 3));
+        assert_eq!(s.masked, 2 * cards, "{cards} cards");
+        assert_eq!(s.triangles, forest_counts(cards).triangles, "{cards} cards");
+    }
+    // Past 65535 vertices the leaf indices are u32.
+    let cards = 16_384;
+    let bytes = forest_glb(cards, 1);
+    let doc = gltf::Gltf::from_slice(&bytes).unwrap();
+    let leaves = doc
+        .meshes()
+        .find(|m| m.name() == Some("leaf cards"))
+        .unwrap();
+    let indices = leaves.primitives().next().unwrap().indices().unwrap();
+    assert_eq!(indices.data_type(), gltf::accessor::DataType::U32);
+    assert_eq!(indices.count(), 6 * cards);
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ommscope-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn cli_writes_a_loadable_forest() {
+    let dir = temp_dir("forest");
+    let out = Command::new(env!("CARGO_BIN_EXE_ommscope"))
+        .args([
+            "generate", "forest", "--cards", "50", "--seed", "1", "--out",
+        ])
+        .arg(dir.join("nested"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let path = dir.join("nested").join("forest.glb");
+    assert!(
+        stdout.contains("forest.glb") && stdout.contains("50 cards"),
+        "{stdout}"
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(
+        stdout.contains(&format!("{} bytes", bytes.len())),
+        "{stdout}"
+    );
+    assert!(bytes == forest_glb(50, 1));
+    let s = summarise(&bytes);
+    assert_eq!(s.masked, 100);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn cli_writes_the_builtin_scene() {
+    let dir = temp_dir("builtin");
+    let path = dir.join("b.glb");
+    let out = Command::new(env!("CARGO_BIN_EXE_ommscope"))
+        .args(["generate", "builtin", "--out"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(std::fs::read(&path).unwrap() == builtin_glb());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn cli_rejects_bad_arguments() {
+    for args in [
+        &["generate", "forest", "--cards", "abc"][..],
+        &["generate", "forest", "--cards", "0"],
+        &["generate", "forest", "--cards", "-5"],
+        &["generate", "forest", "--cards", "10", "--seed", "x"],
+        &["generate", "forest"],
+        &["generate", "meadow"],
+        &["generate"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_ommscope"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?} should fail");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!stderr.is_empty(), "{args:?} explains itself");
+    }
+}
