@@ -42,8 +42,12 @@ pub struct Bake {
     pub settings: BakeSettings,
     /// The micromaps, one entry per masked triangle.
     pub micromaps: Micromaps,
-    /// Wall time of the classification (all cores), seconds.
+    /// Wall time of the whole bake (preparation + classification, all cores), seconds.
     pub seconds: f64,
+    /// Wall time of the per-material preparation (premultiplied texels, square grids), seconds.
+    pub prepare_seconds: f64,
+    /// Wall time of the per-triangle classification and packing, seconds.
+    pub classify_seconds: f64,
     /// Micro-triangles classified (sum of `4^level` over masked triangles).
     pub micro_triangles: u64,
 }
@@ -109,6 +113,11 @@ pub fn bake_scene(
                 .map(|m| TriangleBaker::new(m.test(), m.uv_magnitude))
         })
         .collect();
+    if settings.mode == Mode::Exact {
+        bakers.iter().flatten().for_each(TriangleBaker::prepare);
+    }
+    let prepare_seconds = start.elapsed().as_secs_f64();
+    let classify_start = Instant::now();
 
     let done = AtomicUsize::new(0);
     let total = masked.len();
@@ -134,6 +143,7 @@ pub fn bake_scene(
             Some((t, level, raw))
         })
         .collect();
+    let classify_seconds = classify_start.elapsed().as_secs_f64();
     let micro_triangles = baked
         .iter()
         .map(|(_, l, _)| l.micro_triangle_count() as u64)
@@ -146,6 +156,8 @@ pub fn bake_scene(
         settings: *settings,
         micromaps: builder.finish(),
         seconds: start.elapsed().as_secs_f64(),
+        prepare_seconds,
+        classify_seconds,
         micro_triangles,
     }
 }

@@ -2,6 +2,8 @@
 //! and tight, by the texel squares each micro-triangle overlaps) or by one sample at the
 //! centroid.
 
+use std::sync::OnceLock;
+
 use glam::DVec2;
 
 use super::grid::{SquareClass, SquareGrid};
@@ -31,7 +33,8 @@ const ALPHA_ERROR: f64 = 1.0 / (1u64 << 20) as f64;
 #[derive(Clone, Debug)]
 pub struct TriangleBaker<'a> {
     test: AlphaTest<'a>,
-    grid: Option<SquareGrid>,
+    /// Built on the first exact bake (sampled bakes never need it).
+    grid: OnceLock<Option<SquareGrid>>,
     cutoff: f64,
     /// Texel-space margin (texels) around every micro-triangle.
     pub position_margin: f64,
@@ -41,11 +44,16 @@ pub struct TriangleBaker<'a> {
 
 /// Barycentric `(u, v)` of the 16 sample points used to pick the side of a mixed
 /// micro-triangle: the centroids of its level-2 sub-triangles.
+///
+/// Ordered so that the first four are the centroids of its level-1 sub-triangles.
 fn majority_samples() -> [[f64; 2]; 16] {
     let level = Level::new(2).unwrap_or(Level::MAX);
+    // The middle child (digit 1) of a triangle shares its centroid, so level-2 indices
+    // 1, 5, 9, 13 are the level-1 centroids: put them first.
+    let order = [1u32, 5, 9, 13, 0, 2, 3, 4, 6, 7, 8, 10, 11, 12, 14, 15];
     let mut out = [[0.0; 2]; 16];
-    for (i, o) in out.iter_mut().enumerate() {
-        if let Ok(t) = MicroTriangle::from_index(i as u32, level) {
+    for (o, &i) in out.iter_mut().zip(&order) {
+        if let Ok(t) = MicroTriangle::from_index(i, level) {
             *o = t.centroid();
         }
     }
@@ -57,7 +65,7 @@ impl<'a> TriangleBaker<'a> {
     /// absolute value (it sets the position margin). O(texture period) for the square grid.
     pub fn new(test: AlphaTest<'a>, uv_magnitude: f32) -> TriangleBaker<'a> {
         let cutoff = test.cutoff as f64;
-        let (position_margin, alpha_margin, grid) = match &test.texture {
+        let (position_margin, alpha_margin) = match &test.texture {
             Some(t) => {
                 let size = t.width.max(t.height) as f64;
                 let position = POSITION_ULPS * (uv_magnitude.abs() as f64 * size).max(1.0);
@@ -67,17 +75,33 @@ impl<'a> TriangleBaker<'a> {
                     Filter::Bilinear => ALPHA_ERROR + 2.0 * position,
                     Filter::Nearest => ALPHA_ERROR,
                 };
-                (position, alpha, Some(SquareGrid::new(t, cutoff, alpha)))
+                (position, alpha)
             }
-            None => (0.0, 0.0, None),
+            None => (0.0, 0.0),
         };
         TriangleBaker {
             test,
-            grid,
+            grid: OnceLock::new(),
             cutoff,
             position_margin,
             alpha_margin,
         }
+    }
+
+    /// The square grid for exact classification, built once (O(texture period)).
+    fn grid(&self) -> Option<&SquareGrid> {
+        self.grid
+            .get_or_init(|| {
+                let t = self.test.texture.as_ref()?;
+                Some(SquareGrid::new(t, self.cutoff, self.alpha_margin))
+            })
+            .as_ref()
+    }
+
+    /// Builds what exact classification needs now rather than on the first bake (so that
+    /// timings can tell preparation from classification).
+    pub fn prepare(&self) {
+        let _ = self.grid();
     }
 
     /// The alpha test being baked.
@@ -117,18 +141,21 @@ impl<'a> TriangleBaker<'a> {
         mode: Mode,
     ) -> Vec<OpacityState> {
         let n = level.micro_triangle_count() as usize;
-        let Some(grid) = &self.grid else {
+        if self.test.texture.is_none() {
             let state = if self.test.constant >= self.test.cutoff {
                 OpacityState::Opaque
             } else {
                 OpacityState::Transparent
             };
             return vec![state; n];
-        };
+        }
         let mut out = vec![OpacityState::Transparent; n];
         match mode {
             Mode::Sampled => self.bake_sampled(uvs, level, &mut out),
-            Mode::Exact => self.bake_exact(grid, uvs, level, format, &mut out),
+            Mode::Exact => match self.grid() {
+                Some(grid) => self.bake_exact(grid, uvs, level, format, &mut out),
+                None => self.bake_sampled(uvs, level, &mut out),
+            },
         }
         out
     }
@@ -196,8 +223,11 @@ impl<'a> TriangleBaker<'a> {
     }
 
     /// The state of a micro-triangle on which the alpha test changes (or nears the cutoff):
-    /// unknown, leaning to the side that covers more of its 16 sample points; in 2-state, that
-    /// side.
+    /// in 2-state, the side that covers more of its 16 sample points (the centroids of its
+    /// level-2 sub-triangles); in 4-state, unknown, leaning to the side that covers more of 4
+    /// of them (the level-1 sub-triangles' centroids). The lean only matters where a renderer
+    /// forces 2-state on a 4-state map, so 4-state spends a quarter of the samples: this halves
+    /// the cost of a level-8 bake near alpha edges.
     fn mixed_state(
         &self,
         uvs: &[[f32; 2]; 3],
@@ -207,6 +237,10 @@ impl<'a> TriangleBaker<'a> {
     ) -> OpacityState {
         let n = tri.level.segments() as f64;
         let c = tri.corners.map(|k| [k[0] as f64 / n, k[1] as f64 / n]);
+        let samples = match format {
+            Format::TwoState => &samples[..],
+            Format::FourState => &samples[..4],
+        };
         let opaque = samples
             .iter()
             .filter(|s| {
