@@ -19,27 +19,27 @@ fn sample() -> Micromaps {
     b.add(
         10,
         l2,
-        RawMicromap::from_states(&mixed, l2, Format::FourState).unwrap(),
+        &RawMicromap::from_states(&mixed, l2, Format::FourState).unwrap(),
     );
     b.add(
         11,
         l2,
-        RawMicromap::from_states(&[OpacityState::Opaque; 16], l2, Format::FourState).unwrap(),
+        &RawMicromap::from_states(&[OpacityState::Opaque; 16], l2, Format::FourState).unwrap(),
     );
     b.add(
         12,
         l2,
-        RawMicromap::from_states(&mixed, l2, Format::FourState).unwrap(),
+        &RawMicromap::from_states(&mixed, l2, Format::FourState).unwrap(),
     );
     b.add(
         13,
         l3,
-        RawMicromap::from_states(&mixed3, l3, Format::FourState).unwrap(),
+        &RawMicromap::from_states(&mixed3, l3, Format::FourState).unwrap(),
     );
     b.add(
         14,
         l3,
-        RawMicromap::from_states(
+        &RawMicromap::from_states(
             &[OpacityState::UnknownTransparent; 64],
             l3,
             Format::FourState,

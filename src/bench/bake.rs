@@ -26,11 +26,15 @@ pub struct Row {
     pub threads: usize,
     /// Micro-triangles classified.
     pub micro_triangles: u64,
-    /// Best wall time of the repetitions, seconds.
+    /// Best wall time of the repetitions, whole bake, seconds.
     pub seconds: f64,
-    /// Millions of micro-triangles per second.
+    /// Of which the per-material preparation (texels, square grids), seconds.
+    pub prepare_seconds: f64,
+    /// Of which the per-triangle classification, seconds.
+    pub classify_seconds: f64,
+    /// Millions of micro-triangles per second of classification.
     pub mtris_per_second: f64,
-    /// Exact time over sampled time for the same case, level and threads (on the exact row).
+    /// Exact classification time over sampled, same case, level and threads (on exact rows).
     pub exact_over_sampled: Option<f64>,
 }
 
@@ -139,26 +143,32 @@ pub fn run(
                         format: Format::FourState,
                         mode,
                     };
-                    let mut best = f64::INFINITY;
+                    let mut best: Option<(f64, f64, f64)> = None;
                     let mut micro = 0;
                     for _ in 0..repetitions.max(1) {
                         let start = Instant::now();
                         let bake = pool.install(|| bake_scene(scene, &settings, &|_, _| {}));
-                        best = best.min(start.elapsed().as_secs_f64());
+                        let total = start.elapsed().as_secs_f64();
                         micro = bake.micro_triangles;
+                        if best.is_none_or(|b| bake.classify_seconds < b.2) {
+                            best = Some((total, bake.prepare_seconds, bake.classify_seconds));
+                        }
                     }
+                    let (total, prepare, classify) = best.unwrap_or((0.0, 0.0, 0.0));
                     pair.push(Row {
                         case: case.clone(),
                         level: level_name(level),
                         mode,
                         threads: t,
                         micro_triangles: micro,
-                        seconds: best,
-                        mtris_per_second: micro as f64 / best / 1e6,
+                        seconds: total,
+                        prepare_seconds: prepare,
+                        classify_seconds: classify,
+                        mtris_per_second: micro as f64 / classify.max(1e-9) / 1e6,
                         exact_over_sampled: None,
                     });
                 }
-                let ratio = pair[0].seconds / pair[1].seconds;
+                let ratio = pair[0].classify_seconds / pair[1].classify_seconds.max(1e-9);
                 pair[0].exact_over_sampled = Some(ratio);
                 rows.extend(pair);
             }
@@ -191,18 +201,19 @@ pub fn default_cases(
 /// The rows as a Markdown table.
 pub fn table(rows: &[Row]) -> String {
     let mut out = String::from(
-        "| case | level | mode | threads | micro-triangles | seconds | M micro-tris/s | exact / sampled time |\n\
-         |---|---:|---|---:|---:|---:|---:|---:|\n",
+        "| case | level | mode | threads | micro-triangles | prepare s | classify s | M micro-tris/s | exact / sampled |\n\
+         |---|---:|---|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         out += &format!(
-            "| {} | {} | {:?} | {} | {} | {:.4} | {:.1} | {} |\n",
+            "| {} | {} | {:?} | {} | {} | {:.4} | {:.4} | {:.1} | {} |\n",
             r.case,
             r.level,
             r.mode,
             r.threads,
             r.micro_triangles,
-            r.seconds,
+            r.prepare_seconds,
+            r.classify_seconds,
             r.mtris_per_second,
             r.exact_over_sampled
                 .map_or(String::new(), |x| format!("{x:.2}"))

@@ -62,17 +62,19 @@ impl MicromapsBuilder {
     }
 
     /// Adds triangle `triangle`'s states (one per micro-triangle of `level`, curve order).
-    pub fn add(&mut self, triangle: u32, level: Level, map: RawMicromap) {
-        let index = match uniform_state(&map) {
+    /// The map is copied only when it is new.
+    pub fn add(&mut self, triangle: u32, level: Level, map: &RawMicromap) {
+        let index = match uniform_state(map) {
             Some(state) => OmmIndex::Special(SpecialIndex(state)),
-            None => {
-                let next = self.out.maps.len() as u32;
-                let id = *self.ids.entry(map.clone()).or_insert(next);
-                if id == next {
-                    self.out.maps.push(map);
+            None => match self.ids.get(map) {
+                Some(&id) => OmmIndex::Map(id),
+                None => {
+                    let id = self.out.maps.len() as u32;
+                    self.ids.insert(map.clone(), id);
+                    self.out.maps.push(map.clone());
+                    OmmIndex::Map(id)
                 }
-                OmmIndex::Map(id)
-            }
+            },
         };
         self.out.entries.push(Entry {
             triangle,

@@ -89,6 +89,15 @@ impl RawMicromap {
         })
     }
 
+    /// An all-transparent map (every bit zero).
+    pub fn zeroed(level: Level, format: Format) -> RawMicromap {
+        RawMicromap {
+            level,
+            format,
+            bytes: vec![0; Self::byte_len(level, format)],
+        }
+    }
+
     /// Takes an already packed array, checking only its length (every bit pattern is a valid
     /// state in both formats).
     pub fn from_bytes(

@@ -1,6 +1,7 @@
 //! Baking a whole scene: the micromap stages run over every masked triangle, in parallel
 //! (rayon), with progress reported as triangles finish.
 
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
@@ -48,8 +49,11 @@ pub struct Bake {
     pub prepare_seconds: f64,
     /// Wall time of the per-triangle classification and packing, seconds.
     pub classify_seconds: f64,
-    /// Micro-triangles classified (sum of `4^level` over masked triangles).
+    /// Micro-triangles classified (sum of `4^level` over the distinct bake inputs: triangles
+    /// with identical material, level and UVs are classified once).
     pub micro_triangles: u64,
+    /// Distinct bake inputs classified.
+    pub distinct_inputs: usize,
 }
 
 /// Per-material preparation: its alpha texels and the baker over them.
@@ -119,38 +123,63 @@ pub fn bake_scene(
     let prepare_seconds = start.elapsed().as_secs_f64();
     let classify_start = Instant::now();
 
+    // Stage 1, choose levels, and find the triangles whose bake inputs are identical
+    // (same material, level and UV corners, bit for bit): foliage cards that share a texture
+    // region are baked once. Reuse of identical *outputs* is found again by the builder.
+    let mut jobs: Vec<(u32, Level)> = Vec::new();
+    let mut job_of_input: HashMap<(u32, u32, [[u32; 2]; 3]), usize> = HashMap::new();
+    let mut job_of_triangle: Vec<Option<usize>> = Vec::with_capacity(masked.len());
+    for &t in &masked {
+        let tri = &scene.triangles[t as usize];
+        let Some(baker) = bakers[tri.material as usize].as_ref() else {
+            job_of_triangle.push(None);
+            continue;
+        };
+        let uvs = tri.uvs.map(|p| [p.x, p.y]);
+        let level = match baker.test().texture {
+            Some(tex) => settings.level.level_for(uvs, tex.width, tex.height),
+            // No texture: one state everywhere; level 0 is exact.
+            None => Level::new(0).unwrap_or(Level::MAX),
+        };
+        let key = (tri.material, level.get(), uvs.map(|p| p.map(f32::to_bits)));
+        let job = *job_of_input.entry(key).or_insert_with(|| {
+            jobs.push((t, level));
+            jobs.len() - 1
+        });
+        job_of_triangle.push(Some(job));
+    }
+
+    // Stage 2, classify each distinct input, in parallel.
     let done = AtomicUsize::new(0);
-    let total = masked.len();
-    let baked: Vec<(u32, Level, RawMicromap)> = masked
+    let total = jobs.len();
+    let baked: Vec<RawMicromap> = jobs
         .par_iter()
-        .filter_map(|&t| {
+        .map(|&(t, level)| {
             let tri = &scene.triangles[t as usize];
-            let baker = bakers[tri.material as usize].as_ref()?;
             let uvs = tri.uvs.map(|p| [p.x, p.y]);
-            let (w, h) = baker
-                .test()
-                .texture
-                .map_or((1, 1), |tex| (tex.width, tex.height));
-            let level = match baker.test().texture {
-                Some(_) => settings.level.level_for(uvs, w, h),
-                // No texture: one state everywhere; level 0 is exact.
-                None => Level::new(0).unwrap_or(Level::MAX),
+            let states = match bakers[tri.material as usize].as_ref() {
+                Some(baker) => baker.bake(uvs, level, settings.format, settings.mode),
+                None => Vec::new(),
             };
-            let states = baker.bake(uvs, level, settings.format, settings.mode);
-            let raw = RawMicromap::from_states(&states, level, settings.format).ok()?;
             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress(n, total);
-            Some((t, level, raw))
+            // Cannot fail: the baker returns 4^level states that the format holds.
+            RawMicromap::from_states(&states, level, settings.format)
+                .unwrap_or_else(|_| RawMicromap::zeroed(level, settings.format))
         })
         .collect();
     let classify_seconds = classify_start.elapsed().as_secs_f64();
-    let micro_triangles = baked
+    let micro_triangles = jobs
         .iter()
-        .map(|(_, l, _)| l.micro_triangle_count() as u64)
+        .map(|(_, l)| l.micro_triangle_count() as u64)
         .sum();
+
+    // Stage 3, deduplicate outputs and make special indices, in triangle order.
     let mut builder = MicromapsBuilder::new();
-    for (t, level, raw) in baked {
-        builder.add(t, level, raw);
+    for (&t, job) in masked.iter().zip(job_of_triangle) {
+        if let Some(job) = job {
+            builder.add(t, jobs[job].1, &baked[job]);
+        }
     }
     Bake {
         settings: *settings,
@@ -159,5 +188,6 @@ pub fn bake_scene(
         prepare_seconds,
         classify_seconds,
         micro_triangles,
+        distinct_inputs: jobs.len(),
     }
 }

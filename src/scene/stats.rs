@@ -73,9 +73,16 @@ pub struct Stats {
     pub raw_bytes: usize,
     /// Bytes without reuse (one map per non-special triangle).
     pub raw_bytes_without_reuse: usize,
-    /// Wall time of the bake, seconds.
+    /// Wall time of the bake, seconds (preparation + classification + deduplication).
     pub bake_seconds: f64,
-    /// Micro-triangles classified per second of bake wall time.
+    /// Of which the per-material preparation (premultiplied texels, square grids), seconds.
+    pub prepare_seconds: f64,
+    /// Of which the classification of the distinct inputs, seconds.
+    pub classify_seconds: f64,
+    /// Distinct bake inputs (material, level, UVs) that were classified; triangles with
+    /// identical inputs share the work.
+    pub distinct_inputs: usize,
+    /// Micro-triangles classified per second of classification.
     pub micro_triangles_per_second: f64,
     /// Masked triangles per chosen subdivision level.
     pub levels: BTreeMap<u32, usize>,
@@ -157,7 +164,11 @@ impl Stats {
             raw_bytes: mm.raw_bytes(),
             raw_bytes_without_reuse: mm.raw_bytes_without_reuse(),
             bake_seconds: bake.seconds,
-            micro_triangles_per_second: bake.micro_triangles as f64 / bake.seconds.max(1e-9),
+            prepare_seconds: bake.prepare_seconds,
+            classify_seconds: bake.classify_seconds,
+            distinct_inputs: bake.distinct_inputs,
+            micro_triangles_per_second: bake.micro_triangles as f64
+                / bake.classify_seconds.max(1e-9),
             levels,
             settings: bake.settings,
             materials,
@@ -203,8 +214,11 @@ impl Stats {
             .collect();
         out += &format!("levels              {}\n", levels.join(", "));
         out += &format!(
-            "bake                {:.3} s, {:.1} M micro-triangles/s\n",
+            "bake                {:.3} s ({:.3} s preparing materials, {:.3} s classifying {} distinct inputs: {:.1} M micro-triangles/s)\n",
             self.bake_seconds,
+            self.prepare_seconds,
+            self.classify_seconds,
+            self.distinct_inputs,
             self.micro_triangles_per_second / 1e6
         );
         for mat in &self.materials {
