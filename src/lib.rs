@@ -9,11 +9,17 @@
 //! | --- | --- | --- |
 //! | [`micromap`] | the format: bird-curve indexing, opacity states, the packed raw layout | files, GPUs, windows |
 //! | [`scene`] | glTF/glb loading, materials, textures, lights, the project's generated scenes | GPUs, windows |
+//! | [`trace`] | BVH, the flattened arrays the GPU reads, the CPU reference tracer with the GPU's semantics | GPUs, windows |
+//! | [`gpu`] | wgpu device, buffers, the trace pipeline (one per alpha-test method), parity probes, timestamps | windows, egui |
 //! | [`bench`] | measurement harnesses behind `ommscope bench` (point sets, timings, error rates) | GPUs, windows |
+//! | [`app`] | the desktop app: eframe views over one shared selection | — |
 //! | `cli` (binary only) | argument parsing and the commands | — |
 //!
 //! Every algorithm has a naive oracle beside it, and the tests hold the fast code to it.
 
+pub mod app;
 pub mod bench;
+pub mod gpu;
 pub mod micromap;
 pub mod scene;
+pub mod trace;

@@ -2,13 +2,14 @@
 
 use std::process::ExitCode;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use ommscope::bench::{bake, index};
 use ommscope::scene::load;
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// What to measure: `index` (the uv2index variants) or `bake` (bake throughput).
+    /// What to measure: `index` (the uv2index variants), `bake` (bake throughput), or a
+    /// SCENE (a .gltf/.glb file or `builtin`: frame times of the alpha-test methods).
     target: String,
     /// Print JSON instead of a table.
     #[arg(long)]
@@ -22,6 +23,21 @@ pub struct BenchArgs {
     /// Seed of the point sets.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Frame benchmark: `all` or a comma-separated list of methods.
+    #[arg(long, default_value = "all")]
+    methods: String,
+    /// Frame benchmark: timed frames per method (the camera walks a fixed path).
+    #[arg(long, default_value_t = 30)]
+    frames: usize,
+    /// Frame benchmark: untimed frames before them.
+    #[arg(long, default_value_t = 3)]
+    warmup: usize,
+    /// Frame benchmark: image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x360")]
+    size: String,
+    /// Frame benchmark: fixed bake level for the micromap methods (default automatic).
+    #[arg(long)]
+    level: Option<ommscope::micromap::index::Level>,
 }
 
 pub fn run(args: BenchArgs) -> Result<ExitCode> {
@@ -78,7 +94,15 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        other => bail!("unknown benchmark target '{other}': expected `index` or `bake`"),
+        scene => super::render::run_bench(super::render::FrameBench {
+            scene: scene.to_owned(),
+            methods: args.methods,
+            frames: args.frames,
+            warmup: args.warmup,
+            size: super::render::parse_size(&args.size)?,
+            level: args.level,
+            json: args.json,
+        }),
     }
 }
 

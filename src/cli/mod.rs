@@ -5,17 +5,26 @@ mod bake;
 mod bench;
 mod generate;
 mod index;
+mod render;
+mod tree;
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-/// A workbench for opacity micromaps.
+/// A workbench for opacity micromaps. With no command, opens the app (on SCENE, or on the
+/// built-in scene).
 #[derive(Debug, Parser)]
-#[command(name = "ommscope", version, about, long_about = None)]
+#[command(name = "ommscope", version, about, long_about = None, args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// The scene the app opens: `builtin` (the default) or a `.gltf` / `.glb` file.
+    scene: Option<String>,
+    /// Open the window, let the views draw the finished bake, save the window as this PNG and
+    /// exit.
+    #[arg(long, value_name = "FILE.png")]
+    screenshot: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -30,6 +39,10 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Writes the project's own scenes (the built-in scene, forests of leaf cards).
     Generate(generate::GenerateArgs),
+    /// Renders one frame of a scene with an alpha-test method (GPU, or the CPU reference) to a PNG.
+    Render(render::RenderArgs),
+    /// The succinct trees of one map: encode its states, or look points up through a tree.
+    Tree(tree::TreeArgs),
 }
 
 /// Parses the arguments and runs the command; errors are printed once, here.
@@ -41,13 +54,13 @@ pub fn main() -> ExitCode {
         Some(Command::Stats(args)) => bake::run_stats(args),
         Some(Command::Bench(args)) => bench::run(args),
         Some(Command::Generate(args)) => generate::run(args),
-        None => {
-            use clap::CommandFactory;
-            let mut cmd = Cli::command();
-            let _ = cmd.print_help();
-            eprintln!("\n(the desktop app is not part of this build yet; use a subcommand)");
-            Ok(ExitCode::SUCCESS)
-        }
+        Some(Command::Render(args)) => render::run(args),
+        Some(Command::Tree(args)) => tree::run(args),
+        None => ommscope::app::run(ommscope::app::StartOptions {
+            scene: cli.scene,
+            screenshot: cli.screenshot,
+        })
+        .map(|()| ExitCode::SUCCESS),
     };
     match result {
         Ok(code) => code,

@@ -7,6 +7,7 @@
 //! - [`alpha`]: the alpha test (texel conventions, wrap, filter) that the baker classifies.
 //! - [`bake`]: alpha test → micro-triangle states (exact, conservative and tight; or sampled).
 //! - [`micromaps`]: a scene's deduplicated micromaps; [`container`]: their binary file format.
+//! - [`succinct`]: the talk's succinct tree and better layouts (compact, level-order, dag, lossy).
 
 pub mod alpha;
 pub mod bake;
@@ -15,3 +16,4 @@ pub mod index;
 pub mod micromaps;
 pub mod raw;
 pub mod state;
+pub mod succinct;

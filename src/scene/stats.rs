@@ -88,6 +88,8 @@ pub struct Stats {
     pub levels: BTreeMap<u32, usize>,
     /// The bake's settings.
     pub settings: super::bake::BakeSettings,
+    /// Bytes per succinct-tree layout (and raw), with and without map reuse.
+    pub layouts: Vec<crate::micromap::succinct::SceneSize>,
     /// Per material.
     pub materials: Vec<MaterialStats>,
     /// Load warnings.
@@ -171,6 +173,8 @@ impl Stats {
                 / bake.classify_seconds.max(1e-9),
             levels,
             settings: bake.settings,
+            // Encoding can only fail on a map of the wrong length, which a bake never makes.
+            layouts: crate::micromap::succinct::scene_sizes(mm).unwrap_or_default(),
             materials,
             warnings: scene.warnings.clone(),
         }
@@ -221,6 +225,15 @@ impl Stats {
             self.distinct_inputs,
             self.micro_triangles_per_second / 1e6
         );
+        for l in &self.layouts {
+            out += &format!(
+                "layout              {:<14} {:>10} bytes ({:>5.1}% of raw), {:>10} without reuse\n",
+                l.layout,
+                l.bytes,
+                100.0 * l.bytes as f64 / self.raw_bytes.max(1) as f64,
+                l.bytes_without_reuse
+            );
+        }
         for mat in &self.materials {
             out += &format!(
                 "material            {:<24} {:<6} {:>7} triangles{}{}\n",

@@ -1,0 +1,392 @@
+//! `ommscope render` (one frame to a PNG) and the frame benchmark behind
+//! `ommscope bench SCENE --methods ... --frames N`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use ommscope::gpu::{GpuContext, Renderer};
+use ommscope::micromap::bake::LevelChoice;
+use ommscope::micromap::index::Level;
+use ommscope::micromap::state::Format;
+use ommscope::scene::bake::{BakeSettings, bake_scene};
+use ommscope::scene::{Scene, load};
+use ommscope::trace::layout::Counters;
+use ommscope::trace::{Camera, Method, TraceScene};
+
+#[derive(Debug, clap::Args)]
+pub struct RenderArgs {
+    /// A .gltf / .glb file, or `builtin`.
+    scene: String,
+    /// opaque, texture, bitmask, raw2, raw4 (or raw with --format); tree2, tree4,
+    /// fast-build and fast-trace are named but not available.
+    #[arg(long, default_value = "texture")]
+    method: String,
+    /// Fixed subdivision level 0..=12 of the bake (default: automatic, 2×2 texels per
+    /// micro-triangle).
+    #[arg(long)]
+    level: Option<Level>,
+    /// 2 or 4 states, for `raw` / `tree` (raw2 and raw4 name it already).
+    #[arg(long)]
+    format: Option<u32>,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x480")]
+    size: String,
+    /// EX,EY,EZ,TX,TY,TZ[,FOV]: eye, target, vertical field of view in degrees (default:
+    /// frame the scene's bounds).
+    #[arg(long)]
+    camera: Option<String>,
+    /// Where to write the PNG.
+    #[arg(long)]
+    out: PathBuf,
+    /// Render with the CPU reference tracer instead of the GPU.
+    #[arg(long)]
+    cpu: bool,
+}
+
+/// Parses `WIDTHxHEIGHT`.
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("size '{s}' is not WIDTHxHEIGHT"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .with_context(|| format!("width in '{s}'"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .with_context(|| format!("height in '{s}'"))?;
+    ommscope::trace::check_size(w, h)?;
+    Ok((w, h))
+}
+
+/// The method a name and an optional `--format` give.
+pub fn parse_method(name: &str, format: Option<u32>) -> Result<Method> {
+    let method = match (name, format) {
+        ("raw", None | Some(4)) => Method::Raw4,
+        ("raw", Some(2)) => Method::Raw2,
+        ("tree", None | Some(4)) => Method::Tree4,
+        ("tree", Some(2)) => Method::Tree2,
+        (_, Some(f)) if f != 2 && f != 4 => bail!("--format {f}: expected 2 or 4"),
+        (name, format) => {
+            let method: Method = name.parse()?;
+            if let (Some(f), Some(own)) = (format, method.micromap_format())
+                && own.bits_per_state() * 2 != f
+            {
+                bail!("--format {f} contradicts method {method}");
+            }
+            method
+        }
+    };
+    method.check()?;
+    Ok(method)
+}
+
+/// Flattens `scene` for `method`, baking first when the method reads micromaps.
+pub fn flatten(scene: &Scene, method: Method, level: Option<Level>) -> Result<TraceScene> {
+    let maps = method
+        .micromap_format()
+        .map(|format| bake(scene, format, level));
+    Ok(TraceScene::new(scene, method, maps.as_ref())?)
+}
+
+fn bake(
+    scene: &Scene,
+    format: Format,
+    level: Option<Level>,
+) -> ommscope::micromap::micromaps::Micromaps {
+    let settings = BakeSettings {
+        level: level.map_or_else(LevelChoice::default, LevelChoice::Fixed),
+        format,
+        ..BakeSettings::default()
+    };
+    let b = bake_scene(scene, &settings, &|_, _| {});
+    eprintln!(
+        "baked {} masked triangles ({} maps, {} bytes, {}-state) in {:.2} s",
+        b.micromaps.entries.len(),
+        b.micromaps.maps.len(),
+        b.micromaps.raw_bytes(),
+        format.bits_per_state() * 2,
+        b.seconds
+    );
+    b.micromaps
+}
+
+fn save_png(path: &PathBuf, width: u32, height: u32, pixels: &[u32]) -> Result<()> {
+    let bytes: Vec<u8> = pixels.iter().flat_map(|p| p.to_le_bytes()).collect();
+    let img = image::RgbaImage::from_raw(width, height, bytes)
+        .context("the image has the wrong number of pixels")?;
+    img.save(path)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn print_counters(c: &Counters) {
+    println!(
+        "counters: rays {}, any-hits {}, texture fallbacks {}, texture look-ups {}",
+        c.rays, c.any_hits, c.fallbacks, c.texture_tests
+    );
+}
+
+pub fn run(args: RenderArgs) -> Result<ExitCode> {
+    let method = parse_method(&args.method, args.format)?;
+    let (width, height) = parse_size(&args.size)?;
+    let camera = args.camera.as_deref().map(Camera::parse).transpose()?;
+    let scene = load::open(&args.scene).with_context(|| format!("loading {}", args.scene))?;
+    let flat = flatten(&scene, method, args.level)?;
+    let camera = camera.unwrap_or_else(|| flat.default_camera());
+    let frame = flat.frame(&camera, width, height)?;
+    println!(
+        "scene: {} ({} triangles), method {method}, {width}×{height}",
+        scene.name,
+        scene.triangles.len()
+    );
+    let pixels = if args.cpu {
+        let start = Instant::now();
+        let (pixels, counters) = flat.render_cpu(&frame);
+        println!(
+            "device: CPU reference tracer, {:.1} ms wall",
+            start.elapsed().as_secs_f64() * 1e3
+        );
+        print_counters(&counters);
+        pixels
+    } else {
+        let ctx = GpuContext::new()?;
+        let renderer = Renderer::new(&ctx, &flat, width, height)?;
+        let result = renderer.render(&frame, true)?;
+        println!("adapter: {}", ctx.adapter_description());
+        match result.gpu_seconds {
+            Some(s) => println!(
+                "time: {:.2} ms GPU (timestamp queries), {:.2} ms wall",
+                s * 1e3,
+                result.wall_seconds * 1e3
+            ),
+            None => println!(
+                "time: {:.2} ms wall (no TIMESTAMP_QUERY on this adapter)",
+                result.wall_seconds * 1e3
+            ),
+        }
+        print_counters(&result.counters);
+        result.pixels.context("the renderer returned no pixels")?
+    };
+    println!(
+        "memory the method reads: {} bytes (alpha texels {}, bitmask {}, micromaps {}, indices {})",
+        flat.memory.total(),
+        flat.memory.alpha_texels,
+        flat.memory.bitmask,
+        flat.memory.micromaps,
+        flat.memory.micromap_indices
+    );
+    save_png(&args.out, width, height, &pixels)?;
+    println!("wrote {}", args.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The frame benchmark's settings.
+#[derive(Clone, Debug)]
+pub struct FrameBench {
+    /// SCENE.
+    pub scene: String,
+    /// `all` or a comma-separated list.
+    pub methods: String,
+    /// Timed frames per method.
+    pub frames: usize,
+    /// Untimed frames first.
+    pub warmup: usize,
+    /// Image size.
+    pub size: (u32, u32),
+    /// Fixed bake level.
+    pub level: Option<Level>,
+    /// JSON output.
+    pub json: bool,
+}
+
+/// The camera of frame `k` of `n` on the fixed path: a quarter orbit about the scene's
+/// centre at the default framing distance and height.
+pub fn path_camera(flat: &TraceScene, k: usize, n: usize) -> Camera {
+    let base = flat.default_camera();
+    let offset = base.eye - base.target;
+    let angle = std::f32::consts::FRAC_PI_2 * k as f32 / n.max(1) as f32;
+    let (s, c) = angle.sin_cos();
+    let eye = glam::Vec3::new(
+        offset.x * c - offset.z * s,
+        offset.y,
+        offset.x * s + offset.z * c,
+    );
+    Camera {
+        eye: base.target + eye,
+        ..base
+    }
+}
+
+/// Counters averaged over the timed frames.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+struct MeanCounters {
+    rays: f64,
+    any_hits: f64,
+    fallbacks: f64,
+    texture_tests: f64,
+}
+
+#[derive(Debug, serde::Serialize)]
+struct Row {
+    method: Method,
+    available: bool,
+    reason: Option<String>,
+    median_ms: Option<f64>,
+    min_ms: Option<f64>,
+    max_ms: Option<f64>,
+    /// (p75 - p25) / median.
+    spread: Option<f64>,
+    ratio_to_texture: Option<f64>,
+    /// Mean per frame.
+    counters: Option<MeanCounters>,
+    memory_bytes: Option<u64>,
+    memory: Option<ommscope::trace::flat::MethodMemory>,
+}
+
+pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
+    let methods: Vec<Method> = if b.methods == "all" {
+        Method::ALL.to_vec()
+    } else {
+        b.methods
+            .split(',')
+            .map(|m| m.trim().parse::<Method>())
+            .collect::<Result<_, _>>()?
+    };
+    if b.frames == 0 {
+        bail!("--frames must be at least 1");
+    }
+    let scene = load::open(&b.scene).with_context(|| {
+        format!(
+            "loading {} (a benchmark target other than `index` and `bake` is a scene)",
+            b.scene
+        )
+    })?;
+    let ctx = GpuContext::new()?;
+    let timing = if ctx.timestamps {
+        "GPU timestamp queries"
+    } else {
+        "wall clock (no TIMESTAMP_QUERY)"
+    };
+    let (width, height) = b.size;
+    let mut rows = Vec::new();
+    for method in methods {
+        if let Err(e) = method.check() {
+            rows.push(Row {
+                method,
+                available: false,
+                reason: Some(e.to_string()),
+                median_ms: None,
+                min_ms: None,
+                max_ms: None,
+                spread: None,
+                ratio_to_texture: None,
+                counters: None,
+                memory_bytes: None,
+                memory: None,
+            });
+            continue;
+        }
+        eprintln!("measuring {method}");
+        let flat = flatten(&scene, method, b.level)?;
+        let renderer = Renderer::new(&ctx, &flat, width, height)?;
+        let total = b.warmup + b.frames;
+        let mut times = Vec::with_capacity(b.frames);
+        let mut sums = [0f64; 4];
+        for k in 0..total {
+            // Warm-up frames walk the same path as the timed ones.
+            let camera = path_camera(&flat, k.saturating_sub(b.warmup), b.frames);
+            let frame = flat.frame(&camera, width, height)?;
+            let r = renderer.render(&frame, false)?;
+            if k >= b.warmup {
+                times.push(r.gpu_seconds.unwrap_or(r.wall_seconds) * 1e3);
+                let c = r.counters;
+                for (s, v) in
+                    sums.iter_mut()
+                        .zip([c.rays, c.any_hits, c.fallbacks, c.texture_tests])
+                {
+                    *s += v as f64;
+                }
+            }
+        }
+        times.sort_by(f64::total_cmp);
+        let q = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
+        let median = q(0.5);
+        rows.push(Row {
+            method,
+            available: true,
+            reason: None,
+            median_ms: Some(median),
+            min_ms: Some(times[0]),
+            max_ms: Some(times[times.len() - 1]),
+            spread: Some((q(0.75) - q(0.25)) / median.max(1e-12)),
+            ratio_to_texture: None,
+            counters: {
+                let [rays, any_hits, fallbacks, texture_tests] = sums.map(|s| s / b.frames as f64);
+                Some(MeanCounters {
+                    rays,
+                    any_hits,
+                    fallbacks,
+                    texture_tests,
+                })
+            },
+            memory_bytes: Some(flat.memory.total()),
+            memory: Some(flat.memory),
+        });
+    }
+    let texture = rows
+        .iter()
+        .find(|r| r.method == Method::Texture)
+        .and_then(|r| r.median_ms);
+    for r in &mut rows {
+        r.ratio_to_texture = r.median_ms.zip(texture).map(|(m, t)| m / t);
+    }
+    if b.json {
+        let doc = serde_json::json!({
+            "benchmark": "frames",
+            "scene": scene.name,
+            "adapter": ctx.adapter_description(),
+            "timing": timing,
+            "size": [width, height],
+            "frames": b.frames,
+            "warmup": b.warmup,
+            "rows": rows,
+        });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        println!("adapter: {}", ctx.adapter_description());
+        println!(
+            "scene: {}, {width}×{height}, {} timed frames after {} warm-up, timing: {timing}",
+            scene.name, b.frames, b.warmup
+        );
+        println!(
+            "| method | median ms | min–max ms | spread (IQR/median) | × texture | rays/frame | any-hits/frame | fallbacks/frame | bytes read |"
+        );
+        println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+        for r in &rows {
+            match (r.median_ms, r.counters) {
+                (Some(m), Some(c)) => println!(
+                    "| {} | {m:.2} | {:.2}–{:.2} | {:.1}% | {} | {:.0} | {:.0} | {:.0} | {} |",
+                    r.method,
+                    r.min_ms.unwrap_or(m),
+                    r.max_ms.unwrap_or(m),
+                    100.0 * r.spread.unwrap_or(0.0),
+                    r.ratio_to_texture
+                        .map_or("—".to_owned(), |x| format!("{x:.3}")),
+                    c.rays,
+                    c.any_hits,
+                    c.fallbacks,
+                    r.memory_bytes.unwrap_or(0)
+                ),
+                _ => println!(
+                    "| {} | unavailable: {} | | | | | | | |",
+                    r.method,
+                    r.reason.as_deref().unwrap_or("")
+                ),
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,68 @@
+//! The wgpu side: device, buffers, pipelines and timestamp queries. Knows no egui.
+//!
+//! | file | holds |
+//! | --- | --- |
+//! | [`device`] | [`GpuContext`]: adapter, device, queue, timestamp support; buffer readback |
+//! | [`shaders`] | the WGSL files (`shaders/*.wgsl`, `include_str!`) and how modules are composed |
+//! | [`scene_buffers`] | bind group 0: a `trace::TraceScene` in storage buffers |
+//! | [`trace`] | the trace pipeline (one per method) and the frame [`Renderer`] with GPU timings |
+//! | [`index_probe`] | a pipeline running the WGSL `uv2index_exact` over points (parity tests) |
+//! | [`alpha_probe`] | a pipeline running the WGSL alpha test over samples (parity tests) |
+//!
+//! Every GPU object is labelled; every fallible wgpu call runs inside an error scope
+//! ([`GpuContext::scoped`]), so a device error is a [`GpuError`], never a panic.
+
+pub mod alpha_probe;
+pub mod device;
+pub mod index_probe;
+pub mod scene_buffers;
+pub mod shaders;
+pub mod trace;
+
+pub use device::GpuContext;
+pub use trace::{FrameResult, Renderer};
+
+/// Why a GPU operation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    /// No backend offered an adapter.
+    #[error(
+        "no GPU adapter found ({0}); on a machine without a GPU install the software Vulkan driver (apt-get install mesa-vulkan-drivers libvulkan1) or try WGPU_BACKEND=gl"
+    )]
+    NoAdapter(String),
+    /// The adapter refused the device.
+    #[error("the adapter refused to open a device: {0}")]
+    Device(#[from] wgpu::RequestDeviceError),
+    /// A validation or out-of-memory error in a GPU operation.
+    #[error("GPU error in {what}: {message}")]
+    Validation {
+        /// Which operation.
+        what: String,
+        /// wgpu's message.
+        message: String,
+    },
+    /// Mapping a buffer for reading failed.
+    #[error("reading back {what} failed: {message}")]
+    Readback {
+        /// Which buffer.
+        what: String,
+        /// Why.
+        message: String,
+    },
+    /// A buffer past the device's storage binding limit.
+    #[error("the {what} take {bytes} bytes, past the device's storage binding limit of {limit}")]
+    TooLarge {
+        /// Which buffer.
+        what: String,
+        /// Its size.
+        bytes: u64,
+        /// The limit.
+        limit: u64,
+    },
+    /// Preparing the scene failed.
+    #[error(transparent)]
+    Trace(#[from] crate::trace::TraceError),
+    /// Waiting for the device failed.
+    #[error("waiting for the GPU failed: {0}")]
+    Poll(String),
+}

@@ -1,0 +1,146 @@
+//! Bind group 0: the [`TraceScene`] arrays in read-only storage buffers.
+//!
+//! | binding | buffer | element |
+//! | ---: | --- | --- |
+//! | 0 | `nodes` | `GpuNode`, 32 B |
+//! | 1 | `triangles` | `GpuTriangle`, 48 B |
+//! | 2 | `shades` | `GpuShade`, 48 B |
+//! | 3 | `materials` | `GpuMaterial`, 48 B |
+//! | 4 | `blob` | `u32` |
+//!
+//! Declared in `shaders/scene.wgsl`; the trace pipeline and the alpha probe share it.
+
+use wgpu::util::DeviceExt;
+
+use super::{GpuContext, GpuError};
+use crate::trace::TraceScene;
+
+/// Binding of the nodes in group 0.
+pub const BINDING_NODES: u32 = 0;
+/// Binding of the triangles.
+pub const BINDING_TRIANGLES: u32 = 1;
+/// Binding of the shading data.
+pub const BINDING_SHADES: u32 = 2;
+/// Binding of the materials.
+pub const BINDING_MATERIALS: u32 = 3;
+/// Binding of the blob.
+pub const BINDING_BLOB: u32 = 4;
+
+/// The uploaded scene: its buffers, layout and bind group.
+#[derive(Debug)]
+pub struct SceneBuffers {
+    /// Layout of group 0.
+    pub layout: wgpu::BindGroupLayout,
+    /// Group 0 over the buffers.
+    pub bind_group: wgpu::BindGroup,
+    /// Bytes uploaded in all.
+    pub bytes: u64,
+    buffers: Vec<wgpu::Buffer>,
+}
+
+/// The layout entry of a read-only storage buffer visible to compute.
+pub fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// A storage buffer holding `bytes` (at least 16 bytes: empty arrays get zeros), checked
+/// against the device's binding limit.
+pub fn storage_buffer(
+    ctx: &GpuContext,
+    label: &str,
+    bytes: &[u8],
+    usage: wgpu::BufferUsages,
+) -> Result<wgpu::Buffer, GpuError> {
+    let limit = ctx.max_storage_binding();
+    if bytes.len() as u64 > limit {
+        return Err(GpuError::TooLarge {
+            what: label.to_owned(),
+            bytes: bytes.len() as u64,
+            limit,
+        });
+    }
+    let zeros = [0u8; 16];
+    let contents = if bytes.is_empty() { &zeros[..] } else { bytes };
+    ctx.scoped(label, || {
+        ctx.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::STORAGE | usage,
+            })
+    })
+}
+
+impl SceneBuffers {
+    /// Uploads `scene`. Cost: one copy of every array (the geometry plus the method's texels).
+    pub fn new(ctx: &GpuContext, scene: &TraceScene) -> Result<SceneBuffers, GpuError> {
+        let arrays: [(&str, &[u8]); 5] = [
+            ("nodes", bytemuck::cast_slice(&scene.nodes)),
+            ("triangles", bytemuck::cast_slice(&scene.triangles)),
+            ("shades", bytemuck::cast_slice(&scene.shades)),
+            ("materials", bytemuck::cast_slice(&scene.materials)),
+            ("blob", bytemuck::cast_slice(&scene.blob)),
+        ];
+        let mut buffers = Vec::with_capacity(arrays.len());
+        let mut bytes = 0;
+        for (label, data) in arrays {
+            buffers.push(storage_buffer(
+                ctx,
+                label,
+                data,
+                wgpu::BufferUsages::empty(),
+            )?);
+            bytes += data.len() as u64;
+        }
+        let bindings = [
+            BINDING_NODES,
+            BINDING_TRIANGLES,
+            BINDING_SHADES,
+            BINDING_MATERIALS,
+            BINDING_BLOB,
+        ];
+        let (layout, bind_group) = ctx.scoped("scene bind group", || {
+            let entries: Vec<_> = bindings.iter().map(|&b| storage_entry(b, true)).collect();
+            let layout = ctx
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("scene layout"),
+                    entries: &entries,
+                });
+            let entries: Vec<_> = bindings
+                .iter()
+                .zip(&buffers)
+                .map(|(&binding, buffer)| wgpu::BindGroupEntry {
+                    binding,
+                    resource: buffer.as_entire_binding(),
+                })
+                .collect();
+            let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("scene bind group"),
+                layout: &layout,
+                entries: &entries,
+            });
+            (layout, bind_group)
+        })?;
+        Ok(SceneBuffers {
+            layout,
+            bind_group,
+            bytes,
+            buffers,
+        })
+    }
+
+    /// The buffers, in binding order.
+    pub fn buffers(&self) -> &[wgpu::Buffer] {
+        &self.buffers
+    }
+}

@@ -1,0 +1,30 @@
+// The scene arrays, bind group 0: the WGSL side of `trace::layout` (see the Rust docs there
+// for every field's meaning and units). Read-only in every pipeline.
+
+struct Node { min: vec3<f32>, first: u32, max: vec3<f32>, count: u32 }
+
+struct Triangle { p0: vec3<f32>, flags: u32, e1: vec3<f32>, scene_triangle: u32, e2: vec3<f32>, pad: u32 }
+
+struct Shade { uv0: vec2<f32>, uv1: vec2<f32>, uv2: vec2<f32>, material: u32, omm: i32, normal: vec3<f32>, pad: u32 }
+
+struct Material {
+    base_color: vec4<f32>,
+    cutoff: f32,
+    constant_alpha: f32,
+    alpha_offset: u32,
+    bitmask_offset: u32,
+    color_offset: u32,
+    width: u32,
+    height: u32,
+    flags: u32,
+}
+
+@group(0) @binding(0) var<storage, read> nodes: array<Node>;
+@group(0) @binding(1) var<storage, read> triangles: array<Triangle>;
+@group(0) @binding(2) var<storage, read> shades: array<Shade>;
+@group(0) @binding(3) var<storage, read> materials: array<Material>;
+@group(0) @binding(4) var<storage, read> blob: array<u32>;
+
+// WGSL `min` / `max` with the CPU twin's exact tie rule (`b < a ? b : a`).
+fn fmin(a: f32, b: f32) -> f32 { return select(a, b, b < a); }
+fn fmax(a: f32, b: f32) -> f32 { return select(a, b, b > a); }

@@ -1,0 +1,296 @@
+// The ray tracer: one invocation per pixel, a primary ray and a shadow ray toward the sun,
+// Lambert shading. The twin of `trace::cpu` (same functions, same names, same f32
+// operations in the same order). Composed after scene.wgsl, index.wgsl and alpha.wgsl.
+//
+// METHOD picks the any-hit code of MASK triangles at pipeline creation (Method::code):
+// 0 opaque, 1 texture, 2 bitmask, 3 raw2, 4 raw4. The other branches are dead code for the
+// driver to drop.
+
+override METHOD: u32 = 1u;
+
+struct Frame {
+    origin: vec3<f32>, width: u32,
+    corner: vec3<f32>, height: u32,
+    du: vec3<f32>, srgb_to_linear: u32,
+    dv: vec3<f32>, linear_to_srgb: u32,
+    to_sun: vec3<f32>, ray_offset: f32,
+    sky: vec3<f32>, sun_strength: f32,
+    ground: vec3<f32>, ambient: f32,
+    map_table: u32, pad0: u32, pad1: u32, pad2: u32,
+}
+
+@group(1) @binding(0) var<uniform> frame: Frame;
+// Packed RGBA8 (red in the low byte), row 0 at the top.
+@group(1) @binding(1) var<storage, read_write> image: array<u32>;
+// rays, any-hits, fallbacks, texture tests (`trace::layout::Counters`).
+@group(1) @binding(2) var<storage, read_write> counters: array<atomic<u32>, 4>;
+
+const MISS: f32 = 3.0e38;
+const TINY_DIRECTION: f32 = 1e-20;
+const TINY_DETERMINANT: f32 = 1e-30;
+
+var<private> c_rays: u32;
+var<private> c_any_hits: u32;
+var<private> c_fallbacks: u32;
+var<private> c_texture_tests: u32;
+
+struct Ray { o: vec3<f32>, d: vec3<f32>, inv: vec3<f32> }
+struct Hit { t: f32, u: f32, v: f32, k: u32, found: bool }
+
+fn dot3(a: vec3<f32>, b: vec3<f32>) -> f32 {
+    return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+
+fn cross3(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
+}
+
+fn safe_inverse(x: f32) -> f32 {
+    let s = select(x, select(TINY_DIRECTION, -TINY_DIRECTION, x < 0.0), abs(x) < TINY_DIRECTION);
+    return 1.0 / s;
+}
+
+fn make_ray(o: vec3<f32>, d: vec3<f32>) -> Ray {
+    return Ray(o, d, vec3<f32>(safe_inverse(d.x), safe_inverse(d.y), safe_inverse(d.z)));
+}
+
+fn box_entry(node: Node, ray: Ray, tmax: f32) -> f32 {
+    let t0x = (node.min.x - ray.o.x) * ray.inv.x;
+    let t1x = (node.max.x - ray.o.x) * ray.inv.x;
+    let t0y = (node.min.y - ray.o.y) * ray.inv.y;
+    let t1y = (node.max.y - ray.o.y) * ray.inv.y;
+    let t0z = (node.min.z - ray.o.z) * ray.inv.z;
+    let t1z = (node.max.z - ray.o.z) * ray.inv.z;
+    let tn = fmax(fmax(fmin(t0x, t1x), fmin(t0y, t1y)), fmax(fmin(t0z, t1z), 0.0));
+    let tf = fmin(fmin(fmax(t0x, t1x), fmax(t0y, t1y)), fmin(fmax(t0z, t1z), tmax));
+    return select(MISS, tn, tn <= tf);
+}
+
+fn intersect(tri: Triangle, ray: Ray, tmax: f32) -> Hit {
+    var miss = Hit(0.0, 0.0, 0.0, 0u, false);
+    let p = cross3(ray.d, tri.e2);
+    let det = dot3(tri.e1, p);
+    if (abs(det) < TINY_DETERMINANT) {
+        return miss;
+    }
+    let inv = 1.0 / det;
+    let s = ray.o - tri.p0;
+    let u = dot3(s, p) * inv;
+    if (u < 0.0 || u > 1.0) {
+        return miss;
+    }
+    let q = cross3(s, tri.e1);
+    let v = dot3(ray.d, q) * inv;
+    if (v < 0.0 || u + v > 1.0) {
+        return miss;
+    }
+    let t = dot3(tri.e2, q) * inv;
+    if (t > 0.0 && t < tmax) {
+        return Hit(t, u, v, 0u, true);
+    }
+    return miss;
+}
+
+fn clamp_barycentrics(u0: f32, v0: f32) -> vec2<f32> {
+    let u = fmin(fmax(u0, 0.0), 1.0);
+    let v = fmin(fmax(v0, 0.0), 1.0 - u);
+    return vec2<f32>(u, v);
+}
+
+fn hit_uv(shade: Shade, u: f32, v: f32) -> vec2<f32> {
+    let w = 1.0 - u - v;
+    return vec2<f32>(
+        w * shade.uv0.x + u * shade.uv1.x + v * shade.uv2.x,
+        w * shade.uv0.y + u * shade.uv1.y + v * shade.uv2.y,
+    );
+}
+
+// The 2-bit state of micromap index `omm` at clamped barycentrics (u, v).
+fn omm_state(omm: i32, u: f32, v: f32) -> u32 {
+    if (omm == OMM_NONE) {
+        return 3u;
+    }
+    if (omm < 0) {
+        return u32(-1 - omm);
+    }
+    let entry = frame.map_table + 2u * u32(omm);
+    let words = blob[entry];
+    let level = min(blob[entry + 1u], 12u);
+    let index = uv2index_exact(u, v, level);
+    let b = select(2u, 1u, METHOD == 3u);
+    let bit = index * b;
+    return (blob[words + bit / 32u] >> (bit % 32u)) & ((1u << b) - 1u);
+}
+
+fn any_hit(k: u32, u0: f32, v0: f32) -> bool {
+    let shade = shades[k];
+    let m = materials[shade.material];
+    let b = clamp_barycentrics(u0, v0);
+    c_any_hits += 1u;
+    if (METHOD == 1u) {
+        c_texture_tests += 1u;
+        return alpha_passes(m, hit_uv(shade, b.x, b.y));
+    }
+    if (METHOD == 2u) {
+        c_texture_tests += 1u;
+        return bitmask_passes(m, hit_uv(shade, b.x, b.y));
+    }
+    if (METHOD == 3u) {
+        return (omm_state(shade.omm, b.x, b.y) & 1u) == 1u;
+    }
+    if (METHOD == 4u) {
+        let state = omm_state(shade.omm, b.x, b.y);
+        if (state < 2u) {
+            return state == 1u;
+        }
+        c_fallbacks += 1u;
+        c_texture_tests += 1u;
+        return alpha_passes(m, hit_uv(shade, b.x, b.y));
+    }
+    return true;
+}
+
+fn trace(ray: Ray, tmax: f32, shadow: bool) -> Hit {
+    c_rays += 1u;
+    var best = Hit(tmax, 0.0, 0.0, 0u, false);
+    if (box_entry(nodes[0], ray, best.t) == MISS) {
+        return best;
+    }
+    var stack: array<u32, STACK_SIZE>;
+    var stack_t: array<f32, STACK_SIZE>;
+    var sp = 0u;
+    var node = 0u;
+    loop {
+        let n = nodes[node];
+        var descend = false;
+        if (n.count > 0u) {
+            for (var k = n.first; k < n.first + n.count; k++) {
+                let tri = triangles[k];
+                let h = intersect(tri, ray, best.t);
+                if (h.found) {
+                    var accept = true;
+                    if ((tri.flags & TRIANGLE_MASKED) != 0u && METHOD != 0u) {
+                        accept = any_hit(k, h.u, h.v);
+                    }
+                    if (accept) {
+                        best = Hit(h.t, h.u, h.v, k, true);
+                        if (shadow) {
+                            return best;
+                        }
+                    }
+                }
+            }
+        } else {
+            let l = n.first;
+            let tl = box_entry(nodes[l], ray, best.t);
+            let tr = box_entry(nodes[l + 1u], ray, best.t);
+            if (tl != MISS && tr != MISS) {
+                var near = l;
+                var far = l + 1u;
+                var t_far = tr;
+                if (tr < tl) {
+                    near = l + 1u;
+                    far = l;
+                    t_far = tl;
+                }
+                if (sp < STACK_SIZE) {
+                    stack[sp] = far;
+                    stack_t[sp] = t_far;
+                    sp += 1u;
+                }
+                node = near;
+                descend = true;
+            } else if (tl != MISS) {
+                node = l;
+                descend = true;
+            } else if (tr != MISS) {
+                node = l + 1u;
+                descend = true;
+            }
+        }
+        if (!descend) {
+            // Pop the next node still in front of the best hit.
+            var next = false;
+            loop {
+                if (sp == 0u) {
+                    break;
+                }
+                sp -= 1u;
+                if (stack_t[sp] <= best.t) {
+                    node = stack[sp];
+                    next = true;
+                    break;
+                }
+            }
+            if (!next) {
+                break;
+            }
+        }
+    }
+    return best;
+}
+
+fn albedo(m: Material, uv: vec2<f32>) -> vec3<f32> {
+    if ((m.flags & MATERIAL_COLOR_TEXTURE) == 0u) {
+        return m.base_color.xyz;
+    }
+    let i = wrap_texel(floor_to_int(uv.x * f32(m.width)), m.width, m.flags & 3u);
+    let j = wrap_texel(floor_to_int(uv.y * f32(m.height)), m.height, (m.flags >> MATERIAL_WRAP_BITS) & 3u);
+    let texel = blob[m.color_offset + j * m.width + i];
+    let r = bitcast<f32>(blob[frame.srgb_to_linear + (texel & 255u)]);
+    let g = bitcast<f32>(blob[frame.srgb_to_linear + ((texel >> 8u) & 255u)]);
+    let b = bitcast<f32>(blob[frame.srgb_to_linear + ((texel >> 16u) & 255u)]);
+    return vec3<f32>(m.base_color.x * r, m.base_color.y * g, m.base_color.z * b);
+}
+
+fn encode(c: f32) -> u32 {
+    let x = fmin(fmax(c, 0.0), 1.0);
+    return blob[frame.linear_to_srgb + u32(x * 4095.0 + 0.5)];
+}
+
+fn pixel(x: u32, y: u32) -> u32 {
+    let fx = f32(x) + 0.5;
+    let fy = f32(y) + 0.5;
+    let d = frame.corner + frame.du * fx + frame.dv * fy;
+    let ray = make_ray(frame.origin, d);
+    let hit = trace(ray, MISS, false);
+    var color: vec3<f32>;
+    if (!hit.found) {
+        color = select(frame.ground, frame.sky, d.y >= 0.0);
+    } else {
+        let shade = shades[hit.k];
+        let m = materials[shade.material];
+        let b = clamp_barycentrics(hit.u, hit.v);
+        let a = albedo(m, hit_uv(shade, b.x, b.y));
+        var n = shade.normal;
+        if (dot3(n, d) > 0.0) {
+            n = -n;
+        }
+        let ndotl = dot3(n, frame.to_sun);
+        var light = frame.ambient;
+        if (ndotl > 0.0) {
+            let p = ray.o + d * hit.t + n * frame.ray_offset;
+            let shadow = make_ray(p, frame.to_sun);
+            if (!trace(shadow, MISS, true).found) {
+                light = light + frame.sun_strength * ndotl;
+            }
+        }
+        color = vec3<f32>(a.x * light, a.y * light, a.z * light);
+    }
+    let r = encode(color.x);
+    let g = encode(color.y);
+    let bl = encode(color.z);
+    return r | (g << 8u) | (bl << 16u) | (255u << 24u);
+}
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= frame.width || gid.y >= frame.height) {
+        return;
+    }
+    image[gid.y * frame.width + gid.x] = pixel(gid.x, gid.y);
+    atomicAdd(&counters[0], c_rays);
+    atomicAdd(&counters[1], c_any_hits);
+    atomicAdd(&counters[2], c_fallbacks);
+    atomicAdd(&counters[3], c_texture_tests);
+}

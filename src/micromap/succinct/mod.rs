@@ -1,0 +1,67 @@
+//! Succinct-tree encodings of opacity micromaps, after the talk "Succinct Opacity Micromaps"
+//! ("Tree Construction", "Look-up Algorithm — 1/2", "Degenerate Trees", "Future Work").
+//!
+//! Every layout encodes one triangle's map (level `L`, `4^L` states in bird-curve order) as
+//! the quadtree of the curve's hierarchy, where a node whose micro-triangles all share a
+//! state is a leaf, and answers look-ups with the exact index semantics of
+//! [`crate::micromap::index::exact`]. No files, GPU or windows here.
+//!
+//! | layout | file | size (bits) | look-up | follows |
+//! | --- | --- | --- | --- | --- |
+//! | `talk` | [`talk`] | `nodes + leaves·b` | O(nodes before the leaf): bitscan | the slides, exactly |
+//! | `compact` | [`compact`] | `1 + min(raw, nodes above L + leaves·b)` | as talk, raw O(1) | "Degenerate Trees" |
+//! | `level-order` | [`level_order`] | `1 + min(raw, nodes above L + leaves·b + 25 % rank directory)` | O(L), O(1) rank per level | "Future Work" |
+//! | `dag` | [`dag`] | `2L + w·(1 + 4·distinct nodes)` | O(L) field reads | "Future Work", Common Subtree Merging |
+//! | `unknown:N`, `majority:N` | [`lossy`] | compact of the collapsed map | as compact | "Future Work: lossy micromaps?" |
+//!
+//! `b` = 1 (2-state) or 2 (4-state) bits per value, `raw` = `4^L · b`. Sizes on example
+//! 4-state maps (from `tests/succinct_sizes.rs`, which pins them):
+//!
+//! | map | raw | talk | compact | level-order | dag |
+//! | --- | ---: | ---: | ---: | ---: | ---: |
+//! | uniform, level 8 | 131072 | 3 | 4 | 4 | 18 |
+//! | degenerate `0 1 2 3`…, level 2 | 32 | 53 | 33 | 33 | 22 |
+//! | degenerate, level 8 | 131072 | 218453 | 131073 | 131073 | 81 |
+//! | blobby (seed 1, frequency 2), level 8 | 131072 | 17573 | 14573 | 16061 | 22101 |
+//!
+//! All bit vectors here are LSB first: bit `k` is bit `k % 64` of word `k / 64`
+//! ([`bits`]). Level and format are never stored: the Vulkan triangle descriptor holds them.
+//!
+//! - [`bits`]: the bit vector and the rank directory.
+//! - [`stepper`]: the child digit per depth (the talk's `step()`), interleaved with the walk.
+//! - [`tree`]: [`OpacityTree`], what every layout offers; [`TreeStats`]; [`Listing`].
+//! - [`trace`]: a look-up as data.
+//! - [`talk`], [`compact`], [`level_order`], [`dag`]: the layouts; [`lossy`]: lossy collapses.
+//! - [`layout`]: [`Layout`] (the names) and [`Encoded`] (any layout behind one type).
+//! - [`scene`]: a scene's bytes per layout, with and without map reuse.
+//! - [`samples`]: seeded example maps (uniform, noisy, blobby, degenerate).
+//! - [`error`]: [`SuccinctError`].
+
+pub mod bits;
+pub mod compact;
+pub mod dag;
+pub mod error;
+pub mod layout;
+pub mod level_order;
+pub mod lossy;
+mod preorder;
+mod pyramid;
+pub mod samples;
+pub mod scene;
+pub mod stepper;
+pub mod talk;
+pub mod trace;
+pub mod tree;
+
+pub use bits::{BitVec, RankDirectory};
+pub use compact::Compact;
+pub use dag::{Dag, SceneDag, SceneDagStats};
+pub use error::SuccinctError;
+pub use layout::{Encoded, Layout};
+pub use level_order::LevelOrder;
+pub use lossy::{Lossy, LossyBudget, LossyMode, LossyReport, collapse};
+pub use scene::{SceneSize, scene_size, scene_sizes};
+pub use stepper::{DigitStepper, ExactStepper, IndexDigits, RecursiveStepper};
+pub use talk::Talk;
+pub use trace::{LeafRead, Read, Trace, TraceStep};
+pub use tree::{Listing, OpacityTree, TreeStats};

@@ -1,0 +1,470 @@
+//! The CPU reference tracer: `trace.wgsl` line for line, over the same [`TraceScene`]
+//! arrays, with the same f32 operations in the same order.
+//!
+//! Each function here has a WGSL twin of the same name in `src/gpu/shaders/`; when one
+//! changes, the other must too (`tests/gpu_parity.rs` compares images and counters bit for
+//! bit). Vector operations are written out per component, as the WGSL writes them, so no
+//! library call can reorder a sum. Cost: about 1 µs per ray on one core for the built-in
+//! scene; rows run in parallel (rayon).
+
+use rayon::prelude::*;
+
+use super::TraceScene;
+use super::bvh::STACK_SIZE;
+use super::layout::*;
+use super::method::Method;
+use crate::micromap::index::{Level, exact};
+
+/// `t` of a missed box.
+const MISS: f32 = 3.0e38;
+/// Components of a ray direction below this are replaced by it (keeps `1 / d` finite).
+const TINY_DIRECTION: f32 = 1e-20;
+/// Determinants below this are a parallel ray.
+const TINY_DETERMINANT: f32 = 1e-30;
+
+type V3 = [f32; 3];
+
+#[inline]
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline]
+fn dot(a: V3, b: V3) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline]
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// WGSL `min` / `max` on non-NaN values.
+#[inline]
+fn fmin(a: f32, b: f32) -> f32 {
+    if b < a { b } else { a }
+}
+
+#[inline]
+fn fmax(a: f32, b: f32) -> f32 {
+    if b > a { b } else { a }
+}
+
+/// A ray with its safe reciprocal direction.
+#[derive(Clone, Copy, Debug)]
+struct Ray {
+    o: V3,
+    d: V3,
+    inv: V3,
+}
+
+fn safe_inverse(x: f32) -> f32 {
+    let s = if x.abs() < TINY_DIRECTION {
+        if x < 0.0 {
+            -TINY_DIRECTION
+        } else {
+            TINY_DIRECTION
+        }
+    } else {
+        x
+    };
+    1.0 / s
+}
+
+fn make_ray(o: V3, d: V3) -> Ray {
+    Ray {
+        o,
+        d,
+        inv: [safe_inverse(d[0]), safe_inverse(d[1]), safe_inverse(d[2])],
+    }
+}
+
+/// The entry `t` of the ray into `node`'s box within `[0, tmax]`, or [`MISS`].
+fn box_entry(node: &GpuNode, ray: &Ray, tmax: f32) -> f32 {
+    let t0x = (node.min[0] - ray.o[0]) * ray.inv[0];
+    let t1x = (node.max[0] - ray.o[0]) * ray.inv[0];
+    let t0y = (node.min[1] - ray.o[1]) * ray.inv[1];
+    let t1y = (node.max[1] - ray.o[1]) * ray.inv[1];
+    let t0z = (node.min[2] - ray.o[2]) * ray.inv[2];
+    let t1z = (node.max[2] - ray.o[2]) * ray.inv[2];
+    let tn = fmax(
+        fmax(fmin(t0x, t1x), fmin(t0y, t1y)),
+        fmax(fmin(t0z, t1z), 0.0),
+    );
+    let tf = fmin(
+        fmin(fmax(t0x, t1x), fmax(t0y, t1y)),
+        fmin(fmax(t0z, t1z), tmax),
+    );
+    if tn <= tf { tn } else { MISS }
+}
+
+/// Möller–Trumbore without culling: `(t, u, v)` when the ray meets the triangle at
+/// `0 < t < tmax` with `u, v >= 0`, `u + v <= 1` (as evaluated in f32).
+fn intersect(tri: &GpuTriangle, ray: &Ray, tmax: f32) -> Option<(f32, f32, f32)> {
+    let p = cross(ray.d, tri.e2);
+    let det = dot(tri.e1, p);
+    if det.abs() < TINY_DETERMINANT {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = sub(ray.o, tri.p0);
+    let u = dot(s, p) * inv;
+    // Written as the WGSL twin writes it (a range `contains` would also differ on NaN).
+    #[allow(clippy::manual_range_contains)]
+    if u < 0.0 || u > 1.0 {
+        return None;
+    }
+    let q = cross(s, tri.e1);
+    let v = dot(ray.d, q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = dot(tri.e2, q) * inv;
+    if t > 0.0 && t < tmax {
+        Some((t, u, v))
+    } else {
+        None
+    }
+}
+
+/// The hit's barycentrics clamped into the triangle: `u` to `[0, 1]`, then `v` to
+/// `[0, 1 - u]`.
+pub fn clamp_barycentrics(u: f32, v: f32) -> (f32, f32) {
+    let u = fmin(fmax(u, 0.0), 1.0);
+    let v = fmin(fmax(v, 0.0), 1.0 - u);
+    (u, v)
+}
+
+/// The UV at barycentrics `(u, v)`: `w·uv0 + u·uv1 + v·uv2`, `w = 1 - u - v`, left to right
+/// (the baker's `uv_at`).
+pub fn hit_uv(shade: &GpuShade, u: f32, v: f32) -> [f32; 2] {
+    let w = 1.0 - u - v;
+    [
+        w * shade.uv0[0] + u * shade.uv1[0] + v * shade.uv2[0],
+        w * shade.uv0[1] + u * shade.uv1[1] + v * shade.uv2[1],
+    ]
+}
+
+/// `floor(x)` as an integer: the twin of `micromap::alpha::floor_to_int` for `|x| < 2^31`.
+#[inline]
+fn floor_to_int(x: f32) -> i32 {
+    let i = x as i32;
+    if (i as f32) > x { i - 1 } else { i }
+}
+
+/// Texel coordinate `i` wrapped into `0..n` by wrap code `mode` (0 repeat, 1 clamp,
+/// 2 mirrored repeat): `micromap::alpha::Wrap::texel` in i32.
+fn wrap_texel(i: i32, n: u32, mode: u32) -> u32 {
+    let ni = n as i32;
+    if i >= 0 && i < ni {
+        return i as u32;
+    }
+    match mode {
+        1 => i.clamp(0, ni - 1) as u32,
+        2 => {
+            let p = 2 * ni;
+            let r = i % p;
+            let m = if r < 0 { r + p } else { r };
+            (if m >= ni { p - 1 - m } else { m }) as u32
+        }
+        _ => {
+            let r = i % ni;
+            (if r < 0 { r + ni } else { r }) as u32
+        }
+    }
+}
+
+impl TraceScene {
+    fn word(&self, at: u32) -> u32 {
+        self.blob.get(at as usize).copied().unwrap_or(0)
+    }
+
+    fn alpha_texel(&self, m: &GpuMaterial, x: i32, y: i32) -> f32 {
+        let i = wrap_texel(x, m.width, m.flags & 3);
+        let j = wrap_texel(y, m.height, (m.flags >> MATERIAL_WRAP_BITS) & 3);
+        f32::from_bits(self.word(m.alpha_offset + j * m.width + i))
+    }
+
+    /// The alpha at `uv`: the twin of `AlphaTexture::alpha_at` (`AlphaTest::alpha_at`).
+    pub fn alpha_at(&self, m: &GpuMaterial, uv: [f32; 2]) -> f32 {
+        if m.flags & MATERIAL_ALPHA_TEXTURE == 0 {
+            return m.constant_alpha;
+        }
+        let w = m.width as f32;
+        let h = m.height as f32;
+        if m.flags & MATERIAL_BILINEAR == 0 {
+            return self.alpha_texel(m, floor_to_int(uv[0] * w), floor_to_int(uv[1] * h));
+        }
+        let x = uv[0] * w - 0.5;
+        let y = uv[1] * h - 0.5;
+        let i = floor_to_int(x);
+        let j = floor_to_int(y);
+        let fx = x - i as f32;
+        let fy = y - j as f32;
+        let a00 = self.alpha_texel(m, i, j);
+        let a10 = self.alpha_texel(m, i + 1, j);
+        let a01 = self.alpha_texel(m, i, j + 1);
+        let a11 = self.alpha_texel(m, i + 1, j + 1);
+        let top = a00 + (a10 - a00) * fx;
+        let bottom = a01 + (a11 - a01) * fx;
+        top + (bottom - top) * fy
+    }
+
+    /// The alpha test: `alpha_at(uv) >= cutoff` (`AlphaTest::passes`).
+    pub fn alpha_passes(&self, m: &GpuMaterial, uv: [f32; 2]) -> bool {
+        self.alpha_at(m, uv) >= m.cutoff
+    }
+
+    /// The bitmask test: the bit of the nearest texel (or the constant alpha's test).
+    pub fn bitmask_passes(&self, m: &GpuMaterial, uv: [f32; 2]) -> bool {
+        if m.flags & MATERIAL_BITMASK == 0 {
+            return m.constant_alpha >= m.cutoff;
+        }
+        let i = wrap_texel(floor_to_int(uv[0] * m.width as f32), m.width, m.flags & 3);
+        let j = wrap_texel(
+            floor_to_int(uv[1] * m.height as f32),
+            m.height,
+            (m.flags >> MATERIAL_WRAP_BITS) & 3,
+        );
+        let k = j * m.width + i;
+        (self.word(m.bitmask_offset + k / 32) >> (k % 32)) & 1 == 1
+    }
+
+    /// The 2-bit state micromap index `omm` gives the clamped barycentrics `(u, v)`:
+    /// special indices directly, maps through `exact::uv2index`. [`OMM_NONE`] reads as
+    /// unknown-opaque.
+    pub fn omm_state(&self, omm: i32, u: f32, v: f32) -> u32 {
+        if omm == OMM_NONE {
+            return 3;
+        }
+        if omm < 0 {
+            return (-1 - omm) as u32;
+        }
+        let entry = self.map_table + 2 * omm as u32; // twin reads frame.map_table
+        let words = self.word(entry);
+        let level_bits = self.word(entry + 1).min(12);
+        let level = Level::new(level_bits).unwrap_or(Level::MAX);
+        let index = exact::uv2index(u, v, level);
+        let b = if self.method == Method::Raw2 { 1 } else { 2 };
+        let bit = index * b;
+        (self.word(words + bit / 32) >> (bit % 32)) & ((1 << b) - 1)
+    }
+
+    /// The any-hit code of a candidate hit on `MASK` triangle `k`: whether the hit stands.
+    fn any_hit(&self, k: usize, u: f32, v: f32, c: &mut Counters) -> bool {
+        let shade = &self.shades[k];
+        let Some(m) = self.materials.get(shade.material as usize) else {
+            return true;
+        };
+        let (u, v) = clamp_barycentrics(u, v);
+        c.any_hits += 1;
+        match self.method {
+            Method::Texture => {
+                c.texture_tests += 1;
+                self.alpha_passes(m, hit_uv(shade, u, v))
+            }
+            Method::Bitmask => {
+                c.texture_tests += 1;
+                self.bitmask_passes(m, hit_uv(shade, u, v))
+            }
+            Method::Raw2 => self.omm_state(shade.omm, u, v) & 1 == 1,
+            Method::Raw4 => {
+                let state = self.omm_state(shade.omm, u, v);
+                if state < 2 {
+                    return state == 1;
+                }
+                c.fallbacks += 1;
+                c.texture_tests += 1;
+                self.alpha_passes(m, hit_uv(shade, u, v))
+            }
+            _ => true,
+        }
+    }
+
+    /// Closest hit (or, for `shadow`, any accepted hit) within `(0, tmax)`:
+    /// `(t, u, v, k)` with `k` the triangle's position.
+    fn trace(
+        &self,
+        ray: &Ray,
+        tmax: f32,
+        shadow: bool,
+        c: &mut Counters,
+    ) -> Option<(f32, f32, f32, usize)> {
+        c.rays += 1;
+        let mut best: Option<(f32, f32, f32, usize)> = None;
+        let mut t_best = tmax;
+        if box_entry(&self.nodes[0], ray, t_best) == MISS {
+            return None;
+        }
+        let mut stack = [0u32; STACK_SIZE];
+        let mut stack_t = [0f32; STACK_SIZE];
+        let mut sp = 0usize;
+        let mut node = 0usize;
+        loop {
+            let n = &self.nodes[node];
+            if n.count > 0 {
+                for k in n.first as usize..(n.first + n.count) as usize {
+                    let tri = &self.triangles[k];
+                    if let Some((t, u, v)) = intersect(tri, ray, t_best) {
+                        let accept =
+                            if tri.flags & TRIANGLE_MASKED != 0 && self.method != Method::Opaque {
+                                self.any_hit(k, u, v, c)
+                            } else {
+                                true
+                            };
+                        if accept {
+                            t_best = t;
+                            best = Some((t, u, v, k));
+                            if shadow {
+                                return best;
+                            }
+                        }
+                    }
+                }
+            } else {
+                let l = n.first as usize;
+                let tl = box_entry(&self.nodes[l], ray, t_best);
+                let tr = box_entry(&self.nodes[l + 1], ray, t_best);
+                if tl != MISS && tr != MISS {
+                    let (near, far, t_far) = if tr < tl {
+                        (l + 1, l, tl)
+                    } else {
+                        (l, l + 1, tr)
+                    };
+                    if sp < STACK_SIZE {
+                        stack[sp] = far as u32;
+                        stack_t[sp] = t_far;
+                        sp += 1;
+                    }
+                    node = near;
+                    continue;
+                } else if tl != MISS {
+                    node = l;
+                    continue;
+                } else if tr != MISS {
+                    node = l + 1;
+                    continue;
+                }
+            }
+            // Pop the next node still in front of the best hit.
+            loop {
+                if sp == 0 {
+                    return best;
+                }
+                sp -= 1;
+                if stack_t[sp] <= t_best {
+                    node = stack[sp] as usize;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Linear colour of texel `uv` of material `m`'s colour texture (nearest), or white.
+    fn albedo(&self, frame: &GpuFrame, m: &GpuMaterial, uv: [f32; 2]) -> V3 {
+        if m.flags & MATERIAL_COLOR_TEXTURE == 0 {
+            return [m.base_color[0], m.base_color[1], m.base_color[2]];
+        }
+        let i = wrap_texel(floor_to_int(uv[0] * m.width as f32), m.width, m.flags & 3);
+        let j = wrap_texel(
+            floor_to_int(uv[1] * m.height as f32),
+            m.height,
+            (m.flags >> MATERIAL_WRAP_BITS) & 3,
+        );
+        let texel = self.word(m.color_offset + j * m.width + i);
+        let lut =
+            |shift: u32| f32::from_bits(self.word(frame.srgb_to_linear + ((texel >> shift) & 255)));
+        [
+            m.base_color[0] * lut(0),
+            m.base_color[1] * lut(8),
+            m.base_color[2] * lut(16),
+        ]
+    }
+
+    fn encode(&self, frame: &GpuFrame, c: f32) -> u32 {
+        let x = fmin(fmax(c, 0.0), 1.0);
+        self.word(frame.linear_to_srgb + (x * 4095.0 + 0.5) as u32)
+    }
+
+    /// The packed RGBA8 colour (red in the low byte) of pixel `(x, y)`.
+    pub fn pixel(&self, frame: &GpuFrame, x: u32, y: u32, c: &mut Counters) -> u32 {
+        let fx = x as f32 + 0.5;
+        let fy = y as f32 + 0.5;
+        let d = [
+            frame.corner[0] + frame.du[0] * fx + frame.dv[0] * fy,
+            frame.corner[1] + frame.du[1] * fx + frame.dv[1] * fy,
+            frame.corner[2] + frame.du[2] * fx + frame.dv[2] * fy,
+        ];
+        let ray = make_ray(frame.origin, d);
+        let color = match self.trace(&ray, MISS, false, c) {
+            None => {
+                if d[1] >= 0.0 {
+                    frame.sky
+                } else {
+                    frame.ground
+                }
+            }
+            Some((t, u, v, k)) => {
+                let shade = &self.shades[k];
+                let m = self
+                    .materials
+                    .get(shade.material as usize)
+                    .copied()
+                    .unwrap_or_default();
+                let (u, v) = clamp_barycentrics(u, v);
+                let albedo = self.albedo(frame, &m, hit_uv(shade, u, v));
+                let mut n = shade.normal;
+                if dot(n, d) > 0.0 {
+                    n = [-n[0], -n[1], -n[2]];
+                }
+                let ndotl = dot(n, frame.to_sun);
+                let mut light = frame.ambient;
+                if ndotl > 0.0 {
+                    let p = [
+                        ray.o[0] + d[0] * t + n[0] * frame.ray_offset,
+                        ray.o[1] + d[1] * t + n[1] * frame.ray_offset,
+                        ray.o[2] + d[2] * t + n[2] * frame.ray_offset,
+                    ];
+                    let shadow = make_ray(p, frame.to_sun);
+                    if self.trace(&shadow, MISS, true, c).is_none() {
+                        light += frame.sun_strength * ndotl;
+                    }
+                }
+                [albedo[0] * light, albedo[1] * light, albedo[2] * light]
+            }
+        };
+        let r = self.encode(frame, color[0]);
+        let g = self.encode(frame, color[1]);
+        let b = self.encode(frame, color[2]);
+        r | (g << 8) | (b << 16) | (255 << 24)
+    }
+
+    /// Renders a whole frame on the CPU: `width · height` packed RGBA8 pixels, row 0 at the
+    /// top, and the frame's counters.
+    pub fn render_cpu(&self, frame: &GpuFrame) -> (Vec<u32>, Counters) {
+        let rows: Vec<(Vec<u32>, Counters)> = (0..frame.height)
+            .into_par_iter()
+            .map(|y| {
+                let mut c = Counters::default();
+                let row = (0..frame.width)
+                    .map(|x| self.pixel(frame, x, y, &mut c))
+                    .collect();
+                (row, c)
+            })
+            .collect();
+        let mut total = Counters::default();
+        let mut pixels = Vec::with_capacity((frame.width * frame.height) as usize);
+        for (row, c) in rows {
+            pixels.extend(row);
+            total.rays += c.rays;
+            total.any_hits += c.any_hits;
+            total.fallbacks += c.fallbacks;
+            total.texture_tests += c.texture_tests;
+        }
+        (pixels, total)
+    }
+}

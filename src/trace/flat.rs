@@ -1,0 +1,347 @@
+//! [`TraceScene`]: a scene, a method and (for the micromap methods) a bake, flattened into
+//! the arrays that the CPU reference tracer and `trace.wgsl` both read.
+//!
+//! | array | element | bytes each | indexed by |
+//! | --- | --- | ---: | --- |
+//! | `nodes` | [`GpuNode`] | 32 | node |
+//! | `triangles` | [`GpuTriangle`] | 48 | position in BVH leaf order |
+//! | `shades` | [`GpuShade`] | 48 | the same position |
+//! | `materials` | [`GpuMaterial`] | 48 | material |
+//! | `blob` | `u32` | 4 | word offsets held by the others |
+//!
+//! The blob holds, in order: the two colour tables (256 f32 sRGB → linear values, 4096
+//! linear → sRGB bytes), per texture the RGBA8 texels, per `MASK` material what the method
+//! reads (the premultiplied f32 alphas for `texture` and `raw4`, the bitmask for `bitmask`),
+//! then for `raw2`/`raw4` the map table ([`GpuMapEntry`] per map) and the packed maps, each
+//! starting on a word.
+
+use std::collections::HashMap;
+
+use glam::Vec3;
+
+use super::bvh::{Bvh, BvhStats, STACK_SIZE};
+use super::camera::{Camera, DEFAULT_SUN_DIRECTION};
+use super::layout::*;
+use super::method::Method;
+use super::{TraceError, check_size};
+use crate::micromap::alpha::{Filter, Wrap};
+use crate::micromap::micromaps::{Micromaps, OmmIndex};
+use crate::scene::{AlphaMode, Scene};
+
+/// Bytes of what a method reads beyond the geometry, per kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct MethodMemory {
+    /// The f32 alpha texels of the `MASK` materials (`texture`, and `raw4`'s fallback).
+    pub alpha_texels: u64,
+    /// The 1-bit-per-texel masks (`bitmask`).
+    pub bitmask: u64,
+    /// The packed micromaps plus their table (`raw2`, `raw4`).
+    pub micromaps: u64,
+    /// The per-triangle micromap indices (4 bytes per `MASK` triangle for `raw2`/`raw4`).
+    pub micromap_indices: u64,
+}
+
+impl MethodMemory {
+    /// All of it.
+    pub fn total(&self) -> u64 {
+        self.alpha_texels + self.bitmask + self.micromaps + self.micromap_indices
+    }
+}
+
+/// The flattened scene for one method. Immutable once built.
+#[derive(Clone, Debug)]
+pub struct TraceScene {
+    /// The method the arrays were built for.
+    pub method: Method,
+    /// BVH nodes, root first.
+    pub nodes: Vec<GpuNode>,
+    /// Triangles in BVH leaf order.
+    pub triangles: Vec<GpuTriangle>,
+    /// Shading data, same order.
+    pub shades: Vec<GpuShade>,
+    /// Materials.
+    pub materials: Vec<GpuMaterial>,
+    /// Texels, tables and maps.
+    pub blob: Vec<u32>,
+    /// Word offset of the map table in the blob (0 when there are no maps).
+    pub map_table: u32,
+    /// Word offset of the sRGB → linear table.
+    pub srgb_to_linear: u32,
+    /// Word offset of the linear → sRGB table.
+    pub linear_to_srgb: u32,
+    /// World bounds of the scene.
+    pub bounds: (Vec3, Vec3),
+    /// Unit vector toward the sun.
+    pub to_sun: Vec3,
+    /// What the method reads.
+    pub memory: MethodMemory,
+    /// The BVH's statistics.
+    pub bvh: BvhStats,
+}
+
+/// Wrap mode → its 2-bit code in [`GpuMaterial::flags`].
+fn wrap_code(w: Wrap) -> u32 {
+    match w {
+        Wrap::Repeat => 0,
+        Wrap::ClampToEdge => 1,
+        Wrap::MirroredRepeat => 2,
+    }
+}
+
+/// The sRGB transfer function, decode.
+fn srgb_to_linear(c: f64) -> f64 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// The sRGB transfer function, encode.
+fn linear_to_srgb(c: f64) -> f64 {
+    if c <= 0.0031308 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+fn offset(blob: &[u32]) -> Result<u32, TraceError> {
+    u32::try_from(blob.len()).map_err(|_| TraceError::TooLarge("texels and maps"))
+}
+
+impl TraceScene {
+    /// Flattens `scene` for `method`. `micromaps` must be a bake of this scene in the
+    /// method's format when the method reads micromaps (`raw2`, `raw4`), and is ignored
+    /// otherwise.
+    ///
+    /// Cost: the BVH build (O(n log n)) plus a copy of the texels the method reads.
+    pub fn new(
+        scene: &Scene,
+        method: Method,
+        micromaps: Option<&Micromaps>,
+    ) -> Result<TraceScene, TraceError> {
+        method.check()?;
+        let bounds = scene
+            .bounds()
+            .ok_or_else(|| TraceError::EmptyScene(scene.name.clone()))?;
+        if u32::try_from(scene.triangles.len()).is_err() {
+            return Err(TraceError::TooLarge("triangles"));
+        }
+        let mut memory = MethodMemory::default();
+
+        let mut blob: Vec<u32> = Vec::new();
+        let srgb_to_linear_at = offset(&blob)?;
+        blob.extend((0..256).map(|i| (srgb_to_linear(i as f64 / 255.0) as f32).to_bits()));
+        let linear_to_srgb_at = offset(&blob)?;
+        blob.extend((0..4096).map(|i| (linear_to_srgb(i as f64 / 4095.0) * 255.0).round() as u32));
+
+        // Colour texels, once per texture.
+        let mut color_offsets: HashMap<usize, u32> = HashMap::new();
+        let mut materials = Vec::with_capacity(scene.materials.len());
+        for (m, material) in scene.materials.iter().enumerate() {
+            let mut g = GpuMaterial {
+                base_color: material.base_color_factor,
+                cutoff: 0.5,
+                constant_alpha: material.base_color_factor[3],
+                ..GpuMaterial::default()
+            };
+            let masked = if let AlphaMode::Mask { cutoff } = material.alpha_mode {
+                g.cutoff = cutoff;
+                g.flags |= MATERIAL_MASK;
+                true
+            } else {
+                false
+            };
+            if let Some(binding) = material.base_color_texture {
+                let texture = &scene.textures[binding.texture];
+                g.width = texture.width;
+                g.height = texture.height;
+                g.flags |= wrap_code(binding.sampler.wrap_s)
+                    | (wrap_code(binding.sampler.wrap_t) << MATERIAL_WRAP_BITS);
+                if binding.sampler.filter == Filter::Bilinear {
+                    g.flags |= MATERIAL_BILINEAR;
+                }
+                g.flags |= MATERIAL_COLOR_TEXTURE;
+                g.color_offset = match color_offsets.get(&binding.texture) {
+                    Some(&at) => at,
+                    None => {
+                        let at = offset(&blob)?;
+                        blob.extend(texture.rgba8.iter().map(|&p| u32::from_le_bytes(p)));
+                        color_offsets.insert(binding.texture, at);
+                        at
+                    }
+                };
+                if let (true, Some(source)) = (masked, scene.alpha_source(m)) {
+                    g.flags |= MATERIAL_ALPHA_TEXTURE;
+                    if method.reads_alpha_texels() {
+                        g.alpha_offset = offset(&blob)?;
+                        blob.extend(source.texels.iter().map(|a| a.to_bits()));
+                        memory.alpha_texels += 4 * source.texels.len() as u64;
+                    }
+                    if method.reads_bitmask() {
+                        g.flags |= MATERIAL_BITMASK;
+                        g.bitmask_offset = offset(&blob)?;
+                        let mut words = vec![0u32; source.texels.len().div_ceil(32)];
+                        for (k, &a) in source.texels.iter().enumerate() {
+                            if a >= g.cutoff {
+                                words[k / 32] |= 1 << (k % 32);
+                            }
+                        }
+                        memory.bitmask += 4 * words.len() as u64;
+                        blob.extend(words);
+                    }
+                }
+            }
+            materials.push(g);
+        }
+
+        // Micromaps: the table, then the maps.
+        let mut omm_of_triangle = vec![OMM_NONE; scene.triangles.len()];
+        let mut map_table = 0;
+        if let Some(format) = method.micromap_format() {
+            let needs = |needs: String| TraceError::Micromaps { method, needs };
+            let maps = micromaps.ok_or_else(|| needs(format!("a {format:?} bake of the scene")))?;
+            if let Some(got) = maps.format().filter(|&f| f != format) {
+                return Err(needs(format!("{format:?} micromaps, got {got:?}")));
+            }
+            map_table = offset(&blob)?;
+            let table_at = blob.len();
+            blob.resize(table_at + 2 * maps.maps.len(), 0);
+            for (i, map) in maps.maps.iter().enumerate() {
+                let at = offset(&blob)?;
+                blob[table_at + 2 * i] = at;
+                blob[table_at + 2 * i + 1] = map.level().get();
+                let bytes = map.as_bytes();
+                blob.extend(bytes.chunks(4).map(|c| {
+                    let mut w = [0u8; 4];
+                    w[..c.len()].copy_from_slice(c);
+                    u32::from_le_bytes(w)
+                }));
+            }
+            memory.micromaps = 4 * (blob.len() - table_at) as u64;
+            for entry in &maps.entries {
+                let slot = omm_of_triangle
+                    .get_mut(entry.triangle as usize)
+                    .ok_or_else(|| {
+                        needs(format!(
+                            "micromaps of this scene (entry for triangle {} past its {} triangles)",
+                            entry.triangle,
+                            scene.triangles.len()
+                        ))
+                    })?;
+                *slot = match entry.index {
+                    OmmIndex::Map(m) if (m as usize) < maps.maps.len() => m as i32,
+                    OmmIndex::Map(m) => {
+                        return Err(needs(format!("map {m}, which the bake lacks")));
+                    }
+                    OmmIndex::Special(s) => s.value(),
+                };
+            }
+            memory.micromap_indices = 4 * maps.entries.len() as u64;
+        }
+
+        let corners: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
+        let bvh = Bvh::build(&corners);
+        let stats = bvh
+            .validate(&corners)
+            .map_err(|_| TraceError::TooDeep(bvh.depth))?;
+        if bvh.depth >= STACK_SIZE {
+            return Err(TraceError::TooDeep(bvh.depth));
+        }
+        let mut triangles = Vec::with_capacity(bvh.order.len());
+        let mut shades = Vec::with_capacity(bvh.order.len());
+        for &t in &bvh.order {
+            let tri = &scene.triangles[t as usize];
+            let [p0, p1, p2] = tri.positions;
+            let (e1, e2) = (p1 - p0, p2 - p0);
+            let masked = materials
+                .get(tri.material as usize)
+                .is_some_and(|m| m.flags & MATERIAL_MASK != 0);
+            triangles.push(GpuTriangle {
+                p0: p0.to_array(),
+                flags: if masked { TRIANGLE_MASKED } else { 0 },
+                e1: e1.to_array(),
+                scene_triangle: t,
+                e2: e2.to_array(),
+                pad: 0,
+            });
+            let n = e1.as_dvec3().cross(e2.as_dvec3());
+            let normal = if n.length() > 0.0 {
+                n.normalize().as_vec3()
+            } else {
+                Vec3::Y
+            };
+            shades.push(GpuShade {
+                uv0: tri.uvs[0].to_array(),
+                uv1: tri.uvs[1].to_array(),
+                uv2: tri.uvs[2].to_array(),
+                material: tri.material,
+                omm: if masked {
+                    omm_of_triangle[t as usize]
+                } else {
+                    OMM_NONE
+                },
+                normal: normal.to_array(),
+                pad: 0,
+            });
+        }
+        let to_sun = -scene
+            .sun()
+            .filter(|d| d.is_finite() && d.length() > 0.0)
+            .unwrap_or(DEFAULT_SUN_DIRECTION)
+            .normalize();
+        Ok(TraceScene {
+            method,
+            nodes: bvh.nodes,
+            triangles,
+            shades,
+            materials,
+            blob,
+            map_table,
+            srgb_to_linear: srgb_to_linear_at,
+            linear_to_srgb: linear_to_srgb_at,
+            bounds,
+            to_sun,
+            memory,
+            bvh: stats,
+        })
+    }
+
+    /// The camera that frames the scene (see [`Camera::framing`]).
+    pub fn default_camera(&self) -> Camera {
+        Camera::framing(self.bounds.0, self.bounds.1)
+    }
+
+    /// The frame uniform for `camera` at `width × height` pixels.
+    pub fn frame(&self, camera: &Camera, width: u32, height: u32) -> Result<GpuFrame, TraceError> {
+        check_size(width, height)?;
+        camera.check()?;
+        let [origin, corner, du, dv] = camera.basis(width, height);
+        let diagonal = (self.bounds.1 - self.bounds.0).length();
+        Ok(GpuFrame {
+            origin,
+            width,
+            corner,
+            height,
+            du,
+            srgb_to_linear: self.srgb_to_linear,
+            dv,
+            linear_to_srgb: self.linear_to_srgb,
+            to_sun: self.to_sun.to_array(),
+            ray_offset: (diagonal * 1e-4).max(1e-5),
+            sky: [0.45, 0.62, 0.9],
+            sun_strength: 0.85,
+            ground: [0.18, 0.16, 0.14],
+            ambient: 0.22,
+            map_table: self.map_table,
+            pad: [0; 3],
+        })
+    }
+
+    /// Bytes of the geometry (nodes, triangles, shading data, materials).
+    pub fn geometry_bytes(&self) -> u64 {
+        (32 * self.nodes.len()
+            + 48 * (self.triangles.len() + self.shades.len() + self.materials.len())) as u64
+    }
+}

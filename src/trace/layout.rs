@@ -1,0 +1,249 @@
+//! The structs the CPU reference tracer and `trace.wgsl` share, byte for byte.
+//!
+//! Each is `#[repr(C)]` + [`bytemuck::Pod`], with its size asserted at compile time and its
+//! WGSL declaration and decode written beside it. WGSL's `vec3<f32>` is 16-byte aligned
+//! and 12 bytes big, so every `[f32; 3]` here sits at a multiple of 16 with a 4-byte scalar
+//! after it. `tests/trace_layout.rs` checks the offsets against naga's layouter.
+
+use bytemuck::{Pod, Zeroable};
+
+/// One BVH node, 32 bytes.
+///
+/// ```wgsl
+/// struct Node { min: vec3<f32>, first: u32, max: vec3<f32>, count: u32 }
+/// ```
+///
+/// - `min`, `max`: the node's bounds, world space, metres.
+/// - `count == 0`: an inner node; its children are nodes `first` and `first + 1` (the left
+///   child first: traversal visits the nearer child first and the left one on a tie).
+/// - `count > 0`: a leaf over triangles `first .. first + count` of the reordered arrays
+///   ([`GpuTriangle`], [`GpuShade`]).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuNode {
+    /// Lower corner.
+    pub min: [f32; 3],
+    /// First child (inner) or first triangle (leaf).
+    pub first: u32,
+    /// Upper corner.
+    pub max: [f32; 3],
+    /// Triangles in the leaf; 0 for an inner node.
+    pub count: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuNode>() == 32);
+
+/// Bit of [`GpuTriangle::flags`]: the triangle's material is `MASK`, so a candidate hit on
+/// it runs the method's any-hit code. Without it the hit is accepted as opaque.
+pub const TRIANGLE_MASKED: u32 = 1;
+
+/// One triangle as the ray-triangle test reads it, 48 bytes.
+///
+/// ```wgsl
+/// struct Triangle { p0: vec3<f32>, flags: u32, e1: vec3<f32>, scene_triangle: u32, e2: vec3<f32>, pad: u32 }
+/// ```
+///
+/// - `p0`: corner 0; `e1 = p1 - p0`, `e2 = p2 - p0`, rounded to f32 once on the CPU (metres).
+///   Barycentric `u` weighs corner 1 and `v` corner 2, as Vulkan's hit attributes do.
+/// - `flags`: bit 0 [`TRIANGLE_MASKED`].
+/// - `scene_triangle`: the index into `Scene::triangles` (the arrays are in BVH leaf order).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuTriangle {
+    /// Corner 0.
+    pub p0: [f32; 3],
+    /// [`TRIANGLE_MASKED`] or 0.
+    pub flags: u32,
+    /// Corner 1 minus corner 0.
+    pub e1: [f32; 3],
+    /// Index into `Scene::triangles`.
+    pub scene_triangle: u32,
+    /// Corner 2 minus corner 0.
+    pub e2: [f32; 3],
+    /// Zero.
+    pub pad: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuTriangle>() == 48);
+
+/// [`GpuShade::omm`] of a triangle without micromap (not `MASK`, or a method without maps).
+pub const OMM_NONE: i32 = i32::MIN;
+
+/// What shading and the any-hit code read of a triangle, 48 bytes.
+///
+/// ```wgsl
+/// struct Shade { uv0: vec2<f32>, uv1: vec2<f32>, uv2: vec2<f32>, material: u32, omm: i32, normal: vec3<f32>, pad: u32 }
+/// ```
+///
+/// - `uv0..uv2`: the corners' base-colour UVs; the hit's UV is
+///   `w·uv0 + u·uv1 + v·uv2` with `w = 1 - u - v`, evaluated left to right in f32.
+/// - `material`: index into the [`GpuMaterial`] array.
+/// - `omm`: the Vulkan micromap index: `>= 0` a map (index into the map table), `-1..=-4` a
+///   special index (`-1 - state`), [`OMM_NONE`] none.
+/// - `normal`: the unit geometric normal `normalize(e1 × e2)`, computed on the CPU.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuShade {
+    /// UV of corner 0.
+    pub uv0: [f32; 2],
+    /// UV of corner 1.
+    pub uv1: [f32; 2],
+    /// UV of corner 2.
+    pub uv2: [f32; 2],
+    /// Material index.
+    pub material: u32,
+    /// Micromap index or special index.
+    pub omm: i32,
+    /// Unit geometric normal.
+    pub normal: [f32; 3],
+    /// Zero.
+    pub pad: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuShade>() == 48);
+
+/// [`GpuMaterial::flags`]: wrap along u in bits 0–1, along v in bits 2–3 (0 repeat, 1 clamp
+/// to edge, 2 mirrored repeat).
+pub const MATERIAL_WRAP_BITS: u32 = 2;
+/// [`GpuMaterial::flags`]: bilinear alpha filtering (else nearest).
+pub const MATERIAL_BILINEAR: u32 = 1 << 4;
+/// [`GpuMaterial::flags`]: the material has an alpha texture at `alpha_offset` (else its
+/// alpha is `constant_alpha` everywhere).
+pub const MATERIAL_ALPHA_TEXTURE: u32 = 1 << 5;
+/// [`GpuMaterial::flags`]: the material has a colour texture at `color_offset`.
+pub const MATERIAL_COLOR_TEXTURE: u32 = 1 << 6;
+/// [`GpuMaterial::flags`]: the material is `MASK` (its triangles carry [`TRIANGLE_MASKED`]).
+pub const MATERIAL_MASK: u32 = 1 << 7;
+/// [`GpuMaterial::flags`]: a bitmask of the alpha test sits at `bitmask_offset`.
+pub const MATERIAL_BITMASK: u32 = 1 << 8;
+
+/// A material, 48 bytes.
+///
+/// ```wgsl
+/// struct Material { base_color: vec4<f32>, cutoff: f32, constant_alpha: f32, alpha_offset: u32,
+///                   bitmask_offset: u32, color_offset: u32, width: u32, height: u32, flags: u32 }
+/// ```
+///
+/// - `base_color`: `baseColorFactor`, linear RGBA.
+/// - `cutoff`: `alphaCutoff`; `constant_alpha`: the alpha without texture.
+/// - `*_offset`: word offsets into the data blob (`array<u32>`): `width·height` f32 alphas
+///   (premultiplied by the factor, `bitcast<f32>`), `width·height` RGBA8 texels
+///   (`unpack4x8unorm`-order bytes, red lowest), `ceil(width·height / 32)` bitmask words
+///   (texel `k` at bit `k % 32` of word `k / 32`, set when its alpha `>= cutoff`).
+/// - `width`, `height`: the base-colour texture's size in texels (alpha, colour and bitmask
+///   share it).
+/// - `flags`: `MATERIAL_*` bits.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuMaterial {
+    /// `baseColorFactor`.
+    pub base_color: [f32; 4],
+    /// `alphaCutoff`.
+    pub cutoff: f32,
+    /// Alpha without a texture.
+    pub constant_alpha: f32,
+    /// Word offset of the alpha texels.
+    pub alpha_offset: u32,
+    /// Word offset of the bitmask.
+    pub bitmask_offset: u32,
+    /// Word offset of the RGBA8 texels.
+    pub color_offset: u32,
+    /// Texture width, texels.
+    pub width: u32,
+    /// Texture height, texels.
+    pub height: u32,
+    /// `MATERIAL_*` bits.
+    pub flags: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuMaterial>() == 48);
+
+/// The per-frame uniform: camera rays, sun, blob offsets, 128 bytes.
+///
+/// ```wgsl
+/// struct Frame { origin: vec3<f32>, width: u32, corner: vec3<f32>, height: u32,
+///                du: vec3<f32>, srgb_to_linear: u32, dv: vec3<f32>, linear_to_srgb: u32,
+///                to_sun: vec3<f32>, ray_offset: f32, sky: vec3<f32>, sun_strength: f32,
+///                ground: vec3<f32>, ambient: f32, map_table: u32, pad0: u32, pad1: u32, pad2: u32 }
+/// ```
+///
+/// Pixel `(x, y)` (row 0 at the top) shoots from `origin` along the unnormalised
+/// `corner + du·(x + 0.5) + dv·(y + 0.5)`. `to_sun` is the unit direction toward the light;
+/// shadow rays start `ray_offset` metres off the surface along its normal. `sky` and
+/// `ground` are the linear colours of misses above and below the horizon. `srgb_to_linear` and
+/// `linear_to_srgb` are word offsets of the two colour look-up tables in the blob
+/// (256 f32 and 4096 u32 entries); `map_table` the word offset of the micromap table
+/// ([`GpuMapEntry`]).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuFrame {
+    /// Camera position.
+    pub origin: [f32; 3],
+    /// Image width, pixels.
+    pub width: u32,
+    /// Direction through the top-left image corner.
+    pub corner: [f32; 3],
+    /// Image height, pixels.
+    pub height: u32,
+    /// Step per pixel to the right.
+    pub du: [f32; 3],
+    /// Word offset of the sRGB → linear table.
+    pub srgb_to_linear: u32,
+    /// Step per pixel down.
+    pub dv: [f32; 3],
+    /// Word offset of the linear → sRGB table.
+    pub linear_to_srgb: u32,
+    /// Unit vector toward the sun.
+    pub to_sun: [f32; 3],
+    /// Shadow-ray offset, metres.
+    pub ray_offset: f32,
+    /// Linear sky colour.
+    pub sky: [f32; 3],
+    /// Sun's contribution at normal incidence.
+    pub sun_strength: f32,
+    /// Linear colour of misses below the horizon.
+    pub ground: [f32; 3],
+    /// Ambient term.
+    pub ambient: f32,
+    /// Word offset of the micromap table.
+    pub map_table: u32,
+    /// Zero.
+    pub pad: [u32; 3],
+}
+const _: () = assert!(std::mem::size_of::<GpuFrame>() == 128);
+
+/// One entry of the micromap table, 8 bytes: where map `i` starts in the blob and its level.
+///
+/// ```wgsl
+/// // two consecutive u32 words of the blob at map_table + 2·i
+/// let word_offset = blob[map_table + 2u * i]; let level = blob[map_table + 2u * i + 1u];
+/// ```
+///
+/// The map's states are packed as in `micromap::raw`: micro-triangle `k` at bits
+/// `[k·b, k·b + b)` of the map, bit `j` at bit `j % 32` of word `word_offset + j / 32`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct GpuMapEntry {
+    /// Word offset of the packed states.
+    pub word_offset: u32,
+    /// Subdivision level.
+    pub level: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuMapEntry>() == 8);
+
+/// The counters of one frame, 16 bytes; the WGSL buffer is `array<atomic<u32>, 4>`.
+///
+/// - `rays`: rays traced (primary + shadow).
+/// - `any_hits`: candidate hits on `MASK` triangles for which the method's any-hit code ran
+///   (0 for `opaque`, which treats them as opaque; for `raw2`/`raw4`, the micromap look-ups).
+/// - `fallbacks`: any-hits whose micromap state was unknown, so the texture test ran.
+/// - `texture_tests`: alpha-texture (or bitmask) look-ups in all.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable, serde::Serialize)]
+pub struct Counters {
+    /// Rays traced.
+    pub rays: u32,
+    /// Any-hit invocations.
+    pub any_hits: u32,
+    /// Texture fallbacks after an unknown micromap state.
+    pub fallbacks: u32,
+    /// Texture or bitmask look-ups.
+    pub texture_tests: u32,
+}
+const _: () = assert!(std::mem::size_of::<Counters>() == 16);

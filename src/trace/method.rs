@@ -1,0 +1,166 @@
+//! The alpha-test methods a frame can be rendered with.
+//!
+//! | method | any-hit of a `MASK` triangle reads | exact? |
+//! | --- | --- | --- |
+//! | `opaque` | nothing: masked triangles are traced as opaque | no (the reference for "no alpha test") |
+//! | `texture` | the premultiplied f32 alpha texels, filtered as the sampler says | the reference |
+//! | `bitmask` | 1 bit per texel (`alpha >= cutoff`), nearest texel | no (nearest instead of bilinear) |
+//! | `raw2` | the hit micro-triangle's 1-bit state in the packed Vulkan map | no (the bake's majority side) |
+//! | `raw4` | its 2-bit state; unknown states fall back to the texture test | yes |
+//! | `tree2`, `tree4` | the succinct tree of the talk | not available yet |
+//! | `fast-build`, `fast-trace` | hardware micromaps (`VK_EXT_opacity_micromap`) | never faked: wgpu has no such API |
+//!
+//! `OPAQUE` and `BLEND` triangles never run any of this: they carry no
+//! [`TRIANGLE_MASKED`](super::layout::TRIANGLE_MASKED) flag.
+
+use std::fmt;
+use std::str::FromStr;
+
+use crate::micromap::state::Format;
+
+/// One way to decide a hit on a `MASK` triangle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// No alpha test.
+    Opaque,
+    /// The alpha texture at the hit's UV.
+    Texture,
+    /// One bit per texel, nearest.
+    Bitmask,
+    /// Packed 2-state micromap.
+    Raw2,
+    /// Packed 4-state micromap with texture fallback.
+    Raw4,
+    /// Succinct tree, 2-state.
+    Tree2,
+    /// Succinct tree, 4-state.
+    Tree4,
+    /// Hardware micromaps built for speed of building.
+    FastBuild,
+    /// Hardware micromaps built for speed of tracing.
+    FastTrace,
+}
+
+/// Why a method cannot run here.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum MethodError {
+    /// The name is not a method.
+    #[error(
+        "unknown method '{0}': expected one of opaque, texture, bitmask, raw2, raw4, tree2, tree4, fast-build, fast-trace (or all)"
+    )]
+    Unknown(String),
+    /// The method is named but cannot run in this build.
+    #[error("method '{method}' is not available: {reason}")]
+    Unavailable {
+        /// The method.
+        method: Method,
+        /// Why.
+        reason: &'static str,
+    },
+}
+
+impl Method {
+    /// Every named method, in the order tables show them.
+    pub const ALL: [Method; 9] = [
+        Method::Opaque,
+        Method::Texture,
+        Method::Bitmask,
+        Method::Raw2,
+        Method::Raw4,
+        Method::Tree2,
+        Method::Tree4,
+        Method::FastBuild,
+        Method::FastTrace,
+    ];
+
+    /// The methods that run in this build.
+    pub fn available() -> impl Iterator<Item = Method> {
+        Method::ALL.into_iter().filter(|m| m.check().is_ok())
+    }
+
+    /// The name on the command line and in JSON.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Method::Opaque => "opaque",
+            Method::Texture => "texture",
+            Method::Bitmask => "bitmask",
+            Method::Raw2 => "raw2",
+            Method::Raw4 => "raw4",
+            Method::Tree2 => "tree2",
+            Method::Tree4 => "tree4",
+            Method::FastBuild => "fast-build",
+            Method::FastTrace => "fast-trace",
+        }
+    }
+
+    /// The value of the `METHOD` override constant in `trace.wgsl` (and the CPU tracer's
+    /// switch): 0 opaque, 1 texture, 2 bitmask, 3 raw2, 4 raw4.
+    pub const fn code(self) -> u32 {
+        match self {
+            Method::Opaque => 0,
+            Method::Texture => 1,
+            Method::Bitmask => 2,
+            Method::Raw2 => 3,
+            Method::Raw4 => 4,
+            Method::Tree2 => 5,
+            Method::Tree4 => 6,
+            Method::FastBuild => 7,
+            Method::FastTrace => 8,
+        }
+    }
+
+    /// `Ok` when the method runs in this build; the reason otherwise.
+    pub fn check(self) -> Result<(), MethodError> {
+        let reason = match self {
+            Method::Opaque | Method::Texture | Method::Bitmask | Method::Raw2 | Method::Raw4 => {
+                return Ok(());
+            }
+            Method::Tree2 | Method::Tree4 => {
+                "the succinct-tree look-up (micromap::succinct) has no GPU twin in this build yet"
+            }
+            Method::FastBuild | Method::FastTrace => {
+                "hardware opacity micromaps need VK_EXT_opacity_micromap, which wgpu 30 does not expose; they are never emulated under this name"
+            }
+        };
+        Err(MethodError::Unavailable {
+            method: self,
+            reason,
+        })
+    }
+
+    /// The micromap format the method reads, if it reads one.
+    pub const fn micromap_format(self) -> Option<Format> {
+        match self {
+            Method::Raw2 | Method::Tree2 => Some(Format::TwoState),
+            Method::Raw4 | Method::Tree4 => Some(Format::FourState),
+            _ => None,
+        }
+    }
+
+    /// Whether the method reads the f32 alpha texels (as the test or as the fallback).
+    pub const fn reads_alpha_texels(self) -> bool {
+        matches!(self, Method::Texture | Method::Raw4 | Method::Tree4)
+    }
+
+    /// Whether the method reads the bitmask.
+    pub const fn reads_bitmask(self) -> bool {
+        matches!(self, Method::Bitmask)
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Method {
+    type Err = MethodError;
+    fn from_str(s: &str) -> Result<Method, MethodError> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| MethodError::Unknown(s.to_owned()))
+    }
+}

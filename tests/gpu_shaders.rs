@@ -1,0 +1,186 @@
+//! naga parses and validates every WGSL file (as composed into the modules the pipelines
+//! compile), and the bindings and workgroup sizes the Rust side uses match the WGSL.
+//! Needs no GPU.
+
+use ommscope::gpu::scene_buffers::*;
+use ommscope::gpu::shaders::{self, FILES, PROBE_WORKGROUP, TRACE_WORKGROUP};
+use ommscope::gpu::trace::{BINDING_COUNTERS, BINDING_FRAME, BINDING_IMAGE};
+
+fn validate(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
+    let module = naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("{name} does not parse:\n{}", e.emit_to_string(source)));
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| panic!("{name} does not validate:\n{}", e.emit_to_string(source)));
+    (module, info)
+}
+
+#[test]
+fn every_composed_module_validates() {
+    for (name, source) in shaders::modules() {
+        validate(name, &source);
+    }
+}
+
+#[test]
+fn every_wgsl_file_is_listed_and_used() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/src/gpu/shaders");
+    let mut on_disk: Vec<String> = std::fs::read_dir(dir)
+        .expect("shader folder")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".wgsl"))
+        .collect();
+    on_disk.sort();
+    let mut listed: Vec<String> = FILES.iter().map(|(n, _)| n.to_string()).collect();
+    listed.sort();
+    assert_eq!(on_disk, listed, "shaders::FILES must list every .wgsl file");
+    let modules = shaders::modules();
+    for (name, text) in FILES {
+        let on_disk = std::fs::read_to_string(format!("{dir}/{name}")).expect("readable");
+        assert_eq!(on_disk, text, "{name} is embedded as it is on disk");
+        assert!(
+            modules.iter().any(|(_, m)| m.contains(text)),
+            "{name} is in no module, so naga never validates it"
+        );
+    }
+}
+
+#[test]
+fn a_broken_shader_is_rejected() {
+    // A wrong return type: the front end or the validator must refuse it.
+    let broken = shaders::trace_module().replace("return best;", "return 1.0;");
+    let refused = match naga::front::wgsl::parse_str(&broken) {
+        Err(_) => true,
+        Ok(module) => naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::default(),
+        )
+        .validate(&module)
+        .is_err(),
+    };
+    assert!(refused);
+}
+
+fn binding_of(module: &naga::Module, name: &str) -> (u32, u32) {
+    let var = module
+        .global_variables
+        .iter()
+        .map(|(_, v)| v)
+        .find(|v| v.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no global {name}"));
+    let b = var.binding.as_ref().expect("bound");
+    (b.group, b.binding)
+}
+
+#[test]
+fn bindings_and_workgroup_sizes_match_the_rust_side() {
+    let (trace, _) = validate("trace", &shaders::trace_module());
+    for (name, expected) in [
+        ("nodes", (0, BINDING_NODES)),
+        ("triangles", (0, BINDING_TRIANGLES)),
+        ("shades", (0, BINDING_SHADES)),
+        ("materials", (0, BINDING_MATERIALS)),
+        ("blob", (0, BINDING_BLOB)),
+        ("frame", (1, BINDING_FRAME)),
+        ("image", (1, BINDING_IMAGE)),
+        ("counters", (1, BINDING_COUNTERS)),
+    ] {
+        assert_eq!(binding_of(&trace, name), expected, "{name}");
+    }
+    assert_eq!(
+        trace.entry_points[0].workgroup_size,
+        [TRACE_WORKGROUP, TRACE_WORKGROUP, 1]
+    );
+    for (name, source) in [
+        ("index_probe", shaders::index_probe_module()),
+        ("alpha_probe", shaders::alpha_probe_module()),
+    ] {
+        let (m, _) = validate(name, &source);
+        assert_eq!(
+            m.entry_points[0].workgroup_size,
+            [PROBE_WORKGROUP, 1, 1],
+            "{name}"
+        );
+    }
+}
+
+/// The WGSL struct layouts match the Rust `#[repr(C)]` sizes and field offsets.
+#[test]
+fn struct_layouts_match() {
+    use ommscope::trace::layout::*;
+    let (module, _) = validate("trace", &shaders::trace_module());
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).expect("layout");
+    let check = |name: &str, size: usize, offsets: &[(&str, usize)]| {
+        let (handle, ty) = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("no struct {name}"));
+        assert_eq!(layouter[handle].size as usize, size, "size of {name}");
+        let naga::TypeInner::Struct { members, .. } = &ty.inner else {
+            panic!("{name} is not a struct")
+        };
+        for (field, offset) in offsets {
+            let m = members
+                .iter()
+                .find(|m| m.name.as_deref() == Some(field))
+                .unwrap_or_else(|| panic!("{name}.{field}"));
+            assert_eq!(m.offset as usize, *offset, "{name}.{field}");
+        }
+    };
+    use std::mem::{offset_of, size_of};
+    check(
+        "Node",
+        size_of::<GpuNode>(),
+        &[
+            ("first", offset_of!(GpuNode, first)),
+            ("max", offset_of!(GpuNode, max)),
+            ("count", offset_of!(GpuNode, count)),
+        ],
+    );
+    check(
+        "Triangle",
+        size_of::<GpuTriangle>(),
+        &[
+            ("flags", offset_of!(GpuTriangle, flags)),
+            ("e1", offset_of!(GpuTriangle, e1)),
+            ("e2", offset_of!(GpuTriangle, e2)),
+        ],
+    );
+    check(
+        "Shade",
+        size_of::<GpuShade>(),
+        &[
+            ("uv2", offset_of!(GpuShade, uv2)),
+            ("material", offset_of!(GpuShade, material)),
+            ("omm", offset_of!(GpuShade, omm)),
+            ("normal", offset_of!(GpuShade, normal)),
+        ],
+    );
+    check(
+        "Material",
+        size_of::<GpuMaterial>(),
+        &[
+            ("cutoff", offset_of!(GpuMaterial, cutoff)),
+            ("alpha_offset", offset_of!(GpuMaterial, alpha_offset)),
+            ("flags", offset_of!(GpuMaterial, flags)),
+        ],
+    );
+    check(
+        "Frame",
+        size_of::<GpuFrame>(),
+        &[
+            ("corner", offset_of!(GpuFrame, corner)),
+            ("du", offset_of!(GpuFrame, du)),
+            ("to_sun", offset_of!(GpuFrame, to_sun)),
+            ("ground", offset_of!(GpuFrame, ground)),
+            ("ambient", offset_of!(GpuFrame, ambient)),
+            ("map_table", offset_of!(GpuFrame, map_table)),
+        ],
+    );
+}
