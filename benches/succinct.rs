@@ -57,25 +57,37 @@ mod lookup {
     #[divan::bench(args = [6, 8, 10])]
     fn talk(bencher: Bencher, level: u32) {
         let (level, states) = map(level);
-        lookups(bencher, &Talk::build(&states, level, Format::FourState).expect("valid map"));
+        lookups(
+            bencher,
+            &Talk::build(&states, level, Format::FourState).expect("valid map"),
+        );
     }
 
     #[divan::bench(args = [6, 8, 10])]
     fn compact(bencher: Bencher, level: u32) {
         let (level, states) = map(level);
-        lookups(bencher, &Compact::build(&states, level, Format::FourState).expect("valid map"));
+        lookups(
+            bencher,
+            &Compact::build(&states, level, Format::FourState).expect("valid map"),
+        );
     }
 
     #[divan::bench(args = [6, 8, 10])]
     fn level_order(bencher: Bencher, level: u32) {
         let (level, states) = map(level);
-        lookups(bencher, &LevelOrder::build(&states, level, Format::FourState).expect("valid map"));
+        lookups(
+            bencher,
+            &LevelOrder::build(&states, level, Format::FourState).expect("valid map"),
+        );
     }
 
     #[divan::bench(args = [6, 8, 10])]
     fn dag(bencher: Bencher, level: u32) {
         let (level, states) = map(level);
-        lookups(bencher, &Dag::build(&states, level, Format::FourState).expect("valid map"));
+        lookups(
+            bencher,
+            &Dag::build(&states, level, Format::FourState).expect("valid map"),
+        );
     }
 }
 

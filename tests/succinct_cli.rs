@@ -35,9 +35,15 @@ fn encode_prints_the_talks_tree_values_and_bits() {
     assert_eq!(stdout(&out), "tree 10000\nvalues 0123\nbits 13\n");
     let out = ommscope(&["tree", "encode", "--level", "2"], "0000000000000000\n");
     assert_eq!(stdout(&out), "tree 0\nvalues 0\nbits 3\n");
-    let out = ommscope(&["tree", "encode", "--level", "2", "--format", "2"], "1111111111111111");
+    let out = ommscope(
+        &["tree", "encode", "--level", "2", "--format", "2"],
+        "1111111111111111",
+    );
     assert_eq!(stdout(&out), "tree 0\nvalues 1\nbits 2\n");
-    let out = ommscope(&["tree", "encode", "--level", "2", "--format", "4"], "0000 1111 2222 0123\n");
+    let out = ommscope(
+        &["tree", "encode", "--level", "2", "--format", "4"],
+        "0000 1111 2222 0123\n",
+    );
     assert_eq!(stdout(&out), "tree 100010000\nvalues 0120123\nbits 23\n");
     let out = ommscope(&["tree", "encode", "--level", "0"], "2\n");
     assert_eq!(stdout(&out), "tree 0\nvalues 2\nbits 3\n");
@@ -50,7 +56,10 @@ fn encode_prints_each_layouts_listing() {
         ("talk", "tree 110000000\nvalues 0123123\nbits 23\n"),
         ("compact", "tree 011000\nvalues 0123123\nbits 20\n"),
         ("level-order", "tree 010001000\nvalues 1230123\nbits 23\n"),
-        ("dag", "tree 0100101000100010110001100010110\nvalues 0123123\nbits 31\n"),
+        (
+            "dag",
+            "tree 0100101000100010110001100010110\nvalues 0123123\nbits 31\n",
+        ),
         ("unknown:3", "tree 010000\nvalues 3123\nbits 14\n"),
         ("majority:2", "tree 011000\nvalues 0123123\nbits 20\n"),
     ];
@@ -60,22 +69,48 @@ fn encode_prints_each_layouts_listing() {
         assert_eq!(stdout(&out), expected, "{layout}");
     }
     // The degenerate map falls back to raw in compact: one flag bit, every state.
-    let out = ommscope(&["tree", "encode", "--level", "2", "--layout", "compact"], "0123012301230123");
+    let out = ommscope(
+        &["tree", "encode", "--level", "2", "--layout", "compact"],
+        "0123012301230123",
+    );
     assert_eq!(stdout(&out), "tree 1\nvalues 0123012301230123\nbits 33\n");
-    let out = ommscope(&["tree", "encode", "--level", "2", "--layout", "unknown:3"], map);
-    assert!(stderr(&out).starts_with("note: 1 collapses; 2 micro-triangles made unknown"), "{}", stderr(&out));
+    let out = ommscope(
+        &["tree", "encode", "--level", "2", "--layout", "unknown:3"],
+        map,
+    );
+    assert!(
+        stderr(&out).starts_with("note: 1 collapses; 2 micro-triangles made unknown"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
 fn encode_refuses_wrong_lengths_bad_digits_and_bad_arguments() {
     let cases: [(&[&str], &str, &str); 7] = [
-        (&["--level", "1"], "012\n", "a level-1 map has 4 states, got 3"),
+        (
+            &["--level", "1"],
+            "012\n",
+            "a level-1 map has 4 states, got 3",
+        ),
         (&["--level", "1"], "01234\n", "bad state '4' at character 5"),
         (&["--level", "1"], "01x3\n", "bad state 'x' at character 3"),
-        (&["--level", "1", "--format", "2"], "0120\n", "0 or 1 (2-state)"),
+        (
+            &["--level", "1", "--format", "2"],
+            "0120\n",
+            "0 or 1 (2-state)",
+        ),
         (&["--level", "13"], "0\n", "past the maximum of 12"),
-        (&["--level", "1", "--format", "3"], "0000\n", "neither 2 nor 4"),
-        (&["--level", "1", "--layout", "nope"], "0000\n", "unknown layout 'nope'"),
+        (
+            &["--level", "1", "--format", "3"],
+            "0000\n",
+            "neither 2 nor 4",
+        ),
+        (
+            &["--level", "1", "--layout", "nope"],
+            "0000\n",
+            "unknown layout 'nope'",
+        ),
     ];
     for (args, input, message) in cases {
         let mut all = vec!["tree", "encode"];
@@ -85,7 +120,19 @@ fn encode_refuses_wrong_lengths_bad_digits_and_bad_arguments() {
         assert!(stdout(&out).is_empty(), "{args:?}");
         assert!(stderr(&out).contains(message), "{args:?}: {}", stderr(&out));
     }
-    let out = ommscope(&["tree", "encode", "--level", "2", "--format", "2", "--layout", "unknown:1"], "0101010101010101");
+    let out = ommscope(
+        &[
+            "tree",
+            "encode",
+            "--level",
+            "2",
+            "--format",
+            "2",
+            "--layout",
+            "unknown:1",
+        ],
+        "0101010101010101",
+    );
     assert!(!out.status.success());
     assert!(stderr(&out).contains("4-state"), "{}", stderr(&out));
 }
@@ -104,7 +151,10 @@ fn lookup_answers_each_line_and_keeps_going() {
     let file = path.to_str().unwrap();
     let input = "0.1 0.1\n0.9 0.05\nnan 0.1\n0.9 0.9\n0.1\nabc 0.2\n0.05 0.9\n";
     for layout in ["talk", "compact", "level-order", "dag"] {
-        let out = ommscope(&["tree", "lookup", "--level", "2", "--layout", layout, file], input);
+        let out = ommscope(
+            &["tree", "lookup", "--level", "2", "--layout", layout, file],
+            input,
+        );
         assert!(out.status.success(), "{layout}: {}", stderr(&out));
         let text = stdout(&out);
         let lines: Vec<&str> = text.lines().collect();
@@ -113,8 +163,16 @@ fn lookup_answers_each_line_and_keeps_going() {
         assert_eq!(lines[0], "0", "{layout}");
         assert_eq!(lines[1], "2", "{layout}");
         assert_eq!(lines[2], "error: u is NaN");
-        assert!(lines[3].starts_with("error: point (u = 0.9, v = 0.9) lies"), "{}", lines[3]);
-        assert!(lines[4].starts_with("error: expected two numbers"), "{}", lines[4]);
+        assert!(
+            lines[3].starts_with("error: point (u = 0.9, v = 0.9) lies"),
+            "{}",
+            lines[3]
+        );
+        assert!(
+            lines[4].starts_with("error: expected two numbers"),
+            "{}",
+            lines[4]
+        );
         assert_eq!(lines[5], "error: u 'abc' is not a number");
         assert_eq!(lines[6], "3", "{layout}");
     }
@@ -130,10 +188,26 @@ fn lookup_agrees_with_the_exact_index_on_a_blobby_map() {
     let input: String = pts.iter().map(|[u, v]| format!("{u} {v}\n")).collect();
     let expected: String = pts
         .iter()
-        .map(|&[u, v]| format!("{}\n", states[exact::uv2index(u, v, level) as usize].digit()))
+        .map(|&[u, v]| {
+            format!(
+                "{}\n",
+                states[exact::uv2index(u, v, level) as usize].digit()
+            )
+        })
         .collect();
     for layout in ["talk", "compact", "level-order", "dag"] {
-        let out = ommscope(&["tree", "lookup", "--level", "6", "--layout", layout, path.to_str().unwrap()], &input);
+        let out = ommscope(
+            &[
+                "tree",
+                "lookup",
+                "--level",
+                "6",
+                "--layout",
+                layout,
+                path.to_str().unwrap(),
+            ],
+            &input,
+        );
         assert_eq!(stdout(&out), expected, "{layout}");
     }
 }
@@ -141,7 +215,17 @@ fn lookup_agrees_with_the_exact_index_on_a_blobby_map() {
 #[test]
 fn lookup_trace_prints_the_steps_before_each_answer() {
     let path = states_file("trace.txt", "0123111122223333");
-    let out = ommscope(&["tree", "lookup", "--level", "2", "--trace", path.to_str().unwrap()], "0.05 0.9\n");
+    let out = ommscope(
+        &[
+            "tree",
+            "lookup",
+            "--level",
+            "2",
+            "--trace",
+            path.to_str().unwrap(),
+        ],
+        "0.05 0.9\n",
+    );
     assert!(out.status.success());
     let text = stdout(&out);
     let lines: Vec<&str> = text.lines().collect();
@@ -159,10 +243,20 @@ fn lookup_trace_prints_the_steps_before_each_answer() {
 #[test]
 fn lookup_refuses_a_bad_states_file() {
     let path = states_file("short.txt", "012");
-    let out = ommscope(&["tree", "lookup", "--level", "1", path.to_str().unwrap()], "0.1 0.1\n");
+    let out = ommscope(
+        &["tree", "lookup", "--level", "1", path.to_str().unwrap()],
+        "0.1 0.1\n",
+    );
     assert!(!out.status.success());
     assert!(stderr(&out).contains("4 states, got 3"), "{}", stderr(&out));
-    let out = ommscope(&["tree", "lookup", "--level", "1", "/nonexistent/states.txt"], "");
+    let out = ommscope(
+        &["tree", "lookup", "--level", "1", "/nonexistent/states.txt"],
+        "",
+    );
     assert!(!out.status.success());
-    assert!(stderr(&out).contains("reading /nonexistent/states.txt"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("reading /nonexistent/states.txt"),
+        "{}",
+        stderr(&out)
+    );
 }

@@ -16,7 +16,11 @@ fn examples() -> Vec<(Level, Format, Vec<OpacityState>)> {
     for level in 0..=4 {
         let level = Level::new(level).unwrap();
         for format in [Format::TwoState, Format::FourState] {
-            out.push((level, format, samples::blobby(level, format, 3.0, level.get() as u64)));
+            out.push((
+                level,
+                format,
+                samples::blobby(level, format, 3.0, level.get() as u64),
+            ));
             out.push((level, format, samples::degenerate(level, format)));
             out.push((level, format, samples::uniform(level, OpacityState::Opaque)));
             let base = samples::uniform(level, OpacityState::Transparent);
@@ -27,7 +31,12 @@ fn examples() -> Vec<(Level, Format, Vec<OpacityState>)> {
 }
 
 /// Loads `bits` and, if that works, uses every part of the tree.
-fn load_and_use(layout: Layout, bits: BitVec, level: Level, format: Format) -> Result<(), SuccinctError> {
+fn load_and_use(
+    layout: Layout,
+    bits: BitVec,
+    level: Level,
+    format: Format,
+) -> Result<(), SuccinctError> {
     let tree = layout.load(bits, level, format)?;
     let stats = tree.validate().expect("a loaded tree validates");
     assert_eq!(stats.bits, tree.bits());
@@ -60,7 +69,8 @@ fn every_truncation_and_any_trailing_bits_are_refused() {
                 for k in 0..extra {
                     long.push(k % 3 == 0);
                 }
-                let err = load_and_use(layout, long, level, format).expect_err("trailing bits are refused");
+                let err = load_and_use(layout, long, level, format)
+                    .expect_err("trailing bits are refused");
                 assert!(
                     matches!(err, SuccinctError::TrailingBits { .. }),
                     "{layout} level {level} +{extra}: {err}"
@@ -125,7 +135,10 @@ fn an_internal_node_at_the_deepest_level_is_refused() {
     assert!(err.to_string().contains("deepest level"), "{err}");
     let zero = Level::new(0).unwrap();
     let err = Talk::from_bits(bits("1 0000 0000"), zero, Format::TwoState).unwrap_err();
-    assert!(matches!(err, SuccinctError::InternalAtDeepestLevel { position: 0, .. }));
+    assert!(matches!(
+        err,
+        SuccinctError::InternalAtDeepestLevel { position: 0, .. }
+    ));
 }
 
 #[test]
@@ -133,10 +146,22 @@ fn wrong_counts_and_missing_values_are_refused() {
     let one = Level::new(1).unwrap();
     // Four leaves but three values.
     let err = Talk::from_bits(bits("10000 00 01 10"), one, Format::FourState).unwrap_err();
-    assert!(matches!(err, SuccinctError::Truncated { what: "values", .. }), "{err}");
+    assert!(
+        matches!(err, SuccinctError::Truncated { what: "values", .. }),
+        "{err}"
+    );
     // The root promises children that never come.
     let err = Talk::from_bits(bits("100"), one, Format::FourState).unwrap_err();
-    assert!(matches!(err, SuccinctError::Truncated { what: "node bits", .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            SuccinctError::Truncated {
+                what: "node bits",
+                ..
+            }
+        ),
+        "{err}"
+    );
     let err = Talk::from_bits(BitVec::new(), one, Format::FourState).unwrap_err();
     assert!(err.to_string().contains("truncated"), "{err}");
 }
@@ -151,7 +176,10 @@ fn a_wrong_rank_directory_entry_is_refused() {
     let last = bits.len() - 40; // inside the last entry's count of ones before its block
     bits.flip(last);
     let err = LevelOrder::from_bits(bits, level, Format::FourState).unwrap_err();
-    assert!(matches!(err, SuccinctError::DirectoryMismatch { .. }), "{err}");
+    assert!(
+        matches!(err, SuccinctError::DirectoryMismatch { .. }),
+        "{err}"
+    );
 }
 
 /// A dag's bits by hand: header `n` in 2L bits, root, then the nodes' references.
@@ -176,16 +204,37 @@ fn dag_faults_are_each_refused_by_name() {
     // The level-2 map `0123 1111 2222 3333`: node 0 = [0 1 2 3], root = node 1 = [n0 1 2 3].
     let good = dag_bits(two, f, 5, &[[0, 1, 2, 3], [4, 1, 2, 3]]);
     let dag = Dag::from_bits(good.clone(), two, f).unwrap();
-    assert_eq!(dag.states().iter().map(|s| s.digit()).collect::<String>(), "0123111122223333");
+    assert_eq!(
+        dag.states().iter().map(|s| s.digit()).collect::<String>(),
+        "0123111122223333"
+    );
     assert_eq!(dag, Dag::build(&dag.states(), two, f).unwrap());
 
-    let err = Dag::from_bits(dag_bits(two, f, 5, &[[0, 1, 2, 3], [5, 1, 2, 3]]), two, f).unwrap_err();
+    let err =
+        Dag::from_bits(dag_bits(two, f, 5, &[[0, 1, 2, 3], [5, 1, 2, 3]]), two, f).unwrap_err();
     assert_eq!(err, SuccinctError::DagForwardRef { node: 1, target: 1 });
-    let err = Dag::from_bits(dag_bits(two, f, 5, &[[0, 1, 2, 3], [4, 1, 2, 7]]), two, f).unwrap_err();
-    assert!(matches!(err, SuccinctError::DagRefOutOfRange { node: 1, child: 3, value: 7, .. }), "{err}");
-    let err = Dag::from_bits(dag_bits(two, f, 7, &[[0, 1, 2, 3], [4, 1, 2, 3]]), two, f).unwrap_err();
-    assert!(matches!(err, SuccinctError::DagRefOutOfRange { node: u64::MAX, .. }), "{err}");
-    let err = Dag::from_bits(dag_bits(two, f, 4, &[[0, 1, 2, 3], [4, 1, 2, 3]]), two, f).unwrap_err();
+    let err =
+        Dag::from_bits(dag_bits(two, f, 5, &[[0, 1, 2, 3], [4, 1, 2, 7]]), two, f).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            SuccinctError::DagRefOutOfRange {
+                node: 1,
+                child: 3,
+                value: 7,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let err =
+        Dag::from_bits(dag_bits(two, f, 7, &[[0, 1, 2, 3], [4, 1, 2, 3]]), two, f).unwrap_err();
+    assert!(
+        matches!(err, SuccinctError::DagRefOutOfRange { node: u64::MAX, .. }),
+        "{err}"
+    );
+    let err =
+        Dag::from_bits(dag_bits(two, f, 4, &[[0, 1, 2, 3], [4, 1, 2, 3]]), two, f).unwrap_err();
     assert_eq!(err, SuccinctError::DagUnreachable { node: 1 });
     let chain = [[0, 1, 2, 3], [4, 0, 0, 0], [5, 0, 0, 0]];
     let err = Dag::from_bits(dag_bits(two, f, 6, &chain), two, f).unwrap_err();
@@ -198,8 +247,19 @@ fn dag_faults_are_each_refused_by_name() {
         }
     );
     let one = Level::new(1).unwrap();
-    let err = Dag::from_bits(dag_bits(one, f, 5, &[[0, 1, 2, 3], [4, 0, 0, 0]]), one, f).unwrap_err();
-    assert!(matches!(err, SuccinctError::DagTooManyNodes { count: 2, max: 1, .. }), "{err}");
+    let err =
+        Dag::from_bits(dag_bits(one, f, 5, &[[0, 1, 2, 3], [4, 0, 0, 0]]), one, f).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            SuccinctError::DagTooManyNodes {
+                count: 2,
+                max: 1,
+                ..
+            }
+        ),
+        "{err}"
+    );
 }
 
 #[test]
@@ -208,13 +268,18 @@ fn scene_dag_bits_are_checked_like_a_dag() {
     let mut builder = ommscope::micromap::micromaps::MicromapsBuilder::new();
     for (k, &level) in levels.iter().enumerate() {
         let states = samples::degenerate(level, Format::FourState);
-        let raw = ommscope::micromap::raw::RawMicromap::from_states(&states, level, Format::FourState).unwrap();
+        let raw =
+            ommscope::micromap::raw::RawMicromap::from_states(&states, level, Format::FourState)
+                .unwrap();
         builder.add(k as u32, level, &raw);
     }
     let maps = builder.finish();
     let dag = SceneDag::build(&maps).unwrap();
     let bits = dag.to_bits();
-    assert_eq!(SceneDag::from_bits(bits.clone(), &levels, Format::FourState).unwrap(), dag);
+    assert_eq!(
+        SceneDag::from_bits(bits.clone(), &levels, Format::FourState).unwrap(),
+        dag
+    );
     for len in 0..bits.len() {
         assert!(SceneDag::from_bits(bits.prefix(len), &levels, Format::FourState).is_err());
     }
@@ -229,5 +294,8 @@ fn scene_dag_bits_are_checked_like_a_dag() {
         }
     }
     let err = SceneDag::from_bits(bits, &levels[..1], Format::FourState).unwrap_err();
-    assert!(matches!(err, SuccinctError::DagMapCount { maps: 2, levels: 1 }), "{err}");
+    assert!(
+        matches!(err, SuccinctError::DagMapCount { maps: 2, levels: 1 }),
+        "{err}"
+    );
 }

@@ -74,7 +74,11 @@ fn check_against_raw(tree: &Encoded, map: &Map, seed: u64) {
         (0..count).collect()
     };
     for &i in &micro {
-        assert_eq!(Some(tree.lookup_index(i)), raw.get(i), "{name}: micro-triangle {i}");
+        assert_eq!(
+            Some(tree.lookup_index(i)),
+            raw.get(i),
+            "{name}: micro-triangle {i}"
+        );
     }
     for [u, v] in points::uniform(256, seed) {
         let expected = raw.get(exact::uv2index(u, v, map.level));
@@ -84,10 +88,18 @@ fn check_against_raw(tree: &Encoded, map: &Map, seed: u64) {
     }
     for [u, v] in points::edge_heavy(64, map.level, seed) {
         let expected = raw.get(exact::uv2index(u, v, map.level));
-        assert_eq!(tree.lookup(u, v).ok(), expected, "{name}: edge point ({u}, {v})");
+        assert_eq!(
+            tree.lookup(u, v).ok(),
+            expected,
+            "{name}: edge point ({u}, {v})"
+        );
     }
     for &i in micro.iter().step_by(17) {
-        assert_eq!(tree.trace_index(i).state(), tree.lookup_index(i), "{name}: trace {i}");
+        assert_eq!(
+            tree.trace_index(i).state(),
+            tree.lookup_index(i),
+            "{name}: trace {i}"
+        );
     }
     let stats = tree.validate().unwrap();
     assert_eq!(stats.bits, tree.bits(), "{name}: stats add up");
@@ -140,7 +152,11 @@ fn the_exact_stepper_gives_the_digits_of_the_exact_index() {
             let index = exact::uv2index(u, v, level);
             let mut s = ExactStepper::new(u, v, level);
             for d in 0..level.get() {
-                assert_eq!(s.next_digit(), digit(index, d, level), "level {level} index {i} depth {d}");
+                assert_eq!(
+                    s.next_digit(),
+                    digit(index, d, level),
+                    "level {level} index {i} depth {d}"
+                );
             }
             assert_eq!(s.next_digit(), 0, "past the level");
         }
@@ -162,7 +178,10 @@ fn the_exact_stepper_gives_the_digits_of_the_exact_index() {
 #[test]
 fn the_recursive_stepper_gives_the_digits_of_the_talks_function() {
     for level in Level::all() {
-        for [u, v] in points::uniform(1000, 5).into_iter().chain(points::edge_heavy(500, level, 5)) {
+        for [u, v] in points::uniform(1000, 5)
+            .into_iter()
+            .chain(points::edge_heavy(500, level, 5))
+        {
             let index = recursive::uv2index(u, v, level);
             let mut s = RecursiveStepper::new(u, v, level);
             for d in 0..level.get() {

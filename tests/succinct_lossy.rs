@@ -28,7 +28,11 @@ fn recount(before: &[OpacityState], after: &[OpacityState]) -> (u64, u64) {
 fn map() -> impl Strategy<Value = (Level, Format, Vec<OpacityState>)> {
     (0u32..=7, any::<bool>(), any::<u64>(), 0u32..3).prop_map(|(level, four, seed, kind)| {
         let level = Level::new(level).unwrap();
-        let format = if four { Format::FourState } else { Format::TwoState };
+        let format = if four {
+            Format::FourState
+        } else {
+            Format::TwoState
+        };
         let blobby = samples::blobby(level, format, 1.0 + (seed % 5) as f64, seed);
         let states = match kind {
             0 => blobby,
@@ -102,8 +106,18 @@ fn without_a_bound_everything_collapses_to_one_leaf() {
     let level = Level::new(6).unwrap();
     let states = samples::blobby(level, Format::FourState, 3.0, 4);
     for mode in [LossyMode::UnknownCollapse, LossyMode::Majority] {
-        let lossy = collapse(&states, level, Format::FourState, mode, LossyBudget::default()).unwrap();
-        assert!(lossy.states.iter().all(|&s| s == lossy.states[0]), "{mode:?}");
+        let lossy = collapse(
+            &states,
+            level,
+            Format::FourState,
+            mode,
+            LossyBudget::default(),
+        )
+        .unwrap();
+        assert!(
+            lossy.states.iter().all(|&s| s == lossy.states[0]),
+            "{mode:?}"
+        );
         assert_eq!(lossy.report.bits, 1 + 1 + 2);
     }
 }
@@ -116,9 +130,23 @@ fn a_zero_bound_changes_nothing_known() {
         max_changed: Some(0),
         target_bits: None,
     };
-    let lossy = collapse(&states, level, Format::FourState, LossyMode::Majority, budget).unwrap();
+    let lossy = collapse(
+        &states,
+        level,
+        Format::FourState,
+        LossyMode::Majority,
+        budget,
+    )
+    .unwrap();
     assert_eq!(lossy.states, states);
-    let lossy = collapse(&states, level, Format::FourState, LossyMode::UnknownCollapse, budget).unwrap();
+    let lossy = collapse(
+        &states,
+        level,
+        Format::FourState,
+        LossyMode::UnknownCollapse,
+        budget,
+    )
+    .unwrap();
     // Only all-unknown subtrees may merge (relabelled, still unknown).
     assert_eq!(lossy.report.made_unknown, 0);
     for (&b, &a) in states.iter().zip(&lossy.states) {
@@ -137,10 +165,16 @@ fn bits_shrink_as_the_budget_grows() {
                 max_changed: Some(max),
                 target_bits: None,
             };
-            let r = collapse(&states, level, Format::FourState, mode, budget).unwrap().report;
+            let r = collapse(&states, level, Format::FourState, mode, budget)
+                .unwrap()
+                .report;
             assert!(r.changed() <= max);
             // Greedy is not monotone in general; on this map it is, and it should stay so.
-            assert!(r.bits <= previous, "{mode:?} max {max}: {} after {previous}", r.bits);
+            assert!(
+                r.bits <= previous,
+                "{mode:?} max {max}: {} after {previous}",
+                r.bits
+            );
             previous = r.bits;
         }
     }
@@ -150,15 +184,29 @@ fn bits_shrink_as_the_budget_grows() {
 fn unknown_collapse_needs_four_states_and_layouts_carry_the_report() {
     let level = Level::new(3).unwrap();
     let states = samples::blobby(level, Format::TwoState, 2.0, 1);
-    let err = collapse(&states, level, Format::TwoState, LossyMode::UnknownCollapse, LossyBudget::default())
-        .unwrap_err();
+    let err = collapse(
+        &states,
+        level,
+        Format::TwoState,
+        LossyMode::UnknownCollapse,
+        LossyBudget::default(),
+    )
+    .unwrap_err();
     assert_eq!(err, SuccinctError::UnknownNeedsFourState);
     let layout: Layout = "majority:5".parse().unwrap();
     let tree = layout.build(&states, level, Format::TwoState).unwrap();
     let report = tree.lossy_report().unwrap();
     assert!(report.made_wrong <= 5);
     assert_eq!(tree.bits(), report.bits);
-    assert!("unknown".parse::<Layout>().unwrap_err().contains("needs a budget"));
+    assert!(
+        "unknown"
+            .parse::<Layout>()
+            .unwrap_err()
+            .contains("needs a budget")
+    );
     assert!("majority:x".parse::<Layout>().is_err());
-    assert_eq!("unknown:12".parse::<Layout>().unwrap().to_string(), "unknown:12");
+    assert_eq!(
+        "unknown:12".parse::<Layout>().unwrap().to_string(),
+        "unknown:12"
+    );
 }

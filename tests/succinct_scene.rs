@@ -4,7 +4,7 @@ use ommscope::micromap::index::Level;
 use ommscope::micromap::micromaps::{Micromaps, MicromapsBuilder, OmmIndex};
 use ommscope::micromap::raw::RawMicromap;
 use ommscope::micromap::state::{Format, OpacityState};
-use ommscope::micromap::succinct::{Layout, OpacityTree, SceneDag, scene_sizes, samples};
+use ommscope::micromap::succinct::{Layout, OpacityTree, SceneDag, samples, scene_sizes};
 
 /// 30 triangles over 10 distinct maps of levels 3..=6 (some repeated, some uniform), one of
 /// them a copy of a quarter of another (so subtrees repeat across maps).
@@ -21,7 +21,11 @@ fn scene() -> Micromaps {
         } else {
             samples::blobby(level, Format::FourState, 2.0, k)
         };
-        let level = if k == 9 { Level::new(3).unwrap() } else { level };
+        let level = if k == 9 {
+            Level::new(3).unwrap()
+        } else {
+            level
+        };
         let raw = RawMicromap::from_states(&states, level, Format::FourState).unwrap();
         for _ in 0..3 {
             b.add(triangle, level, &raw);
@@ -50,11 +54,16 @@ fn the_scene_dag_answers_every_map_and_shares_across_maps() {
         .maps
         .iter()
         .map(|m| {
-            let d = ommscope::micromap::succinct::Dag::build(&m.states(), m.level(), m.format()).unwrap();
+            let d = ommscope::micromap::succinct::Dag::build(&m.states(), m.level(), m.format())
+                .unwrap();
             d.node_count()
         })
         .sum();
-    assert!(stats.nodes < separate, "map 9 is a subtree of map 1: {} vs {separate}", stats.nodes);
+    assert!(
+        stats.nodes < separate,
+        "map 9 is a subtree of map 1: {} vs {separate}",
+        stats.nodes
+    );
     assert!(stats.nodes as u64 <= stats.tree_nodes);
     assert_eq!(stats.bits, dag.bits());
     assert!(dag.bits_without_reuse(&maps) > dag.bits());
@@ -65,27 +74,48 @@ fn scene_sizes_sum_the_maps_with_and_without_reuse() {
     let maps = scene();
     let rows = scene_sizes(&maps).unwrap();
     let names: Vec<&str> = rows.iter().map(|r| r.layout.as_str()).collect();
-    assert_eq!(names, ["raw", "talk", "compact", "level-order", "dag", "dag-scene"]);
+    assert_eq!(
+        names,
+        ["raw", "talk", "compact", "level-order", "dag", "dag-scene"]
+    );
     assert_eq!(rows[0].bytes, maps.raw_bytes() as u64);
     for (row, layout) in rows[1..5].iter().zip(Layout::LOSSLESS) {
         let mut unique = 0;
         for m in &maps.maps {
-            unique += layout.build(&m.states(), m.level(), m.format()).unwrap().bits().div_ceil(8);
+            unique += layout
+                .build(&m.states(), m.level(), m.format())
+                .unwrap()
+                .bits()
+                .div_ceil(8);
         }
         assert_eq!(row.bytes, unique, "{layout}");
         // Every map here is used by exactly three triangles (the uniform one by none).
-        let used = maps.entries.iter().filter(|e| matches!(e.index, OmmIndex::Map(_))).count();
+        let used = maps
+            .entries
+            .iter()
+            .filter(|e| matches!(e.index, OmmIndex::Map(_)))
+            .count();
         assert_eq!(used, 27);
         assert_eq!(row.bytes_without_reuse, 3 * row.bytes, "{layout}");
-        assert!(row.bytes < rows[0].bytes, "{layout} beats raw on blobby maps");
+        assert!(
+            row.bytes < rows[0].bytes,
+            "{layout} beats raw on blobby maps"
+        );
     }
-    assert!(rows[5].bytes <= rows[4].bytes, "one dag for the scene is no larger than one per map");
+    assert!(
+        rows[5].bytes <= rows[4].bytes,
+        "one dag for the scene is no larger than one per map"
+    );
 }
 
 #[test]
 fn an_empty_scene_has_zero_bytes() {
     let rows = scene_sizes(&Micromaps::default()).unwrap();
-    assert!(rows.iter().take(5).all(|r| r.bytes == 0 && r.bytes_without_reuse == 0));
+    assert!(
+        rows.iter()
+            .take(5)
+            .all(|r| r.bytes == 0 && r.bytes_without_reuse == 0)
+    );
     // The dag's 64-bit header remains.
     assert_eq!(rows[5].bytes, 8);
 }

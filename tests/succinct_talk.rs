@@ -32,7 +32,10 @@ fn level_1_0123_is_a_root_and_four_leaves() {
     assert_eq!(digits(&listing.values), "0123");
     assert_eq!(t.bits(), 13);
     // Values LSB first: 0 = 00, 1 = 10, 2 = 01, 3 = 11.
-    assert_eq!(t.to_bits().to_string(), "10000 00 10 01 11".replace(' ', ""));
+    assert_eq!(
+        t.to_bits().to_string(),
+        "10000 00 10 01 11".replace(' ', "")
+    );
     let stats = t.validate().unwrap();
     assert_eq!((stats.internal, stats.leaves, stats.depth), (1, 4, 1));
     assert_eq!(stats.nodes(), 5);
@@ -41,13 +44,21 @@ fn level_1_0123_is_a_root_and_four_leaves() {
 #[test]
 fn a_uniform_map_is_one_leaf() {
     for l in [0, 2, 8] {
-        let t = Talk::build(&samples::uniform(level(l), OpacityState::UnknownOpaque), level(l), Format::FourState)
-            .unwrap();
+        let t = Talk::build(
+            &samples::uniform(level(l), OpacityState::UnknownOpaque),
+            level(l),
+            Format::FourState,
+        )
+        .unwrap();
         assert_eq!(t.listing().tree.to_string(), "0");
         assert_eq!(digits(&t.listing().values), "3");
         assert_eq!(t.bits(), 3);
-        let two = Talk::build(&samples::uniform(level(l), OpacityState::Opaque), level(l), Format::TwoState)
-            .unwrap();
+        let two = Talk::build(
+            &samples::uniform(level(l), OpacityState::Opaque),
+            level(l),
+            Format::TwoState,
+        )
+        .unwrap();
         assert_eq!(two.bits(), 2);
     }
 }
@@ -70,7 +81,10 @@ fn level_2_examples_in_every_layout() {
     assert_eq!(digits(&t.listing().values), "0123123");
     let lo = LevelOrder::build(&map, level(2), Format::FourState).unwrap();
     // Flag 0, k = 1 complete top level (4 bits, LSB first), then depth 1's node bits.
-    assert_eq!(lo.listing().tree.to_string(), "0 1000 1000".replace(' ', ""));
+    assert_eq!(
+        lo.listing().tree.to_string(),
+        "0 1000 1000".replace(' ', "")
+    );
     assert_eq!(digits(&lo.listing().values), "1230123");
     assert_eq!(lo.bits(), 1 + 4 + 4 + 14);
     assert_eq!(lo.directory_bits(), 0, "5 node bits need no directory");
@@ -113,11 +127,24 @@ fn the_trace_follows_the_slides() {
     let trace = t.trace_index(2);
     assert_eq!(trace.steps.len(), 2);
     assert!(trace.steps[0].reads.is_empty());
-    assert_eq!((trace.steps[1].t, trace.steps[1].t_after, trace.steps[1].d_after), (1, 4, 2));
+    assert_eq!(
+        (
+            trace.steps[1].t,
+            trace.steps[1].t_after,
+            trace.steps[1].d_after
+        ),
+        (1, 4, 2)
+    );
     assert_eq!(trace.state(), OpacityState::UnknownTransparent);
     let text = trace.to_string();
-    assert!(text.starts_with("step depth=0 t=0 d=0 digit=0 -> t=1 d=0\n"), "{text}");
-    assert!(text.ends_with("leaf depth=2 node_bit=4 d=2 value_bit=13 state=2"), "{text}");
+    assert!(
+        text.starts_with("step depth=0 t=0 d=0 digit=0 -> t=1 d=0\n"),
+        "{text}"
+    );
+    assert!(
+        text.ends_with("leaf depth=2 node_bit=4 d=2 value_bit=13 state=2"),
+        "{text}"
+    );
 }
 
 #[test]

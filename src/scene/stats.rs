@@ -96,6 +96,42 @@ pub struct Stats {
     pub warnings: Vec<String>,
 }
 
+/// The raw arrays compressed with zstd (ruzstd's `Fastest`, about zstd level 1), as a
+/// yardstick for the trees: the unique maps concatenated, and every entry's map concatenated
+/// (where zstd finds the repeats itself). Not randomly accessible, unlike every tree layout.
+fn zstd_yardstick(
+    mm: &crate::micromap::micromaps::Micromaps,
+) -> crate::micromap::succinct::SceneSize {
+    use crate::micromap::micromaps::OmmIndex;
+    use ruzstd::encoding::{CompressionLevel, compress_to_vec};
+    let unique: Vec<u8> = mm
+        .maps
+        .iter()
+        .flat_map(|m| m.as_bytes().iter().copied())
+        .collect();
+    let every: Vec<u8> = mm
+        .entries
+        .iter()
+        .filter_map(|e| match e.index {
+            OmmIndex::Map(m) => mm.maps.get(m as usize),
+            OmmIndex::Special(_) => None,
+        })
+        .flat_map(|m| m.as_bytes().iter().copied())
+        .collect();
+    let size = |bytes: &[u8]| {
+        if bytes.is_empty() {
+            0
+        } else {
+            compress_to_vec(bytes, CompressionLevel::Fastest).len() as u64
+        }
+    };
+    crate::micromap::succinct::SceneSize {
+        layout: "zstd-raw".to_owned(),
+        bytes: size(&unique),
+        bytes_without_reuse: size(&every),
+    }
+}
+
 impl Stats {
     /// Counts everything. O(triangles + unique map sizes).
     pub fn new(scene: &Scene, bake: &Bake) -> Stats {
@@ -174,7 +210,11 @@ impl Stats {
             levels,
             settings: bake.settings,
             // Encoding can only fail on a map of the wrong length, which a bake never makes.
-            layouts: crate::micromap::succinct::scene_sizes(mm).unwrap_or_default(),
+            layouts: {
+                let mut rows = crate::micromap::succinct::scene_sizes(mm).unwrap_or_default();
+                rows.push(zstd_yardstick(mm));
+                rows
+            },
             materials,
             warnings: scene.warnings.clone(),
         }

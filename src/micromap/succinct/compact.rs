@@ -59,7 +59,11 @@ impl Compact {
     pub const NAME: &'static str = "compact";
 
     /// Builds the tree of `states`, or the raw fallback when the tree is no smaller. O(4^L).
-    pub fn build(states: &[OpacityState], level: Level, format: Format) -> Result<Compact, SuccinctError> {
+    pub fn build(
+        states: &[OpacityState],
+        level: Level,
+        format: Format,
+    ) -> Result<Compact, SuccinctError> {
         check_states(states, level, format)?;
         let pyramid = Pyramid::build(states, level);
         let mut tree = BitVec::new();
@@ -129,7 +133,11 @@ impl Compact {
 
     /// The look-up with any digit source.
     #[inline]
-    pub fn lookup_with(&self, step: &mut impl DigitStepper, micro_if_raw: impl FnOnce() -> u32) -> OpacityState {
+    pub fn lookup_with(
+        &self,
+        step: &mut impl DigitStepper,
+        micro_if_raw: impl FnOnce() -> u32,
+    ) -> OpacityState {
         let b = self.format.bits_per_state();
         let Some(shape) = &self.shape else {
             return state_at(&self.bits, 1 + micro_if_raw() as usize * b as usize, b);
@@ -203,13 +211,21 @@ impl OpacityTree for Compact {
         while depth < l && self.bits.bit(t) {
             let digit = digits.next_digit();
             let mut reads = Vec::new();
-            let (t1, d1) = preorder::skip_implicit(&self.bits, self.level, t + 1, d, digit, depth + 1, |p, internal| {
-                reads.push(Read {
-                    position: p as u64,
-                    width: 1,
-                    value: internal as u64,
-                })
-            });
+            let (t1, d1) = preorder::skip_implicit(
+                &self.bits,
+                self.level,
+                t + 1,
+                d,
+                digit,
+                depth + 1,
+                |p, internal| {
+                    reads.push(Read {
+                        position: p as u64,
+                        width: 1,
+                        value: internal as u64,
+                    })
+                },
+            );
             steps.push(TraceStep {
                 depth,
                 t: t as u64,
@@ -238,7 +254,10 @@ impl OpacityTree for Compact {
 
     fn validate(&self) -> Result<TreeStats, SuccinctError> {
         let shape = Self::check(&self.bits, self.level, self.format)?;
-        assert_eq!(shape, self.shape, "a built compact tree re-parses to its own shape");
+        assert_eq!(
+            shape, self.shape,
+            "a built compact tree re-parses to its own shape"
+        );
         let b = self.format.bits_per_state() as u64;
         Ok(match shape {
             None => TreeStats::new(
@@ -246,7 +265,11 @@ impl OpacityTree for Compact {
                 self.level,
                 self.format,
                 true,
-                (0, self.level.micro_triangle_count() as u64, self.level.get()),
+                (
+                    0,
+                    self.level.micro_triangle_count() as u64,
+                    self.level.get(),
+                ),
                 1,
                 0,
                 raw_bits(self.level, self.format),

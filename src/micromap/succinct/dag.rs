@@ -300,7 +300,11 @@ impl Dag {
     }
 
     /// Builds the dag of `states` (one per micro-triangle, curve order). O(4^L).
-    pub fn build(states: &[OpacityState], level: Level, format: Format) -> Result<Dag, SuccinctError> {
+    pub fn build(
+        states: &[OpacityState],
+        level: Level,
+        format: Format,
+    ) -> Result<Dag, SuccinctError> {
         check_states(states, level, format)?;
         let mut interner = Interner::new(format);
         let root = interner.add(states, level) as u64;
@@ -336,7 +340,11 @@ impl Dag {
         if got < expected {
             return Err(SuccinctError::Truncated {
                 layout: Self::NAME,
-                what: if got < hb as u64 + w as u64 { "root reference" } else { "nodes" },
+                what: if got < hb as u64 + w as u64 {
+                    "root reference"
+                } else {
+                    "nodes"
+                },
                 got,
             });
         }
@@ -393,7 +401,8 @@ impl OpacityTree for Dag {
 
     #[inline]
     fn lookup_index(&self, micro: u32) -> OpacityState {
-        self.pool.lookup(self.root, mask_index(micro, self.level), self.level)
+        self.pool
+            .lookup(self.root, mask_index(micro, self.level), self.level)
     }
 
     fn trace_index(&self, micro: u32) -> Trace {
@@ -420,7 +429,11 @@ impl OpacityTree for Dag {
                     width: w,
                     value: r,
                 }],
-                t_after: if r >= self.pool.states { r - self.pool.states } else { u64::MAX },
+                t_after: if r >= self.pool.states {
+                    r - self.pool.states
+                } else {
+                    u64::MAX
+                },
                 d_after: 0,
             });
             value_position = position;
@@ -550,7 +563,11 @@ impl SceneDag {
 
     /// Loads a serialized scene dag whose maps have `levels`, with the checks of
     /// [`Dag::from_bits`] for every root. O(bits).
-    pub fn from_bits(bits: BitVec, levels: &[Level], format: Format) -> Result<SceneDag, SuccinctError> {
+    pub fn from_bits(
+        bits: BitVec,
+        levels: &[Level],
+        format: Format,
+    ) -> Result<SceneDag, SuccinctError> {
         let got = bits.len() as u64;
         let (Some(n), Some(m)) = (bits.get_bits(0, 32), bits.get_bits(32, 32)) else {
             return Err(SuccinctError::Truncated {
@@ -571,7 +588,11 @@ impl SceneDag {
             .sum();
         if n > max {
             let level = levels.iter().map(|l| l.get()).max().unwrap_or(0);
-            return Err(SuccinctError::DagTooManyNodes { count: n, max, level });
+            return Err(SuccinctError::DagTooManyNodes {
+                count: n,
+                max,
+                level,
+            });
         }
         let w = ref_width(format, n);
         let expected = 64 + w as u64 * (m + 4 * n);
@@ -649,17 +670,26 @@ impl SceneDag {
     /// The state of micro-triangle `micro` of map `map`; `None` past either end.
     pub fn get(&self, map: usize, micro: u32) -> Option<OpacityState> {
         let level = *self.levels.get(map)?;
-        (micro < level.micro_triangle_count()).then(|| self.pool.lookup(self.roots[map], micro, level))
+        (micro < level.micro_triangle_count())
+            .then(|| self.pool.lookup(self.roots[map], micro, level))
     }
 
     /// Every state of map `map`; `None` past the last map.
     pub fn states(&self, map: usize) -> Option<Vec<OpacityState>> {
-        Some(self.pool.decode(*self.roots.get(map)?, *self.levels.get(map)?))
+        Some(
+            self.pool
+                .decode(*self.roots.get(map)?, *self.levels.get(map)?),
+        )
     }
 
     /// Re-checks the structure and counts it.
     pub fn validate(&self) -> Result<SceneDagStats, SuccinctError> {
-        let pairs: Vec<(u64, Level)> = self.roots.iter().copied().zip(self.levels.iter().copied()).collect();
+        let pairs: Vec<(u64, Level)> = self
+            .roots
+            .iter()
+            .copied()
+            .zip(self.levels.iter().copied())
+            .collect();
         self.pool.check(&pairs)?;
         let mut tree_nodes = 0u64;
         for &r in &self.roots {
@@ -668,7 +698,9 @@ impl SceneDag {
             while let Some(r) = stack.pop() {
                 if r >= self.pool.states {
                     tree_nodes += 1;
-                    stack.extend((0..4).map(|c| self.pool.child((r - self.pool.states) as usize, c)));
+                    stack.extend(
+                        (0..4).map(|c| self.pool.child((r - self.pool.states) as usize, c)),
+                    );
                 }
             }
         }

@@ -56,7 +56,9 @@ pub enum SuccinctError {
         got: u64,
     },
     /// An internal node where every node must be a leaf (a micro-triangle cannot be split).
-    #[error("{layout} tree: the node at bit {position} is internal but lies at the deepest level, {level}")]
+    #[error(
+        "{layout} tree: the node at bit {position} is internal but lies at the deepest level, {level}"
+    )]
     InternalAtDeepestLevel {
         /// The layout's name.
         layout: &'static str,
@@ -74,7 +76,9 @@ pub enum SuccinctError {
         expected: usize,
     },
     /// A level-order rank directory entry that disagrees with the node bits.
-    #[error("level-order rank directory entry {block} holds {stored:#x}, the node bits give {expected:#x}")]
+    #[error(
+        "level-order rank directory entry {block} holds {stored:#x}, the node bits give {expected:#x}"
+    )]
     DirectoryMismatch {
         /// The 256-bit block.
         block: usize,
@@ -84,7 +88,9 @@ pub enum SuccinctError {
         expected: u64,
     },
     /// A level-order header that claims more complete levels than the map has.
-    #[error("level-order header claims {full} complete top levels, more than the map's level {level}")]
+    #[error(
+        "level-order header claims {full} complete top levels, more than the map's level {level}"
+    )]
     TooManyFullLevels {
         /// The header's count.
         full: u32,
@@ -92,7 +98,9 @@ pub enum SuccinctError {
         level: u32,
     },
     /// A dag claims more nodes than the tree of its level can have.
-    #[error("dag claims {count} nodes, more than the {max} internal nodes a level-{level} tree has")]
+    #[error(
+        "dag claims {count} nodes, more than the {max} internal nodes a level-{level} tree has"
+    )]
     DagTooManyNodes {
         /// The count in the header.
         count: u64,
@@ -102,7 +110,9 @@ pub enum SuccinctError {
         level: u32,
     },
     /// A dag reference past the last node.
-    #[error("dag reference {value} (node {node}, child {child}) names no state and no node: only {limit} values are valid")]
+    #[error(
+        "dag reference {value} (node {node}, child {child}) names no state and no node: only {limit} values are valid"
+    )]
     DagRefOutOfRange {
         /// The node holding it (`u64::MAX` for a root).
         node: u64,
@@ -146,7 +156,9 @@ pub enum SuccinctError {
         levels: usize,
     },
     /// Unknown-collapse on a 2-state map.
-    #[error("unknown-collapse needs the 4-state format: a 2-state micromap cannot hold unknown states")]
+    #[error(
+        "unknown-collapse needs the 4-state format: a 2-state micromap cannot hold unknown states"
+    )]
     UnknownNeedsFourState,
     /// Maps of one set in different formats.
     #[error("map {map} is {got:?} but the set is {expected:?}")]

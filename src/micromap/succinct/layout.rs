@@ -43,7 +43,12 @@ pub enum Layout {
 
 impl Layout {
     /// The lossless layouts, in the order tables show them.
-    pub const LOSSLESS: [Layout; 4] = [Layout::Talk, Layout::Compact, Layout::LevelOrder, Layout::Dag];
+    pub const LOSSLESS: [Layout; 4] = [
+        Layout::Talk,
+        Layout::Compact,
+        Layout::LevelOrder,
+        Layout::Dag,
+    ];
 
     /// Whether the layout changes states.
     pub const fn is_lossy(self) -> bool {
@@ -52,7 +57,12 @@ impl Layout {
 
     /// Encodes `states` (one per micro-triangle of `level`, curve order). O(4^L) (lossy:
     /// plus the greedy collapse, [`lossy::collapse`]).
-    pub fn build(self, states: &[OpacityState], level: Level, format: Format) -> Result<Encoded, SuccinctError> {
+    pub fn build(
+        self,
+        states: &[OpacityState],
+        level: Level,
+        format: Format,
+    ) -> Result<Encoded, SuccinctError> {
         let lossy = |mode, max_changed| -> Result<Encoded, SuccinctError> {
             let budget = LossyBudget {
                 max_changed: Some(max_changed),
@@ -76,7 +86,12 @@ impl Layout {
 
     /// Loads serialized bits of this layout (a lossy layout's bits are compact bits; the
     /// loaded form is [`Encoded::Compact`], the report is not stored).
-    pub fn load(self, bits: BitVec, level: Level, format: Format) -> Result<Encoded, SuccinctError> {
+    pub fn load(
+        self,
+        bits: BitVec,
+        level: Level,
+        format: Format,
+    ) -> Result<Encoded, SuccinctError> {
         Ok(match self {
             Layout::Talk => Encoded::Talk(Talk::from_bits(bits, level, format)?),
             Layout::LevelOrder => Encoded::LevelOrder(LevelOrder::from_bits(bits, level, format)?),

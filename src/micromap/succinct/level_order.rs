@@ -115,7 +115,11 @@ impl LevelOrder {
 
     /// Builds the level-order tree of `states`, or the raw fallback when the tree (with its
     /// directory) is no smaller. O(4^L).
-    pub fn build(states: &[OpacityState], level: Level, format: Format) -> Result<LevelOrder, SuccinctError> {
+    pub fn build(
+        states: &[OpacityState],
+        level: Level,
+        format: Format,
+    ) -> Result<LevelOrder, SuccinctError> {
         check_states(states, level, format)?;
         let pyramid = Pyramid::build(states, level);
         let b = format.bits_per_state();
@@ -165,7 +169,11 @@ impl LevelOrder {
     /// bits, or node bits for every level below `L` (level `d + 1` has four nodes per internal
     /// node of level `d`), one value per leaf, and a directory equal to the one the node bits
     /// give, with nothing after it. O(bits).
-    pub fn from_bits(bits: BitVec, level: Level, format: Format) -> Result<LevelOrder, SuccinctError> {
+    pub fn from_bits(
+        bits: BitVec,
+        level: Level,
+        format: Format,
+    ) -> Result<LevelOrder, SuccinctError> {
         let truncated = |what| SuccinctError::Truncated {
             layout: Self::NAME,
             what,
@@ -174,7 +182,11 @@ impl LevelOrder {
         let exact_end = |expected: u64| {
             let got = bits.len() as u64;
             if got < expected {
-                Err(truncated(if expected == 1 + raw_bits(level, format) { "raw states" } else { "directory" }))
+                Err(truncated(if expected == 1 + raw_bits(level, format) {
+                    "raw states"
+                } else {
+                    "directory"
+                }))
             } else if got > expected {
                 Err(SuccinctError::TrailingBits {
                     layout: Self::NAME,
@@ -195,7 +207,9 @@ impl LevelOrder {
                 form: Form::Raw(bits.slice(1, bits.len())),
             });
         }
-        let full = bits.get_bits(1, FULL_BITS).ok_or_else(|| truncated("header"))? as u32;
+        let full = bits
+            .get_bits(1, FULL_BITS)
+            .ok_or_else(|| truncated("header"))? as u32;
         if full > level.get() {
             return Err(SuccinctError::TooManyFullLevels {
                 full,
@@ -414,7 +428,10 @@ impl OpacityTree for LevelOrder {
 
     fn validate(&self) -> Result<TreeStats, SuccinctError> {
         let reloaded = LevelOrder::from_bits(self.to_bits(), self.level, self.format)?;
-        assert_eq!(&reloaded, self, "a built level-order tree reloads to itself");
+        assert_eq!(
+            &reloaded, self,
+            "a built level-order tree reloads to itself"
+        );
         let b = self.format.bits_per_state() as u64;
         Ok(match &self.form {
             Form::Raw(r) => TreeStats::new(
@@ -422,7 +439,11 @@ impl OpacityTree for LevelOrder {
                 self.level,
                 self.format,
                 true,
-                (0, self.level.micro_triangle_count() as u64, self.level.get()),
+                (
+                    0,
+                    self.level.micro_triangle_count() as u64,
+                    self.level.get(),
+                ),
                 1,
                 0,
                 r.len() as u64,

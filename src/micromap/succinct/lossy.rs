@@ -158,7 +158,8 @@ impl Ord for Candidate {
             (true, true) => Ordering::Equal,
             (false, false) => {
                 // saved_a / extra_a vs saved_b / extra_b, exactly.
-                (self.saved as u128 * other.extra as u128).cmp(&(other.saved as u128 * self.extra as u128))
+                (self.saved as u128 * other.extra as u128)
+                    .cmp(&(other.saved as u128 * self.extra as u128))
             }
         };
         by_ratio
@@ -419,8 +420,16 @@ pub fn collapse(
             (false, false) => report.relabelled += 1,
         }
     }
-    debug_assert_eq!(report.changed() as i64, c.changed, "the tracked count is the recount");
-    debug_assert_eq!(report.bits, size(&c), "the tracked size is the compact size");
+    debug_assert_eq!(
+        report.changed() as i64,
+        c.changed,
+        "the tracked count is the recount"
+    );
+    debug_assert_eq!(
+        report.bits,
+        size(&c),
+        "the tracked size is the compact size"
+    );
     Ok(Lossy {
         states: out,
         report,

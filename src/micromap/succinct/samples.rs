@@ -70,7 +70,9 @@ pub fn blobby(level: Level, format: Format, frequency: f64, seed: u64) -> Vec<Op
         offset
             + waves
                 .iter()
-                .map(|[fu, fv, phase, amp]| amp * (std::f64::consts::TAU * (fu * u + fv * v) + phase).sin())
+                .map(|[fu, fv, phase, amp]| {
+                    amp * (std::f64::consts::TAU * (fu * u + fv * v) + phase).sin()
+                })
                 .sum::<f64>()
     };
     let n = level.segments() as f64;

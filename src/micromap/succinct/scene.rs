@@ -53,7 +53,12 @@ pub fn scene_size(micromaps: &Micromaps, layout: Layout) -> Result<SceneSize, Su
     let per_map: Vec<u64> = micromaps
         .maps
         .par_iter()
-        .map(|m| Ok(layout.build(&m.states(), m.level(), m.format())?.bits().div_ceil(8)))
+        .map(|m| {
+            Ok(layout
+                .build(&m.states(), m.level(), m.format())?
+                .bits()
+                .div_ceil(8))
+        })
         .collect::<Result<_, SuccinctError>>()?;
     let without: u64 = micromaps
         .entries

@@ -63,7 +63,11 @@ impl Talk {
     pub const NAME: &'static str = "talk";
 
     /// Builds the tree of `states` (one per micro-triangle, curve order). O(4^L).
-    pub fn build(states: &[OpacityState], level: Level, format: Format) -> Result<Talk, SuccinctError> {
+    pub fn build(
+        states: &[OpacityState],
+        level: Level,
+        format: Format,
+    ) -> Result<Talk, SuccinctError> {
         check_states(states, level, format)?;
         let pyramid = Pyramid::build(states, level);
         let mut bits = BitVec::new();
@@ -232,7 +236,10 @@ impl OpacityTree for Talk {
     fn validate(&self) -> Result<TreeStats, SuccinctError> {
         let shape = preorder::check(&self.bits, 0, self.level, false, Self::NAME)?;
         preorder::check_values(&self.bits, &shape, self.format, Self::NAME)?;
-        assert_eq!(shape, self.shape, "a built talk tree re-parses to its own shape");
+        assert_eq!(
+            shape, self.shape,
+            "a built talk tree re-parses to its own shape"
+        );
         Ok(TreeStats::new(
             Self::NAME,
             self.level,
