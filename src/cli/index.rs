@@ -84,29 +84,37 @@ fn one_point(u: &str, v: &str, variant: Variant, level: Level) -> Result<ExitCod
             return Ok(ExitCode::FAILURE);
         }
     };
+    let mut out = String::new();
+    // Build the text first and write it once, so a closed pipe (`| head`) is not a panic.
+    macro_rules! outln {
+        ($o:expr, $($t:tt)*) => {{ $o.push_str(&format!($($t)*)); $o.push('\n'); }};
+    }
     let tri = MicroTriangle::from_index(i, level)?;
     let n = level.segments();
     let w = 1.0f64 - u as f64 - v as f64;
-    println!("point           u = {u:?}  v = {v:?}  w = {w:?}");
-    println!(
+    outln!(out, "point           u = {u:?}  v = {v:?}  w = {w:?}");
+    outln!(
+        out,
         "level           {level} ({} micro-triangles)",
         level.micro_triangle_count()
     );
-    println!("variant         {variant}");
-    println!("index           {i}");
+    outln!(out, "variant         {variant}");
+    outln!(out, "index           {i}");
     let corners: Vec<String> = tri
         .corners
         .iter()
         .map(|c| format!("({}, {})/{n}", c[0], c[1]))
         .collect();
-    println!(
+    outln!(
+        out,
         "micro-triangle  {}, corners {}",
         if tri.upright { "upright" } else { "inverted" },
         corners.join(" ")
     );
     let path = index::path_of_centroid(&tri);
     let letters: String = path.iter().map(|s| s.child.letter()).collect();
-    println!(
+    outln!(
+        out,
         "path            {}",
         if letters.is_empty() {
             "(level 0: the whole triangle)".into()
@@ -121,12 +129,14 @@ fn one_point(u: &str, v: &str, variant: Variant, level: Level) -> Result<ExitCod
             (false, true) => "  (tflip)",
             (true, true) => "  (mflip, tflip)",
         };
-        println!(
+        outln!(
+            out,
             "  level {:>2}: {} digit {}{flags}",
             depth + 1,
             step.child.letter(),
             step.digit
         );
     }
+    let _ = io::stdout().lock().write_all(out.as_bytes());
     Ok(ExitCode::SUCCESS)
 }
