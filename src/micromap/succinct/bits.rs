@@ -64,7 +64,7 @@ impl BitVec {
                 expected,
             });
         }
-        if len % 64 != 0
+        if !len.is_multiple_of(64)
             && let Some(last) = words.last_mut()
         {
             *last &= (1u64 << (len % 64)) - 1;
@@ -104,7 +104,7 @@ impl BitVec {
     /// Appends one bit. Amortised O(1).
     #[inline]
     pub fn push(&mut self, bit: bool) {
-        if self.len % 64 == 0 {
+        if self.len.is_multiple_of(64) {
             self.words.push(0);
         }
         if bit {

@@ -41,7 +41,8 @@
 //!
 //! `r = root; for each depth: if r < S return state r; r = child(r - S, digit)`: at most `L`
 //! reads of one `w`-bit field each (~2 word loads), no scan, no rank. Measured on a 2-core Xeon
-//! (blobby maps, `benches/succinct.rs`): ~6 ns per `(u, v)` look-up at level 8.
+//! (blobby 4-state maps, release, `benches/succinct.rs`): ~40 ns per `(u, v)` look-up at levels
+//! 6 to 10, against ~11 ns for the raw array. Build: O(4^L) hash look-ups, ~85 µs at level 8.
 //!
 //! ## `tree encode` listing
 //!

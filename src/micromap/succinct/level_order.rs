@@ -41,9 +41,13 @@
 //! ```
 //!
 //! At most `L - k` iterations of one word load, one directory load and one popcount: the
-//! bounded look-up, no scan. Measured on a 2-core Xeon (blobby level-8 map,
-//! `benches/succinct.rs`): ~26 ns per `(u, v)` look-up against ~11 ns for the raw array (both
-//! include the exact index).
+//! bounded look-up, no scan. Measured on a 2-core Xeon (blobby 4-state maps, release,
+//! `benches/succinct.rs`): ~40 ns per `(u, v)` look-up at levels 6, 8 and 10 alike, against
+//! ~11 ns for the raw array (both include the exact index): ~3.5x. At the default x86-64
+//! target `count_ones` is a ~12-instruction SWAR sequence on the walk's critical path; with
+//! `-C target-cpu=native` (hardware `popcnt`) it measured ~33 ns against ~17 ns, 1.95x. The
+//! rest is the walk's data-dependent exit (about one mispredicted branch per look-up when
+//! leaf depths vary). Build: O(4^L), ~30 µs at level 8.
 //!
 //! ## `tree encode` listing
 //!
@@ -314,10 +318,11 @@ impl OpacityTree for LevelOrder {
         };
         let l = self.level.get();
         let words = tree.nodes.words();
-        let mut depth = tree.full;
-        let mut q = (micro >> (2 * (l - depth))) as usize;
+        // `shift` = 2·(L - depth): the digit at `depth` is `(micro >> (shift - 2)) & 3`.
+        let mut shift = 2 * (l - tree.full);
+        let mut q = (micro >> shift) as usize;
         let value = loop {
-            if depth == l {
+            if shift == 0 {
                 break q - tree.ones;
             }
             let word = words[q / 64];
@@ -325,8 +330,8 @@ impl OpacityTree for LevelOrder {
             if (word >> (q % 64)) & 1 == 0 {
                 break q - r;
             }
-            q = tree.base + 4 * r + digit(micro, depth, self.level) as usize;
-            depth += 1;
+            shift -= 2;
+            q = tree.base + 4 * r + ((micro >> shift) & 3) as usize;
         };
         state_at(&tree.values, value * b as usize, b)
     }

@@ -25,7 +25,8 @@
 //! collapse adds to the count (collapses with `extra <= 0` come first, by bits saved). After
 //! a collapse the node's ancestors are re-scored (a max-heap with version stamps), and a parent
 //! whose four children became equal leaves merges for free. O(n log n · L) for `n` internal
-//! nodes; ~10 ms for a blobby level-8 map (2-core Xeon, release).
+//! nodes; ~0.6 ms for a blobby level-8 map, both compact encodings included (2-core Xeon,
+//! release).
 //!
 //! The result is a state array: encode it with any layout. [`LossyReport`] measures it in
 //! the compact layout.
@@ -252,8 +253,8 @@ impl Collapser {
                     }
                     Slot::Node(k) => {
                         let k = &c.nodes[k as usize];
-                        for s in 0..4 {
-                            counts[s] += k.counts[s];
+                        for (total, part) in counts.iter_mut().zip(k.counts) {
+                            *total += part;
                         }
                         cost += k.cost;
                     }

@@ -10,19 +10,39 @@
 //! | --- | --- | --- | --- | --- |
 //! | `talk` | [`talk`] | `nodes + leaves·b` | O(nodes before the leaf): bitscan | the slides, exactly |
 //! | `compact` | [`compact`] | `1 + min(raw, nodes above L + leaves·b)` | as talk, raw O(1) | "Degenerate Trees" |
-//! | `level-order` | [`level_order`] | `1 + min(raw, nodes above L + leaves·b + 25 % rank directory)` | O(L), O(1) rank per level | "Future Work" |
+//! | `level-order` | [`level_order`] | `1 + min(raw, 4 + nodes in levels k..L + leaves·b + 25 % rank directory)` | O(L - k), O(1) rank per level | "Future Work" |
 //! | `dag` | [`dag`] | `2L + w·(1 + 4·distinct nodes)` | O(L) field reads | "Future Work", Common Subtree Merging |
 //! | `unknown:N`, `majority:N` | [`lossy`] | compact of the collapsed map | as compact | "Future Work: lossy micromaps?" |
 //!
-//! `b` = 1 (2-state) or 2 (4-state) bits per value, `raw` = `4^L · b`. Sizes on example
-//! 4-state maps (from `tests/succinct_sizes.rs`, which pins them):
+//! `b` = 1 (2-state) or 2 (4-state) bits per value, `raw` = `4^L · b`, `k` = complete top
+//! levels. Sizes in bits on example 4-state maps (pinned by `tests/succinct_sizes.rs`):
 //!
 //! | map | raw | talk | compact | level-order | dag |
 //! | --- | ---: | ---: | ---: | ---: | ---: |
-//! | uniform, level 8 | 131072 | 3 | 4 | 4 | 18 |
-//! | degenerate `0 1 2 3`…, level 2 | 32 | 53 | 33 | 33 | 22 |
-//! | degenerate, level 8 | 131072 | 218453 | 131073 | 131073 | 81 |
-//! | blobby (seed 1, frequency 2), level 8 | 131072 | 17573 | 14573 | 16061 | 22101 |
+//! | uniform, level 8 | 131072 | 3 | 4 | 8 | 18 |
+//! | degenerate `0 1 2 3`…, level 2 | 32 | 53 | 33 | 33 | 31 |
+//! | degenerate, level 8 | 131072 | 218453 | 131073 | 131073 | 148 |
+//! | blobby (seed 1, frequency 2), level 6 | 8192 | 2493 | 1954 | 2081 | 4372 |
+//! | blobby, level 8 | 131072 | 10553 | 8406 | 8981 | 15217 |
+//! | blobby, level 10 | 2097152 | 42873 | 34254 | 36429 | 55867 |
+//!
+//! Look-up per `(u, v)` query, exact index included, blobby 4-state maps, release, 2-core
+//! Xeon (`cargo bench --bench succinct`): raw ~11 ns; level-order and dag ~40 ns at levels 6 to
+//! 10; compact 0.4 / 1.5 / 7 µs and talk 0.6 / 2.2 / 9 µs at levels 6 / 8 / 10.
+//!
+//! ```
+//! use ommscope::micromap::index::Level;
+//! use ommscope::micromap::state::{Format, OpacityState};
+//! use ommscope::micromap::succinct::{Layout, OpacityTree};
+//!
+//! let states: Vec<OpacityState> = "0123".chars().filter_map(OpacityState::from_digit).collect();
+//! let tree = Layout::Talk.build(&states, Level::new(1)?, Format::FourState)?;
+//! assert_eq!(tree.listing().tree.to_string(), "10000"); // a root and four leaves
+//! assert_eq!(tree.bits(), 5 + 4 * 2);
+//! // (0.28, 0.4) lies in the middle child M, index 1: opaque.
+//! assert_eq!(tree.lookup(0.28, 0.4)?, OpacityState::Opaque);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 //!
 //! All bit vectors here are LSB first: bit `k` is bit `k % 64` of word `k / 64`
 //! ([`bits`]). Level and format are never stored: the Vulkan triangle descriptor holds them.
@@ -35,7 +55,7 @@
 //! - [`layout`]: [`Layout`] (the names) and [`Encoded`] (any layout behind one type).
 //! - [`scene`]: a scene's bytes per layout, with and without map reuse.
 //! - [`samples`]: seeded example maps (uniform, noisy, blobby, degenerate).
-//! - [`error`]: [`SuccinctError`].
+//! - [`error`]: the one error type, [`SuccinctError`].
 
 pub mod bits;
 pub mod compact;

@@ -29,7 +29,8 @@ pub struct SceneSize {
 }
 
 /// Bytes of `micromaps` in `raw`, the four lossless layouts and `dag-scene`, in that order.
-/// O(total micro-triangles), in parallel over maps (~0.1 s for 10^4 level-6 maps).
+/// O(total micro-triangles), in parallel over maps (~1.2 s for 10^4 blobby level-6 maps on a
+/// 2-core Xeon, release).
 pub fn scene_sizes(micromaps: &Micromaps) -> Result<Vec<SceneSize>, SuccinctError> {
     let mut rows = vec![SceneSize {
         layout: "raw".to_owned(),

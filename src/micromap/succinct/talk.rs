@@ -35,8 +35,9 @@
 //! `step()` is a [`DigitStepper`] ([`ExactStepper`] for `(u, v)`, interleaved with the walk).
 //! Cost: O(nodes before the leaf in preorder) bit reads: the bitscan skips whole preceding
 //! sibling subtrees bit by bit, so a look-up in a large tree reads thousands of bits
-//! (measured on a 2-core Xeon: ~2.2 µs per look-up on a blobby level-10 map against ~4 ns for
-//! the raw array; see `benches/succinct.rs`).
+//! (measured on a 2-core Xeon, release, blobby 4-state maps: ~0.6 µs per `(u, v)` look-up at
+//! level 6, ~2.2 µs at level 8, ~9 µs at level 10, against ~11 ns for the raw array; see
+//! `benches/succinct.rs`). Build: O(4^L), ~45 µs at level 8.
 
 use crate::micromap::index::{IndexError, Level, check_point, exact};
 use crate::micromap::state::{Format, OpacityState};
