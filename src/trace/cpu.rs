@@ -2,7 +2,7 @@
 //! arrays, with the same f32 operations in the same order.
 //!
 //! Each function here has a WGSL twin of the same name in `src/gpu/shaders/`; when one
-//! changes, the other must too (`tests/gpu_parity.rs` compares images and counters bit for
+//! changes, the other must too (`tests/integration/gpu_parity.rs` compares images and counters bit for
 //! bit). Vector operations are written out per component, as the WGSL writes them, so no
 //! library call can reorder a sum. Cost: about 1 µs per ray on one core for the built-in
 //! scene; rows run in parallel (rayon).

@@ -3,7 +3,7 @@
 //! Each is `#[repr(C)]` + [`bytemuck::Pod`], with its size asserted at compile time and its
 //! WGSL declaration and decode written beside it. WGSL's `vec3<f32>` is 16-byte aligned
 //! and 12 bytes big, so every `[f32; 3]` here sits at a multiple of 16 with a 4-byte scalar
-//! after it. `tests/trace_layout.rs` checks the offsets against naga's layouter.
+//! after it. `tests/integration/gpu_shaders.rs` checks the offsets against naga's layouter.
 
 use bytemuck::{Pod, Zeroable};
 

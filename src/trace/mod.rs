@@ -25,7 +25,7 @@
 //! The CPU tracer ([`cpu`]) runs the same f32 operations in the same order as the WGSL
 //! (no fused multiply-adds on either side: Mesa's lavapipe and llvmpipe do not contract
 //! WGSL's separate `*` and `+`), so the images and counters agree bit for bit
-//! (`tests/gpu_parity.rs`).
+//! (`tests/integration/gpu_parity.rs`).
 
 pub mod bvh;
 pub mod camera;

@@ -8,7 +8,7 @@
 //!
 //! The one rounding step is `uf + vf`: when the fractional parts sum to just below 1 the f32
 //! sum can round up to `1.0` and the point lands in the inverted micro-triangle next to the
-//! one that holds it (see `tests/index_hard_cases.rs`). Cost: about 40 integer and float ops,
+//! one that holds it (see `tests/integration/index_hard_cases.rs`). Cost: about 40 integer and float ops,
 //! no branches but the clamps.
 
 use super::{Level, cell_to_index, quantize};

@@ -30,7 +30,7 @@
 //! inverted middle one. In each square cell the number below the diagonal is its upright
 //! micro-triangle, the one above it the inverted one. The level-2 curve runs through the
 //! children of `L` (0..=3), then `M` (4..=7), `R` (8..=11) and `T` (12..=15), entering each
-//! where the last one left off. `tests/index_exhaustive.rs` draws the level-2 picture from
+//! where the last one left off. `tests/integration/index_exhaustive.rs` draws the level-2 picture from
 //! [`MicroTriangle::from_index`] and checks that it matches this one.
 //!
 //! ## Which micro-triangle owns a point on a micro-edge or vertex

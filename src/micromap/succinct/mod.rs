@@ -15,7 +15,7 @@
 //! | `unknown:N`, `majority:N` | [`lossy`] | compact of the collapsed map | as compact | "Future Work: lossy micromaps?" |
 //!
 //! `b` = 1 (2-state) or 2 (4-state) bits per value, `raw` = `4^L · b`, `k` = complete top
-//! levels. Sizes in bits on example 4-state maps (pinned by `tests/succinct_sizes.rs`):
+//! levels. Sizes in bits on example 4-state maps (pinned by `tests/integration/succinct_sizes.rs`):
 //!
 //! | map | raw | talk | compact | level-order | dag |
 //! | --- | ---: | ---: | ---: | ---: | ---: |

@@ -4,7 +4,7 @@
 //! Every file is generated deterministically: the same bytes on every run and every machine
 //! (a fixed pseudo-random generator, a sine and cosine of our own, `f64` arithmetic rounded to
 //! `f32` once, JSON with sorted keys and shortest round-trip numbers, PNGs from pure-Rust
-//! encoders). `tests/scene_generate.rs` holds the committed `assets/builtin.glb` to
+//! encoders). `tests/integration/scene_generate.rs` holds the committed `assets/builtin.glb` to
 //! [`builtin_glb`] byte for byte; regenerate it with
 //! `cargo run -- generate builtin --out assets/builtin.glb`.
 //!

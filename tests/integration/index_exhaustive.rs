@@ -160,7 +160,7 @@ fn ascii_grid(level: Level) -> Vec<String> {
 
 #[test]
 fn the_level_2_picture_in_the_docs_matches_the_code() {
-    let docs = include_str!("../src/micromap/index/mod.rs");
+    let docs = include_str!("../../src/micromap/index/mod.rs");
     let doc_lines: Vec<&str> = docs
         .lines()
         .filter_map(|l| l.strip_prefix("//!"))

@@ -1,6 +1,6 @@
 //! Snapshot images of the app's views, rendered by egui_kittest on a wgpu adapter (lavapipe on
 //! a machine without a GPU). The PNGs are in `tests/snapshots/`; after a deliberate change,
-//! rebuild them with `UPDATE_SNAPSHOTS=1 cargo test --test app_snapshots`.
+//! rebuild them with `UPDATE_SNAPSHOTS=1 cargo test --test integration app_snapshots::`.
 //!
 //! Without any adapter the tests skip with a message, unless `OMMSCOPE_REQUIRE_GPU=1`, where
 //! they fail.

@@ -1,0 +1,28 @@
+//! All integration tests in one binary: one link of the wgpu/egui stack instead of one per file
+//! (each linked test binary is hundreds of MB, and CI has two cores and limited disk).
+//! Run one group with `cargo test --test integration <module>::`.
+
+mod app_snapshots;
+mod app_views;
+mod bake_scenes;
+mod bake_triangle;
+mod cli_bake;
+mod cli_index;
+mod container;
+mod gpu_parity;
+mod gpu_shaders;
+mod index_exhaustive;
+mod index_hard_cases;
+mod index_props;
+mod raw_layout;
+mod scene_generate;
+mod scene_load;
+mod succinct_baked;
+mod succinct_cli;
+mod succinct_corrupt;
+mod succinct_layouts;
+mod succinct_lossy;
+mod succinct_scene;
+mod succinct_sizes;
+mod succinct_talk;
+mod trace_cpu;
