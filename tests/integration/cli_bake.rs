@@ -133,3 +133,21 @@ fn bad_input_is_a_clear_error() {
     assert!(!out.status.success(), "--level and --auto together");
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn a_closed_pipe_ends_stats_quietly() {
+    use std::process::Stdio;
+    // The reader goes away before the first line: the process must end without a panic
+    // (exit 101, "failed printing to stdout") — killed by SIGPIPE or exiting cleanly is fine.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ommscope"))
+        .args(["stats", &shared("AlphaBlendModeTest"), "--level", "3"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_ne!(out.status.code(), Some(101), "{stderr}");
+}
