@@ -11,6 +11,7 @@
 //! | [`scene`] | glTF/glb loading, materials, textures, lights, the project's generated scenes | GPUs, windows |
 //! | [`trace`] | BVH, the flattened arrays the GPU reads, the CPU reference tracer with the GPU's semantics | GPUs, windows |
 //! | [`gpu`] | wgpu device, buffers, the trace pipeline (one per alpha-test method), parity probes, timestamps | windows, egui |
+//! | [`eval`] | the accuracy/time sweep behind `ommscope eval`: points, CSV/JSON, PNG plots | windows |
 //! | [`bench`] | measurement harnesses behind `ommscope bench` (point sets, timings, error rates) | GPUs, windows |
 //! | [`app`] | the desktop app: eframe views over one shared selection | — |
 //! | `cli` (binary only) | argument parsing and the commands | — |
@@ -19,6 +20,7 @@
 
 pub mod app;
 pub mod bench;
+pub mod eval;
 pub mod gpu;
 pub mod micromap;
 pub mod scene;

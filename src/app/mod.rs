@@ -7,7 +7,11 @@
 //! | [`bake_job`] | loading and baking on a background thread, with progress |
 //! | [`scene_panel`] | the left panel: scene, bake settings, Bake button, triangle choice |
 //! | [`subdivision_view`] | the selected triangle's micro-triangles, bird curve, picked point |
-//! | [`render_view`] | the scene traced by the CPU reference tracer, method switch, orbit, picking |
+//! | [`render_view`] | the live render: method, level and format, orbit/fly camera, picking, A/B |
+//! | [`live_render`] | the render thread: wgpu `Renderer`s (or the CPU tracer) per method, frames on request |
+//! | [`camera_rig`] | the render's orbit and fly cameras |
+//! | [`timings`] | the per-frame samples and per-method figures the Timings view shows |
+//! | [`timings_view`] | frame-time plot per method, counts, memory, A/B controls |
 //! | [`tree_view`] | the talk's succinct tree of the triangle, its bits, the look-up step by step |
 //! | [`state_pyramid`] | a triangle's states at every depth (what the subdivision view draws) |
 //! | [`frame_timer`] | the app's own frame time |
@@ -20,7 +24,9 @@
 //! actions with [`AppCommand`]s, which the app runs after the frame's views.
 
 pub mod bake_job;
+pub mod camera_rig;
 pub mod frame_timer;
+pub mod live_render;
 pub mod palette;
 pub mod render_view;
 pub mod scene_panel;
@@ -28,6 +34,8 @@ pub mod screenshot;
 pub mod selection;
 pub mod state_pyramid;
 pub mod subdivision_view;
+pub mod timings;
+pub mod timings_view;
 pub mod tree_view;
 
 use std::path::PathBuf;
@@ -41,11 +49,12 @@ use render_view::RenderView;
 use scene_panel::ScenePanel;
 use screenshot::Screenshot;
 use subdivision_view::SubdivisionView;
+use timings_view::TimingsView;
 use tree_view::TreeView;
 
 use crate::micromap::micromaps::OmmIndex;
 use crate::scene::Scene;
-use crate::scene::bake::Bake;
+use crate::scene::bake::{Bake, BakeSettings};
 
 /// What a view lends from the app for one frame.
 pub struct ViewerContext<'a> {
@@ -68,6 +77,8 @@ pub enum AppCommand {
     Open(SceneSource),
     /// Bake the loaded scene again with the panel's settings.
     Bake,
+    /// Bake the loaded scene again with these settings (which become the panel's).
+    BakeWith(BakeSettings),
 }
 
 /// The central area's tabs.
@@ -82,11 +93,34 @@ pub enum Tab {
     Both,
     /// [`RenderView`].
     Render,
+    /// [`TimingsView`].
+    Timings,
 }
 
 impl Tab {
     /// All tabs, in order.
-    pub const ALL: [Tab; 4] = [Tab::Subdivision, Tab::Tree, Tab::Both, Tab::Render];
+    pub const ALL: [Tab; 5] = [
+        Tab::Subdivision,
+        Tab::Tree,
+        Tab::Both,
+        Tab::Render,
+        Tab::Timings,
+    ];
+
+    /// The tab named `name` (`subdivision`, `tree`, `both`, `render`, `timings`), for
+    /// `--view`.
+    pub fn parse(name: &str) -> Result<Tab, String> {
+        match name {
+            "subdivision" => Ok(Tab::Subdivision),
+            "tree" => Ok(Tab::Tree),
+            "both" => Ok(Tab::Both),
+            "render" => Ok(Tab::Render),
+            "timings" => Ok(Tab::Timings),
+            _ => Err(format!(
+                "unknown view '{name}': expected subdivision, tree, both, render or timings"
+            )),
+        }
+    }
 
     /// The tab's title.
     pub const fn title(self) -> &'static str {
@@ -95,6 +129,7 @@ impl Tab {
             Tab::Tree => "Succinct tree",
             Tab::Both => "Side by side",
             Tab::Render => "Render",
+            Tab::Timings => "Timings",
         }
     }
 }
@@ -106,6 +141,10 @@ pub struct StartOptions {
     pub scene: Option<String>,
     /// Save the window to this PNG once the bake is drawn, then exit.
     pub screenshot: Option<PathBuf>,
+    /// The tab shown first (the subdivision view by default).
+    pub view: Option<Tab>,
+    /// Start the render in A/B mode over these methods (none: A/B off).
+    pub ab: Vec<crate::trace::Method>,
 }
 
 /// The whole app's state.
@@ -127,8 +166,10 @@ pub struct OmmApp {
     pub subdivision: SubdivisionView,
     /// The tree view.
     pub tree: TreeView,
-    /// The render view.
+    /// The render view (which also drives the frames the Timings view shows).
     pub render: RenderView,
+    /// The Timings view.
+    pub timings: TimingsView,
     /// The tab shown.
     pub tab: Tab,
     /// The app's frame time.
@@ -144,8 +185,13 @@ impl OmmApp {
     pub fn new(options: StartOptions) -> OmmApp {
         let mut app = OmmApp {
             screenshot: options.screenshot.map(Screenshot::new),
+            tab: options.view.unwrap_or_default(),
             ..OmmApp::default()
         };
+        if !options.ab.is_empty() {
+            app.render.ab.methods = options.ab;
+            app.render.ab.enabled = true;
+        }
         let source = SceneSource::Named(options.scene.unwrap_or_else(|| "builtin".to_owned()));
         app.run_command(AppCommand::Open(source));
         app
@@ -177,6 +223,13 @@ impl OmmApp {
                 Some(scene) => SceneSource::Loaded(scene.clone()),
                 None => return,
             },
+            AppCommand::BakeWith(settings) => {
+                self.scene_panel.settings = settings;
+                match &self.scene {
+                    Some(scene) => SceneSource::Loaded(scene.clone()),
+                    None => return,
+                }
+            }
         };
         let repaint = self.repaint.clone();
         self.job = Some(BakeJob::spawn(
@@ -276,11 +329,13 @@ impl OmmApp {
             subdivision,
             tree,
             render,
+            timings,
             tab,
             frame_timer,
             screenshot,
             repaint: _,
         } = self;
+        render.tick(&ctx, scene.as_ref(), bake.as_ref(), *tab == Tab::Render);
         let mut view_ctx = ViewerContext {
             scene: scene.as_deref(),
             bake: bake.as_ref(),
@@ -339,6 +394,7 @@ impl OmmApp {
                 Tab::Subdivision => subdivision.ui(ui, &mut view_ctx),
                 Tab::Tree => tree.ui(ui, &mut view_ctx),
                 Tab::Render => render.ui(ui, &mut view_ctx),
+                Tab::Timings => timings.ui(ui, &mut view_ctx, render, frame_timer),
                 Tab::Both => {
                     let half = ui.available_width() * 0.5;
                     egui::Panel::left("both_left")
@@ -353,7 +409,23 @@ impl OmmApp {
 
         if let Some(shot) = screenshot {
             let idle = job.is_none();
+            let before = shot.requested();
             shot.frame(&ctx, idle, errors);
+            if shot.requested() && !before {
+                // What the picture shows, in numbers (the README's frame-time line).
+                eprintln!("app {}", frame_timer.text());
+                for s in render.timings.all_stats() {
+                    eprintln!(
+                        "render {}: {} frames, median {:.2} ms, mean {:.2} ms, wall median {:.2} ms ({})",
+                        s.method,
+                        s.frames,
+                        s.median_ms,
+                        s.mean_ms,
+                        s.median_wall_ms,
+                        s.source.describe()
+                    );
+                }
+            }
         }
         for command in commands {
             self.run_command(command);
@@ -370,9 +442,32 @@ impl OmmApp {
 struct EframeApp(OmmApp);
 
 impl eframe::App for EframeApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        if self.0.render.shared_gpu.is_none()
+            && let Some(rs) = frame.wgpu_render_state()
+        {
+            // The live render traces on the device that draws the window.
+            self.0.render.shared_gpu = Some(crate::gpu::GpuContext::from_shared(
+                &rs.adapter,
+                rs.device.clone(),
+                rs.queue.clone(),
+            ));
+        }
         self.0.ui(ui);
     }
+}
+
+/// eframe's wgpu set-up with the device opened for the tracer too: egui's own descriptor plus
+/// timestamps and the adapter's storage limits ([`crate::gpu::app_bridge::device_descriptor`]).
+fn wgpu_options() -> eframe::egui_wgpu::WgpuConfiguration {
+    let mut options = eframe::egui_wgpu::WgpuConfiguration::default();
+    if let eframe::egui_wgpu::WgpuSetup::CreateNew(create) = &mut options.wgpu_setup {
+        let base = create.device_descriptor.clone();
+        create.device_descriptor = Arc::new(move |adapter| {
+            crate::gpu::app_bridge::device_descriptor(adapter, base(adapter))
+        });
+    }
+    options
 }
 
 /// Opens the window and runs until it is closed. With `--screenshot`, returns an error when the
@@ -383,6 +478,7 @@ pub fn run(options: StartOptions) -> anyhow::Result<()> {
             .with_title("ommscope")
             .with_inner_size([1280.0, 800.0])
             .with_drag_and_drop(true),
+        wgpu_options: wgpu_options(),
         ..eframe::NativeOptions::default()
     };
     let outcome = options

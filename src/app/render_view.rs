@@ -1,68 +1,188 @@
-//! The render view: the scene traced by the CPU reference tracer ([`crate::trace`]; the GPU
-//! tracer has no app bridge yet) at a small resolution on a background thread, with a method
-//! switch (every method; those that cannot run are disabled with the reason), a camera that
-//! orbits with the mouse, and clicking a pixel selects the triangle and barycentric point hit.
+//! The render view: the scene traced live by the wgpu compute tracer (or the CPU reference
+//! tracer, bit-identical) on a background thread ([`live_render`](super::live_render)), with a
+//! method switch (every method; those that cannot run are disabled with the reason), the bake's
+//! level and format, an orbit or fly camera ([`camera_rig`](super::camera_rig)), and clicking a
+//! pixel selects the triangle and barycentric point hit.
+//!
+//! The view also drives the frames the Timings view plots: [`RenderView::tick`] runs every
+//! frame, whatever the tab, and asks the worker for one frame at a time —
+//!
+//! - when the image is out of date (method, camera, size, bake or tracer changed) and the view
+//!   is shown;
+//! - every frame while **continuous** is on (the same method again: a steady frame-time graph);
+//! - every frame while **A/B** is on, cycling through [`AbMode::methods`] one frame each, so the
+//!   methods share the same camera, machine load and clocks.
+//!
+//! Each shaded frame's time and counters go to [`RenderView::timings`]. The debug overlay
+//! (each primary hit coloured by what the any-hit code decided: `gpu::trace::View::OmmStates`)
+//! traces no shadow rays, so its frames are shown but not timed, and A/B frames are always
+//! shaded.
 
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, TryRecvError, channel};
 use std::time::Instant;
 
-use egui::{ColorImage, Sense, TextureOptions, vec2};
-use glam::{Quat, Vec3};
+use egui::{Sense, TextureOptions, vec2};
+use glam::Vec3;
 
-use super::ViewerContext;
+use super::camera_rig::{CameraMode, CameraRig};
+use super::live_render::{FrameDone, FrameRequest, RenderWorker, Tracer};
 use super::selection::Item;
-use crate::micromap::index::{Variant, uv2index};
-use crate::micromap::state::OpacityState;
+use super::timings::{Sample, TimeSource, TimingLog};
+use super::{AppCommand, ViewerContext};
+use crate::gpu::GpuContext;
+use crate::gpu::trace::View;
+use crate::micromap::bake::LevelChoice;
+use crate::micromap::index::{Level, Variant, uv2index};
+use crate::micromap::state::{Format, OpacityState};
 use crate::scene::Scene;
 use crate::scene::bake::Bake;
-use crate::trace::{Camera, Method, TraceScene};
+use crate::trace::layout::{
+    OVERLAY_FALLBACK, OVERLAY_GEOMETRY, OVERLAY_KNOWN_OPAQUE, OVERLAY_MISS, OVERLAY_SKIPPED_TESTED,
+    OVERLAY_SKIPPED_TRANSPARENT, OVERLAY_TESTED,
+};
+use crate::trace::{Camera, Method};
 
-/// What a render depends on; a new one starts when it changes.
+/// Image sizes offered.
+pub const SIZES: [[u32; 2]; 4] = [[160, 100], [320, 200], [640, 400], [1280, 800]];
+
+/// The overlay's legend: what each colour of `trace::layout::OVERLAY_STATES` means.
+pub const OVERLAY_LEGEND: [(&str, [f32; 3]); 7] = [
+    ("miss", OVERLAY_MISS),
+    ("opaque geometry", OVERLAY_GEOMETRY),
+    ("micromap: opaque", OVERLAY_KNOWN_OPAQUE),
+    ("unknown: texture fallback", OVERLAY_FALLBACK),
+    ("texture/bitmask test", OVERLAY_TESTED),
+    ("+ skipped transparent", OVERLAY_SKIPPED_TRANSPARENT),
+    ("+ rejected by a test", OVERLAY_SKIPPED_TESTED),
+];
+
+/// What an image depends on; a new one is rendered when it changes.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct RenderKey {
+pub struct RenderKey {
     bake: usize,
     method: Method,
-    camera: [f32; 3],
+    eye: [f32; 3],
+    target: [f32; 3],
     size: [u32; 2],
+    tracer: Tracer,
+    view: View,
 }
 
-/// A finished render.
-struct Rendered {
-    key: RenderKey,
-    result: Result<(ColorImage, f64), String>,
+/// A/B mode: methods traced in turn, one frame each.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AbMode {
+    /// On or off.
+    pub enabled: bool,
+    /// The methods cycled through, in order (those the bake cannot trace are skipped).
+    pub methods: Vec<Method>,
+    /// Frames started since A/B mode went on.
+    pub turn: usize,
 }
 
-/// The view's state: method, orbit, the image and the render in flight.
+impl Default for AbMode {
+    fn default() -> AbMode {
+        AbMode {
+            enabled: false,
+            methods: vec![Method::Texture, Method::Raw4],
+            turn: 0,
+        }
+    }
+}
+
+impl AbMode {
+    /// The method of the next frame (and advances), `None` when none of them can run.
+    fn next(&mut self, bake: &Bake) -> Option<Method> {
+        let runnable: Vec<Method> = self
+            .methods
+            .iter()
+            .copied()
+            .filter(|m| unavailable(*m, bake).is_none())
+            .collect();
+        let m = *runnable.get(self.turn % runnable.len().max(1))?;
+        self.turn += 1;
+        Some(m)
+    }
+}
+
+/// The view's state: method, tracer, camera, the image and the frame in flight.
 pub struct RenderView {
-    /// The method traced.
+    /// The method traced (and shown).
     pub method: Method,
-    /// Orbit about the scene centre: yaw (radians, about +Y), pitch (radians), distance scale.
-    pub orbit: [f32; 3],
+    /// The tracer asked for (the GPU one falls back to the CPU one when no adapter opens).
+    pub tracer: Tracer,
+    /// The camera.
+    pub camera: CameraRig,
     /// Image size, pixels.
     pub size: [u32; 2],
-    /// The method of the image shown (what the renderer last ran).
+    /// Render every frame, not only when something changed.
+    pub continuous: bool,
+    /// A/B mode.
+    pub ab: AbMode,
+    /// The debug overlay: hits coloured by OMM state and any-hit fallbacks.
+    pub overlay: bool,
+    /// The frames' times and counters.
+    pub timings: TimingLog,
+    /// The method of the image shown: on the GPU, the method of the pipeline that ran.
     pub shown_method: Option<Method>,
-    /// Milliseconds the last render took.
+    /// The tracer of the image shown.
+    pub shown_tracer: Option<Tracer>,
+    /// What the image shown shows (shaded, or the overlay).
+    pub shown_view: Option<View>,
+    /// Milliseconds the last frame shown took (GPU timestamps when there are, else wall).
     pub last_ms: Option<f64>,
-    texture: Option<egui::TextureHandle>,
+    /// The adapter the GPU tracer runs on, once it has run.
+    pub adapter: Option<String>,
+    /// Whether that adapter gives GPU timestamps.
+    pub timestamps: bool,
+    /// Why the GPU tracer could not run, when it could not (the CPU one took over).
+    pub gpu_error: Option<String>,
+    /// Frames traced since the start.
+    pub frames: u64,
+    /// The app's device, lent by eframe (`None` in tests and without the wgpu renderer).
+    pub shared_gpu: Option<GpuContext>,
+    /// Trace on the window's device (`shared_gpu`) instead of a device of the tracer's own.
+    /// Off by default: on a software adapter the window's drawing then shares the queue, so
+    /// wall times include it, and lavapipe's pass timestamps on that device read near zero
+    /// (0.04–2 ms against 600 ms of wall time, Mesa 22.3), so frame times are not comparable
+    /// with `ommscope bench`.
+    pub share_device: bool,
+    worker: Option<RenderWorker>,
+    pending: Option<(u64, RenderKey)>,
+    serial: u64,
     shown: Option<RenderKey>,
-    pending: Option<(RenderKey, Receiver<Rendered>)>,
+    texture: Option<egui::TextureHandle>,
     error: Option<String>,
+    started: Instant,
 }
 
 impl Default for RenderView {
     fn default() -> RenderView {
         RenderView {
             method: Method::Raw4,
-            orbit: [0.0, 0.0, 1.0],
+            tracer: Tracer::Gpu,
+            camera: CameraRig::default(),
             size: [320, 200],
+            continuous: false,
+            ab: AbMode::default(),
+            overlay: false,
+            timings: TimingLog::default(),
             shown_method: None,
+            shown_tracer: None,
+            shown_view: None,
             last_ms: None,
-            texture: None,
-            shown: None,
+            adapter: None,
+            timestamps: false,
+            gpu_error: None,
+            frames: 0,
+            shared_gpu: None,
+            share_device: false,
+            worker: None,
             pending: None,
+            serial: 0,
+            shown: None,
+            texture: None,
             error: None,
+            started: Instant::now(),
         }
     }
 }
@@ -71,7 +191,8 @@ impl std::fmt::Debug for RenderView {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("RenderView")
             .field("method", &self.method)
-            .field("orbit", &self.orbit)
+            .field("tracer", &self.tracer)
+            .field("camera", &self.camera)
             .finish_non_exhaustive()
     }
 }
@@ -91,26 +212,312 @@ pub fn unavailable(method: Method, bake: &Bake) -> Option<String> {
     }
 }
 
-/// The orbit camera: the default framing turned by yaw and pitch, moved by the distance scale.
-fn camera(scene: &Scene, orbit: [f32; 3]) -> Option<Camera> {
-    let (min, max) = scene.bounds()?;
-    let base = Camera::framing(min, max);
-    let offset = base.eye - base.target;
-    let right = offset.cross(Vec3::Y).normalize_or_zero();
-    let turn = Quat::from_axis_angle(Vec3::Y, orbit[0]) * Quat::from_axis_angle(right, orbit[1]);
-    Some(Camera {
-        eye: base.target + turn * offset * orbit[2],
-        ..base
-    })
-}
-
 impl RenderView {
+    /// Whether a frame is being traced.
+    pub fn busy(&self) -> bool {
+        self.pending.is_some()
+    }
+
+    /// Runs every frame (before the views): takes the worker's answer and asks for the next
+    /// frame if one is wanted (see the module docs). `visible`: the render view is shown.
+    pub fn tick(
+        &mut self,
+        ctx: &egui::Context,
+        scene: Option<&Arc<Scene>>,
+        bake: Option<&Arc<Bake>>,
+        visible: bool,
+    ) {
+        self.poll(ctx);
+        let (Some(scene), Some(bake)) = (scene, bake) else {
+            return;
+        };
+        if self.pending.is_some() {
+            return;
+        }
+        let Some(camera) = self.camera.camera(scene) else {
+            return;
+        };
+        let animate = self.ab.enabled || self.continuous;
+        let key_for = |method: Method, view: &RenderView| RenderKey {
+            bake: Arc::as_ptr(bake) as usize,
+            method,
+            eye: camera.eye.to_array(),
+            target: camera.target.to_array(),
+            size: view.size,
+            tracer: view.tracer,
+            view: if view.overlay && !view.ab.enabled {
+                View::OmmStates
+            } else {
+                View::Shaded
+            },
+        };
+        let method = if self.ab.enabled {
+            match self.ab.next(bake) {
+                Some(m) => m,
+                None => return,
+            }
+        } else {
+            if unavailable(self.method, bake).is_some() {
+                return;
+            }
+            self.method
+        };
+        let key = key_for(method, self);
+        if !animate && !(visible && self.shown != Some(key)) {
+            return;
+        }
+        self.send(ctx, key, scene, bake, camera);
+    }
+
+    fn send(
+        &mut self,
+        ctx: &egui::Context,
+        key: RenderKey,
+        scene: &Arc<Scene>,
+        bake: &Arc<Bake>,
+        camera: Camera,
+    ) {
+        if self.worker.is_none() {
+            let wake = ctx.clone();
+            let shared = self.shared_gpu.clone().filter(|_| self.share_device);
+            match RenderWorker::spawn(shared, move || wake.request_repaint()) {
+                Ok(w) => self.worker = Some(w),
+                Err(e) => {
+                    self.error = Some(e);
+                    self.stop_animating();
+                    return;
+                }
+            }
+        }
+        let Some(worker) = &self.worker else { return };
+        self.serial += 1;
+        let request = FrameRequest {
+            serial: self.serial,
+            scene: scene.clone(),
+            bake: bake.clone(),
+            method: key.method,
+            camera,
+            size: key.size,
+            tracer: key.tracer,
+            view: key.view,
+        };
+        match worker.request(request) {
+            Ok(()) => self.pending = Some((self.serial, key)),
+            Err(e) => {
+                self.worker = None;
+                self.error = Some(e);
+                self.stop_animating();
+            }
+        }
+    }
+
+    fn stop_animating(&mut self) {
+        self.continuous = false;
+        self.ab.enabled = false;
+    }
+
+    fn poll(&mut self, ctx: &egui::Context) {
+        let Some(worker) = &self.worker else { return };
+        match worker.poll() {
+            Ok(Some(done)) => self.take(ctx, done),
+            Ok(None) => {}
+            Err(e) => {
+                self.worker = None;
+                self.pending = None;
+                self.error = Some(e);
+                self.stop_animating();
+            }
+        }
+    }
+
+    fn take(&mut self, ctx: &egui::Context, done: FrameDone) {
+        let key = match self.pending {
+            Some((serial, key)) if serial == done.serial => key,
+            _ => return,
+        };
+        self.pending = None;
+        if done.adapter.is_some() {
+            self.adapter = done.adapter.clone();
+            self.timestamps = done.timestamps;
+        }
+        let sample = match done.result {
+            Ok(sample) => sample,
+            Err(e) => {
+                self.shown = Some(key);
+                if done.tracer == Tracer::Gpu && done.adapter.is_none() {
+                    // No device: the CPU reference tracer takes over.
+                    self.gpu_error = Some(e);
+                    self.tracer = Tracer::Cpu;
+                } else {
+                    self.error = Some(format!("{} on {}: {e}", done.method, done.tracer.name()));
+                    self.stop_animating();
+                }
+                return;
+            }
+        };
+        self.error = None;
+        self.frames += 1;
+        let timed = done.view == View::Shaded;
+        let (ms, source) = match (done.tracer, sample.gpu_seconds) {
+            (Tracer::Gpu, Some(s)) => (s * 1e3, TimeSource::GpuTimestamps),
+            (Tracer::Gpu, None) => (sample.wall_seconds * 1e3, TimeSource::GpuWall),
+            (Tracer::Cpu, _) => (sample.wall_seconds * 1e3, TimeSource::CpuWall),
+        };
+        // The first frame of a new renderer includes no build time (it is timed apart), but a
+        // cold pipeline's first dispatch is slower: it is still recorded, it is a real frame.
+        if timed {
+            self.timings.record(Sample {
+                at: self.started.elapsed().as_secs_f64(),
+                method: done.method,
+                ms,
+                source,
+                wall_ms: sample.wall_seconds * 1e3,
+                counters: sample.counters,
+                pixels: key.size[0] * key.size[1],
+            });
+        }
+        self.timings
+            .set_memory(done.method, sample.memory, sample.geometry_bytes);
+        // In A/B mode the image shown stays the selected method's (if it is in the cycle).
+        let show = !self.ab.enabled
+            || done.method == self.method
+            || !self.ab.methods.contains(&self.method);
+        if show {
+            match &mut self.texture {
+                Some(t) => t.set(sample.image, TextureOptions::NEAREST),
+                None => {
+                    self.texture =
+                        Some(ctx.load_texture("render", sample.image, TextureOptions::NEAREST))
+                }
+            }
+            self.shown = Some(key);
+            self.shown_method = Some(done.method);
+            self.shown_tracer = Some(done.tracer);
+            self.shown_view = Some(done.view);
+            self.last_ms = Some(ms);
+        }
+    }
+
+    /// The status line under the controls.
+    fn status(&self) -> String {
+        let tracer = match self.shown_tracer.unwrap_or(self.tracer) {
+            Tracer::Gpu => format!(
+                "wgpu compute tracer on {}",
+                self.adapter.as_deref().unwrap_or("the default adapter")
+            ),
+            Tracer::Cpu => "CPU reference tracer".to_owned(),
+        };
+        let time = match (self.last_ms, self.shown_tracer) {
+            (Some(ms), Some(Tracer::Gpu)) if self.timestamps => {
+                format!(", last frame {ms:.1} ms (GPU timestamps)")
+            }
+            (Some(ms), _) => format!(", last frame {ms:.1} ms (wall)"),
+            (None, _) => String::new(),
+        };
+        format!(
+            "tracer: {tracer}, {}x{} px{time}{}",
+            self.size[0],
+            self.size[1],
+            if self.pending.is_some() {
+                " (tracing...)"
+            } else {
+                ""
+            }
+        )
+    }
+
     /// Draws the view.
     pub fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut ViewerContext<'_>) {
         let (Some(scene), Some(bake)) = (ctx.scene, ctx.bake) else {
             ui.label("No bake yet: the render appears when the scene is baked.");
             return;
         };
+        self.method_row(ui, bake);
+        self.controls_row(ui, scene);
+        bake_row(ui, bake, ctx.job.is_some(), ctx.commands);
+        if let Some(why) = unavailable(self.method, bake) {
+            ui.colored_label(ui.visuals().warn_fg_color, why);
+            return;
+        }
+        let Some(cam) = self.camera.camera(scene) else {
+            ui.label("The scene is empty.");
+            return;
+        };
+        ui.label(self.status());
+        if let Some(e) = &self.gpu_error {
+            ui.colored_label(
+                ui.visuals().warn_fg_color,
+                format!("no GPU tracer ({e}); the CPU reference tracer draws instead"),
+            );
+        }
+        if let Some(e) = &self.error {
+            ui.colored_label(ui.visuals().error_fg_color, e);
+        }
+        let Some(texture) = &self.texture else {
+            ui.spinner();
+            return;
+        };
+        let avail = ui.available_size() - vec2(0.0, 24.0);
+        let aspect = self.size[0] as f32 / self.size[1] as f32;
+        let w = avail.x.min(avail.y * aspect).max(64.0);
+        let image =
+            egui::Image::new((texture.id(), vec2(w, w / aspect))).sense(Sense::click_and_drag());
+        let response = ui.add(image);
+        if response.dragged() {
+            let d = response.drag_delta();
+            self.camera.drag(d.x, d.y);
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta().y);
+            if scroll != 0.0 {
+                self.camera.scroll(scroll);
+            }
+            let moved = ui.input(|i| self.camera.keys(i, i.stable_dt, scene));
+            if moved {
+                ui.ctx().request_repaint();
+            }
+        }
+        let size = self.size;
+        let to_pixel = |p: egui::Pos2| {
+            let r = response.rect;
+            let x = ((p.x - r.left()) / r.width() * size[0] as f32) as u32;
+            let y = ((p.y - r.top()) / r.height() * size[1] as f32) as u32;
+            (x.min(size[0] - 1), y.min(size[1] - 1))
+        };
+        if let Some(p) = response.hover_pos() {
+            let (x, y) = to_pixel(p);
+            ctx.selection.hover(Item::Pixel { x, y });
+        }
+        if response.clicked()
+            && let Some(p) = response.interact_pointer_pos()
+        {
+            let (x, y) = to_pixel(p);
+            if let Some((tri, u, v)) = pick(scene, bake, &cam, self.size, x, y)
+                && let Some(e) = bake
+                    .micromaps
+                    .entries
+                    .iter()
+                    .position(|e| e.triangle == tri)
+            {
+                ctx.selection
+                    .select_entry(e, bake.micromaps.entries[e].level);
+                ctx.selection.point = Some([u, v]);
+            }
+        }
+        if self.overlay && !self.ab.enabled {
+            overlay_legend(ui);
+        }
+        ui.small(match self.camera.mode {
+            CameraMode::Orbit => {
+                "drag: orbit, scroll: distance, click: select the masked triangle and point hit"
+            }
+            CameraMode::Fly => {
+                "drag: look, W/A/S/D/Q/E: move, scroll: speed, click: select the masked triangle and point hit"
+            }
+        });
+    }
+
+    fn method_row(&mut self, ui: &mut egui::Ui, bake: &Bake) {
         ui.horizontal_wrapped(|ui| {
             ui.label("method");
             for m in Method::ALL {
@@ -128,162 +535,126 @@ impl RenderView {
                 }
             }
         });
-        if let Some(why) = unavailable(self.method, bake) {
-            ui.colored_label(ui.visuals().warn_fg_color, why);
-            return;
-        }
-        let Some(cam) = camera(scene, self.orbit) else {
-            ui.label("The scene is empty.");
-            return;
-        };
-        let key = RenderKey {
-            bake: Arc::as_ptr(bake) as usize,
-            method: self.method,
-            camera: cam.eye.to_array(),
-            size: self.size,
-        };
-        self.poll(ui.ctx());
-        let wanted = self.shown != Some(key) && self.pending.as_ref().map(|p| p.0) != Some(key);
-        if wanted && self.pending.is_none() {
-            self.start(ui.ctx(), key, scene, bake, cam);
-        }
-        if self.pending.is_some() {
-            ui.ctx()
-                .request_repaint_after(std::time::Duration::from_millis(30));
-        }
-        ui.label(format!(
-            "CPU reference tracer, {}x{} px{}{}",
-            self.size[0],
-            self.size[1],
-            self.last_ms
-                .map(|ms| format!(", last frame {ms:.0} ms"))
-                .unwrap_or_default(),
-            if self.pending.is_some() {
-                " (rendering...)"
-            } else {
-                ""
+    }
+
+    fn controls_row(&mut self, ui: &mut egui::Ui, scene: &Scene) {
+        ui.horizontal_wrapped(|ui| {
+            ui.label("tracer");
+            for t in [Tracer::Gpu, Tracer::Cpu] {
+                ui.selectable_value(&mut self.tracer, t, t.name());
             }
-        ));
-        if let Some(e) = &self.error {
-            ui.colored_label(ui.visuals().error_fg_color, e);
+            let r = ui
+                .add_enabled(
+                    self.shared_gpu.is_some(),
+                    egui::Checkbox::new(&mut self.share_device, "window's device"),
+                )
+                .on_hover_text(
+                    "trace on the device that draws the window (no second device; on a \
+                     software adapter its frame times include the window's drawing)",
+                )
+                .on_disabled_hover_text("the window does not lend its wgpu device here");
+            if r.changed() {
+                // A new worker on the other device (dropping the old one waits for its frame).
+                self.worker = None;
+                self.pending = None;
+                self.shown = None;
+            }
+            ui.separator();
+            ui.label("camera");
+            let mut mode = self.camera.mode;
+            ui.selectable_value(&mut mode, CameraMode::Orbit, "orbit");
+            ui.selectable_value(&mut mode, CameraMode::Fly, "fly");
+            if mode != self.camera.mode {
+                self.camera.set_mode(mode, scene);
+            }
+            if ui.small_button("reset").clicked() {
+                self.camera = CameraRig::default();
+            }
+            ui.separator();
+            egui::ComboBox::from_label("size")
+                .selected_text(format!("{}x{}", self.size[0], self.size[1]))
+                .show_ui(ui, |ui| {
+                    for s in SIZES {
+                        ui.selectable_value(&mut self.size, s, format!("{}x{}", s[0], s[1]));
+                    }
+                });
+            ui.checkbox(&mut self.continuous, "continuous")
+                .on_hover_text("trace every frame, for a steady frame-time graph");
+            ui.checkbox(&mut self.ab.enabled, "A/B")
+                .on_hover_text("alternate the Timings view's A/B methods, one frame each");
+            ui.checkbox(&mut self.overlay, "OMM overlay").on_hover_text(
+                "colour each primary hit by what the any-hit code decided (no shading, no \
+                 shadow rays; A/B frames stay shaded)",
+            );
+        });
+    }
+}
+
+/// The overlay's colours, in a row.
+fn overlay_legend(ui: &mut egui::Ui) {
+    ui.horizontal_wrapped(|ui| {
+        for (name, [r, g, b]) in OVERLAY_LEGEND {
+            // The palette is linear; the tracers encode it to sRGB, as egui's `Rgba` does.
+            let color = egui::Color32::from(egui::Rgba::from_rgb(r, g, b));
+            let (rect, _) = ui.allocate_exact_size(vec2(12.0, 12.0), Sense::hover());
+            ui.painter().rect_filled(rect, 2.0, color);
+            ui.small(name);
         }
-        let Some(texture) = &self.texture else {
+    });
+}
+
+/// The bake's format and level, changed here by baking again (the scene panel's settings
+/// follow).
+fn bake_row(ui: &mut egui::Ui, bake: &Bake, busy: bool, commands: &mut Vec<AppCommand>) {
+    let current = bake.settings;
+    ui.horizontal_wrapped(|ui| {
+        ui.label("bake");
+        for (format, name) in [
+            (Format::TwoState, "bake 2-state"),
+            (Format::FourState, "bake 4-state"),
+        ] {
+            let r = ui.add_enabled(
+                !busy,
+                egui::Button::selectable(current.format == format, name),
+            );
+            if r.clicked() && current.format != format {
+                commands.push(AppCommand::BakeWith(crate::scene::bake::BakeSettings {
+                    format,
+                    ..current
+                }));
+            }
+        }
+        let level_text = |l: &LevelChoice| match l {
+            LevelChoice::Auto { .. } => "auto".to_owned(),
+            LevelChoice::Fixed(l) => l.get().to_string(),
+        };
+        let mut chosen = current.level;
+        ui.add_enabled_ui(!busy, |ui| {
+            egui::ComboBox::from_label("level")
+                .selected_text(level_text(&current.level))
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut chosen, LevelChoice::default(), "auto");
+                    for l in 0..=Level::MAX.get() {
+                        if let Ok(level) = Level::new(l) {
+                            ui.selectable_value(
+                                &mut chosen,
+                                LevelChoice::Fixed(level),
+                                l.to_string(),
+                            );
+                        }
+                    }
+                });
+        });
+        if chosen != current.level {
+            commands.push(AppCommand::BakeWith(crate::scene::bake::BakeSettings {
+                level: chosen,
+                ..current
+            }));
+        }
+        if busy {
             ui.spinner();
-            return;
-        };
-        let avail = ui.available_size();
-        let aspect = self.size[0] as f32 / self.size[1] as f32;
-        let w = avail.x.min(avail.y * aspect).max(64.0);
-        let image =
-            egui::Image::new((texture.id(), vec2(w, w / aspect))).sense(Sense::click_and_drag());
-        let response = ui.add(image);
-        if response.dragged() {
-            let d = response.drag_delta();
-            self.orbit[0] -= d.x * 0.01;
-            self.orbit[1] = (self.orbit[1] - d.y * 0.01).clamp(-1.2, 1.2);
         }
-        if response.hovered() {
-            let scroll = ui.input(|i| i.smooth_scroll_delta().y);
-            if scroll != 0.0 {
-                self.orbit[2] = (self.orbit[2] * (-scroll / 300.0).exp()).clamp(0.05, 20.0);
-            }
-        }
-        let to_pixel = |p: egui::Pos2| {
-            let r = response.rect;
-            let x = ((p.x - r.left()) / r.width() * self.size[0] as f32) as u32;
-            let y = ((p.y - r.top()) / r.height() * self.size[1] as f32) as u32;
-            (x.min(self.size[0] - 1), y.min(self.size[1] - 1))
-        };
-        if let Some(p) = response.hover_pos() {
-            let (x, y) = to_pixel(p);
-            ctx.selection.hover(Item::Pixel { x, y });
-        }
-        if response.clicked() {
-            if let Some(p) = response.interact_pointer_pos() {
-                let (x, y) = to_pixel(p);
-                if let Some((tri, u, v)) = pick(scene, bake, &cam, self.size, x, y) {
-                    if let Some(e) = bake
-                        .micromaps
-                        .entries
-                        .iter()
-                        .position(|e| e.triangle == tri)
-                    {
-                        ctx.selection
-                            .select_entry(e, bake.micromaps.entries[e].level);
-                        ctx.selection.point = Some([u, v]);
-                    }
-                }
-            }
-        }
-        ui.small("drag: orbit, scroll: distance, click: select the masked triangle and point hit");
-    }
-
-    fn poll(&mut self, ctx: &egui::Context) {
-        let Some((_, rx)) = &self.pending else {
-            return;
-        };
-        match rx.try_recv() {
-            Ok(done) => {
-                self.pending = None;
-                self.shown = Some(done.key);
-                match done.result {
-                    Ok((image, ms)) => {
-                        self.texture =
-                            Some(ctx.load_texture("render", image, TextureOptions::NEAREST));
-                        self.shown_method = Some(done.key.method);
-                        self.last_ms = Some(ms);
-                        self.error = None;
-                    }
-                    Err(e) => self.error = Some(e),
-                }
-            }
-            Err(TryRecvError::Empty) => {}
-            Err(TryRecvError::Disconnected) => {
-                self.pending = None;
-                self.error = Some("the render thread ended without an image".to_owned());
-            }
-        }
-    }
-
-    fn start(
-        &mut self,
-        ctx: &egui::Context,
-        key: RenderKey,
-        scene: &Scene,
-        bake: &Arc<Bake>,
-        cam: Camera,
-    ) {
-        let (send, recv) = channel();
-        // The scene is copied for the thread (it is small next to the texels the tracer copies).
-        let scene = scene.clone();
-        let bake = bake.clone();
-        let wake = ctx.clone();
-        let spawned = std::thread::Builder::new()
-            .name("ommscope-render".to_owned())
-            .spawn(move || {
-                let start = Instant::now();
-                let result = TraceScene::new(&scene, key.method, Some(&bake.micromaps))
-                    .and_then(|ts| {
-                        let frame = ts.frame(&cam, key.size[0], key.size[1])?;
-                        Ok(ts.render_cpu(&frame).0)
-                    })
-                    .map(|pixels| {
-                        let rgba: Vec<u8> = pixels.iter().flat_map(|p| p.to_le_bytes()).collect();
-                        let image = ColorImage::from_rgba_unmultiplied(
-                            [key.size[0] as usize, key.size[1] as usize],
-                            &rgba,
-                        );
-                        (image, start.elapsed().as_secs_f64() * 1e3)
-                    })
-                    .map_err(|e| e.to_string());
-                let _ = send.send(Rendered { key, result });
-                wake.request_repaint();
-            });
-        match spawned {
-            Ok(_) => self.pending = Some((key, recv)),
-            Err(e) => self.error = Some(format!("could not start the render thread: {e}")),
-        }
-    }
+    });
 }
 
 /// The masked triangle and barycentric point under pixel `(x, y)`: the nearest hit whose

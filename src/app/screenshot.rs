@@ -64,6 +64,11 @@ impl Screenshot {
         }
     }
 
+    /// Whether the picture has been asked for.
+    pub fn requested(&self) -> bool {
+        self.requested
+    }
+
     /// Called at the end of every frame; `idle` when no job runs.
     pub fn frame(&mut self, ctx: &egui::Context, idle: bool, errors: &[String]) {
         if self.outcome.is_done() {

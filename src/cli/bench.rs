@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use ommscope::bench::{bake, index};
+use ommscope::gpu::ray_query::Traversal;
 use ommscope::scene::load;
 
 #[derive(Debug, clap::Args)]
@@ -38,6 +39,10 @@ pub struct BenchArgs {
     /// Frame benchmark: fixed bake level for the micromap methods (default automatic).
     #[arg(long)]
     level: Option<ommscope::micromap::index::Level>,
+    /// Frame benchmark: `bvh` (our BVH, default), `rq` (the driver's, through ray queries) or
+    /// `both` (each method with each, and the rq/bvh ratio).
+    #[arg(long, default_value = "bvh")]
+    traversal: String,
 }
 
 pub fn run(args: BenchArgs) -> Result<ExitCode> {
@@ -102,6 +107,10 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
             size: super::render::parse_size(&args.size)?,
             level: args.level,
             json: args.json,
+            traversals: match args.traversal.as_str() {
+                "both" => vec![Traversal::Bvh, Traversal::Rq],
+                one => vec![one.parse::<Traversal>()?],
+            },
         }),
     }
 }

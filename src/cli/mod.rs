@@ -3,6 +3,7 @@
 
 mod bake;
 mod bench;
+mod eval;
 mod generate;
 mod index;
 mod render;
@@ -25,6 +26,13 @@ struct Cli {
     /// exit.
     #[arg(long, value_name = "FILE.png")]
     screenshot: Option<std::path::PathBuf>,
+    /// The app's tab at start: subdivision, tree, both, render or timings.
+    #[arg(long, value_name = "TAB", value_parser = ommscope::app::Tab::parse)]
+    view: Option<ommscope::app::Tab>,
+    /// Start the app's render in A/B mode over these methods (comma-separated), one frame
+    /// each; with `--screenshot`, the frame times are printed at the end.
+    #[arg(long, value_name = "METHODS", value_delimiter = ',')]
+    ab: Vec<ommscope::trace::Method>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -37,6 +45,9 @@ enum Command {
     Stats(bake::StatsArgs),
     /// Benchmarks that print a table (or JSON) measured in one run.
     Bench(bench::BenchArgs),
+    /// Sweeps level, format, bake mode, layout and method: what accuracy costs in time
+    /// (eval.json, eval.csv, PNG plots); `--scale` measures growth over generated forests.
+    Eval(eval::EvalArgs),
     /// Writes the project's own scenes (the built-in scene, forests of leaf cards).
     Generate(generate::GenerateArgs),
     /// Renders one frame of a scene with an alpha-test method (GPU, or the CPU reference) to a PNG.
@@ -53,12 +64,15 @@ pub fn main() -> ExitCode {
         Some(Command::Bake(args)) => bake::run_bake(args),
         Some(Command::Stats(args)) => bake::run_stats(args),
         Some(Command::Bench(args)) => bench::run(args),
+        Some(Command::Eval(args)) => eval::run(args),
         Some(Command::Generate(args)) => generate::run(args),
         Some(Command::Render(args)) => render::run(args),
         Some(Command::Tree(args)) => tree::run(args),
         None => ommscope::app::run(ommscope::app::StartOptions {
             scene: cli.scene,
             screenshot: cli.screenshot,
+            view: cli.view,
+            ab: cli.ab,
         })
         .map(|()| ExitCode::SUCCESS),
     };

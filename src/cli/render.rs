@@ -6,7 +6,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use ommscope::gpu::{GpuContext, Renderer};
+use ommscope::gpu::ray_query::{AnyRenderer, Traversal};
+use ommscope::gpu::{GpuContext, View};
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
@@ -19,8 +20,9 @@ use ommscope::trace::{Camera, Method, TraceScene};
 pub struct RenderArgs {
     /// A .gltf / .glb file, or `builtin`.
     scene: String,
-    /// opaque, texture, bitmask, raw2, raw4 (or raw with --format); tree2, tree4,
-    /// fast-build and fast-trace are named but not available.
+    /// opaque, texture, bitmask, raw2, raw4 (or raw with --format), tree2, tree4 (the talk's
+    /// succinct tree, or tree with --format), tree2-lo, tree4-lo (the level-order tree, or
+    /// tree-lo with --format); fast-build and fast-trace are named but not available.
     #[arg(long, default_value = "texture")]
     method: String,
     /// Fixed subdivision level 0..=12 of the bake (default: automatic, 2×2 texels per
@@ -43,6 +45,15 @@ pub struct RenderArgs {
     /// Render with the CPU reference tracer instead of the GPU.
     #[arg(long)]
     cpu: bool,
+    /// Colour each primary hit by what the any-hit code decided (green: known opaque,
+    /// yellow: unknown + texture fallback, white: texture test, grey: opaque geometry; blue /
+    /// red tint: skipped transparent / rejected by the texture test) instead of shading.
+    #[arg(long)]
+    overlay: bool,
+    /// Who walks the acceleration structure: `bvh` (ours, default) or `rq` (the driver's,
+    /// through ray queries; needs EXPERIMENTAL_RAY_QUERY, e.g. Mesa 25 lavapipe).
+    #[arg(long, default_value = "bvh")]
+    traversal: Traversal,
 }
 
 /// Parses `WIDTHxHEIGHT`.
@@ -69,6 +80,8 @@ pub fn parse_method(name: &str, format: Option<u32>) -> Result<Method> {
         ("raw", Some(2)) => Method::Raw2,
         ("tree", None | Some(4)) => Method::Tree4,
         ("tree", Some(2)) => Method::Tree2,
+        ("tree-lo", None | Some(4)) => Method::Tree4Lo,
+        ("tree-lo", Some(2)) => Method::Tree2Lo,
         (_, Some(f)) if f != 2 && f != 4 => bail!("--format {f}: expected 2 or 4"),
         (name, format) => {
             let method: Method = name.parse()?;
@@ -136,7 +149,12 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     let scene = load::open(&args.scene).with_context(|| format!("loading {}", args.scene))?;
     let flat = flatten(&scene, method, args.level)?;
     let camera = camera.unwrap_or_else(|| flat.default_camera());
-    let frame = flat.frame(&camera, width, height)?;
+    let view = if args.overlay {
+        View::OmmStates
+    } else {
+        View::Shaded
+    };
+    let frame = view.apply(&flat.frame(&camera, width, height)?);
     println!(
         "scene: {} ({} triangles), method {method}, {width}×{height}",
         scene.name,
@@ -153,9 +171,19 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         pixels
     } else {
         let ctx = GpuContext::new()?;
-        let renderer = Renderer::new(&ctx, &flat, width, height)?;
+        let mut renderer = AnyRenderer::new(&ctx, &flat, width, height, args.traversal)?;
+        renderer.set_view(view);
         let result = renderer.render(&frame, true)?;
         println!("adapter: {}", ctx.adapter_description());
+        match &renderer {
+            AnyRenderer::Rq(r) => println!(
+                "traversal: rq (the driver's BVH: {} opaque + {} MASK triangles, built in {:.1} ms)",
+                r.structures.opaque,
+                r.structures.masked,
+                r.structures.build_seconds * 1e3
+            ),
+            AnyRenderer::Bvh(_) => println!("traversal: bvh (ours)"),
+        }
         match result.gpu_seconds {
             Some(s) => println!(
                 "time: {:.2} ms GPU (timestamp queries), {:.2} ms wall",
@@ -200,6 +228,8 @@ pub struct FrameBench {
     pub level: Option<Level>,
     /// JSON output.
     pub json: bool,
+    /// The traversals to measure each method with (`--traversal bvh|rq|both`).
+    pub traversals: Vec<Traversal>,
 }
 
 /// The camera of frame `k` of `n` on the fixed path: a quarter orbit about the scene's
@@ -232,6 +262,7 @@ struct MeanCounters {
 #[derive(Debug, serde::Serialize)]
 struct Row {
     method: Method,
+    traversal: Traversal,
     available: bool,
     reason: Option<String>,
     median_ms: Option<f64>,
@@ -240,6 +271,8 @@ struct Row {
     /// (p75 - p25) / median.
     spread: Option<f64>,
     ratio_to_texture: Option<f64>,
+    /// This row's median over the same method's `bvh` row (for `rq` rows).
+    ratio_to_bvh: Option<f64>,
     /// Mean per frame.
     counters: Option<MeanCounters>,
     memory_bytes: Option<u64>,
@@ -272,26 +305,53 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
     };
     let (width, height) = b.size;
     let mut rows = Vec::new();
-    for method in methods {
-        if let Err(e) = method.check() {
-            rows.push(Row {
-                method,
-                available: false,
-                reason: Some(e.to_string()),
-                median_ms: None,
-                min_ms: None,
-                max_ms: None,
-                spread: None,
-                ratio_to_texture: None,
-                counters: None,
-                memory_bytes: None,
-                memory: None,
-            });
-            continue;
-        }
-        eprintln!("measuring {method}");
-        let flat = flatten(&scene, method, b.level)?;
-        let renderer = Renderer::new(&ctx, &flat, width, height)?;
+    let mut flat_cache: Option<(Method, TraceScene)> = None;
+    for (method, traversal) in methods
+        .iter()
+        .flat_map(|&m| b.traversals.iter().map(move |&t| (m, t)))
+    {
+        // Our BVH's errors end the benchmark; the ray-query traversal's (an adapter without
+        // ray queries) make an unavailable row. Both traversals of a method share its bake.
+        let prepared = match method.check() {
+            Err(e) => Err(e.to_string()),
+            Ok(()) => {
+                let flat = match &flat_cache {
+                    Some((m, f)) if *m == method => f.clone(),
+                    _ => {
+                        let f = flatten(&scene, method, b.level)?;
+                        flat_cache = Some((method, f.clone()));
+                        f
+                    }
+                };
+                match AnyRenderer::new(&ctx, &flat, width, height, traversal) {
+                    Ok(r) => Ok((flat, r)),
+                    Err(e) if traversal == Traversal::Rq => Err(e.to_string()),
+                    Err(e) => return Err(e.into()),
+                }
+            }
+        };
+        let (flat, renderer) = match prepared {
+            Ok(r) => r,
+            Err(reason) => {
+                rows.push(Row {
+                    method,
+                    traversal,
+                    available: false,
+                    reason: Some(reason),
+                    median_ms: None,
+                    min_ms: None,
+                    max_ms: None,
+                    spread: None,
+                    ratio_to_texture: None,
+                    ratio_to_bvh: None,
+                    counters: None,
+                    memory_bytes: None,
+                    memory: None,
+                });
+                continue;
+            }
+        };
+        eprintln!("measuring {method} ({traversal})");
         let total = b.warmup + b.frames;
         let mut times = Vec::with_capacity(b.frames);
         let mut sums = [0f64; 4];
@@ -316,6 +376,7 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
         let median = q(0.5);
         rows.push(Row {
             method,
+            traversal,
             available: true,
             reason: None,
             median_ms: Some(median),
@@ -323,6 +384,7 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
             max_ms: Some(times[times.len() - 1]),
             spread: Some((q(0.75) - q(0.25)) / median.max(1e-12)),
             ratio_to_texture: None,
+            ratio_to_bvh: None,
             counters: {
                 let [rays, any_hits, fallbacks, texture_tests] = sums.map(|s| s / b.frames as f64);
                 Some(MeanCounters {
@@ -336,13 +398,21 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
             memory: Some(flat.memory),
         });
     }
-    let texture = rows
-        .iter()
-        .find(|r| r.method == Method::Texture)
-        .and_then(|r| r.median_ms);
-    for r in &mut rows {
+    let median_of = |rows: &[Row], method: Method, traversal: Traversal| {
+        rows.iter()
+            .find(|r| r.method == method && r.traversal == traversal)
+            .and_then(|r| r.median_ms)
+    };
+    for i in 0..rows.len() {
+        let (method, traversal) = (rows[i].method, rows[i].traversal);
+        let texture = median_of(&rows, Method::Texture, traversal);
+        let bvh = median_of(&rows, method, Traversal::Bvh).filter(|_| traversal != Traversal::Bvh);
+        let r = &mut rows[i];
         r.ratio_to_texture = r.median_ms.zip(texture).map(|(m, t)| m / t);
+        r.ratio_to_bvh = r.median_ms.zip(bvh).map(|(m, t)| m / t);
     }
+    // One column more when a traversal other than our BVH is measured.
+    let rq_columns = b.traversals.iter().any(|&t| t != Traversal::Bvh);
     if b.json {
         let doc = serde_json::json!({
             "benchmark": "frames",
@@ -352,6 +422,7 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
             "size": [width, height],
             "frames": b.frames,
             "warmup": b.warmup,
+            "traversals": b.traversals,
             "rows": rows,
         });
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -361,14 +432,28 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
             "scene: {}, {width}×{height}, {} timed frames after {} warm-up, timing: {timing}",
             scene.name, b.frames, b.warmup
         );
+        let (rq_head, rq_rule) = if rq_columns {
+            (" traversal | × bvh |", " --- | ---: |")
+        } else {
+            ("", "")
+        };
         println!(
-            "| method | median ms | min–max ms | spread (IQR/median) | × texture | rays/frame | any-hits/frame | fallbacks/frame | bytes read |"
+            "| method |{rq_head} median ms | min–max ms | spread (IQR/median) | × texture | rays/frame | any-hits/frame | fallbacks/frame | bytes read |"
         );
-        println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+        println!("| --- |{rq_rule} ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
         for r in &rows {
+            let rq_cells = if rq_columns {
+                format!(
+                    " {} | {} |",
+                    r.traversal,
+                    r.ratio_to_bvh.map_or("—".to_owned(), |x| format!("{x:.3}"))
+                )
+            } else {
+                String::new()
+            };
             match (r.median_ms, r.counters) {
                 (Some(m), Some(c)) => println!(
-                    "| {} | {m:.2} | {:.2}–{:.2} | {:.1}% | {} | {:.0} | {:.0} | {:.0} | {} |",
+                    "| {} |{rq_cells} {m:.2} | {:.2}–{:.2} | {:.1}% | {} | {:.0} | {:.0} | {:.0} | {} |",
                     r.method,
                     r.min_ms.unwrap_or(m),
                     r.max_ms.unwrap_or(m),
@@ -381,7 +466,7 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
                     r.memory_bytes.unwrap_or(0)
                 ),
                 _ => println!(
-                    "| {} | unavailable: {} | | | | | | | |",
+                    "| {} |{rq_cells} unavailable: {} | | | | | | | |",
                     r.method,
                     r.reason.as_deref().unwrap_or("")
                 ),

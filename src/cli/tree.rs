@@ -50,7 +50,7 @@ struct MapArgs {
     /// 2 (states 0/1) or 4 (states 0..=3).
     #[arg(long, default_value = "4", value_parser = parse_format)]
     format: Format,
-    /// talk, compact, level-order, dag, unknown:N or majority:N (N = the most
+    /// talk, compact, level-order, dag, child-rank, unknown:N or majority:N (N = the most
     /// micro-triangles the lossy collapse may make unknown / wrong).
     #[arg(long, default_value = "talk")]
     layout: Layout,

@@ -3,8 +3,8 @@
 //! [`GpuContext::new`] picks an adapter the way wgpu's environment knobs say
 //! (`WGPU_BACKEND=vulkan|gl`, `WGPU_ADAPTER_NAME`, `WGPU_POWER_PREF`), asks for the adapter's
 //! own limits (so large scenes fit in one storage binding where the hardware allows) and
-//! turns on `TIMESTAMP_QUERY` when the adapter has it. On a machine without a GPU the Mesa
-//! software adapters work: lavapipe (Vulkan) or llvmpipe (GL).
+//! turns on `TIMESTAMP_QUERY` and `EXPERIMENTAL_RAY_QUERY` when the adapter has them. On a
+//! machine without a GPU the Mesa software adapters work: lavapipe (Vulkan) or llvmpipe (GL).
 
 use std::sync::Arc;
 
@@ -49,17 +49,32 @@ impl GpuContext {
             .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
         let info = adapter.get_info();
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-        let required_features = if timestamps {
+        let mut required_features = if timestamps {
             wgpu::Features::TIMESTAMP_QUERY
         } else {
             wgpu::Features::empty()
         };
+        // Ray queries (`gpu::ray_query`) only where the adapter offers them (lavapipe from
+        // Mesa 25, hardware drivers); the feature is experimental in wgpu 30, so the device
+        // opts in to experimental features only then.
+        let ray_query = adapter
+            .features()
+            .contains(wgpu::Features::EXPERIMENTAL_RAY_QUERY);
+        if ray_query {
+            required_features |= wgpu::Features::EXPERIMENTAL_RAY_QUERY;
+        }
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("ommscope device"),
                 required_features,
                 required_limits: adapter.limits(),
-                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                experimental_features: if ray_query {
+                    // SAFETY: wgpu's experimental features may have bugs, not undefined
+                    // behaviour of their own; only the ray-query traversal uses them.
+                    unsafe { wgpu::ExperimentalFeatures::enabled() }
+                } else {
+                    wgpu::ExperimentalFeatures::disabled()
+                },
                 memory_hints: wgpu::MemoryHints::Performance,
                 trace: wgpu::Trace::Off,
             })
@@ -75,6 +90,15 @@ impl GpuContext {
             info,
             timestamps,
         })
+    }
+
+    /// Whether the device has `EXPERIMENTAL_RAY_QUERY`, so [`super::ray_query`] can trace
+    /// through the driver's acceleration structures. [`GpuContext::new`] turns it on where
+    /// the adapter offers it.
+    pub fn ray_query(&self) -> bool {
+        self.device
+            .features()
+            .contains(wgpu::Features::EXPERIMENTAL_RAY_QUERY)
     }
 
     /// `"NAME (BACKEND, DRIVER DRIVER_INFO)"`, for reports.

@@ -6,21 +6,26 @@
 //! | [`shaders`] | the WGSL files (`shaders/*.wgsl`, `include_str!`) and how modules are composed |
 //! | [`scene_buffers`] | bind group 0: a `trace::TraceScene` in storage buffers |
 //! | [`trace`] | the trace pipeline (one per method) and the frame [`Renderer`] with GPU timings |
+//! | [`ray_query`] | the driver's BVH: BLAS/TLAS and the ray-query pipeline and renderer |
 //! | [`index_probe`] | a pipeline running the WGSL `uv2index_exact` over points (parity tests) |
 //! | [`alpha_probe`] | a pipeline running the WGSL alpha test over samples (parity tests) |
+//! | [`tree_probe`] | a pipeline running the WGSL succinct-tree look-ups over points (parity tests) |
 //!
 //! Every GPU object is labelled; every fallible wgpu call runs inside an error scope
 //! ([`GpuContext::scoped`]), so a device error is a [`GpuError`], never a panic.
 
 pub mod alpha_probe;
+pub mod app_bridge;
 pub mod device;
 pub mod index_probe;
+pub mod ray_query;
 pub mod scene_buffers;
 pub mod shaders;
 pub mod trace;
+pub mod tree_probe;
 
 pub use device::GpuContext;
-pub use trace::{FrameResult, Renderer};
+pub use trace::{FrameResult, Renderer, View};
 
 /// Why a GPU operation failed.
 #[derive(Debug, thiserror::Error)]

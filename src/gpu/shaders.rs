@@ -5,13 +5,18 @@
 //! | `scene.wgsl` | the scene structs and bind group 0 (`trace::layout`) | trace, alpha probe |
 //! | `index.wgsl` | `uv2index_exact`, the twin of `micromap::index::exact` | trace, index probe |
 //! | `alpha.wgsl` | `alpha_at`, `alpha_passes`, `bitmask_passes` | trace, alpha probe |
+//! | `tree.wgsl` | `talk_state`, `level_order_state`: the succinct-tree look-ups | trace, tree probe |
+//! | `anyhit.wgsl` | `METHOD`, `omm_state`, `any_hit` and their counters (twin of `trace::cpu`) | trace (and any other traversal) |
 //! | `trace.wgsl` | the ray tracer's entry point (twin of `trace::cpu`) | [`super::trace`] |
+//! | `trace_rq.wgsl` | `trace` through ray queries, composed into trace.wgsl's shading | [`super::ray_query`] |
 //! | `index_probe.wgsl` | uv2index over a point list | [`super::index_probe`] |
 //! | `alpha_probe.wgsl` | the alpha test over samples | [`super::alpha_probe`] |
+//! | `tree_probe.wgsl` | the tree look-ups over (entry, point) queries | [`super::tree_probe`] |
 //!
 //! Every module starts with [`constants`]: the flag bits and sizes the Rust side defines,
 //! written as WGSL `const`s, so they are defined once.
 
+use crate::trace::Method;
 use crate::trace::bvh::STACK_SIZE;
 use crate::trace::layout::*;
 
@@ -21,21 +26,33 @@ pub const SCENE: &str = include_str!("shaders/scene.wgsl");
 pub const INDEX: &str = include_str!("shaders/index.wgsl");
 /// `alpha.wgsl`.
 pub const ALPHA: &str = include_str!("shaders/alpha.wgsl");
+/// `tree.wgsl`.
+pub const TREE: &str = include_str!("shaders/tree.wgsl");
+/// `tree_probe.wgsl`.
+pub const TREE_PROBE: &str = include_str!("shaders/tree_probe.wgsl");
+/// `anyhit.wgsl`.
+pub const ANYHIT: &str = include_str!("shaders/anyhit.wgsl");
 /// `trace.wgsl`.
 pub const TRACE: &str = include_str!("shaders/trace.wgsl");
+/// `trace_rq.wgsl`.
+pub const TRACE_RQ: &str = include_str!("shaders/trace_rq.wgsl");
 /// `index_probe.wgsl`.
 pub const INDEX_PROBE: &str = include_str!("shaders/index_probe.wgsl");
 /// `alpha_probe.wgsl`.
 pub const ALPHA_PROBE: &str = include_str!("shaders/alpha_probe.wgsl");
 
 /// Every file with its name, for the tests.
-pub const FILES: [(&str, &str); 6] = [
+pub const FILES: [(&str, &str); 10] = [
     ("scene.wgsl", SCENE),
     ("index.wgsl", INDEX),
     ("alpha.wgsl", ALPHA),
+    ("tree.wgsl", TREE),
+    ("anyhit.wgsl", ANYHIT),
     ("trace.wgsl", TRACE),
+    ("trace_rq.wgsl", TRACE_RQ),
     ("index_probe.wgsl", INDEX_PROBE),
     ("alpha_probe.wgsl", ALPHA_PROBE),
+    ("tree_probe.wgsl", TREE_PROBE),
 ];
 
 /// Workgroup size of the trace pass along x and y (`@workgroup_size(8, 8)`).
@@ -54,12 +71,52 @@ pub fn constants() -> String {
          const MATERIAL_COLOR_TEXTURE: u32 = {MATERIAL_COLOR_TEXTURE}u;\n\
          const MATERIAL_MASK: u32 = {MATERIAL_MASK}u;\n\
          const MATERIAL_BITMASK: u32 = {MATERIAL_BITMASK}u;\n\
-         const STACK_SIZE: u32 = {STACK_SIZE}u;\n",
-        OMM_NONE + 1
+         const STACK_SIZE: u32 = {STACK_SIZE}u;\n\
+         const TREE_ENTRY_WORDS: u32 = {TREE_ENTRY_WORDS}u;\n\
+         const TREE_FULL_MASK: u32 = {TREE_FULL_MASK}u;\n\
+         const TREE_RAW: u32 = {TREE_RAW}u;\n\
+         const OVERLAY_STATES: u32 = {OVERLAY_STATES}u;\n{}{}",
+        OMM_NONE + 1,
+        method_constants(),
+        overlay_constants()
     )
 }
 
-fn compose(parts: &[&str]) -> String {
+/// `const METHOD_<NAME>: u32 = <code>u;` for every method ([`Method::code`]).
+fn method_constants() -> String {
+    Method::ALL
+        .iter()
+        .map(|m| {
+            format!(
+                "const METHOD_{}: u32 = {}u;\n",
+                m.name().to_uppercase().replace('-', "_"),
+                m.code()
+            )
+        })
+        .collect()
+}
+
+/// The overlay palette as `const OVERLAY_<NAME>: vec3<f32>`. Every component is a multiple
+/// of 1/16, exact in f32, so the WGSL literal is the Rust value whatever the rounding.
+fn overlay_constants() -> String {
+    [
+        ("MISS", OVERLAY_MISS),
+        ("GEOMETRY", OVERLAY_GEOMETRY),
+        ("KNOWN_OPAQUE", OVERLAY_KNOWN_OPAQUE),
+        ("FALLBACK", OVERLAY_FALLBACK),
+        ("TESTED", OVERLAY_TESTED),
+        ("SKIPPED_TRANSPARENT", OVERLAY_SKIPPED_TRANSPARENT),
+        ("SKIPPED_TESTED", OVERLAY_SKIPPED_TESTED),
+    ]
+    .iter()
+    .map(|(name, [r, g, b])| {
+        format!("const OVERLAY_{name}: vec3<f32> = vec3<f32>({r:?}, {g:?}, {b:?});\n")
+    })
+    .collect()
+}
+
+/// The modules' parts joined after [`constants`]: how every pipeline's module is made.
+pub fn compose(parts: &[&str]) -> String {
     let mut s = constants();
     for p in parts {
         s.push('\n');
@@ -68,9 +125,14 @@ fn compose(parts: &[&str]) -> String {
     s
 }
 
+/// The any-hit code with all it needs but the traversal: scene.wgsl, index.wgsl,
+/// alpha.wgsl, tree.wgsl and anyhit.wgsl. A traversal shader passes these and its own code
+/// (which declares `frame`, see anyhit.wgsl's header) to [`compose`].
+pub const ANY_HIT_PARTS: [&str; 5] = [SCENE, INDEX, ALPHA, TREE, ANYHIT];
+
 /// The trace pipeline's module.
 pub fn trace_module() -> String {
-    compose(&[SCENE, INDEX, ALPHA, TRACE])
+    compose(&[SCENE, INDEX, ALPHA, TREE, ANYHIT, TRACE])
 }
 
 /// The index probe's module.
@@ -83,11 +145,18 @@ pub fn alpha_probe_module() -> String {
     compose(&[SCENE, ALPHA, ALPHA_PROBE])
 }
 
+/// The tree probe's module.
+pub fn tree_probe_module() -> String {
+    compose(&[SCENE, INDEX, TREE, TREE_PROBE])
+}
+
 /// Every composed module with its name: each file is in at least one.
-pub fn modules() -> [(&'static str, String); 3] {
+pub fn modules() -> [(&'static str, String); 5] {
     [
         ("trace", trace_module()),
+        ("trace_rq", super::ray_query::trace_rq_module()),
         ("index_probe", index_probe_module()),
         ("alpha_probe", alpha_probe_module()),
+        ("tree_probe", tree_probe_module()),
     ]
 }

@@ -19,7 +19,7 @@ use super::GpuError;
 use super::device::{GpuContext, map_read};
 use super::scene_buffers::{SceneBuffers, storage_buffer, storage_entry};
 use super::shaders::{TRACE_WORKGROUP, trace_module};
-use crate::trace::layout::{Counters, GpuFrame};
+use crate::trace::layout::{Counters, GpuFrame, OVERLAY_OFF, OVERLAY_STATES};
 use crate::trace::{Method, TraceScene, check_size};
 
 /// Binding of the frame uniform in group 1.
@@ -120,9 +120,41 @@ pub struct FrameResult {
     pub wall_seconds: f64,
 }
 
+/// What a frame shows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum View {
+    /// The shaded image (Lambert, sun shadows).
+    #[default]
+    Shaded,
+    /// The any-hit debug overlay: each primary hit coloured by the micromap state the
+    /// method found (opaque, unknown with fallback, the texture test) or as opaque geometry,
+    /// tinted where the ray skipped transparent or rejected candidates
+    /// ([`OVERLAY_STATES`] has the palette). No shadow rays.
+    OmmStates,
+}
+
+impl View {
+    /// The [`GpuFrame::overlay`] value.
+    pub const fn overlay(self) -> u32 {
+        match self {
+            View::Shaded => OVERLAY_OFF,
+            View::OmmStates => OVERLAY_STATES,
+        }
+    }
+
+    /// `frame` showing this view (the CPU tracer reads the same field).
+    pub fn apply(self, frame: &GpuFrame) -> GpuFrame {
+        GpuFrame {
+            overlay: self.overlay(),
+            ..*frame
+        }
+    }
+}
+
 /// A scene on the GPU, one method's pipeline and the buffers of a fixed-size frame.
 #[derive(Debug)]
 pub struct Renderer {
+    view: View,
     ctx: GpuContext,
     /// The scene's buffers (group 0).
     pub scene: SceneBuffers,
@@ -238,6 +270,7 @@ impl Renderer {
                 )
             })?;
         Ok(Renderer {
+            view: View::Shaded,
             ctx: ctx.clone(),
             scene: scene_buffers,
             pipeline,
@@ -253,9 +286,22 @@ impl Renderer {
         })
     }
 
+    /// Picks what the next frames show: the shaded image (the default) or the any-hit debug
+    /// overlay. Costs nothing: it is a field of the frame uniform, the pipeline stays.
+    pub fn set_view(&mut self, view: View) {
+        self.view = view;
+    }
+
+    /// What the frames show.
+    pub fn view(&self) -> View {
+        self.view
+    }
+
     /// Renders one frame (its size must be the renderer's) and reads back the counters,
-    /// the pass's GPU time and, when `read_image`, the pixels. Blocks until done.
+    /// the pass's GPU time and, when `read_image`, the pixels. Blocks until done. The
+    /// renderer's [`View`] replaces `frame.overlay`.
     pub fn render(&self, frame: &GpuFrame, read_image: bool) -> Result<FrameResult, GpuError> {
+        let frame = &self.view.apply(frame);
         if (frame.width, frame.height) != (self.width, self.height) {
             return Err(GpuError::Validation {
                 what: "render".to_owned(),

@@ -24,6 +24,25 @@ const TINY_DETERMINANT: f32 = 1e-30;
 
 type V3 = [f32; 3];
 
+/// What the primary ray skipped (anyhit.wgsl's `c_skipped` bits).
+const SKIP_TRANSPARENT: u32 = 1;
+const SKIP_TESTED: u32 = 2;
+
+/// `0.5·a + 0.5·b` per component (trace.wgsl's `mix_half`).
+fn mix_half(a: V3, b: V3) -> V3 {
+    [
+        0.5 * a[0] + 0.5 * b[0],
+        0.5 * a[1] + 0.5 * b[1],
+        0.5 * a[2] + 0.5 * b[2],
+    ]
+}
+
+/// The counters plus the overlay's skip bits (anyhit.wgsl's private variables).
+struct Tally {
+    counters: Counters,
+    skipped: u32,
+}
+
 #[inline]
 fn sub(a: V3, b: V3) -> V3 {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
@@ -234,8 +253,20 @@ impl TraceScene {
         (self.word(m.bitmask_offset + k / 32) >> (k % 32)) & 1 == 1
     }
 
+    /// Whether the method reads a 2-state micromap (`reads_two_state` in anyhit.wgsl).
+    fn reads_two_state(&self) -> bool {
+        matches!(self.method, Method::Raw2 | Method::Tree2 | Method::Tree2Lo)
+    }
+
+    /// Whether the method reads a 4-state micromap (`reads_four_state`).
+    fn reads_four_state(&self) -> bool {
+        matches!(self.method, Method::Raw4 | Method::Tree4 | Method::Tree4Lo)
+    }
+
     /// The 2-bit state micromap index `omm` gives the clamped barycentrics `(u, v)`:
-    /// special indices directly, maps through `exact::uv2index`. [`OMM_NONE`] reads as
+    /// special indices directly, maps through `exact::uv2index` into the raw array (`raw2`,
+    /// `raw4`) or through the succinct tree ([`TraceScene::talk_state`],
+    /// [`TraceScene::level_order_state`] for the `tree*` methods). [`OMM_NONE`] reads as
     /// unknown-opaque.
     pub fn omm_state(&self, omm: i32, u: f32, v: f32) -> u32 {
         if omm == OMM_NONE {
@@ -243,6 +274,19 @@ impl TraceScene {
         }
         if omm < 0 {
             return (-1 - omm) as u32;
+        }
+        match self.method {
+            Method::Tree2 | Method::Tree4 => {
+                return self.talk_state(self.map_table + TREE_ENTRY_WORDS * omm as u32, u, v);
+            }
+            Method::Tree2Lo | Method::Tree4Lo => {
+                return self.level_order_state(
+                    self.map_table + TREE_ENTRY_WORDS * omm as u32,
+                    u,
+                    v,
+                );
+            }
+            _ => {}
         }
         let entry = self.map_table + 2 * omm as u32; // twin reads frame.map_table
         let words = self.word(entry);
@@ -254,35 +298,188 @@ impl TraceScene {
         (self.word(words + bit / 32) >> (bit % 32)) & ((1 << b) - 1)
     }
 
+    /// The [`GpuTreeEntry`] at word `at` of the blob (`tree_entry`).
+    pub fn tree_entry(&self, at: u32) -> GpuTreeEntry {
+        let w: [u32; TREE_ENTRY_WORDS as usize] = std::array::from_fn(|i| self.word(at + i as u32));
+        bytemuck::cast(w)
+    }
+
+    fn section_bit(&self, base: u32, j: u32) -> u32 {
+        (self.word(base + j / 32) >> (j % 32)) & 1
+    }
+
+    /// Bits `j .. j + 32` of the section at `base` (tree.wgsl's `section_window`).
+    fn section_window(&self, base: u32, j: u32) -> u32 {
+        let (w, s) = (j / 32, j % 32);
+        let lo = self.word(base + w) >> s;
+        if s == 0 {
+            return lo;
+        }
+        lo | (self.word(base + w + 1) << (32 - s))
+    }
+
+    fn section_value(&self, base: u32, d: u32, b: u32) -> u32 {
+        let bit = d * b;
+        (self.word(base + bit / 32) >> (bit % 32)) & ((1 << b) - 1)
+    }
+
+    /// The talk's look-up of the tree whose entry is at word `at` (tree.wgsl's `talk_state`):
+    /// the interleaved exact digits, the bitscan over preceding siblings, the leaf's value.
+    pub fn talk_state(&self, at: u32, u: f32, v: f32) -> u32 {
+        let e = self.tree_entry(at);
+        let (_, d) = self.talk_leaf(&e, u, v);
+        self.section_value(e.values, d, e.bits_per_state)
+    }
+
+    /// The leaf the talk's walk ends in, `(node bit t, value index d)`: tree.wgsl's
+    /// `talk_leaf`, the walk and its bitscan as one loop, the scan 32 node bits per step
+    /// (`scan32`) where 32 are left.
+    fn talk_leaf(&self, e: &GpuTreeEntry, u: f32, v: f32) -> (u32, u32) {
+        let level = Level::new(e.level.min(12)).unwrap_or(Level::MAX);
+        let (iu, iv, inverted) = exact::cell(u, v, level);
+        let iw = (!(iu.wrapping_add(iv))).wrapping_sub(inverted as u32);
+        let mut remaining = level.get();
+        let mut parity = 0u32;
+        let tree_len = e.node_bits;
+        let (mut t, mut d, mut c) = (0u32, 0u32, 0u32);
+        loop {
+            if t >= tree_len {
+                break;
+            }
+            if c > 0 && t + 32 <= tree_len {
+                // scan32: the bit steps below over the next 32 bits while c > 0.
+                let w = self.section_window(e.nodes, t);
+                let (mut z, mut n) = (0, 0);
+                for j in 0..32 {
+                    if c > 0 {
+                        let b = (w >> j) & 1;
+                        c = c + 4 * b - 1;
+                        z += 1 - b;
+                        n += 1;
+                    }
+                }
+                d += z;
+                t += n;
+                continue;
+            }
+            let bit = self.section_bit(e.nodes, t);
+            t += 1;
+            if c > 0 {
+                if bit == 1 {
+                    c += 4;
+                } else {
+                    d += 1;
+                }
+                c -= 1;
+            } else if bit == 0 {
+                t -= 1;
+                break;
+            } else if remaining > 0 {
+                remaining -= 1;
+                let k = remaining;
+                let (bu, bv, bw) = ((iu >> k) & 1, (iv >> k) & 1, (iw >> k) & 1);
+                let b0 = !(bu ^ bw) & 1;
+                let tt = (bu ^ bv) & b0;
+                parity ^= tt;
+                let b1 = ((parity ^ bu) & !b0 & 1) | tt;
+                c = b0 | (b1 << 1);
+            }
+        }
+        (t, d)
+    }
+
+    /// `rank1(q)` over a level-order tree's node bits (tree.wgsl's `level_order_rank`).
+    fn level_order_rank(&self, e: &GpuTreeEntry, q: u32) -> u32 {
+        let w = q / 64;
+        let lo = self.word(e.nodes + 2 * w);
+        let r = q % 64;
+        let below = if r < 32 {
+            (lo & ((1u32 << r) - 1)).count_ones()
+        } else {
+            let hi = self.word(e.nodes + 2 * w + 1);
+            lo.count_ones() + (hi & ((1u32 << (r - 32)) - 1)).count_ones()
+        };
+        if e.node_bits <= 64 {
+            return below;
+        }
+        let block = q / 256;
+        let entry_lo = self.word(e.directory + 2 * block);
+        let entry_hi = self.word(e.directory + 2 * block + 1);
+        let before = (entry_lo >> 24) | (entry_hi << 8);
+        let j = w % 4;
+        let inside = if j > 0 {
+            (entry_lo >> (8 * (j - 1))) & 255
+        } else {
+            0
+        };
+        before.wrapping_add(inside).wrapping_add(below)
+    }
+
+    /// The level-order look-up of the tree whose entry is at word `at` (tree.wgsl's
+    /// `level_order_state`): at most `L - k` rank steps from depth `k`.
+    pub fn level_order_state(&self, at: u32, u: f32, v: f32) -> u32 {
+        let e = self.tree_entry(at);
+        let level = e.level.min(12);
+        let b = e.bits_per_state;
+        let index = exact::uv2index(u, v, Level::new(level).unwrap_or(Level::MAX));
+        if e.flags & TREE_RAW != 0 {
+            return self.section_value(e.values, index, b);
+        }
+        let full = (e.flags & TREE_FULL_MASK).min(level);
+        let base = 1u32 << (2 * full);
+        let mut shift = 2 * (level - full);
+        let mut q = index >> shift;
+        let value = loop {
+            if shift == 0 {
+                break q.wrapping_sub(e.ones);
+            }
+            let r = self.level_order_rank(&e, q);
+            if self.section_bit(e.nodes, q) == 0 {
+                break q.wrapping_sub(r);
+            }
+            shift -= 2;
+            q = base
+                .wrapping_add(4u32.wrapping_mul(r))
+                .wrapping_add((index >> shift) & 3);
+        };
+        self.section_value(e.values, value, b)
+    }
+
     /// The any-hit code of a candidate hit on `MASK` triangle `k`: whether the hit stands.
-    fn any_hit(&self, k: usize, u: f32, v: f32, c: &mut Counters) -> bool {
+    fn any_hit(&self, k: usize, u: f32, v: f32, c: &mut Tally) -> bool {
         let shade = &self.shades[k];
         let Some(m) = self.materials.get(shade.material as usize) else {
             return true;
         };
         let (u, v) = clamp_barycentrics(u, v);
-        c.any_hits += 1;
-        match self.method {
-            Method::Texture => {
-                c.texture_tests += 1;
+        c.counters.any_hits += 1;
+        let mut skip = SKIP_TESTED;
+        let pass = if self.method == Method::Texture {
+            c.counters.texture_tests += 1;
+            self.alpha_passes(m, hit_uv(shade, u, v))
+        } else if self.method == Method::Bitmask {
+            c.counters.texture_tests += 1;
+            self.bitmask_passes(m, hit_uv(shade, u, v))
+        } else if self.reads_two_state() {
+            skip = SKIP_TRANSPARENT;
+            self.omm_state(shade.omm, u, v) & 1 == 1
+        } else if self.reads_four_state() {
+            let state = self.omm_state(shade.omm, u, v);
+            if state < 2 {
+                skip = SKIP_TRANSPARENT;
+                state == 1
+            } else {
+                c.counters.fallbacks += 1;
+                c.counters.texture_tests += 1;
                 self.alpha_passes(m, hit_uv(shade, u, v))
             }
-            Method::Bitmask => {
-                c.texture_tests += 1;
-                self.bitmask_passes(m, hit_uv(shade, u, v))
-            }
-            Method::Raw2 => self.omm_state(shade.omm, u, v) & 1 == 1,
-            Method::Raw4 => {
-                let state = self.omm_state(shade.omm, u, v);
-                if state < 2 {
-                    return state == 1;
-                }
-                c.fallbacks += 1;
-                c.texture_tests += 1;
-                self.alpha_passes(m, hit_uv(shade, u, v))
-            }
-            _ => true,
+        } else {
+            true
+        };
+        if !pass {
+            c.skipped |= skip;
         }
+        pass
     }
 
     /// Closest hit (or, for `shadow`, any accepted hit) within `(0, tmax)`:
@@ -292,9 +489,9 @@ impl TraceScene {
         ray: &Ray,
         tmax: f32,
         shadow: bool,
-        c: &mut Counters,
+        c: &mut Tally,
     ) -> Option<(f32, f32, f32, usize)> {
-        c.rays += 1;
+        c.counters.rays += 1;
         let mut best: Option<(f32, f32, f32, usize)> = None;
         let mut t_best = tmax;
         if box_entry(&self.nodes[0], ray, t_best) == MISS {
@@ -390,8 +587,57 @@ impl TraceScene {
         self.word(frame.linear_to_srgb + (x * 4095.0 + 0.5) as u32)
     }
 
-    /// The packed RGBA8 colour (red in the low byte) of pixel `(x, y)`.
-    pub fn pixel(&self, frame: &GpuFrame, x: u32, y: u32, c: &mut Counters) -> u32 {
+    /// The overlay colour of a primary ray's outcome (trace.wgsl's `overlay_color`,
+    /// [`OVERLAY_STATES`]).
+    fn overlay_color(&self, hit: Option<(f32, f32, f32, usize)>, skipped: u32) -> V3 {
+        let mut c = OVERLAY_MISS;
+        if let Some((_, u, v, k)) = hit {
+            c = OVERLAY_GEOMETRY;
+            if self.triangles[k].flags & TRIANGLE_MASKED != 0 && self.method != Method::Opaque {
+                let (u, v) = clamp_barycentrics(u, v);
+                if self.reads_two_state() || self.reads_four_state() {
+                    let state = self.omm_state(self.shades[k].omm, u, v);
+                    c = if self.reads_two_state() || state < 2 {
+                        OVERLAY_KNOWN_OPAQUE
+                    } else {
+                        OVERLAY_FALLBACK
+                    };
+                } else {
+                    c = OVERLAY_TESTED;
+                }
+            }
+        }
+        if skipped & SKIP_TRANSPARENT != 0 {
+            c = mix_half(c, OVERLAY_SKIPPED_TRANSPARENT);
+        }
+        if skipped & SKIP_TESTED != 0 {
+            c = mix_half(c, OVERLAY_SKIPPED_TESTED);
+        }
+        c
+    }
+
+    /// The packed sRGB8 value of linear `rgb` through the frame's table, opaque alpha: the
+    /// colours the tracers write (tests compare overlay images with the palette this way).
+    pub fn encode_rgb(&self, frame: &GpuFrame, rgb: [f32; 3]) -> u32 {
+        let r = self.encode(frame, rgb[0]);
+        let g = self.encode(frame, rgb[1]);
+        let b = self.encode(frame, rgb[2]);
+        r | (g << 8) | (b << 16) | (255 << 24)
+    }
+
+    /// The packed RGBA8 colour (red in the low byte) of pixel `(x, y)`; `frame.overlay`
+    /// picks the shaded image or the any-hit overlay ([`OVERLAY_STATES`]).
+    pub fn pixel(&self, frame: &GpuFrame, x: u32, y: u32, counters: &mut Counters) -> u32 {
+        let mut tally = Tally {
+            counters: *counters,
+            skipped: 0,
+        };
+        let rgba = self.pixel_tally(frame, x, y, &mut tally);
+        *counters = tally.counters;
+        rgba
+    }
+
+    fn pixel_tally(&self, frame: &GpuFrame, x: u32, y: u32, c: &mut Tally) -> u32 {
         let fx = x as f32 + 0.5;
         let fy = y as f32 + 0.5;
         let d = [
@@ -400,7 +646,10 @@ impl TraceScene {
             frame.corner[2] + frame.du[2] * fx + frame.dv[2] * fy,
         ];
         let ray = make_ray(frame.origin, d);
-        let color = match self.trace(&ray, MISS, false, c) {
+        c.skipped = 0;
+        let hit = self.trace(&ray, MISS, false, c);
+        let color = match hit {
+            _ if frame.overlay == OVERLAY_STATES => self.overlay_color(hit, c.skipped),
             None => {
                 if d[1] >= 0.0 {
                     frame.sky

@@ -13,7 +13,8 @@
 //! linear → sRGB bytes), per texture the RGBA8 texels, per `MASK` material what the method
 //! reads (the premultiplied f32 alphas for `texture` and `raw4`, the bitmask for `bitmask`),
 //! then for `raw2`/`raw4` the map table ([`GpuMapEntry`] per map) and the packed maps, each
-//! starting on a word.
+//! starting on a word; for the `tree*` methods the table of [`GpuTreeEntry`]s and each map's
+//! succinct tree in sections ([`super::trees`]).
 
 use std::collections::HashMap;
 
@@ -35,9 +36,11 @@ pub struct MethodMemory {
     pub alpha_texels: u64,
     /// The 1-bit-per-texel masks (`bitmask`).
     pub bitmask: u64,
-    /// The packed micromaps plus their table (`raw2`, `raw4`).
+    /// The packed micromaps plus their table (`raw2`, `raw4`: 8 bytes per map), or the
+    /// packed succinct trees plus theirs (`tree*`: 32 bytes per map, [`GpuTreeEntry`]).
     pub micromaps: u64,
-    /// The per-triangle micromap indices (4 bytes per `MASK` triangle for `raw2`/`raw4`).
+    /// The per-triangle micromap indices (4 bytes per `MASK` triangle for the micromap
+    /// methods).
     pub micromap_indices: u64,
 }
 
@@ -207,17 +210,27 @@ impl TraceScene {
             }
             map_table = offset(&blob)?;
             let table_at = blob.len();
-            blob.resize(table_at + 2 * maps.maps.len(), 0);
-            for (i, map) in maps.maps.iter().enumerate() {
-                let at = offset(&blob)?;
-                blob[table_at + 2 * i] = at;
-                blob[table_at + 2 * i + 1] = map.level().get();
-                let bytes = map.as_bytes();
-                blob.extend(bytes.chunks(4).map(|c| {
-                    let mut w = [0u8; 4];
-                    w[..c.len()].copy_from_slice(c);
-                    u32::from_le_bytes(w)
-                }));
+            if let Some(layout) = method.tree_layout() {
+                let stride = TREE_ENTRY_WORDS as usize;
+                blob.resize(table_at + stride * maps.maps.len(), 0);
+                for (i, map) in maps.maps.iter().enumerate() {
+                    let entry = super::trees::pack_tree(map, layout, &mut blob)?;
+                    let at = table_at + stride * i;
+                    blob[at..at + stride].copy_from_slice(bytemuck::cast_slice(&[entry]));
+                }
+            } else {
+                blob.resize(table_at + 2 * maps.maps.len(), 0);
+                for (i, map) in maps.maps.iter().enumerate() {
+                    let at = offset(&blob)?;
+                    blob[table_at + 2 * i] = at;
+                    blob[table_at + 2 * i + 1] = map.level().get();
+                    let bytes = map.as_bytes();
+                    blob.extend(bytes.chunks(4).map(|c| {
+                        let mut w = [0u8; 4];
+                        w[..c.len()].copy_from_slice(c);
+                        u32::from_le_bytes(w)
+                    }));
+                }
             }
             memory.micromaps = 4 * (blob.len() - table_at) as u64;
             for entry in &maps.entries {
@@ -335,7 +348,8 @@ impl TraceScene {
             ground: [0.18, 0.16, 0.14],
             ambient: 0.22,
             map_table: self.map_table,
-            pad: [0; 3],
+            overlay: OVERLAY_OFF,
+            pad: [0; 2],
         })
     }
 

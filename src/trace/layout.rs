@@ -160,7 +160,7 @@ const _: () = assert!(std::mem::size_of::<GpuMaterial>() == 48);
 /// struct Frame { origin: vec3<f32>, width: u32, corner: vec3<f32>, height: u32,
 ///                du: vec3<f32>, srgb_to_linear: u32, dv: vec3<f32>, linear_to_srgb: u32,
 ///                to_sun: vec3<f32>, ray_offset: f32, sky: vec3<f32>, sun_strength: f32,
-///                ground: vec3<f32>, ambient: f32, map_table: u32, pad0: u32, pad1: u32, pad2: u32 }
+///                ground: vec3<f32>, ambient: f32, map_table: u32, overlay: u32, pad1: u32, pad2: u32 }
 /// ```
 ///
 /// Pixel `(x, y)` (row 0 at the top) shoots from `origin` along the unnormalised
@@ -169,7 +169,9 @@ const _: () = assert!(std::mem::size_of::<GpuMaterial>() == 48);
 /// `ground` are the linear colours of misses above and below the horizon. `srgb_to_linear` and
 /// `linear_to_srgb` are word offsets of the two colour look-up tables in the blob
 /// (256 f32 and 4096 u32 entries); `map_table` the word offset of the micromap table
-/// ([`GpuMapEntry`]).
+/// ([`GpuMapEntry`] for `raw2`/`raw4`, [`GpuTreeEntry`] for the tree methods). `overlay`:
+/// [`OVERLAY_OFF`] shades the image; [`OVERLAY_STATES`] colours each primary hit by what the
+/// any-hit code decided instead (see [`OVERLAY_STATES`]).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuFrame {
@@ -203,8 +205,10 @@ pub struct GpuFrame {
     pub ambient: f32,
     /// Word offset of the micromap table.
     pub map_table: u32,
+    /// [`OVERLAY_OFF`] or [`OVERLAY_STATES`].
+    pub overlay: u32,
     /// Zero.
-    pub pad: [u32; 3],
+    pub pad: [u32; 2],
 }
 const _: () = assert!(std::mem::size_of::<GpuFrame>() == 128);
 
@@ -226,6 +230,104 @@ pub struct GpuMapEntry {
     pub level: u32,
 }
 const _: () = assert!(std::mem::size_of::<GpuMapEntry>() == 8);
+
+/// [`GpuFrame::overlay`]: shaded image (Lambert, sun shadow rays).
+pub const OVERLAY_OFF: u32 = 0;
+/// [`GpuFrame::overlay`]: the debug view of the any-hit decisions. No shading and no shadow
+/// rays: each pixel gets the colour (linear RGB, then the sRGB table) of its primary ray's
+/// closest accepted hit:
+///
+/// | hit | constant | colour |
+/// | --- | --- | --- |
+/// | none (sky or ground) | [`OVERLAY_MISS`] | dark grey |
+/// | opaque geometry (`OPAQUE`/`BLEND`, or any triangle under `opaque`) | [`OVERLAY_GEOMETRY`] | grey |
+/// | `MASK`, micromap state opaque | [`OVERLAY_KNOWN_OPAQUE`] | green |
+/// | `MASK`, unknown state, texture fallback passed (`raw4`, `tree4*`) | [`OVERLAY_FALLBACK`] | yellow |
+/// | `MASK`, texture or bitmask test passed (`texture`, `bitmask`) | [`OVERLAY_TESTED`] | white |
+///
+/// then, if the primary ray skipped candidates on its way, mixed half and half
+/// (`0.5·c + 0.5·tint` per component) with [`OVERLAY_SKIPPED_TRANSPARENT`] (blue) when it
+/// skipped a known transparent micro-triangle, and then with [`OVERLAY_SKIPPED_TESTED`] (red)
+/// when a texture test (the fallback, or the `texture`/`bitmask` method) rejected one. The
+/// counters then count primary rays only.
+pub const OVERLAY_STATES: u32 = 1;
+/// Overlay colour: the primary ray hit nothing.
+pub const OVERLAY_MISS: [f32; 3] = [0.0625, 0.0625, 0.0625];
+/// Overlay colour: opaque geometry (no alpha test ran).
+pub const OVERLAY_GEOMETRY: [f32; 3] = [0.25, 0.25, 0.25];
+/// Overlay colour: a known opaque micro-triangle.
+pub const OVERLAY_KNOWN_OPAQUE: [f32; 3] = [0.0, 0.75, 0.0];
+/// Overlay colour: an unknown micro-triangle whose texture fallback passed.
+pub const OVERLAY_FALLBACK: [f32; 3] = [1.0, 0.75, 0.0];
+/// Overlay colour: the texture (or bitmask) test passed, no micromap.
+pub const OVERLAY_TESTED: [f32; 3] = [1.0, 1.0, 1.0];
+/// Overlay tint: the ray skipped a known transparent micro-triangle.
+pub const OVERLAY_SKIPPED_TRANSPARENT: [f32; 3] = [0.0, 0.25, 1.0];
+/// Overlay tint: a texture test rejected a candidate of the ray.
+pub const OVERLAY_SKIPPED_TESTED: [f32; 3] = [1.0, 0.0, 0.0];
+
+/// Words per [`GpuTreeEntry`] in the map table.
+pub const TREE_ENTRY_WORDS: u32 = 8;
+/// [`GpuTreeEntry::flags`]: the complete top levels `k` of a level-order tree (bits 0–3).
+pub const TREE_FULL_MASK: u32 = 0xf;
+/// [`GpuTreeEntry::flags`]: the level-order tree fell back to the raw array (its states are
+/// at `values`, `bits_per_state` bits each, no nodes).
+pub const TREE_RAW: u32 = 1 << 4;
+
+/// One entry of the succinct-tree map table (`tree*` methods), 32 bytes = 8 blob words at
+/// `map_table + 8·i`, where `i` is the triangle's micromap index.
+///
+/// ```wgsl
+/// struct TreeEntry { nodes: u32, values: u32, directory: u32, node_bits: u32,
+///                    ones: u32, level: u32, bits_per_state: u32, flags: u32 }
+/// ```
+///
+/// The tree of map `i` is stored in up to three sections, each starting on a blob word, with
+/// the bits of [`crate::micromap::succinct`]'s serialized layouts (`to_bits`) cut at the
+/// section borders and otherwise unchanged: bit `j` of a section is bit `j % 32` of its word
+/// `j / 32` (the `u64` words of `BitVec` split low half first).
+///
+/// | field | `tree2`, `tree4`: talk ([`Talk`]) | `tree2-lo`, `tree4-lo`: level-order ([`LevelOrder`]) |
+/// | --- | --- | --- |
+/// | `nodes` | word offset of the preorder node bits (`1` internal) | word offset of the stored node bits, depths `k..L`, level order |
+/// | `values` | word offset of the leaf values, preorder | word offset of the leaf values, level order (raw fallback: all `4^L` states) |
+/// | `directory` | 0 | word offset of the rank directory, one `u64` (2 words, low first) per 256 node bits, when `node_bits > 64`; else 0 |
+/// | `node_bits` | `tree_len` | stored node bits `n` (0 for the raw fallback) |
+/// | `ones` | internal nodes | internal stored nodes (`rank1(n)`) |
+/// | `level` | the map's level `L` | the same |
+/// | `bits_per_state` | `b`: 1 (2-state) or 2 (4-state) | the same |
+/// | `flags` | 0 | `k` in [`TREE_FULL_MASK`], [`TREE_RAW`] |
+///
+/// Sizes: the talk's tree takes `ceil(tree_len / 32) + ceil(leaves·b / 32)` words, the
+/// level-order one `ceil(n / 32) + ceil(leaves·b / 32) + 2·ceil(n / 256)` (directory only
+/// when `n > 64`), or `ceil(4^L·b / 32)` for the raw fallback: the serialized bits plus at
+/// most 31 bits of padding per section (the level-order header, flag and `k`, moves into
+/// `flags`). Look-up costs: the talk's O(node bits before the leaf) bit reads; level-order
+/// at most `L - k` steps of two node words, one directory entry and two `countOneBits`.
+///
+/// [`Talk`]: crate::micromap::succinct::Talk
+/// [`LevelOrder`]: crate::micromap::succinct::LevelOrder
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct GpuTreeEntry {
+    /// Word offset of the node bits.
+    pub nodes: u32,
+    /// Word offset of the leaf values (or raw states).
+    pub values: u32,
+    /// Word offset of the rank directory, or 0.
+    pub directory: u32,
+    /// Node bits stored.
+    pub node_bits: u32,
+    /// Internal nodes among them.
+    pub ones: u32,
+    /// Subdivision level.
+    pub level: u32,
+    /// 1 or 2.
+    pub bits_per_state: u32,
+    /// [`TREE_FULL_MASK`], [`TREE_RAW`].
+    pub flags: u32,
+}
+const _: () = assert!(std::mem::size_of::<GpuTreeEntry>() == 4 * TREE_ENTRY_WORDS as usize);
 
 /// The counters of one frame, 16 bytes; the WGSL buffer is `array<atomic<u32>, 4>`.
 ///

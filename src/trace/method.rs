@@ -7,8 +7,15 @@
 //! | `bitmask` | 1 bit per texel (`alpha >= cutoff`), nearest texel | no (nearest instead of bilinear) |
 //! | `raw2` | the hit micro-triangle's 1-bit state in the packed Vulkan map | no (the bake's majority side) |
 //! | `raw4` | its 2-bit state; unknown states fall back to the texture test | yes |
-//! | `tree2`, `tree4` | the succinct tree of the talk | not available yet |
+//! | `tree2` | the 1-bit state in the talk's succinct tree (preorder, bitscan look-up) | as `raw2` |
+//! | `tree4` | the 2-bit state in the talk's tree; unknown states fall back to the texture test | yes |
+//! | `tree2-lo`, `tree4-lo` | the same in the level-order tree (rank directory, look-up bounded by the depth) | as `tree2`, `tree4` |
 //! | `fast-build`, `fast-trace` | hardware micromaps (`VK_EXT_opacity_micromap`) | never faked: wgpu has no such API |
+//!
+//! The tree methods answer exactly what `raw2`/`raw4` answer (the same bake, another
+//! encoding), so their images equal those methods' pixel for pixel; only the cost differs.
+//! `-lo` is the level-order layout ([`crate::micromap::succinct::LevelOrder`]), named as its
+//! own method so that `bench` tables and the app's method switch show it as one row.
 //!
 //! `OPAQUE` and `BLEND` triangles never run any of this: they carry no
 //! [`TRIANGLE_MASKED`](super::layout::TRIANGLE_MASKED) flag.
@@ -36,6 +43,12 @@ pub enum Method {
     Tree2,
     /// Succinct tree, 4-state.
     Tree4,
+    /// Level-order succinct tree, 2-state.
+    #[serde(rename = "tree2-lo")]
+    Tree2Lo,
+    /// Level-order succinct tree, 4-state.
+    #[serde(rename = "tree4-lo")]
+    Tree4Lo,
     /// Hardware micromaps built for speed of building.
     FastBuild,
     /// Hardware micromaps built for speed of tracing.
@@ -47,7 +60,7 @@ pub enum Method {
 pub enum MethodError {
     /// The name is not a method.
     #[error(
-        "unknown method '{0}': expected one of opaque, texture, bitmask, raw2, raw4, tree2, tree4, fast-build, fast-trace (or all)"
+        "unknown method '{0}': expected one of opaque, texture, bitmask, raw2, raw4, tree2, tree4, tree2-lo, tree4-lo, fast-build, fast-trace (or all)"
     )]
     Unknown(String),
     /// The method is named but cannot run in this build.
@@ -62,7 +75,7 @@ pub enum MethodError {
 
 impl Method {
     /// Every named method, in the order tables show them.
-    pub const ALL: [Method; 9] = [
+    pub const ALL: [Method; 11] = [
         Method::Opaque,
         Method::Texture,
         Method::Bitmask,
@@ -70,6 +83,8 @@ impl Method {
         Method::Raw4,
         Method::Tree2,
         Method::Tree4,
+        Method::Tree2Lo,
+        Method::Tree4Lo,
         Method::FastBuild,
         Method::FastTrace,
     ];
@@ -89,13 +104,17 @@ impl Method {
             Method::Raw4 => "raw4",
             Method::Tree2 => "tree2",
             Method::Tree4 => "tree4",
+            Method::Tree2Lo => "tree2-lo",
+            Method::Tree4Lo => "tree4-lo",
             Method::FastBuild => "fast-build",
             Method::FastTrace => "fast-trace",
         }
     }
 
     /// The value of the `METHOD` override constant in `trace.wgsl` (and the CPU tracer's
-    /// switch): 0 opaque, 1 texture, 2 bitmask, 3 raw2, 4 raw4.
+    /// switch): 0 opaque, 1 texture, 2 bitmask, 3 raw2, 4 raw4, 5 tree2, 6 tree4, 7 tree2-lo,
+    /// 8 tree4-lo (9, 10: the hardware methods, never compiled). `shaders::constants` writes
+    /// them as WGSL `METHOD_*` constants.
     pub const fn code(self) -> u32 {
         match self {
             Method::Opaque => 0,
@@ -105,19 +124,26 @@ impl Method {
             Method::Raw4 => 4,
             Method::Tree2 => 5,
             Method::Tree4 => 6,
-            Method::FastBuild => 7,
-            Method::FastTrace => 8,
+            Method::Tree2Lo => 7,
+            Method::Tree4Lo => 8,
+            Method::FastBuild => 9,
+            Method::FastTrace => 10,
         }
     }
 
     /// `Ok` when the method runs in this build; the reason otherwise.
     pub fn check(self) -> Result<(), MethodError> {
         let reason = match self {
-            Method::Opaque | Method::Texture | Method::Bitmask | Method::Raw2 | Method::Raw4 => {
+            Method::Opaque
+            | Method::Texture
+            | Method::Bitmask
+            | Method::Raw2
+            | Method::Raw4
+            | Method::Tree2
+            | Method::Tree4
+            | Method::Tree2Lo
+            | Method::Tree4Lo => {
                 return Ok(());
-            }
-            Method::Tree2 | Method::Tree4 => {
-                "the succinct-tree look-up (micromap::succinct) has no GPU twin in this build yet"
             }
             Method::FastBuild | Method::FastTrace => {
                 "hardware opacity micromaps need VK_EXT_opacity_micromap, which wgpu 30 does not expose; they are never emulated under this name"
@@ -132,15 +158,28 @@ impl Method {
     /// The micromap format the method reads, if it reads one.
     pub const fn micromap_format(self) -> Option<Format> {
         match self {
-            Method::Raw2 | Method::Tree2 => Some(Format::TwoState),
-            Method::Raw4 | Method::Tree4 => Some(Format::FourState),
+            Method::Raw2 | Method::Tree2 | Method::Tree2Lo => Some(Format::TwoState),
+            Method::Raw4 | Method::Tree4 | Method::Tree4Lo => Some(Format::FourState),
             _ => None,
         }
     }
 
     /// Whether the method reads the f32 alpha texels (as the test or as the fallback).
     pub const fn reads_alpha_texels(self) -> bool {
-        matches!(self, Method::Texture | Method::Raw4 | Method::Tree4)
+        matches!(
+            self,
+            Method::Texture | Method::Raw4 | Method::Tree4 | Method::Tree4Lo
+        )
+    }
+
+    /// The succinct layout the method reads, if it reads a tree.
+    pub const fn tree_layout(self) -> Option<crate::micromap::succinct::Layout> {
+        use crate::micromap::succinct::Layout;
+        match self {
+            Method::Tree2 | Method::Tree4 => Some(Layout::Talk),
+            Method::Tree2Lo | Method::Tree4Lo => Some(Layout::LevelOrder),
+            _ => None,
+        }
     }
 
     /// Whether the method reads the bitmask.

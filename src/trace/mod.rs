@@ -8,6 +8,7 @@
 //! | [`method`] | the alpha-test methods and which of them run here |
 //! | [`camera`] | the pinhole camera, the default framing and the default sun |
 //! | [`flat`] | [`TraceScene`]: a scene + method (+ micromaps) as the arrays both tracers read |
+//! | [`trees`] | the bake's succinct trees packed into the blob for the `tree*` methods |
 //! | [`cpu`] | the CPU reference tracer over those arrays |
 //!
 //! ## One semantics, two twins
@@ -33,6 +34,7 @@ pub mod cpu;
 pub mod flat;
 pub mod layout;
 pub mod method;
+pub mod trees;
 
 pub use camera::Camera;
 pub use flat::TraceScene;
@@ -71,6 +73,9 @@ pub enum TraceError {
     /// The BVH is deeper than the traversal stack.
     #[error("the BVH is {0} levels deep, past the traversal stack of 64")]
     TooDeep(usize),
+    /// A map's succinct tree could not be built.
+    #[error("building a succinct tree failed: {0}")]
+    Tree(String),
     /// An array does not fit the 32-bit indices the GPU uses.
     #[error("the scene's {0} do not fit 32-bit indices")]
     TooLarge(&'static str),

@@ -7,10 +7,14 @@
 
 use egui_kittest::Harness;
 use ommscope::app::bake_job::SceneSource;
+use ommscope::app::timings::{Sample, TimeSource};
 use ommscope::app::{AppCommand, OmmApp, Tab};
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
 use ommscope::micromap::micromaps::OmmIndex;
+use ommscope::trace::Method;
+use ommscope::trace::flat::MethodMemory;
+use ommscope::trace::layout::Counters;
 
 /// Whether a wgpu adapter exists; without one, skip (or fail when the GPU is required).
 fn gpu_or_skip(test: &str) -> bool {
@@ -82,15 +86,70 @@ fn snapshot(name: &str, app: OmmApp, steps: usize) {
     // The bake and render times vary from run to run: hide their lines.
     let bake_time = egui_kittest::kittest::Queryable::query_all_by(&harness, |n| {
         n.value()
-            .is_some_and(|v| v.starts_with("baked in") || v.starts_with("CPU reference tracer"))
+            .is_some_and(|v| v.starts_with("baked in") || v.starts_with("tracer:"))
     })
-    // A fixed size from the line's corner: the text's own width changes with the numbers.
-    .map(|node| egui::Rect::from_min_size(node.rect().min, egui::vec2(280.0, 36.0)))
+    // A fixed size from the line's corner: the text's own width changes with the numbers
+    // (and, on the render's line, the adapter's name).
+    .map(|node| {
+        let size = match node.value() {
+            Some(v) if v.starts_with("tracer:") => egui::vec2(960.0, 20.0),
+            _ => egui::vec2(280.0, 36.0),
+        };
+        egui::Rect::from_min_size(node.rect().min, size)
+    })
     .collect::<Vec<_>>();
     for rect in bake_time {
         harness.mask(rect);
     }
     harness.snapshot(name);
+}
+
+/// The Timings view over a made-up log (two methods, 40 frames each, fixed times and counts),
+/// so the picture does not depend on the machine: the plot, the table, the A/B line.
+fn timings_app() -> OmmApp {
+    let mut app = app(Tab::Timings);
+    let log = &mut app.render.timings;
+    for k in 0..80u32 {
+        let method = if k % 2 == 0 {
+            Method::Texture
+        } else {
+            Method::Raw4
+        };
+        let base = if method == Method::Texture {
+            30.0
+        } else {
+            22.0
+        };
+        log.record(Sample {
+            at: k as f64 * 0.1,
+            method,
+            ms: base + (k % 7) as f64,
+            source: TimeSource::GpuTimestamps,
+            wall_ms: base + 5.0,
+            counters: Counters {
+                rays: 25_000,
+                any_hits: 4_000,
+                fallbacks: if method == Method::Raw4 { 900 } else { 0 },
+                texture_tests: if method == Method::Raw4 { 900 } else { 4_000 },
+            },
+            pixels: 16_000,
+        });
+    }
+    for (method, alpha) in [(Method::Texture, 344_064), (Method::Raw4, 344_064)] {
+        let memory = MethodMemory {
+            alpha_texels: alpha,
+            micromaps: if method == Method::Raw4 { 548_864 } else { 0 },
+            ..MethodMemory::default()
+        };
+        log.set_memory(method, memory, 120_000);
+    }
+    app.render.ab.methods = vec![Method::Texture, Method::Raw4];
+    app
+}
+
+#[test]
+fn snapshot_timings() {
+    snapshot("app_timings", timings_app(), 0);
 }
 
 #[test]

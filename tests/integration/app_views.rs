@@ -1,14 +1,23 @@
-//! The app's behaviour, headless (egui_kittest without a renderer: no GPU, no display): clicks
-//! in the subdivision view, stepping the tree view, errors shown in the window.
+//! The app's behaviour, headless (egui_kittest without a renderer: no display): clicks in the
+//! subdivision view, stepping the tree view, errors shown in the window, the live render's
+//! method switch, A/B mode and the Timings view.
+//!
+//! The render view traces on the wgpu tracer when an adapter opens (lavapipe here) and falls
+//! back to the CPU reference tracer otherwise; with `OMMSCOPE_REQUIRE_GPU=1` (CI) the render
+//! tests fail instead of falling back.
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 use ommscope::app::bake_job::SceneSource;
+use ommscope::app::live_render::Tracer;
+use ommscope::app::timings_view::bytes;
 use ommscope::app::{AppCommand, OmmApp, Tab};
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::{Level, Variant, uv2index};
 use ommscope::micromap::micromaps::OmmIndex;
 use ommscope::micromap::succinct::{OpacityTree, Talk};
+use ommscope::trace::layout::Counters;
+use ommscope::trace::{Method, TraceScene};
 
 /// The app on the built-in scene, baked at a fixed level (quick), bake finished.
 fn baked_app(level: u32) -> OmmApp {
@@ -210,27 +219,197 @@ fn the_bake_runs_in_the_background() {
     assert!(harness.state().selection.entry.is_some());
 }
 
+/// Steps the harness until `done` holds (the render worker answers on its own thread).
+fn step_until(harness: &mut Harness<'_, OmmApp>, what: &str, done: impl Fn(&OmmApp) -> bool) {
+    let start = std::time::Instant::now();
+    while !done(harness.state()) {
+        harness.step();
+        assert!(start.elapsed().as_secs() < 180, "{what}: timed out");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+/// After a frame: the GPU tracer ran, or (no adapter, and CI did not require one) the CPU one
+/// took over with the reason shown.
+fn check_tracer(app: &OmmApp) -> Tracer {
+    let require = std::env::var("OMMSCOPE_REQUIRE_GPU").as_deref() == Ok("1");
+    match &app.render.gpu_error {
+        Some(e) if require => panic!("OMMSCOPE_REQUIRE_GPU=1 but the GPU tracer failed: {e}"),
+        Some(e) => {
+            eprintln!("no GPU tracer ({e}): the CPU reference tracer rendered instead");
+            assert_eq!(app.render.shown_tracer, Some(Tracer::Cpu));
+            Tracer::Cpu
+        }
+        None => {
+            assert_eq!(app.render.shown_tracer, Some(Tracer::Gpu));
+            Tracer::Gpu
+        }
+    }
+}
+
 #[test]
 fn switching_the_method_changes_the_renderer() {
-    use ommscope::trace::Method;
     let mut app = baked_app(3);
     app.tab = Tab::Render;
+    app.render.size = [160, 100];
     let mut harness = harness(app);
     harness.run_steps(2);
     assert_eq!(harness.state().render.method, Method::Raw4);
+    step_until(&mut harness, "the first frame", |a| {
+        a.render.shown_method == Some(Method::Raw4)
+    });
+    let tracer = check_tracer(harness.state());
+
     harness.get_by_label("texture").click();
     harness.run_steps(2);
     assert_eq!(harness.state().render.method, Method::Texture);
-    let start = std::time::Instant::now();
-    while harness.state().render.shown_method != Some(Method::Texture) {
-        harness.step();
-        assert!(start.elapsed().as_secs() < 120, "the render never finished");
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
-    // raw2 needs a 2-state bake and the tree methods have no tracer: disabled, not picked.
-    for name in ["raw2", "tree4"] {
+    // `shown_method` is the method compiled into the pipeline that traced the image shown.
+    step_until(&mut harness, "the texture frame", |a| {
+        a.render.shown_method == Some(Method::Texture)
+    });
+    assert_eq!(harness.state().render.shown_tracer, Some(tracer));
+
+    // raw2 needs a 2-state bake; the hardware methods (and anything else the build cannot
+    // trace) are disabled: clicking them picks nothing.
+    let mut disabled = vec!["raw2"];
+    disabled.extend(
+        Method::ALL
+            .into_iter()
+            .filter(|m| m.check().is_err())
+            .map(|m| m.name()),
+    );
+    assert!(disabled.contains(&"fast-trace"));
+    for name in disabled {
         harness.get_by_label(name).click();
         harness.run_steps(2);
         assert_eq!(harness.state().render.method, Method::Texture, "{name}");
     }
+
+    // The CPU reference tracer, asked for, draws the same method.
+    harness.get_by_label("CPU reference").click();
+    harness.run_steps(2);
+    harness.get_by_label("bitmask").click();
+    step_until(&mut harness, "the CPU bitmask frame", |a| {
+        a.render.shown_method == Some(Method::Bitmask)
+    });
+    assert_eq!(harness.state().render.shown_tracer, Some(Tracer::Cpu));
+}
+
+/// The counters the CPU reference tracer gives for `method` at the render view's camera and
+/// size, and the bytes the method reads.
+fn reference(app: &OmmApp, method: Method) -> (Counters, u64) {
+    let scene = app.scene.as_ref().unwrap();
+    let bake = app.bake.as_ref().unwrap();
+    let flat = TraceScene::new(scene, method, Some(&bake.micromaps)).unwrap();
+    let camera = app.render.camera.camera(scene).unwrap();
+    let [w, h] = app.render.size;
+    let frame = flat.frame(&camera, w, h).unwrap();
+    (flat.render_cpu(&frame).1, flat.memory.total())
+}
+
+/// A/B over texture and raw4 on the built-in scene until both have `frames` samples.
+fn ab_app(frames: usize) -> Harness<'static, OmmApp> {
+    let mut app = baked_app(3);
+    app.tab = Tab::Timings;
+    app.render.size = [160, 100];
+    app.render.ab.methods = vec![Method::Texture, Method::Raw4];
+    app.render.ab.enabled = true;
+    let mut harness = harness(app);
+    step_until(&mut harness, "A/B frames", |a| {
+        let log = &a.render.timings;
+        [Method::Texture, Method::Raw4]
+            .iter()
+            .all(|m| log.stats(*m).is_some_and(|s| s.frames >= frames))
+    });
+    harness.state_mut().render.ab.enabled = false;
+    // Let the frame in flight land.
+    step_until(&mut harness, "the last A/B frame", |a| !a.render.busy());
+    harness.run();
+    harness
+}
+
+#[test]
+fn ab_mode_alternates_methods_and_records_both() {
+    let harness = ab_app(3);
+    let app = harness.state();
+    check_tracer(app);
+    let samples: Vec<_> = app.render.timings.samples.iter().copied().collect();
+    assert!(samples.len() >= 6);
+    // Frame by frame: never the same method twice in a row.
+    for pair in samples.windows(2) {
+        assert_ne!(pair[0].method, pair[1].method, "{samples:?}");
+    }
+    // Every frame of a method saw the same camera, so the same counts: the reference's.
+    for method in [Method::Texture, Method::Raw4] {
+        let (want, _) = reference(app, method);
+        for s in samples.iter().filter(|s| s.method == method) {
+            assert_eq!(s.counters, want, "{method}");
+            assert!(s.ms > 0.0 && s.ms.is_finite(), "{method}: {} ms", s.ms);
+        }
+    }
+    // raw4 skips the texture on known micro-triangles: fewer texture tests than texture.
+    let (t, r) = (
+        reference(app, Method::Texture).0,
+        reference(app, Method::Raw4).0,
+    );
+    assert!(r.texture_tests < t.texture_tests, "{r:?} vs {t:?}");
+}
+
+#[test]
+fn the_timings_view_shows_per_method_rows_with_counts() {
+    let harness = ab_app(2);
+    // A label's text shows up twice in a row: on the label and on its text run.
+    let values: Vec<String> = harness
+        .root()
+        .children_recursive()
+        .filter_map(|n| n.accesskit_node().value())
+        .collect();
+    for method in [Method::Texture, Method::Raw4] {
+        let (counters, memory) = reference(harness.state(), method);
+        let want: Vec<String> = [
+            counters.rays,
+            counters.any_hits,
+            counters.fallbacks,
+            counters.texture_tests,
+        ]
+        .iter()
+        .map(|c| c.to_string())
+        .chain([bytes(memory)])
+        .flat_map(|v| [v.clone(), v])
+        .collect();
+        // method, frames, median, mean, fastest, wall median, then the counts and bytes.
+        let row = values
+            .windows(22)
+            .find(|w| w[0] == method.name() && w[1] == method.name() && w[12..22] == want[..]);
+        assert!(
+            row.is_some(),
+            "no row '{method}' with counts {want:?} in {values:?}"
+        );
+    }
+    assert!(
+        values.iter().any(|v| v.starts_with("frame times: ")),
+        "the time source is not named"
+    );
+}
+
+#[test]
+fn the_overlay_checkbox_draws_the_any_hit_overlay_untimed() {
+    use ommscope::gpu::trace::View;
+    let mut app = baked_app(3);
+    app.tab = Tab::Render;
+    app.render.size = [160, 100];
+    let mut harness = harness(app);
+    step_until(&mut harness, "the shaded frame", |a| {
+        a.render.shown_view == Some(View::Shaded)
+    });
+    let timed = harness.state().render.timings.samples.len();
+    assert!(timed >= 1, "the shaded frame was timed");
+    harness.get_by_label("OMM overlay").click();
+    step_until(&mut harness, "the overlay frame", |a| {
+        a.render.shown_view == Some(View::OmmStates)
+    });
+    check_tracer(harness.state());
+    // No shadow rays in the overlay: its frames are not comparable, so not timed.
+    assert_eq!(harness.state().render.timings.samples.len(), timed);
+    assert!(has_text(&harness, "unknown: texture fallback"), "no legend");
 }

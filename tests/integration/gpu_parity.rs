@@ -9,14 +9,16 @@ use ommscope::bench::points::{edge_heavy, nudge, uniform};
 use ommscope::gpu::GpuContext;
 use ommscope::gpu::alpha_probe::AlphaProbe;
 use ommscope::gpu::index_probe::IndexProbe;
-use ommscope::gpu::{GpuError, Renderer};
+use ommscope::gpu::tree_probe::TreeProbe;
+use ommscope::gpu::{GpuError, Renderer, View};
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::{Level, exact};
-use ommscope::micromap::micromaps::Micromaps;
+use ommscope::micromap::micromaps::{Micromaps, OmmIndex};
 use ommscope::micromap::state::Format;
+use ommscope::micromap::succinct::{Layout, LevelOrder, OpacityTree, Talk};
 use ommscope::scene::bake::{BakeSettings, bake_scene};
 use ommscope::scene::{AlphaMode, Scene, load};
-use ommscope::trace::layout::Counters;
+use ommscope::trace::layout::{self, Counters};
 use ommscope::trace::{Method, TraceScene};
 use rand::rngs::SmallRng;
 use rand::{RngExt, SeedableRng};
@@ -55,13 +57,56 @@ fn bake(scene: &Scene, format: Format, level: Option<u32>) -> Micromaps {
     bake_scene(scene, &settings, &|_, _| {}).micromaps
 }
 
+fn shared(name: &str) -> String {
+    format!(
+        "{}/../shared/scenes/{name}/{name}.gltf",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+/// The hard-case points of `level`: micro-edges and vertices ulp-nudged and the macro border
+/// (`edge_heavy`), every micro-vertex exactly (up to 64 segments a side), the corners and
+/// points a few ulps past the hypotenuse.
+fn hard_points(level: Level, n: usize, seed: u64) -> Vec<[f32; 2]> {
+    let mut points = edge_heavy(n, level, seed);
+    let segments = level.segments().min(64);
+    for i in 0..=segments {
+        for j in 0..=(segments - i) {
+            let (u, v) = (i as f32 / segments as f32, j as f32 / segments as f32);
+            points.push([u, v]);
+            if i + j == segments {
+                for k in 1..=4 {
+                    points.push([nudge(u, k), v]);
+                    points.push([u, nudge(v, k)]);
+                }
+            }
+        }
+    }
+    for [u, v] in [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [-0.0, 0.5], [0.5, -0.0]] {
+        points.push([u, v]);
+        points.push([nudge(u, -3), nudge(v, 3)]);
+    }
+    points
+}
+
 fn gpu_frame(
     ctx: &GpuContext,
     flat: &TraceScene,
     width: u32,
     height: u32,
 ) -> Result<(Vec<u32>, Counters), GpuError> {
-    let renderer = Renderer::new(ctx, flat, width, height)?;
+    gpu_frame_view(ctx, flat, width, height, View::Shaded)
+}
+
+fn gpu_frame_view(
+    ctx: &GpuContext,
+    flat: &TraceScene,
+    width: u32,
+    height: u32,
+    view: View,
+) -> Result<(Vec<u32>, Counters), GpuError> {
+    let mut renderer = Renderer::new(ctx, flat, width, height)?;
+    renderer.set_view(view);
     let frame = flat.frame(&flat.default_camera(), width, height)?;
     let result = renderer.render(&frame, true)?;
     Ok((result.pixels.unwrap_or_default(), result.counters))
@@ -195,17 +240,127 @@ fn gpu_frames_equal_the_cpu_reference() {
             None => None,
         };
         let flat = TraceScene::new(&scene, method, maps).expect("flattens");
-        let frame = flat.frame(&flat.default_camera(), w, h).expect("frame");
-        let (cpu, cpu_counters) = flat.render_cpu(&frame);
-        let (gpu, gpu_counters) = gpu_frame(&ctx, &flat, w, h).expect("renders");
-        let differ = cpu.iter().zip(&gpu).filter(|(a, b)| a != b).count();
-        eprintln!(
-            "{method}: {differ} of {} pixels differ; {gpu_counters:?}",
-            w * h
-        );
-        assert_eq!(differ, 0, "{method}");
-        assert_eq!(cpu_counters, gpu_counters, "{method}");
+        for view in [View::Shaded, View::OmmStates] {
+            let frame = view.apply(&flat.frame(&flat.default_camera(), w, h).expect("frame"));
+            let (cpu, cpu_counters) = flat.render_cpu(&frame);
+            let (gpu, gpu_counters) = gpu_frame_view(&ctx, &flat, w, h, view).expect("renders");
+            let differ = cpu.iter().zip(&gpu).filter(|(a, b)| a != b).count();
+            eprintln!(
+                "{method} {view:?}: {differ} of {} pixels differ; {gpu_counters:?}",
+                w * h
+            );
+            assert_eq!(differ, 0, "{method} {view:?}");
+            assert_eq!(cpu_counters, gpu_counters, "{method} {view:?}");
+        }
     }
+}
+
+/// Every WGSL tree look-up (talk and level-order, 2- and 4-state) on the hard-case points
+/// and on random points of random baked triangles of the built-in scene and a shared scene
+/// answers what `micromap::succinct`'s look-ups, the raw map and the CPU twin answer.
+#[test]
+fn wgsl_tree_lookups_equal_rust_and_raw() {
+    let Some(ctx) = adapter_or_skip() else { return };
+    let mut rng = SmallRng::seed_from_u64(17);
+    let mut checked = [0usize; 4];
+    for spec in ["builtin".to_string(), shared("GlassVaseFlowers")] {
+        let scene = load::open(&spec).expect("scene loads");
+        for format in [Format::TwoState, Format::FourState] {
+            let maps = bake(&scene, format, None);
+            assert!(!maps.maps.is_empty(), "{spec}: the bake has maps");
+            // Hard cases on every map, at its level.
+            let mut queries: Vec<(u32, [f32; 2])> = Vec::new();
+            for (m, map) in maps.maps.iter().enumerate() {
+                for p in hard_points(map.level(), 200, 3 + m as u64) {
+                    queries.push((m as u32, p));
+                }
+            }
+            // Random points of random baked triangles (those with a map).
+            let with_map: Vec<u32> = maps
+                .entries
+                .iter()
+                .filter_map(|e| match e.index {
+                    OmmIndex::Map(m) => Some(m),
+                    OmmIndex::Special(_) => None,
+                })
+                .collect();
+            for _ in 0..20_000 {
+                let m = with_map[rng.random_range(0..with_map.len())];
+                let (mut u, mut v) = (rng.random::<f32>(), rng.random::<f32>());
+                if u + v > 1.0 {
+                    (u, v) = (1.0 - u, 1.0 - v);
+                }
+                queries.push((m, [u, v]));
+            }
+            let methods = match format {
+                Format::TwoState => [Method::Tree2, Method::Tree2Lo],
+                Format::FourState => [Method::Tree4, Method::Tree4Lo],
+            };
+            for method in methods {
+                let flat = TraceScene::new(&scene, method, Some(&maps)).expect("flattens");
+                let probe = TreeProbe::new(&ctx, &flat, maps.maps.len()).expect("probe compiles");
+                let gpu = probe.run(&queries).expect("probe runs");
+                let layout = method.tree_layout().expect("a tree method");
+                let trees: Vec<Box<dyn OpacityTree>> = maps
+                    .maps
+                    .iter()
+                    .map(|map| -> Box<dyn OpacityTree> {
+                        let states = map.states();
+                        match layout {
+                            Layout::Talk => {
+                                Box::new(Talk::build(&states, map.level(), format).unwrap())
+                            }
+                            _ => Box::new(LevelOrder::build(&states, map.level(), format).unwrap()),
+                        }
+                    })
+                    .collect();
+                let mut wrong = 0;
+                for (&(m, [u, v]), &g) in queries.iter().zip(&gpu) {
+                    let map = &maps.maps[m as usize];
+                    let raw = map
+                        .get(exact::uv2index(u, v, map.level()))
+                        .expect("index in range")
+                        .bits() as u32;
+                    let rust = trees[m as usize].lookup_unchecked(u, v).bits() as u32;
+                    let twin = flat.omm_state(m as i32, u, v);
+                    if g != raw || rust != raw || twin != raw {
+                        if wrong < 10 {
+                            eprintln!(
+                                "{spec} {method} map {m} (level {}) at u={u:e} v={v:e}: raw {raw}, rust {rust}, cpu twin {twin}, wgsl {g}",
+                                map.level()
+                            );
+                        }
+                        wrong += 1;
+                    }
+                }
+                eprintln!("{spec} {method}: {} queries, {wrong} differ", queries.len());
+                if layout == Layout::Talk {
+                    // The walk ends in the leaf the Rust trace ends in (a sample: traces
+                    // record every bit they scan).
+                    let sample: Vec<_> = queries.iter().step_by(7).copied().collect();
+                    let leaves = probe.talk_leaves(&sample).expect("probe runs");
+                    let mut off = 0;
+                    for (&(m, [u, v]), &(t, d)) in sample.iter().zip(&leaves) {
+                        let tree = &trees[m as usize];
+                        let leaf = tree.trace_index(exact::uv2index(u, v, tree.level())).leaf;
+                        if leaf.node_bit != Some(t as u64) || leaf.value_index != d as u64 {
+                            if off < 10 {
+                                eprintln!(
+                                    "{spec} {method} map {m} at u={u:e} v={v:e}: rust leaf {:?}/{}, wgsl {t}/{d}",
+                                    leaf.node_bit, leaf.value_index,
+                                );
+                            }
+                            off += 1;
+                        }
+                    }
+                    assert_eq!(off, 0, "{spec} {method}: talk leaves");
+                }
+                assert_eq!(wrong, 0, "{spec} {method}");
+                checked[method.code() as usize - Method::Tree2.code() as usize] += queries.len();
+            }
+        }
+    }
+    assert!(checked.iter().all(|&n| n > 20_000), "{checked:?}");
 }
 
 /// On the GPU: `raw4` (4-state + texture fallback) renders exactly what `texture` renders,
@@ -223,11 +378,22 @@ fn methods_agree_and_differ_as_they_should() {
     let bake4 = bake(&scene, Format::FourState, None);
     let (texture, tc) = render(Method::Texture, None);
     let (raw4, rc) = render(Method::Raw4, Some(&bake4));
-    let (raw2, _) = render(Method::Raw2, Some(&bake2));
+    let (raw2, r2c) = render(Method::Raw2, Some(&bake2));
     let (opaque, _) = render(Method::Opaque, None);
     let differ = |a: &[u32], b: &[u32]| a.iter().zip(b).filter(|(x, y)| x != y).count();
     let n = (w * h) as f64;
     assert_eq!(differ(&texture, &raw4), 0, "raw4 is exact");
+    // The trees are the same bake in another encoding: the same pixels and counters.
+    for (method, reference, counters, maps) in [
+        (Method::Tree4, &texture, rc, &bake4),
+        (Method::Tree4Lo, &texture, rc, &bake4),
+        (Method::Tree2, &raw2, r2c, &bake2),
+        (Method::Tree2Lo, &raw2, r2c, &bake2),
+    ] {
+        let (image, c) = render(method, Some(maps));
+        assert_eq!(differ(reference, &image), 0, "{method}");
+        assert_eq!(c, counters, "{method}");
+    }
     assert!(rc.fallbacks < rc.any_hits, "{rc:?}");
     assert_eq!(rc.any_hits, tc.any_hits);
     let raw2_fraction = differ(&texture, &raw2) as f64 / n;
@@ -255,5 +421,80 @@ fn unavailable_methods_are_errors_not_fakes() {
         let err = ommscope::gpu::trace::TracePipeline::new(&ctx, &buffers.layout, m)
             .expect_err("unavailable");
         assert!(err.to_string().contains("VK_EXT_opacity_micromap"), "{err}");
+    }
+}
+
+/// The overlay shows what the any-hit code decided: only palette colours, green and yellow
+/// (known opaque, fallback) under `raw4`/`tree4`, white under `texture`, no green under
+/// `opaque`, the blue tint where the micromap skipped transparent micro-triangles.
+#[test]
+fn the_overlay_colours_hits_by_their_state() {
+    let Some(ctx) = adapter_or_skip() else { return };
+    let scene = builtin();
+    let bake4 = bake(&scene, Format::FourState, None);
+    let (w, h) = (96, 72);
+    for (method, maps) in [
+        (Method::Opaque, None),
+        (Method::Texture, None),
+        (Method::Tree4, Some(&bake4)),
+        (Method::Tree4Lo, Some(&bake4)),
+    ] {
+        let flat = TraceScene::new(&scene, method, maps).expect("flattens");
+        let frame = flat.frame(&flat.default_camera(), w, h).expect("frame");
+        let (image, counters) =
+            gpu_frame_view(&ctx, &flat, w, h, View::OmmStates).expect("renders");
+        let (_, shaded) = gpu_frame(&ctx, &flat, w, h).expect("renders");
+        assert_eq!(counters.rays, w * h, "{method}: primary rays only");
+        assert!(
+            counters.rays < shaded.rays,
+            "{method}: the shaded frame has shadow rays"
+        );
+        let color = |c: [f32; 3]| flat.encode_rgb(&frame, c);
+        let half = |a: [f32; 3], b: [f32; 3]| std::array::from_fn(|i| 0.5 * a[i] + 0.5 * b[i]);
+        let mut palette = Vec::new();
+        for base in [
+            layout::OVERLAY_MISS,
+            layout::OVERLAY_GEOMETRY,
+            layout::OVERLAY_KNOWN_OPAQUE,
+            layout::OVERLAY_FALLBACK,
+            layout::OVERLAY_TESTED,
+        ] {
+            let blue = half(base, layout::OVERLAY_SKIPPED_TRANSPARENT);
+            for c in [base, blue] {
+                palette.push(color(c));
+                palette.push(color(half(c, layout::OVERLAY_SKIPPED_TESTED)));
+            }
+        }
+        let count = |c: [f32; 3]| image.iter().filter(|&&p| p == color(c)).count();
+        assert!(
+            image.iter().all(|p| palette.contains(p)),
+            "{method}: only palette colours"
+        );
+        let (green, yellow, white) = (
+            count(layout::OVERLAY_KNOWN_OPAQUE),
+            count(layout::OVERLAY_FALLBACK),
+            count(layout::OVERLAY_TESTED),
+        );
+        let blue = image
+            .iter()
+            .filter(|&&p| {
+                [
+                    layout::OVERLAY_MISS,
+                    layout::OVERLAY_GEOMETRY,
+                    layout::OVERLAY_KNOWN_OPAQUE,
+                ]
+                .iter()
+                .any(|&b| p == color(half(b, layout::OVERLAY_SKIPPED_TRANSPARENT)))
+            })
+            .count();
+        eprintln!("{method}: green {green}, yellow {yellow}, white {white}, blue-tinted {blue}");
+        match method {
+            Method::Opaque => assert_eq!(green + yellow + white + blue, 0, "{method}"),
+            Method::Texture => assert!(white > 0 && green + yellow + blue == 0, "{method}"),
+            _ => assert!(
+                green > 0 && yellow > 0 && blue > 0 && white == 0,
+                "{method}"
+            ),
+        }
     }
 }

@@ -9,9 +9,11 @@ use ommscope::gpu::trace::{BINDING_COUNTERS, BINDING_FRAME, BINDING_IMAGE};
 fn validate(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     let module = naga::front::wgsl::parse_str(source)
         .unwrap_or_else(|e| panic!("{name} does not parse:\n{}", e.emit_to_string(source)));
+    // RAY_QUERY for the ray-query module (`trace_rq`), which only compiles on devices with
+    // EXPERIMENTAL_RAY_QUERY; the other modules use nothing past the default capabilities.
     let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::default(),
+        naga::valid::Capabilities::default() | naga::valid::Capabilities::RAY_QUERY,
     )
     .validate(&module)
     .unwrap_or_else(|e| panic!("{name} does not validate:\n{}", e.emit_to_string(source)));
@@ -98,6 +100,7 @@ fn bindings_and_workgroup_sizes_match_the_rust_side() {
     for (name, source) in [
         ("index_probe", shaders::index_probe_module()),
         ("alpha_probe", shaders::alpha_probe_module()),
+        ("tree_probe", shaders::tree_probe_module()),
     ] {
         let (m, _) = validate(name, &source);
         assert_eq!(
@@ -181,6 +184,46 @@ fn struct_layouts_match() {
             ("ground", offset_of!(GpuFrame, ground)),
             ("ambient", offset_of!(GpuFrame, ambient)),
             ("map_table", offset_of!(GpuFrame, map_table)),
+            ("overlay", offset_of!(GpuFrame, overlay)),
         ],
     );
+    check(
+        "TreeEntry",
+        size_of::<GpuTreeEntry>(),
+        &[
+            ("nodes", offset_of!(GpuTreeEntry, nodes)),
+            ("values", offset_of!(GpuTreeEntry, values)),
+            ("directory", offset_of!(GpuTreeEntry, directory)),
+            ("node_bits", offset_of!(GpuTreeEntry, node_bits)),
+            ("ones", offset_of!(GpuTreeEntry, ones)),
+            ("level", offset_of!(GpuTreeEntry, level)),
+            ("bits_per_state", offset_of!(GpuTreeEntry, bits_per_state)),
+            ("flags", offset_of!(GpuTreeEntry, flags)),
+        ],
+    );
+    assert_eq!(size_of::<GpuTreeEntry>(), 4 * TREE_ENTRY_WORDS as usize);
+}
+
+/// Every method has its `METHOD_*` constant with its code, and the tree look-ups appear in
+/// the trace module only behind the tree methods' `METHOD` tests (one pipeline per method).
+#[test]
+fn method_constants_match_the_rust_codes() {
+    use ommscope::trace::Method;
+    let module = shaders::trace_module();
+    for m in Method::ALL {
+        let line = format!(
+            "const METHOD_{}: u32 = {}u;",
+            m.name().to_uppercase().replace('-', "_"),
+            m.code()
+        );
+        assert!(module.contains(&line), "{line}");
+    }
+    let anyhit = shaders::ANYHIT;
+    let talk = anyhit
+        .find("talk_state(")
+        .expect("omm_state calls talk_state");
+    let guard = anyhit[..talk]
+        .rfind("if (METHOD == METHOD_TREE2 || METHOD == METHOD_TREE4)")
+        .expect("behind the tree methods' test");
+    assert!(!anyhit[guard..talk].contains('}'), "directly behind it");
 }

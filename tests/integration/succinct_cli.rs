@@ -60,6 +60,9 @@ fn encode_prints_each_layouts_listing() {
             "dag",
             "tree 0100101000100010110001100010110\nvalues 0123123\nbits 31\n",
         ),
+        // Two internal nodes: no top depth makes 32-bit records smaller than raw, so it
+        // falls back: form 2 (LSB first), every state, 2 + 32 bits.
+        ("child-rank", "tree 01\nvalues 0123111122223333\nbits 34\n"),
         ("unknown:3", "tree 010000\nvalues 3123\nbits 14\n"),
         ("majority:2", "tree 011000\nvalues 0123123\nbits 20\n"),
     ];
@@ -150,7 +153,7 @@ fn lookup_answers_each_line_and_keeps_going() {
     let path = states_file("level2.txt", "0123111122223333");
     let file = path.to_str().unwrap();
     let input = "0.1 0.1\n0.9 0.05\nnan 0.1\n0.9 0.9\n0.1\nabc 0.2\n0.05 0.9\n";
-    for layout in ["talk", "compact", "level-order", "dag"] {
+    for layout in ["talk", "compact", "level-order", "dag", "child-rank"] {
         let out = ommscope(
             &["tree", "lookup", "--level", "2", "--layout", layout, file],
             input,
@@ -195,7 +198,7 @@ fn lookup_agrees_with_the_exact_index_on_a_blobby_map() {
             )
         })
         .collect();
-    for layout in ["talk", "compact", "level-order", "dag"] {
+    for layout in ["talk", "compact", "level-order", "dag", "child-rank"] {
         let out = ommscope(
             &[
                 "tree",

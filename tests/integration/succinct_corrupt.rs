@@ -104,7 +104,7 @@ proptest! {
         cut in 0usize..64,
         level in 0u32..=5,
         four in any::<bool>(),
-        layout in 0usize..4,
+        layout in 0usize..Layout::LOSSLESS.len(),
     ) {
         let len = (words.len() * 64).saturating_sub(cut);
         let words = words[..len.div_ceil(64)].to_vec();

@@ -76,10 +76,19 @@ fn scene_sizes_sum_the_maps_with_and_without_reuse() {
     let names: Vec<&str> = rows.iter().map(|r| r.layout.as_str()).collect();
     assert_eq!(
         names,
-        ["raw", "talk", "compact", "level-order", "dag", "dag-scene"]
+        [
+            "raw",
+            "talk",
+            "compact",
+            "level-order",
+            "dag",
+            "child-rank",
+            "dag-scene"
+        ]
     );
     assert_eq!(rows[0].bytes, maps.raw_bytes() as u64);
-    for (row, layout) in rows[1..5].iter().zip(Layout::LOSSLESS) {
+    let lossless = Layout::LOSSLESS.len();
+    for (row, layout) in rows[1..=lossless].iter().zip(Layout::LOSSLESS) {
         let mut unique = 0;
         for m in &maps.maps {
             unique += layout
@@ -103,7 +112,7 @@ fn scene_sizes_sum_the_maps_with_and_without_reuse() {
         );
     }
     assert!(
-        rows[5].bytes <= rows[4].bytes,
+        rows[lossless + 1].bytes <= rows[4].bytes,
         "one dag for the scene is no larger than one per map"
     );
 }
@@ -113,9 +122,12 @@ fn an_empty_scene_has_zero_bytes() {
     let rows = scene_sizes(&Micromaps::default()).unwrap();
     assert!(
         rows.iter()
-            .take(5)
+            .take(1 + Layout::LOSSLESS.len())
             .all(|r| r.bytes == 0 && r.bytes_without_reuse == 0)
     );
     // The dag's 64-bit header remains.
-    assert_eq!(rows[5].bytes, 8);
+    assert_eq!(
+        rows.last().map(|r| (r.layout.as_str(), r.bytes)),
+        Some(("dag-scene", 8))
+    );
 }

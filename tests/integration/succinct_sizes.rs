@@ -1,5 +1,6 @@
 //! The sizes the module docs of `micromap::succinct` quote, pinned: each lossless layout on a
-//! uniform, a degenerate and a blobby 4-state map, against raw.
+//! uniform, a degenerate and a blobby 4-state map, against raw (child-rank's sizes are derived
+//! from its layout in `succinct_child_rank.rs`).
 
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::{Format, OpacityState};
@@ -7,10 +8,15 @@ use ommscope::micromap::succinct::{Layout, OpacityTree, samples};
 
 fn sizes(states: &[OpacityState], level: u32) -> Vec<u64> {
     let level = Level::new(level).unwrap();
-    Layout::LOSSLESS
-        .iter()
-        .map(|l| l.build(states, level, Format::FourState).unwrap().bits())
-        .collect()
+    [
+        Layout::Talk,
+        Layout::Compact,
+        Layout::LevelOrder,
+        Layout::Dag,
+    ]
+    .iter()
+    .map(|l| l.build(states, level, Format::FourState).unwrap().bits())
+    .collect()
 }
 
 #[test]

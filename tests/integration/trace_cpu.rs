@@ -92,7 +92,7 @@ fn methods_without_their_data_or_support_are_errors() {
 }
 
 /// Renders the built-in scene with every method on the CPU: `texture` and `raw4` agree
-/// exactly, `opaque` differs.
+/// exactly, the tree methods equal their raw twins, `opaque` differs.
 #[test]
 fn cpu_methods_on_the_builtin_scene() {
     let scene = builtin();
@@ -111,11 +111,15 @@ fn cpu_methods_on_the_builtin_scene() {
         Method::Bitmask,
         Method::Raw2,
         Method::Raw4,
+        Method::Tree2,
+        Method::Tree4,
+        Method::Tree2Lo,
+        Method::Tree4Lo,
     ] {
-        let maps = match method {
-            Method::Raw2 => Some(&bake2.micromaps),
-            Method::Raw4 => Some(&bake4.micromaps),
-            _ => None,
+        let maps = match method.micromap_format() {
+            Some(Format::TwoState) => Some(&bake2.micromaps),
+            Some(Format::FourState) => Some(&bake4.micromaps),
+            None => None,
         };
         let flat = TraceScene::new(&scene, method, maps).expect("flattens");
         let frame = flat.frame(&flat.default_camera(), w, h).expect("frame");
@@ -127,6 +131,16 @@ fn cpu_methods_on_the_builtin_scene() {
     let get = |m: Method| images.iter().find(|i| i.0 == m).expect("rendered");
     let (texture, raw4, opaque) = (get(Method::Texture), get(Method::Raw4), get(Method::Opaque));
     assert_eq!(texture.1, raw4.1, "4-state + fallback is exact");
+    // The succinct trees encode the same bake: the same pixels and counters as raw.
+    for (tree, raw) in [
+        (Method::Tree4, Method::Raw4),
+        (Method::Tree4Lo, Method::Raw4),
+        (Method::Tree2, Method::Raw2),
+        (Method::Tree2Lo, Method::Raw2),
+    ] {
+        assert_eq!(get(tree).1, get(raw).1, "{tree} renders as {raw}");
+        assert_eq!(get(tree).2, get(raw).2, "{tree} counts as {raw}");
+    }
     assert!(raw4.2.fallbacks < raw4.2.any_hits);
     assert_eq!(opaque.2.any_hits, 0);
     let differ = |a: &[u32], b: &[u32]| a.iter().zip(b).filter(|(x, y)| x != y).count();

@@ -20,21 +20,10 @@ fn prefix_xor(x0: u32) -> u32 {
     return x;
 }
 
-fn cell_to_index(iu: u32, iv: u32, inverted: bool, level: u32) -> u32 {
-    let mask = (1u << level) - 1u;
-    var iw = ~(iu + iv);
-    if (inverted) {
-        iw = iw - 1u;
-    }
-    let b0 = ~(iu ^ iw) & mask;
-    let t = (iu ^ iv) & b0;
-    let f = prefix_xor(t);
-    let b1 = ((f ^ iu) & ~b0) | t;
-    return spread_even_bits(b0) | (spread_even_bits(b1) << 1u);
-}
-
-// `level` in 0..=12; never out of range for finite input.
-fn uv2index_exact(u: f32, v: f32, level: u32) -> u32 {
+// The exact rule's micro-triangle as (iu, iv, iw): the grid cell and the third coordinate
+// `iw = !(iu + iv)`, minus one for an inverted micro-triangle (`exact::cell`, as the
+// interleaved stepper of tree.wgsl reads it). `level` in 0..=12.
+fn exact_cell(u: f32, v: f32, level: u32) -> vec3<u32> {
     let n = 1u << level;
     let uc = clamp(u, 0.0, 1.0);
     let vc = clamp(v, 0.0, 1.0);
@@ -54,5 +43,20 @@ fn uv2index_exact(u: f32, v: f32, level: u32) -> u32 {
     let hi = max(uf, vf);
     let lo = min(uf, vf);
     let inverted = hi >= 0.5 && lo >= 1.0 - hi && iuv < n - 1u;
-    return cell_to_index(iu, iv, inverted, level);
+    var iw = ~(iu + iv);
+    if (inverted) {
+        iw = iw - 1u;
+    }
+    return vec3<u32>(iu, iv, iw);
+}
+
+// `level` in 0..=12; never out of range for finite input.
+fn uv2index_exact(u: f32, v: f32, level: u32) -> u32 {
+    let c = exact_cell(u, v, level);
+    let mask = (1u << level) - 1u;
+    let b0 = ~(c.x ^ c.z) & mask;
+    let t = (c.x ^ c.y) & b0;
+    let f = prefix_xor(t);
+    let b1 = ((f ^ c.x) & ~b0) | t;
+    return spread_even_bits(b0) | (spread_even_bits(b1) << 1u);
 }

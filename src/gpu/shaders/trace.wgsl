@@ -1,12 +1,8 @@
 // The ray tracer: one invocation per pixel, a primary ray and a shadow ray toward the sun,
 // Lambert shading. The twin of `trace::cpu` (same functions, same names, same f32
-// operations in the same order). Composed after scene.wgsl, index.wgsl and alpha.wgsl.
+// operations in the same order). Composed after scene.wgsl, index.wgsl, alpha.wgsl and anyhit.wgsl.
 //
-// METHOD picks the any-hit code of MASK triangles at pipeline creation (Method::code):
-// 0 opaque, 1 texture, 2 bitmask, 3 raw2, 4 raw4. The other branches are dead code for the
-// driver to drop.
-
-override METHOD: u32 = 1u;
+// The any-hit code (METHOD, omm_state, any_hit) and its counters live in anyhit.wgsl.
 
 struct Frame {
     origin: vec3<f32>, width: u32,
@@ -16,7 +12,7 @@ struct Frame {
     to_sun: vec3<f32>, ray_offset: f32,
     sky: vec3<f32>, sun_strength: f32,
     ground: vec3<f32>, ambient: f32,
-    map_table: u32, pad0: u32, pad1: u32, pad2: u32,
+    map_table: u32, overlay: u32, pad1: u32, pad2: u32,
 }
 
 @group(1) @binding(0) var<uniform> frame: Frame;
@@ -30,9 +26,6 @@ const TINY_DIRECTION: f32 = 1e-20;
 const TINY_DETERMINANT: f32 = 1e-30;
 
 var<private> c_rays: u32;
-var<private> c_any_hits: u32;
-var<private> c_fallbacks: u32;
-var<private> c_texture_tests: u32;
 
 struct Ray { o: vec3<f32>, d: vec3<f32>, inv: vec3<f32> }
 struct Hit { t: f32, u: f32, v: f32, k: u32, found: bool }
@@ -89,65 +82,6 @@ fn intersect(tri: Triangle, ray: Ray, tmax: f32) -> Hit {
         return Hit(t, u, v, 0u, true);
     }
     return miss;
-}
-
-fn clamp_barycentrics(u0: f32, v0: f32) -> vec2<f32> {
-    let u = fmin(fmax(u0, 0.0), 1.0);
-    let v = fmin(fmax(v0, 0.0), 1.0 - u);
-    return vec2<f32>(u, v);
-}
-
-fn hit_uv(shade: Shade, u: f32, v: f32) -> vec2<f32> {
-    let w = 1.0 - u - v;
-    return vec2<f32>(
-        w * shade.uv0.x + u * shade.uv1.x + v * shade.uv2.x,
-        w * shade.uv0.y + u * shade.uv1.y + v * shade.uv2.y,
-    );
-}
-
-// The 2-bit state of micromap index `omm` at clamped barycentrics (u, v).
-fn omm_state(omm: i32, u: f32, v: f32) -> u32 {
-    if (omm == OMM_NONE) {
-        return 3u;
-    }
-    if (omm < 0) {
-        return u32(-1 - omm);
-    }
-    let entry = frame.map_table + 2u * u32(omm);
-    let words = blob[entry];
-    let level = min(blob[entry + 1u], 12u);
-    let index = uv2index_exact(u, v, level);
-    let b = select(2u, 1u, METHOD == 3u);
-    let bit = index * b;
-    return (blob[words + bit / 32u] >> (bit % 32u)) & ((1u << b) - 1u);
-}
-
-fn any_hit(k: u32, u0: f32, v0: f32) -> bool {
-    let shade = shades[k];
-    let m = materials[shade.material];
-    let b = clamp_barycentrics(u0, v0);
-    c_any_hits += 1u;
-    if (METHOD == 1u) {
-        c_texture_tests += 1u;
-        return alpha_passes(m, hit_uv(shade, b.x, b.y));
-    }
-    if (METHOD == 2u) {
-        c_texture_tests += 1u;
-        return bitmask_passes(m, hit_uv(shade, b.x, b.y));
-    }
-    if (METHOD == 3u) {
-        return (omm_state(shade.omm, b.x, b.y) & 1u) == 1u;
-    }
-    if (METHOD == 4u) {
-        let state = omm_state(shade.omm, b.x, b.y);
-        if (state < 2u) {
-            return state == 1u;
-        }
-        c_fallbacks += 1u;
-        c_texture_tests += 1u;
-        return alpha_passes(m, hit_uv(shade, b.x, b.y));
-    }
-    return true;
 }
 
 fn trace(ray: Ray, tmax: f32, shadow: bool) -> Hit {
@@ -248,14 +182,50 @@ fn encode(c: f32) -> u32 {
     return blob[frame.linear_to_srgb + u32(x * 4095.0 + 0.5)];
 }
 
+// The overlay colour of a primary ray's outcome (`trace::layout::OVERLAY_STATES`).
+fn overlay_color(hit: Hit, skipped: u32) -> vec3<f32> {
+    var c = OVERLAY_MISS;
+    if (hit.found) {
+        c = OVERLAY_GEOMETRY;
+        let tri = triangles[hit.k];
+        if ((tri.flags & TRIANGLE_MASKED) != 0u && METHOD != METHOD_OPAQUE) {
+            let b = clamp_barycentrics(hit.u, hit.v);
+            if (reads_two_state() || reads_four_state()) {
+                let state = omm_state(shades[hit.k].omm, b.x, b.y);
+                if (reads_two_state() || state < 2u) {
+                    c = OVERLAY_KNOWN_OPAQUE;
+                } else {
+                    c = OVERLAY_FALLBACK;
+                }
+            } else {
+                c = OVERLAY_TESTED;
+            }
+        }
+    }
+    if ((skipped & SKIP_TRANSPARENT) != 0u) {
+        c = mix_half(c, OVERLAY_SKIPPED_TRANSPARENT);
+    }
+    if ((skipped & SKIP_TESTED) != 0u) {
+        c = mix_half(c, OVERLAY_SKIPPED_TESTED);
+    }
+    return c;
+}
+
+fn mix_half(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(0.5 * a.x + 0.5 * b.x, 0.5 * a.y + 0.5 * b.y, 0.5 * a.z + 0.5 * b.z);
+}
+
 fn pixel(x: u32, y: u32) -> u32 {
     let fx = f32(x) + 0.5;
     let fy = f32(y) + 0.5;
     let d = frame.corner + frame.du * fx + frame.dv * fy;
     let ray = make_ray(frame.origin, d);
+    c_skipped = 0u;
     let hit = trace(ray, MISS, false);
     var color: vec3<f32>;
-    if (!hit.found) {
+    if (frame.overlay == OVERLAY_STATES) {
+        color = overlay_color(hit, c_skipped);
+    } else if (!hit.found) {
         color = select(frame.ground, frame.sky, d.y >= 0.0);
     } else {
         let shade = shades[hit.k];

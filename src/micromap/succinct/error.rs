@@ -170,4 +170,50 @@ pub enum SuccinctError {
         /// The first map's.
         expected: crate::micromap::state::Format,
     },
+    /// A child-rank header whose form field names no form.
+    #[error("child-rank header holds form {form}: only 0 (tree), 1 (uniform) and 2 (raw) exist")]
+    ChildRankForm {
+        /// The field's value.
+        form: u64,
+    },
+    /// A child-rank header whose top records lie at or below the deepest level.
+    #[error(
+        "child-rank header puts its top records at depth {top}, but a level-{level} map's records end at depth {level} - 1"
+    )]
+    ChildRankTopTooDeep {
+        /// The header's `t`.
+        top: u32,
+        /// The map's level.
+        level: u32,
+    },
+    /// A child-rank record with a field that no built tree holds.
+    #[error("child-rank record {record} is malformed: {reason}")]
+    ChildRankRecord {
+        /// The record's serialized number (top records first).
+        record: u64,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// A child-rank record whose rank field disagrees with the records before it.
+    #[error(
+        "child-rank record {record} stores rank {stored}, the records before it have {expected} internal children"
+    )]
+    ChildRankRank {
+        /// The record's serialized number.
+        record: u64,
+        /// The rank stored.
+        stored: u64,
+        /// The internal children before it.
+        expected: u64,
+    },
+    /// A child-rank header whose deep-record count disagrees with the records' children.
+    #[error(
+        "child-rank header stores {stored} deep records, but the records have {needed} internal children"
+    )]
+    ChildRankCount {
+        /// `n` in the header.
+        stored: u64,
+        /// The internal children counted (so far, when past `n`).
+        needed: u64,
+    },
 }

@@ -8,6 +8,7 @@ use crate::micromap::index::{Level, check_point};
 use crate::micromap::state::{Format, OpacityState};
 
 use super::bits::BitVec;
+use super::child_rank::ChildRank;
 use super::compact::Compact;
 use super::dag::Dag;
 use super::error::SuccinctError;
@@ -17,7 +18,7 @@ use super::talk::Talk;
 use super::trace::Trace;
 use super::tree::{Listing, OpacityTree, TreeStats};
 
-/// A succinct layout. CLI names: `talk`, `compact`, `level-order`, `dag`, `unknown:N`,
+/// A succinct layout. CLI names: `talk`, `compact`, `level-order`, `dag`, `child-rank`, `unknown:N`,
 /// `majority:N` (N = the most micro-triangles the lossy collapse may make unknown / wrong).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 pub enum Layout {
@@ -29,6 +30,8 @@ pub enum Layout {
     LevelOrder,
     /// Merged identical subtrees ([`Dag`]).
     Dag,
+    /// One 32-bit record per internal node, fixed-step look-up built for speed ([`ChildRank`]).
+    ChildRank,
     /// Unknown-collapse within `max_changed` micro-triangles made unknown, then compact.
     Unknown {
         /// The bound.
@@ -43,11 +46,12 @@ pub enum Layout {
 
 impl Layout {
     /// The lossless layouts, in the order tables show them.
-    pub const LOSSLESS: [Layout; 4] = [
+    pub const LOSSLESS: [Layout; 5] = [
         Layout::Talk,
         Layout::Compact,
         Layout::LevelOrder,
         Layout::Dag,
+        Layout::ChildRank,
     ];
 
     /// Whether the layout changes states.
@@ -79,6 +83,7 @@ impl Layout {
             Layout::Compact => Encoded::Compact(Compact::build(states, level, format)?),
             Layout::LevelOrder => Encoded::LevelOrder(LevelOrder::build(states, level, format)?),
             Layout::Dag => Encoded::Dag(Dag::build(states, level, format)?),
+            Layout::ChildRank => Encoded::ChildRank(ChildRank::build(states, level, format)?),
             Layout::Unknown { max_changed } => lossy(LossyMode::UnknownCollapse, max_changed)?,
             Layout::Majority { max_changed } => lossy(LossyMode::Majority, max_changed)?,
         })
@@ -96,6 +101,7 @@ impl Layout {
             Layout::Talk => Encoded::Talk(Talk::from_bits(bits, level, format)?),
             Layout::LevelOrder => Encoded::LevelOrder(LevelOrder::from_bits(bits, level, format)?),
             Layout::Dag => Encoded::Dag(Dag::from_bits(bits, level, format)?),
+            Layout::ChildRank => Encoded::ChildRank(ChildRank::from_bits(bits, level, format)?),
             Layout::Compact | Layout::Unknown { .. } | Layout::Majority { .. } => {
                 Encoded::Compact(Compact::from_bits(bits, level, format)?)
             }
@@ -110,6 +116,7 @@ impl fmt::Display for Layout {
             Layout::Compact => f.write_str(Compact::NAME),
             Layout::LevelOrder => f.write_str(LevelOrder::NAME),
             Layout::Dag => f.write_str(Dag::NAME),
+            Layout::ChildRank => f.write_str(ChildRank::NAME),
             Layout::Unknown { max_changed } => write!(f, "unknown:{max_changed}"),
             Layout::Majority { max_changed } => write!(f, "majority:{max_changed}"),
         }
@@ -119,7 +126,8 @@ impl fmt::Display for Layout {
 impl FromStr for Layout {
     type Err = String;
     fn from_str(s: &str) -> Result<Layout, String> {
-        let expected = "expected talk, compact, level-order, dag, unknown:N or majority:N";
+        let expected =
+            "expected talk, compact, level-order, dag, child-rank, unknown:N or majority:N";
         let budget = |n: &str| {
             n.parse::<u64>().map_err(|_| {
                 format!("layout '{s}': the budget '{n}' is not a whole number of micro-triangles")
@@ -131,6 +139,7 @@ impl FromStr for Layout {
                 "compact" => Ok(Layout::Compact),
                 "level-order" => Ok(Layout::LevelOrder),
                 "dag" => Ok(Layout::Dag),
+                "child-rank" => Ok(Layout::ChildRank),
                 "unknown" | "majority" => Err(format!("layout '{s}' needs a budget: '{s}:N'")),
                 _ => Err(format!("unknown layout '{s}': {expected}")),
             },
@@ -156,6 +165,8 @@ pub enum Encoded {
     LevelOrder(LevelOrder),
     /// [`Layout::Dag`].
     Dag(Dag),
+    /// [`Layout::ChildRank`].
+    ChildRank(ChildRank),
     /// A lossy layout: the collapsed map in compact form, and what the collapse changed.
     Lossy {
         /// The collapsed map.
@@ -172,6 +183,7 @@ macro_rules! each {
             Encoded::Compact($t) => $e,
             Encoded::LevelOrder($t) => $e,
             Encoded::Dag($t) => $e,
+            Encoded::ChildRank($t) => $e,
             Encoded::Lossy { tree: $t, .. } => $e,
         }
     };

@@ -12,6 +12,7 @@
 //! | `compact` | [`compact`] | `1 + min(raw, nodes above L + leaves·b)` | as talk, raw O(1) | "Degenerate Trees" |
 //! | `level-order` | [`level_order`] | `1 + min(raw, 4 + nodes in levels k..L + leaves·b + 25 % rank directory)` | O(L - k), O(1) rank per level | "Future Work" |
 //! | `dag` | [`dag`] | `2L + w·(1 + 4·distinct nodes)` | O(L) field reads | "Future Work", Common Subtree Merging |
+//! | `child-rank` | [`child_rank`] | `6 + 2L + 32·(4^t + internal nodes below t)`, `2 + b` uniform, `2 + raw` | at most L - t record loads, no rank or scan | "Future Work", built for speed |
 //! | `unknown:N`, `majority:N` | [`lossy`] | compact of the collapsed map | as compact | "Future Work: lossy micromaps?" |
 //!
 //! `b` = 1 (2-state) or 2 (4-state) bits per value, `raw` = `4^L · b`, `k` = complete top
@@ -27,7 +28,7 @@
 //! | blobby, level 10 | 2097152 | 42873 | 34254 | 36429 | 55867 |
 //!
 //! Look-up per `(u, v)` query, exact index included, blobby 4-state maps, release, 2-core
-//! Xeon (`cargo bench --bench succinct`): raw ~11 ns; level-order and dag ~40 ns at levels 6 to
+//! Xeon (`cargo bench --bench succinct`): raw ~11 ns; child-rank 19 / 12 / 12 ns; level-order and dag ~40 ns at levels 6 to
 //! 10; compact 0.4 / 1.5 / 7 µs and talk 0.6 / 2.2 / 9 µs at levels 6 / 8 / 10.
 //!
 //! ```
@@ -51,13 +52,15 @@
 //! - [`stepper`]: the child digit per depth (the talk's `step()`), interleaved with the walk.
 //! - [`tree`]: [`OpacityTree`], what every layout offers; [`TreeStats`]; [`Listing`].
 //! - [`trace`]: a look-up as data.
-//! - [`talk`], [`compact`], [`level_order`], [`dag`]: the layouts; [`lossy`]: lossy collapses.
+//! - [`talk`], [`compact`], [`level_order`], [`dag`], [`child_rank`]: the layouts; [`lossy`]:
+//!   lossy collapses.
 //! - [`layout`]: [`Layout`] (the names) and [`Encoded`] (any layout behind one type).
 //! - [`scene`]: a scene's bytes per layout, with and without map reuse.
 //! - [`samples`]: seeded example maps (uniform, noisy, blobby, degenerate).
 //! - [`error`]: the one error type, [`SuccinctError`].
 
 pub mod bits;
+pub mod child_rank;
 pub mod compact;
 pub mod dag;
 pub mod error;
@@ -74,6 +77,7 @@ pub mod trace;
 pub mod tree;
 
 pub use bits::{BitVec, RankDirectory};
+pub use child_rank::ChildRank;
 pub use compact::Compact;
 pub use dag::{Dag, SceneDag, SceneDagStats};
 pub use error::SuccinctError;

@@ -1,0 +1,207 @@
+//! The Timings view: the render's frame time per method over the last seconds (egui_plot),
+//! a table per method (frames, median / mean / fastest time, rays, any-hits, fallbacks and
+//! texture tests per frame, the bytes the method reads), the A/B controls, and the app's own
+//! frame time.
+//!
+//! The frames come from [`RenderView`]: turn on **A/B** to alternate the chosen methods one
+//! frame each (same camera, same load, interleaved in time), or **continuous** to repeat the
+//! shown method. The times are GPU timestamps of the trace pass where the adapter has
+//! `TIMESTAMP_QUERY`, else wall time; the view says which.
+
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+
+use super::ViewerContext;
+use super::frame_timer::FrameTimer;
+use super::render_view::{RenderView, unavailable};
+use super::timings::MethodStats;
+use crate::trace::Method;
+
+/// The view's own state (the data is the render view's).
+#[derive(Debug, Default)]
+pub struct TimingsView {}
+
+/// A method's colour in the plot and the table: fixed per method, so A and B keep theirs.
+pub fn method_color(method: Method) -> egui::Color32 {
+    const COLORS: [egui::Color32; 9] = [
+        egui::Color32::from_rgb(150, 150, 150),
+        egui::Color32::from_rgb(230, 159, 0),
+        egui::Color32::from_rgb(86, 180, 233),
+        egui::Color32::from_rgb(0, 158, 115),
+        egui::Color32::from_rgb(213, 94, 0),
+        egui::Color32::from_rgb(204, 121, 167),
+        egui::Color32::from_rgb(0, 114, 178),
+        egui::Color32::from_rgb(240, 228, 66),
+        egui::Color32::from_rgb(120, 60, 200),
+    ];
+    let k = Method::ALL.iter().position(|m| *m == method).unwrap_or(0);
+    COLORS[k % COLORS.len()]
+}
+
+/// Bytes for people: B, KB, MB (powers of 1000, as the README's tables).
+pub fn bytes(n: u64) -> String {
+    match n {
+        n if n >= 10_000_000 => format!("{:.1} MB", n as f64 / 1e6),
+        n if n >= 10_000 => format!("{:.1} KB", n as f64 / 1e3),
+        n => format!("{n} B"),
+    }
+}
+
+impl TimingsView {
+    /// Draws the view.
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        ctx: &mut ViewerContext<'_>,
+        render: &mut RenderView,
+        frame_timer: &FrameTimer,
+    ) {
+        let TimingsView {} = self;
+        controls(ui, ctx, render);
+        let log = &render.timings;
+        let stats = log.all_stats();
+        match stats.first() {
+            Some(s) => ui.label(format!("frame times: {}", s.source.describe())),
+            None => ui.label(
+                "No frames yet: turn on A/B or continuous (or open the Render tab) to trace some.",
+            ),
+        };
+        if let Some(adapter) = &render.adapter {
+            ui.label(format!("adapter: {adapter}"));
+        }
+
+        let now = log.newest().unwrap_or(0.0);
+        let window = log.window_seconds;
+        Plot::new("frame_times")
+            .legend(Legend::default())
+            .height(220.0)
+            .include_x(-window)
+            .include_x(0.0)
+            .include_y(0.0)
+            .x_axis_label("seconds before the newest frame")
+            .y_axis_label("ms")
+            .allow_scroll(false)
+            .show(ui, |plot| {
+                for method in log.methods() {
+                    let points: PlotPoints = log
+                        .samples
+                        .iter()
+                        .filter(|s| s.method == method)
+                        .map(|s| [s.at - now, s.ms])
+                        .collect();
+                    plot.line(Line::new(method.name(), points).color(method_color(method)));
+                }
+            });
+
+        table(ui, &stats);
+        ab_ratios(ui, render, &stats);
+        ui.separator();
+        ui.label(format!("app: {}", frame_timer.text()));
+    }
+}
+
+fn controls(ui: &mut egui::Ui, ctx: &mut ViewerContext<'_>, render: &mut RenderView) {
+    ui.horizontal_wrapped(|ui| {
+        ui.checkbox(&mut render.ab.enabled, "A/B mode")
+            .on_hover_text("trace the methods ticked here in turn, one frame each");
+        for m in Method::ALL {
+            let why = ctx.bake.and_then(|b| unavailable(m, b));
+            let mut on = render.ab.methods.contains(&m);
+            let r = ui.add_enabled(
+                why.is_none(),
+                egui::Checkbox::new(&mut on, format!("A/B {}", m.name())),
+            );
+            let r = match &why {
+                Some(why) => r.on_disabled_hover_text(why.as_str()),
+                None => r,
+            };
+            if r.changed() {
+                if on {
+                    render.ab.methods.push(m);
+                    // Keep the table's order.
+                    render
+                        .ab
+                        .methods
+                        .sort_by_key(|x| Method::ALL.iter().position(|y| y == x));
+                } else {
+                    render.ab.methods.retain(|x| *x != m);
+                }
+            }
+        }
+    });
+    ui.horizontal_wrapped(|ui| {
+        ui.checkbox(&mut render.continuous, "continuous")
+            .on_hover_text("trace the Render tab's method every frame");
+        ui.add(
+            egui::Slider::new(&mut render.timings.window_seconds, 2.0..=60.0)
+                .text("seconds kept")
+                .integer(),
+        );
+        if ui.button("clear").clicked() {
+            render.timings.clear();
+        }
+        ui.label(format!("{} frames traced", render.frames));
+    });
+}
+
+fn table(ui: &mut egui::Ui, stats: &[MethodStats]) {
+    egui::Grid::new("timings_table")
+        .striped(true)
+        .num_columns(12)
+        .show(ui, |ui| {
+            for h in [
+                "method",
+                "frames",
+                "median ms",
+                "mean ms",
+                "fastest ms",
+                "wall median ms",
+                "rays / frame",
+                "any-hits / frame",
+                "fallbacks / frame",
+                "texture tests / frame",
+                "method reads",
+                "geometry",
+            ] {
+                ui.strong(h);
+            }
+            ui.end_row();
+            for s in stats {
+                ui.colored_label(method_color(s.method), s.method.name());
+                ui.label(s.frames.to_string());
+                ui.label(format!("{:.2}", s.median_ms));
+                ui.label(format!("{:.2}", s.mean_ms));
+                ui.label(format!("{:.2}", s.min_ms));
+                ui.label(format!("{:.2}", s.median_wall_ms));
+                for count in [s.rays, s.any_hits, s.fallbacks, s.texture_tests] {
+                    ui.label(format!("{count:.0}"));
+                }
+                ui.label(s.memory.map(|m| bytes(m.total())).unwrap_or_default())
+                    .on_hover_text(s.memory.map(|m| format!("{m:?}")).unwrap_or_default());
+                ui.label(s.geometry_bytes.map(bytes).unwrap_or_default());
+                ui.end_row();
+            }
+        });
+}
+
+/// Each A/B method's median against the first one's (`× A`), when both have frames.
+fn ab_ratios(ui: &mut egui::Ui, render: &RenderView, stats: &[MethodStats]) {
+    let of = |m: Method| stats.iter().find(|s| s.method == m);
+    let mut present = render.ab.methods.iter().filter_map(|m| of(*m));
+    let Some(a) = present.next() else { return };
+    let rest: Vec<String> = present
+        .map(|s| {
+            format!(
+                "{} {:.2}x",
+                s.method.name(),
+                s.median_ms / a.median_ms.max(1e-9)
+            )
+        })
+        .collect();
+    if !rest.is_empty() {
+        ui.label(format!(
+            "A/B, median against {} (= 1): {}",
+            a.method.name(),
+            rest.join(", ")
+        ));
+    }
+}

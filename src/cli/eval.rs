@@ -1,0 +1,198 @@
+//! `ommscope eval SCENE [--out DIR] [--quick]` and `ommscope eval --scale`: what accuracy
+//! costs in time (`ommscope::eval`).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use ommscope::eval::{self, Options, Progress, Tracer, scale};
+use ommscope::micromap::bake::LevelChoice;
+use ommscope::micromap::index::Level;
+use ommscope::scene::load;
+
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// A .gltf / .glb file, or `builtin` (not needed with --scale).
+    scene: Option<String>,
+    /// Directory for eval.json, eval.csv and the PNG plots (created if missing).
+    #[arg(long, default_value = "eval")]
+    out: PathBuf,
+    /// The reduced sweep: auto and levels 3, 5, 7, 9, one lossy budget, 200×150 frames.
+    #[arg(long)]
+    quick: bool,
+    /// Instead of a sweep, measure bake time, memory and frame time against the number of
+    /// leaf cards of generated forests (10^3, 10^4, 10^5): scale.json, scale.csv, scale_*.png.
+    #[arg(long)]
+    scale: bool,
+    /// With --scale, add a forest of 10^6 cards (about 2.6 M triangles; several GB).
+    #[arg(long, requires = "scale")]
+    huge: bool,
+    /// Frame size, WIDTHxHEIGHT (default 320x240, --quick 200x150).
+    #[arg(long)]
+    size: Option<String>,
+    /// Timed frames per render.
+    #[arg(long)]
+    frames: Option<usize>,
+    /// Comma-separated level choices instead of the sweep's (`auto`, 0..=12), e.g. `auto,4,8`.
+    #[arg(long)]
+    levels: Option<String>,
+    /// Comma-separated lossy budgets in percent of each map's micro-triangles, e.g. `1,5`.
+    #[arg(long)]
+    budgets: Option<String>,
+    /// Trace with the CPU reference tracer instead of the GPU.
+    #[arg(long)]
+    cpu: bool,
+}
+
+/// Parses `--levels`.
+fn parse_levels(s: &str) -> Result<Vec<LevelChoice>> {
+    s.split(',')
+        .map(|t| match t.trim() {
+            "auto" => Ok(LevelChoice::default()),
+            n => Ok(LevelChoice::Fixed(n.parse::<Level>().map_err(|e| {
+                anyhow::anyhow!("--levels: '{n}' is not auto or a level 0..=12: {e}")
+            })?)),
+        })
+        .collect()
+}
+
+/// Parses `--budgets` (percent) into fractions.
+fn parse_budgets(s: &str) -> Result<Vec<f64>> {
+    s.split(',')
+        .map(|t| {
+            let p: f64 = t
+                .trim()
+                .trim_end_matches('%')
+                .parse()
+                .with_context(|| format!("--budgets: '{t}' is not a percentage"))?;
+            if !(0.0..=100.0).contains(&p) {
+                bail!("--budgets: {p}% is not in 0..=100");
+            }
+            Ok(p / 100.0)
+        })
+        .collect()
+}
+
+/// Makes `dir` (and its parents), or says why it cannot be the output directory.
+pub fn prepare_out(dir: &Path) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        bail!("--out {}: is a file, not a directory", dir.display());
+    }
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("--out {}: cannot create the directory", dir.display()))?;
+    // Fail now, not after the sweep, when the directory cannot be written.
+    let probe = dir.join(".ommscope-eval-probe");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("--out {}: the directory is not writable", dir.display()))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+fn bar() -> ProgressBar {
+    let bar = ProgressBar::new(1);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:32}] {pos}/{len} {wide_msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+pub fn run(args: EvalArgs) -> Result<ExitCode> {
+    let tracer = if args.cpu { Tracer::Cpu } else { Tracer::Gpu };
+    let size = args
+        .size
+        .as_deref()
+        .map(super::render::parse_size)
+        .transpose()?;
+    if args.frames == Some(0) {
+        bail!("--frames must be at least 1");
+    }
+    let bar = bar();
+    let progress = |p: &Progress| {
+        bar.set_length(p.total as u64);
+        bar.set_position(p.done as u64);
+        bar.set_message(p.label.clone());
+    };
+    if args.scale {
+        if args.scene.is_some() {
+            bail!("--scale generates its own forests: give no SCENE");
+        }
+        prepare_out(&args.out)?;
+        let mut options = scale::ScaleOptions::new(args.huge);
+        options.tracer = tracer;
+        if let Some(s) = size {
+            options.size = s;
+        }
+        if let Some(f) = args.frames {
+            options.frames = f;
+        }
+        let report = scale::run_scale(&options, &progress)?;
+        bar.finish_and_clear();
+        let written = scale::write_scale_outputs(&report, &args.out)?;
+        println!(
+            "scaling over {:?} cards on {} in {:.1} s",
+            report.options.cards, report.device, report.seconds
+        );
+        println!("| cards | method | bake ms | bytes | frame ms | any-hits/frame |");
+        println!("| ---: | --- | ---: | ---: | ---: | ---: |");
+        for p in &report.points {
+            println!(
+                "| {} | {} | {} | {} | {:.2} | {:.0} |",
+                p.cards,
+                p.method,
+                p.bake_ms.map_or("—".to_owned(), |b| format!("{b:.1}")),
+                p.memory_bytes,
+                p.frame_ms,
+                p.anyhit_per_frame
+            );
+        }
+        for w in written {
+            println!("wrote {}", w.display());
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let Some(spec) = args.scene.as_deref() else {
+        bail!("eval needs a SCENE (a .gltf/.glb file or `builtin`), or --scale");
+    };
+    let scene = load::open(spec).with_context(|| format!("loading {spec}"))?;
+    prepare_out(&args.out)?;
+    let mut options = if args.quick {
+        Options::quick()
+    } else {
+        Options::full()
+    };
+    options.tracer = tracer;
+    if let Some(s) = size {
+        options.size = s;
+    }
+    if let Some(f) = args.frames {
+        options.frames = f;
+    }
+    if let Some(l) = &args.levels {
+        options.levels = parse_levels(l)?;
+    }
+    if let Some(b) = &args.budgets {
+        options.budgets = parse_budgets(b)?;
+    }
+    let report = eval::run(&scene, &options, &progress)?;
+    bar.finish_and_clear();
+    let written = eval::write_outputs(&report, &args.out)?;
+    println!(
+        "{}: {} points from {} bakes and {} renders on {} in {:.1} s",
+        report.scene,
+        report.points.len(),
+        report.bakes,
+        report.renders,
+        report.device,
+        report.seconds
+    );
+    for u in &report.unavailable {
+        println!("not measured: {}", u.reason);
+    }
+    for w in written {
+        println!("wrote {}", w.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

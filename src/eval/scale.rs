@@ -1,0 +1,215 @@
+//! `ommscope eval --scale`: how bake time, memory and frame time grow with the work, over
+//! generated forests ([`crate::scene::generate::forest_glb`]) of 10^3 .. 10^5 leaf cards by
+//! default (10^6 on request: ~2.6 M triangles, a few GB with every method's flattening).
+//!
+//! Per forest: one exact bake at the automatic level per micromap format (its time is the
+//! `bake_ms` of the methods that read that format), then per available method one flattening
+//! and `warmup + frames` frames at the default framing.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::gpu::GpuContext;
+use crate::micromap::bake::Mode;
+use crate::micromap::state::Format;
+use crate::scene::bake::{BakeSettings, bake_scene};
+use crate::scene::generate::{MAX_FOREST_CARDS, forest_glb};
+use crate::scene::load::load_slice;
+use crate::trace::{Method, TraceScene};
+
+use super::frames::{Tracer, measure};
+use super::records::{Unavailable, write_file};
+use super::sweep::{device_lines, methods};
+use super::{EvalError, Progress};
+
+/// What to scale over.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ScaleOptions {
+    /// Leaf cards per forest.
+    pub cards: Vec<usize>,
+    /// Forest seed.
+    pub seed: u64,
+    /// Image size.
+    pub size: (u32, u32),
+    /// Timed frames (median reported).
+    pub frames: usize,
+    /// Untimed frames first.
+    pub warmup: usize,
+    /// GPU or CPU tracer.
+    pub tracer: Tracer,
+}
+
+impl ScaleOptions {
+    /// 10^3, 10^4, 10^5 cards (and 10^6 with `huge`), 320×240, 3 timed frames, on the GPU.
+    pub fn new(huge: bool) -> ScaleOptions {
+        let mut cards = vec![1_000, 10_000, 100_000];
+        if huge {
+            cards.push(1_000_000);
+        }
+        ScaleOptions {
+            cards,
+            seed: 1,
+            size: (320, 240),
+            frames: 3,
+            warmup: 1,
+            tracer: Tracer::Gpu,
+        }
+    }
+}
+
+/// One (forest, method) point.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ScalePoint {
+    /// Leaf cards.
+    pub cards: usize,
+    /// Triangles of the forest.
+    pub triangles: usize,
+    /// The method.
+    pub method: Method,
+    /// Bake time of the maps the method reads, milliseconds.
+    pub bake_ms: Option<f64>,
+    /// Bytes the method reads beyond the geometry.
+    pub memory_bytes: u64,
+    /// Geometry bytes (BVH nodes, triangles, shading, materials).
+    pub geometry_bytes: u64,
+    /// Median frame time, milliseconds.
+    pub frame_ms: f64,
+    /// Any-hit invocations per frame.
+    pub anyhit_per_frame: f64,
+    /// Texture fallbacks per frame.
+    pub fallbacks_per_frame: f64,
+}
+
+/// A finished scaling run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ScaleReport {
+    /// Tracer and adapter.
+    pub device: String,
+    /// How frames were timed.
+    pub timing: String,
+    /// The options.
+    pub options: ScaleOptions,
+    /// Methods named but not available.
+    pub unavailable: Vec<Unavailable>,
+    /// The points.
+    pub points: Vec<ScalePoint>,
+    /// Wall time, seconds.
+    pub seconds: f64,
+}
+
+/// Runs the scaling measurement. Errors: a card count past the generator's maximum, no GPU
+/// with [`Tracer::Gpu`], a GPU failure.
+pub fn run_scale(
+    options: &ScaleOptions,
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> Result<ScaleReport, EvalError> {
+    if let Some(&c) = options
+        .cards
+        .iter()
+        .find(|&&c| c == 0 || c > MAX_FOREST_CARDS)
+    {
+        return Err(EvalError::Options(format!(
+            "a forest has 1..={MAX_FOREST_CARDS} cards, not {c}"
+        )));
+    }
+    crate::trace::check_size(options.size.0, options.size.1)?;
+    let start = Instant::now();
+    let gpu = match options.tracer {
+        Tracer::Gpu => Some(GpuContext::new()?),
+        Tracer::Cpu => None,
+    };
+    let (device, timing) = device_lines(gpu.as_ref());
+    let (available, unavailable) = methods();
+    let total = options.cards.len() * (1 + available.len());
+    let mut done = 0;
+    let mut step = |label: String| {
+        done += 1;
+        progress(&Progress { done, total, label });
+    };
+    let mut points = Vec::new();
+    for &cards in &options.cards {
+        let scene = load_slice(
+            &forest_glb(cards, options.seed),
+            None,
+            &format!("forest-{cards}"),
+        )?;
+        let bakes: Vec<(Format, crate::scene::bake::Bake)> = [Format::TwoState, Format::FourState]
+            .into_iter()
+            .filter(|f| available.iter().any(|m| m.micromap_format() == Some(*f)))
+            .map(|format| {
+                let settings = BakeSettings {
+                    format,
+                    mode: Mode::Exact,
+                    ..BakeSettings::default()
+                };
+                (format, bake_scene(&scene, &settings, &|_, _| {}))
+            })
+            .collect();
+        step(format!("{cards} cards: generate and bake"));
+        for &method in &available {
+            let bake = method
+                .micromap_format()
+                .and_then(|f| bakes.iter().find(|b| b.0 == f).map(|b| &b.1));
+            let flat = TraceScene::new(&scene, method, bake.map(|b| &b.micromaps))?;
+            let camera = flat.default_camera();
+            let f = measure(
+                gpu.as_ref(),
+                &flat,
+                &camera,
+                options.size,
+                options.warmup,
+                options.frames,
+            )?;
+            points.push(ScalePoint {
+                cards,
+                triangles: scene.triangles.len(),
+                method,
+                bake_ms: bake.map(|b| b.seconds * 1e3),
+                memory_bytes: flat.memory.total(),
+                geometry_bytes: flat.geometry_bytes(),
+                frame_ms: f.frame_ms,
+                anyhit_per_frame: f.anyhit_per_frame,
+                fallbacks_per_frame: f.fallbacks_per_frame,
+            });
+            step(format!("{cards} cards: {method} frames"));
+        }
+    }
+    Ok(ScaleReport {
+        device,
+        timing,
+        options: options.clone(),
+        unavailable,
+        points,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Writes `scale.json`, `scale.csv` and the scaling plots into `dir`; returns the paths.
+pub fn write_scale_outputs(report: &ScaleReport, dir: &Path) -> Result<Vec<PathBuf>, EvalError> {
+    let json = serde_json::to_string_pretty(report)
+        .map_err(|e| EvalError::Mismatch(format!("serialising the report: {e}")))?;
+    let json_path = dir.join("scale.json");
+    write_file(&json_path, json.as_bytes())?;
+    let mut csv = String::from(
+        "cards,triangles,method,bake_ms,memory_bytes,geometry_bytes,frame_ms,anyhit_per_frame,fallbacks_per_frame\n",
+    );
+    for p in &report.points {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            p.cards,
+            p.triangles,
+            p.method,
+            p.bake_ms.map_or_else(String::new, |x| x.to_string()),
+            p.memory_bytes,
+            p.geometry_bytes,
+            p.frame_ms,
+            p.anyhit_per_frame,
+            p.fallbacks_per_frame
+        ));
+    }
+    let csv_path = dir.join("scale.csv");
+    write_file(&csv_path, csv.as_bytes())?;
+    let mut written = vec![json_path, csv_path];
+    written.extend(super::plots::scale_plots(report, dir)?);
+    Ok(written)
+}

@@ -1,0 +1,65 @@
+//! Sharing a device with a host that opened it (the eframe app's wgpu renderer), so the app's
+//! live render traces on the same device that draws the window. Knows no egui: the host hands
+//! over plain `wgpu` handles.
+//!
+//! - [`device_descriptor`] is what the host should ask its adapter for: the host's own
+//!   limits, plus `TIMESTAMP_QUERY` when the adapter has it (so [`super::Renderer`] can time
+//!   its pass) and the adapter's storage-buffer limits (so large scenes fit one binding, as
+//!   with [`GpuContext::new`]).
+//! - [`GpuContext::from_shared`] wraps the host's adapter, device and queue. Nothing is
+//!   created; cloning the handles costs a reference count.
+
+use super::GpuContext;
+
+/// The device descriptor a host opens its device with so that the tracer runs on it at full
+/// capability: `base` (the host's own descriptor: its limits, label, memory hints) with
+/// `TIMESTAMP_QUERY` added when `adapter` has it, and `max_storage_buffer_binding_size` /
+/// `max_buffer_size` raised to the adapter's.
+pub fn device_descriptor(
+    adapter: &wgpu::Adapter,
+    base: wgpu::DeviceDescriptor<'static>,
+) -> wgpu::DeviceDescriptor<'static> {
+    let have = adapter.features();
+    let mut required_features = base.required_features;
+    if have.contains(wgpu::Features::TIMESTAMP_QUERY) {
+        required_features |= wgpu::Features::TIMESTAMP_QUERY;
+    }
+    let adapter_limits = adapter.limits();
+    let required_limits = wgpu::Limits {
+        max_storage_buffer_binding_size: adapter_limits
+            .max_storage_buffer_binding_size
+            .max(base.required_limits.max_storage_buffer_binding_size),
+        max_buffer_size: adapter_limits
+            .max_buffer_size
+            .max(base.required_limits.max_buffer_size),
+        ..base.required_limits
+    };
+    wgpu::DeviceDescriptor {
+        required_features,
+        required_limits,
+        ..base
+    }
+}
+
+impl GpuContext {
+    /// A context over a device someone else opened (eframe's). `timestamps` is on when the
+    /// device was opened with `TIMESTAMP_QUERY` (see [`device_descriptor`]); without it the
+    /// renderer reports wall time only.
+    ///
+    /// Uncaptured errors keep the host's handler: every operation of the tracer runs inside
+    /// an error scope ([`GpuContext::scoped`]), and wgpu's scopes are per thread, so the
+    /// tracer's errors are caught by its own scopes even while the host draws.
+    pub fn from_shared(
+        adapter: &wgpu::Adapter,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+    ) -> GpuContext {
+        let timestamps = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        GpuContext {
+            device,
+            queue,
+            info: adapter.get_info(),
+            timestamps,
+        }
+    }
+}

@@ -1,0 +1,309 @@
+//! `ommscope::eval`: the sweep's invariants on a tiny sweep of the built-in scene (levels 2
+//! and 3, 48×32 frames, the CPU reference tracer, whose images and counters are the GPU's bit
+//! for bit), one GPU run of the same kind, the CSV's shape, and the command's bad input.
+//! Timings are outputs here, never asserted.
+
+use std::process::Command;
+use std::sync::OnceLock;
+
+use ommscope::eval::{self, CSV_COLUMNS, Options, Point, Report, Tracer};
+use ommscope::gpu::GpuContext;
+use ommscope::micromap::bake::{LevelChoice, Mode};
+use ommscope::micromap::index::Level;
+use ommscope::micromap::state::Format;
+use ommscope::micromap::succinct::Layout;
+use ommscope::scene::load;
+use ommscope::trace::Method;
+
+fn tiny() -> Options {
+    Options {
+        levels: vec![
+            LevelChoice::Fixed(Level::new(2).unwrap()),
+            LevelChoice::Fixed(Level::new(3).unwrap()),
+        ],
+        budgets: vec![0.05],
+        size: (48, 32),
+        frames: 1,
+        warmup: 0,
+        lookups: 256,
+        lookup_budget_ms: 1.0,
+        tracer: Tracer::Cpu,
+        ..Options::full()
+    }
+}
+
+/// The tiny sweep, run once for all the tests here.
+fn report() -> &'static Report {
+    static REPORT: OnceLock<Report> = OnceLock::new();
+    REPORT.get_or_init(|| {
+        let scene = load::open("builtin").expect("the built-in scene loads");
+        eval::run(&scene, &tiny(), &|_| {}).expect("the tiny sweep runs")
+    })
+}
+
+fn micromap_points(r: &Report) -> impl Iterator<Item = &Point> {
+    r.points.iter().filter(|p| p.layout.is_some())
+}
+
+fn budget_of(layout: &str) -> Option<f64> {
+    let (_, pct) = layout.split_once(':')?;
+    Some(pct.trim_end_matches('%').parse::<f64>().ok()? / 100.0)
+}
+
+#[test]
+fn exact_four_state_points_have_zero_error() {
+    let r = report();
+    let exact4: Vec<&Point> = micromap_points(r)
+        .filter(|p| p.format == Some(4) && p.mode == Some(Mode::Exact))
+        .filter(|p| !p.layout.as_deref().unwrap().starts_with("majority"))
+        .collect();
+    // 2 levels × (raw, the lossless layouts, unknown:5%) × the 4-state micromap methods.
+    let methods4 = Method::available()
+        .filter(|m| m.micromap_format() == Some(Format::FourState))
+        .count();
+    assert_eq!(exact4.len(), 2 * (2 + Layout::LOSSLESS.len()) * methods4);
+    for p in exact4 {
+        assert_eq!(p.pixel_error, Some(0.0), "{p:?}");
+        assert_eq!(p.microtri_error, Some(0.0), "{p:?}");
+        assert_eq!(p.microtri_forced, Some(0.0), "{p:?}");
+    }
+    // And the truth against itself made nothing unknown.
+    for p in micromap_points(r).filter(|p| {
+        p.format == Some(4)
+            && p.mode == Some(Mode::Exact)
+            && budget_of(p.layout.as_deref().unwrap()).is_none()
+    }) {
+        assert_eq!(p.microtri_made_unknown, Some(0.0), "{p:?}");
+    }
+}
+
+#[test]
+fn texture_is_the_pixel_reference_and_two_state_can_be_wrong() {
+    let r = report();
+    let texture = r
+        .points
+        .iter()
+        .find(|p| p.method == Method::Texture)
+        .unwrap();
+    assert_eq!(texture.pixel_error, Some(0.0));
+    // Opaque ignores every alpha test: on the built-in scene's leaves and fence it must differ.
+    let opaque = r
+        .points
+        .iter()
+        .find(|p| p.method == Method::Opaque)
+        .unwrap();
+    assert!(opaque.pixel_error.unwrap() > 0.0);
+    // 2-state maps at level 2 guess on mixed micro-triangles: forced ones exist.
+    assert!(micromap_points(r).any(|p| p.format == Some(2) && p.microtri_forced.unwrap() > 0.0));
+}
+
+#[test]
+fn raw_memory_grows_with_level() {
+    let r = report();
+    for format in [2, 4] {
+        for mode in [Mode::Exact, Mode::Sampled] {
+            let bytes = |level: &str| {
+                micromap_points(r)
+                    .find(|p| {
+                        p.level.as_deref() == Some(level)
+                            && p.format == Some(format)
+                            && p.mode == Some(mode)
+                            && p.layout.as_deref() == Some("raw")
+                    })
+                    .and_then(|p| p.micromap_bytes)
+                    .expect("a raw point at each level")
+            };
+            assert!(bytes("3") > bytes("2"), "{format}-state {mode:?}");
+        }
+    }
+}
+
+#[test]
+fn lossy_budgets_never_exceed_their_bound() {
+    let r = report();
+    let mut seen = 0;
+    for p in micromap_points(r) {
+        let layout = p.layout.as_deref().unwrap();
+        let Some(budget) = budget_of(layout) else {
+            assert_eq!(p.lossy_changed, None);
+            continue;
+        };
+        seen += 1;
+        let changed = p.lossy_changed.expect("lossy points say what they changed");
+        assert!(changed <= budget, "{layout}: changed {changed}");
+        if p.format == Some(4) && p.mode == Some(Mode::Exact) {
+            // Against the exact bake the collapse's count is the error count.
+            if layout.starts_with("unknown") {
+                assert_eq!(p.microtri_error, Some(0.0));
+                assert!(p.microtri_made_unknown.unwrap() <= budget);
+            } else {
+                assert!(p.microtri_error.unwrap() <= budget);
+            }
+        }
+    }
+    assert!(seen > 0, "the sweep has lossy points");
+}
+
+#[test]
+fn csv_has_the_named_columns_and_one_row_per_point() {
+    let r = report();
+    let text = eval::csv(r);
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for col in [
+        "level",
+        "format",
+        "mode",
+        "layout",
+        "method",
+        "memory_bytes",
+        "bake_ms",
+        "lookup_ns",
+        "anyhit_per_frame",
+        "frame_ms",
+        "pixel_error",
+        "microtri_error",
+    ] {
+        assert!(header.contains(&col), "column {col}");
+    }
+    assert_eq!(header, CSV_COLUMNS);
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), r.points.len());
+    let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for (row, p) in rows.iter().zip(&r.points) {
+        assert_eq!(row.len(), header.len());
+        assert_eq!(row[at("method")], p.method.to_string());
+        assert_eq!(row[at("level")], p.level.as_deref().unwrap_or(""));
+        let err: f64 = row[at("pixel_error")].parse().unwrap();
+        assert!((0.0..=1.0).contains(&err), "errors are fractions");
+    }
+}
+
+#[test]
+fn every_named_method_is_measured_or_listed_with_a_reason() {
+    let r = report();
+    for m in Method::ALL {
+        let measured = r.points.iter().any(|p| p.method == m);
+        let listed = r
+            .unavailable
+            .iter()
+            .any(|u| u.method == m && !u.reason.is_empty());
+        assert!(
+            measured != listed,
+            "{m}: measured {measured}, listed {listed}"
+        );
+    }
+}
+
+#[test]
+fn outputs_are_written() {
+    let dir = std::env::temp_dir().join(format!("ommscope-eval-out-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let written = eval::write_outputs(report(), &dir).expect("outputs");
+    for name in [
+        "eval.json",
+        "eval.csv",
+        "error_vs_memory.png",
+        "error_vs_frame_time.png",
+        "memory_vs_level.png",
+    ] {
+        let path = dir.join(name);
+        assert!(written.contains(&path), "{name}");
+        let bytes = std::fs::read(&path).unwrap();
+        if name.ends_with(".png") {
+            assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+        }
+    }
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("eval.json")).unwrap()).unwrap();
+    assert_eq!(
+        json["points"].as_array().unwrap().len(),
+        report().points.len()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_options_are_errors() {
+    let scene = load::open("builtin").unwrap();
+    let mut o = tiny();
+    o.budgets = vec![1.5];
+    let e = eval::run(&scene, &o, &|_| {}).unwrap_err();
+    assert!(e.to_string().contains("1.5"), "{e}");
+    let mut o = tiny();
+    o.size = (0, 10);
+    assert!(eval::run(&scene, &o, &|_| {}).is_err());
+}
+
+#[test]
+fn gpu_sweep_matches_the_cpu_counters() {
+    let ctx = match GpuContext::new() {
+        Ok(ctx) => ctx,
+        Err(e) => {
+            if std::env::var("OMMSCOPE_REQUIRE_GPU").as_deref() == Ok("1") {
+                panic!("OMMSCOPE_REQUIRE_GPU=1 but no GPU: {e}");
+            }
+            eprintln!("SKIPPED: no GPU adapter ({e}); set OMMSCOPE_REQUIRE_GPU=1 to fail instead");
+            return;
+        }
+    };
+    drop(ctx);
+    let scene = load::open("builtin").unwrap();
+    let options = Options {
+        levels: vec![LevelChoice::Fixed(Level::new(2).unwrap())],
+        formats: vec![Format::FourState],
+        modes: vec![Mode::Exact],
+        layouts: vec![],
+        budgets: vec![],
+        ..tiny()
+    };
+    let gpu = eval::run(
+        &scene,
+        &Options {
+            tracer: Tracer::Gpu,
+            ..options.clone()
+        },
+        &|_| {},
+    )
+    .expect("the GPU sweep runs");
+    let cpu = eval::run(&scene, &options, &|_| {}).expect("the CPU sweep runs");
+    assert_eq!(gpu.points.len(), cpu.points.len());
+    for (g, c) in gpu.points.iter().zip(&cpu.points) {
+        assert_eq!((g.method, &g.layout), (c.method, &c.layout));
+        assert_eq!(g.anyhit_per_frame, c.anyhit_per_frame, "{}", g.method);
+        assert_eq!(g.pixel_error, c.pixel_error, "{}", g.method);
+        if g.layout.is_some() {
+            assert_eq!(g.pixel_error, Some(0.0), "{}", g.method);
+        }
+    }
+}
+
+fn ommscope(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ommscope"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+#[test]
+fn a_missing_scene_is_a_clear_error() {
+    let out = ommscope(&["eval", "/nonexistent/scene.glb", "--cpu"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("loading /nonexistent/scene.glb"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn a_bad_out_is_a_clear_error() {
+    let file = std::env::temp_dir().join(format!("ommscope-eval-file-{}", std::process::id()));
+    std::fs::write(&file, b"not a directory").unwrap();
+    let out = ommscope(&["eval", "builtin", "--cpu", "--out", file.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is a file, not a directory"), "{err}");
+    let out = ommscope(&["eval", "--cpu"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("needs a SCENE"));
+    let _ = std::fs::remove_file(file);
+}
