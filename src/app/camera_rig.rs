@@ -167,3 +167,44 @@ impl CameraRig {
         true
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn builtin() -> Scene {
+        crate::scene::load::open("builtin").expect("the built-in scene loads")
+    }
+
+    #[test]
+    fn fly_mode_starts_from_the_orbit_view_and_moves_forward() {
+        let scene = builtin();
+        let mut rig = CameraRig::default();
+        rig.drag(40.0, 10.0);
+        let orbit = rig.camera(&scene).unwrap();
+        rig.set_mode(CameraMode::Fly, &scene);
+        let fly = rig.camera(&scene).unwrap();
+        assert_eq!(fly.eye, orbit.eye);
+        let (a, b) = (
+            (orbit.target - orbit.eye).normalize(),
+            (fly.target - fly.eye).normalize(),
+        );
+        assert!(a.dot(b) > 0.9999, "{a} vs {b}");
+
+        // W for 0.1 s moves the eye along the view direction, by speed · diagonal · dt.
+        let mut input = egui::InputState::default();
+        input.keys_down.insert(egui::Key::W);
+        assert!(rig.keys(&input, 0.1, &scene));
+        let moved = rig.camera(&scene).unwrap();
+        let step = moved.eye - fly.eye;
+        let (min, max) = scene.bounds().unwrap();
+        let want = 0.25 * (max - min).length() * 0.1;
+        assert!((step.length() - want).abs() < 1e-3 * want, "{step}");
+        assert!(step.normalize().dot(b) > 0.9999);
+
+        // Orbit mode ignores the keys.
+        rig.set_mode(CameraMode::Orbit, &scene);
+        assert!(!rig.keys(&input, 0.1, &scene));
+        assert_eq!(rig.camera(&scene).unwrap().eye, orbit.eye);
+    }
+}

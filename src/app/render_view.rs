@@ -138,6 +138,8 @@ pub struct RenderView {
     pub gpu_error: Option<String>,
     /// Frames traced since the start.
     pub frames: u64,
+    /// Where the image was drawn last frame, screen points (tests click into it).
+    pub image_rect: Option<egui::Rect>,
     /// The app's device, lent by eframe (`None` in tests and without the wgpu renderer).
     pub shared_gpu: Option<GpuContext>,
     /// Trace on the window's device (`shared_gpu`) instead of a device of the tracer's own.
@@ -174,6 +176,7 @@ impl Default for RenderView {
             timestamps: false,
             gpu_error: None,
             frames: 0,
+            image_rect: None,
             shared_gpu: None,
             share_device: false,
             worker: None,
@@ -263,7 +266,8 @@ impl RenderView {
             self.method
         };
         let key = key_for(method, self);
-        if !animate && !(visible && self.shown != Some(key)) {
+        let stale = visible && self.shown != Some(key);
+        if !(animate || stale) {
             return;
         }
         self.send(ctx, key, scene, bake, camera);
@@ -463,6 +467,7 @@ impl RenderView {
         let image =
             egui::Image::new((texture.id(), vec2(w, w / aspect))).sense(Sense::click_and_drag());
         let response = ui.add(image);
+        self.image_rect = Some(response.rect);
         if response.dragged() {
             let d = response.drag_delta();
             self.camera.drag(d.x, d.y);

@@ -413,3 +413,49 @@ fn the_overlay_checkbox_draws_the_any_hit_overlay_untimed() {
     assert_eq!(harness.state().render.timings.samples.len(), timed);
     assert!(has_text(&harness, "unknown: texture fallback"), "no legend");
 }
+
+#[test]
+fn clicking_a_pixel_selects_the_triangle_and_point_hit() {
+    use ommscope::app::render_view::pick;
+    let mut app = baked_app(3);
+    app.tab = Tab::Render;
+    app.render.size = [160, 100];
+    let mut harness = harness(app);
+    step_until(&mut harness, "the first frame", |a| {
+        a.render.shown_method.is_some()
+    });
+    harness.run();
+    let app = harness.state();
+    let rect = app.render.image_rect.expect("the image was drawn");
+    let (scene, bake) = (app.scene.clone().unwrap(), app.bake.clone().unwrap());
+    let camera = app.render.camera.camera(&scene).unwrap();
+    // A pixel whose nearest non-transparent hit is a masked triangle other than the selected one.
+    let selected = app.selection.entry;
+    let [w, h] = app.render.size;
+    let (x, y, tri, u, v) = (0..h)
+        .step_by(3)
+        .flat_map(|y| (0..w).step_by(3).map(move |x| (x, y)))
+        .find_map(|(x, y)| {
+            let (tri, u, v) = pick(&scene, &bake, &camera, [w, h], x, y)?;
+            let e = bake
+                .micromaps
+                .entries
+                .iter()
+                .position(|e| e.triangle == tri)?;
+            (Some(e) != selected).then_some((x, y, tri, u, v))
+        })
+        .expect("some pixel shows a masked triangle");
+    let at = egui::pos2(
+        rect.left() + (x as f32 + 0.5) / w as f32 * rect.width(),
+        rect.top() + (y as f32 + 0.5) / h as f32 * rect.height(),
+    );
+    click(&mut harness, at);
+    let app = harness.state();
+    let entry = app.selection.entry.expect("an entry is selected");
+    assert_eq!(bake.micromaps.entries[entry].triangle, tri);
+    let [su, sv] = app.selection.point.expect("a point is selected");
+    assert!(
+        (su - u).abs() < 1e-6 && (sv - v).abs() < 1e-6,
+        "({su}, {sv}) vs ({u}, {v})"
+    );
+}
