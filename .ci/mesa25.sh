@@ -27,8 +27,10 @@ if [ ! -e "$LIB/libvulkan_lvp.so" ]; then
   apt-get "${APTOPT[@]}" update
   # libvulkan1 and LLVM 15 come from the system (mesa-vulkan-drivers 25 in bookworm-backports
   # links the system's libllvm15); libdrm must be the newer one.
-  (cd "$M/debs" && apt-get "${APTOPT[@]}" download "mesa-vulkan-drivers=$MESA_VERSION" \
-    libdrm2/bookworm-backports libdrm-amdgpu1/bookworm-backports)
+  # The version seen to work first; whatever backports has now if the mirror dropped it.
+  (cd "$M/debs" && { apt-get "${APTOPT[@]}" download "mesa-vulkan-drivers=$MESA_VERSION" \
+    || apt-get "${APTOPT[@]}" download mesa-vulkan-drivers/bookworm-backports; } \
+    && apt-get "${APTOPT[@]}" download libdrm2/bookworm-backports libdrm-amdgpu1/bookworm-backports)
   for d in "$M"/debs/*.deb; do dpkg -x "$d" "$M/root"; done
 fi
 cat >"$ICD" <<JSON
