@@ -12,6 +12,7 @@
 //! | [`camera_rig`] | the render's orbit and fly cameras |
 //! | [`timings`] | the per-frame samples and per-method figures the Timings view shows |
 //! | [`timings_view`] | frame-time plot per method, counts, memory, A/B controls |
+//! | [`eval_view`] | the Timings view's accuracy sweep: `eval::run` on a worker thread, progress, its plots |
 //! | [`tree_view`] | the talk's succinct tree of the triangle, its bits, the look-up step by step |
 //! | [`state_pyramid`] | a triangle's states at every depth (what the subdivision view draws) |
 //! | [`frame_timer`] | the app's own frame time |
@@ -25,6 +26,7 @@
 
 pub mod bake_job;
 pub mod camera_rig;
+pub mod eval_view;
 pub mod frame_timer;
 pub mod live_render;
 pub mod palette;

@@ -96,6 +96,7 @@ impl TimingsView {
         ab_ratios(ui, render, &stats);
         ui.separator();
         ui.label(format!("app: {}", frame_timer.text()));
+        super::eval_view::show(ui, ctx, render);
     }
 }
 

@@ -4,11 +4,13 @@
 //! | --- | --- |
 //! | [`device`] | [`GpuContext`]: adapter, device, queue, timestamp support; buffer readback |
 //! | [`shaders`] | the WGSL files (`shaders/*.wgsl`, `include_str!`) and how modules are composed |
+//! | [`frame`] | [`frame::FrameTargets`]: group 1 (frame uniform, image, counters), timestamps, readback; both renderers' |
 //! | [`scene_buffers`] | bind group 0: a `trace::TraceScene` in storage buffers |
 //! | [`trace`] | the trace pipeline (one per method) and the frame [`Renderer`] with GPU timings |
 //! | [`ray_query`] | the driver's BVH: BLAS/TLAS and the ray-query pipeline and renderer |
 //! | [`index_probe`] | a pipeline running the WGSL `uv2index_exact` over points (parity tests) |
 //! | [`alpha_probe`] | a pipeline running the WGSL alpha test over samples (parity tests) |
+//! | [`probe`] | the probes' shared one-shot pipeline and dispatch |
 //! | [`tree_probe`] | a pipeline running the WGSL succinct-tree look-ups over points (parity tests) |
 //!
 //! Every GPU object is labelled; every fallible wgpu call runs inside an error scope
@@ -17,7 +19,9 @@
 pub mod alpha_probe;
 pub mod app_bridge;
 pub mod device;
+pub mod frame;
 pub mod index_probe;
+pub mod probe;
 pub mod ray_query;
 pub mod scene_buffers;
 pub mod shaders;
@@ -25,7 +29,8 @@ pub mod trace;
 pub mod tree_probe;
 
 pub use device::GpuContext;
-pub use trace::{FrameResult, Renderer, View};
+pub use frame::FrameResult;
+pub use trace::{Renderer, View};
 
 /// Why a GPU operation failed.
 #[derive(Debug, thiserror::Error)]

@@ -1,9 +1,10 @@
 //! The driver's BVH: the same frame traced through wgpu's ray queries
 //! (`EXPERIMENTAL_RAY_QUERY`, Vulkan's `VK_KHR_ray_query`) instead of our binned-SAH BVH.
 //!
-//! The shader (`shaders/trace_rq.wgsl`) is trace.wgsl with its `fn trace` replaced, so the
-//! frame, the shading, the counters and the entry point are the same code, and anyhit.wgsl's
-//! `any_hit` decides every candidate. What changes is who walks the tree and who tests the
+//! The shader (`shaders/trace_rq.wgsl`) is the traversal file composed with shade.wgsl in
+//! place of bvh.wgsl ([`trace_rq_module`]), so the frame, the shading, the counters and the
+//! entry point are the same code as [`Renderer`]'s, and anyhit.wgsl's `any_hit` decides
+//! every candidate. What changes is who walks the tree and who tests the
 //! triangles: the driver, with its own intersection arithmetic.
 //!
 //! ## Acceleration structures
@@ -28,17 +29,18 @@
 //! | 1 | `rq_triangles`, `array<u32>`: `[start of geometry 0's map, start of geometry 1's map, k…]` | `4 · (2 + triangles)` B |
 //!
 //! Map entry `primitive_index` of a geometry is the triangle's position `k` in the
-//! [`TraceScene`] arrays, so shading and any-hit read the same `shades` as trace.wgsl.
+//! [`TraceScene`] arrays, so shading and any-hit read the same `shades` as with bvh.wgsl.
 //! Groups 0 (the scene, [`SceneBuffers`]) and 1 (frame uniform, image, counters) are
-//! trace.wgsl's, unchanged.
+//! shade.wgsl's, unchanged.
 //!
 //! ## Costs
 //!
 //! Building: one BLAS and one TLAS build on the GPU per scene and method (the arrays are
 //! per method, the geometry is not; 1.8 ms for the built-in scene's 790 triangles on
-//! Mesa 25 lavapipe, as `render --traversal rq` prints), plus 40 bytes per triangle uploaded (36 of corners, 4 of map) and the
-//! driver's structures ([`AccelerationStructures::blas_bytes`] where known). Per frame: one
-//! compute pass, as [`Renderer`].
+//! Mesa 25 lavapipe, as `render --traversal rq` prints), plus 40 bytes per triangle
+//! uploaded (36 of corners, 4 of map: [`AccelerationStructures::input_bytes`]) and the
+//! driver's own structures, not counted. Per frame: one compute pass and the readback of
+//! [`FrameTargets`], the same as [`Renderer`]'s.
 //!
 //! ## Where it runs
 //!
@@ -54,11 +56,12 @@ use std::time::Instant;
 use wgpu::util::DeviceExt;
 
 use super::GpuError;
-use super::device::{GpuContext, map_read};
+use super::device::GpuContext;
+use super::frame::{FrameResult, FrameTargets, frame_layout};
 use super::scene_buffers::{SceneBuffers, storage_buffer, storage_entry};
-use super::shaders::{ANY_HIT_PARTS, TRACE, TRACE_RQ, TRACE_WORKGROUP, compose};
-use super::trace::{BINDING_COUNTERS, BINDING_FRAME, BINDING_IMAGE, FrameResult, Renderer, View};
-use crate::trace::layout::{Counters, GpuFrame, TRIANGLE_MASKED};
+use super::shaders::{TRACE_RQ, compose, trace_parts};
+use super::trace::{Renderer, View};
+use crate::trace::layout::{GpuFrame, TRIANGLE_MASKED};
 use crate::trace::{Method, TraceScene, check_size};
 
 /// The bind group of the acceleration structures.
@@ -72,7 +75,7 @@ pub const BINDING_RQ_TRIANGLES: u32 = 1;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Traversal {
-    /// Our binned-SAH BVH, walked in trace.wgsl ([`Renderer`]).
+    /// Our binned-SAH BVH, walked in bvh.wgsl ([`Renderer`]).
     #[default]
     Bvh,
     /// The driver's BLAS/TLAS, through ray queries ([`RqRenderer`]).
@@ -119,49 +122,21 @@ pub enum Barycentrics {
     /// The driver's, as a hardware any-hit shader would get them.
     #[default]
     Driver,
-    /// trace.wgsl's `intersect` (Möller–Trumbore) re-run on the driver's candidate and
+    /// shade.wgsl's `intersect` (Möller–Trumbore) re-run on the driver's candidate and
     /// committed triangle, where it finds the hit (the driver's where it does not): one more
     /// ray-triangle test per candidate, to measure what the driver's arithmetic alone changes.
     Retested,
 }
 
-/// The signature of trace.wgsl's BVH walk, which trace_rq.wgsl replaces.
-const TRACE_FN: &str = "fn trace(ray: Ray, tmax: f32, shadow: bool) -> Hit {";
-
-/// `source` without the function that starts with `header` (up to its matching closing
-/// brace), or `None` when it has no such function.
-fn cut_function(source: &str, header: &str) -> Option<String> {
-    let start = source.find(header)?;
-    let mut depth = 0usize;
-    for (i, c) in source[start..].char_indices() {
-        match c {
-            '{' => depth += 1,
-            '}' => {
-                depth = depth.checked_sub(1)?;
-                if depth == 0 {
-                    let end = start + i + 1;
-                    return Some(format!("{}{}", &source[..start], &source[end..]));
-                }
-            }
-            _ => {}
-        }
-    }
-    None
-}
-
 /// The ray-query pipeline's module: `enable wgpu_ray_query;`, then [`compose`] of
-/// [`ANY_HIT_PARTS`], trace.wgsl without its `fn trace`, and trace_rq.wgsl.
-///
-/// Should trace.wgsl ever lose that exact `fn trace` signature, the module keeps both
-/// definitions, which naga refuses (a redefinition): a pipeline error and a failing
-/// `gpu_shaders` test, not a silently different shader.
+/// [`trace_parts`] with trace_rq.wgsl as the traversal: the any-hit parts, trace_rq.wgsl's
+/// `fn trace`, and shade.wgsl, the same shading file as the BVH module's.
 pub fn trace_rq_module() -> String {
-    let shading = cut_function(TRACE, TRACE_FN)
-        .unwrap_or_else(|| format!("// trace.wgsl has no `{TRACE_FN}` to replace\n{TRACE}"));
-    let mut parts: Vec<&str> = ANY_HIT_PARTS.to_vec();
-    parts.extend([shading.as_str(), TRACE_RQ]);
     // An `enable` directive must come before every declaration, the constants included.
-    format!("enable wgpu_ray_query;\n{}", compose(&parts))
+    format!(
+        "enable wgpu_ray_query;\n{}",
+        compose(&trace_parts(TRACE_RQ))
+    )
 }
 
 /// The BLAS inputs of a scene: corners and the primitive → triangle map (see the module
@@ -393,7 +368,7 @@ pub fn require_ray_query(ctx: &GpuContext) -> Result<(), GpuError> {
 pub struct RqPipeline {
     /// The method compiled in.
     pub method: Method,
-    /// Layout of group 1 (trace.wgsl's: frame, image, counters).
+    /// Layout of group 1 (shade.wgsl's: frame, image, counters).
     pub frame_layout: wgpu::BindGroupLayout,
     /// The pipeline.
     pub pipeline: wgpu::ComputePipeline,
@@ -418,7 +393,7 @@ impl RqPipeline {
                     label: Some("ray-query trace module"),
                     source: wgpu::ShaderSource::Wgsl(trace_rq_module().into()),
                 });
-            let frame_layout = frame_layout(ctx);
+            let frame_layout = frame_layout(ctx, "ray-query frame layout");
             let layout = ctx
                 .device
                 .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -458,53 +433,19 @@ impl RqPipeline {
     }
 }
 
-/// Group 1's layout, as trace.wgsl declares it (see [`super::trace`]).
-fn frame_layout(ctx: &GpuContext) -> wgpu::BindGroupLayout {
-    ctx.device
-        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("ray-query frame layout"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: BINDING_FRAME,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
-                storage_entry(BINDING_IMAGE, false),
-                storage_entry(BINDING_COUNTERS, false),
-            ],
-        })
-}
-
-/// Bytes of the small readback: counters (16) then two u64 timestamps (16).
-const SMALL_READBACK: u64 = 32;
-
 /// A scene on the GPU with its acceleration structures, one method's ray-query pipeline
-/// and the buffers of a fixed-size frame: [`Renderer`]'s twin, with the same frame
-/// uniform, image and counters.
+/// and the buffers of a fixed-size frame: [`Renderer`]'s twin, with the same
+/// [`FrameTargets`] (frame uniform, image, counters, timestamps, readback).
 #[derive(Debug)]
 pub struct RqRenderer {
     view: View,
-    ctx: GpuContext,
     /// The scene's buffers (group 0).
     pub scene: SceneBuffers,
     /// The BLAS, TLAS and group 2.
     pub structures: AccelerationStructures,
     /// The pipeline.
     pub pipeline: RqPipeline,
-    width: u32,
-    height: u32,
-    frame_buffer: wgpu::Buffer,
-    image: wgpu::Buffer,
-    counters: wgpu::Buffer,
-    frame_group: wgpu::BindGroup,
-    image_staging: wgpu::Buffer,
-    small_staging: wgpu::Buffer,
-    timestamps: Option<(wgpu::QuerySet, wgpu::Buffer)>,
+    targets: FrameTargets,
 }
 
 impl RqRenderer {
@@ -539,103 +480,13 @@ impl RqRenderer {
             scene.method,
             barycentrics,
         )?;
-        let image_bytes = 4 * width as u64 * height as u64;
-        let limit = ctx.max_storage_binding();
-        if image_bytes > limit {
-            return Err(GpuError::TooLarge {
-                what: "image".to_owned(),
-                bytes: image_bytes,
-                limit,
-            });
-        }
-        let counters = storage_buffer(
-            ctx,
-            "counters",
-            &[0u8; 16],
-            wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-        )?;
-        let (frame_buffer, image, frame_group, image_staging, small_staging, timestamps) = ctx
-            .scoped("frame buffers", || {
-                let image = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("image"),
-                    size: image_bytes,
-                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-                    mapped_at_creation: false,
-                });
-                let frame_buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("frame uniform"),
-                    size: std::mem::size_of::<GpuFrame>() as u64,
-                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                });
-                let frame_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("frame bind group"),
-                    layout: &pipeline.frame_layout,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: BINDING_FRAME,
-                            resource: frame_buffer.as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: BINDING_IMAGE,
-                            resource: image.as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: BINDING_COUNTERS,
-                            resource: counters.as_entire_binding(),
-                        },
-                    ],
-                });
-                let image_staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("image staging"),
-                    size: image_bytes,
-                    usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                    mapped_at_creation: false,
-                });
-                let small_staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("counters and timestamps staging"),
-                    size: SMALL_READBACK,
-                    usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                    mapped_at_creation: false,
-                });
-                let timestamps = ctx.timestamps.then(|| {
-                    let query_set = ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
-                        label: Some("ray-query pass timestamps"),
-                        ty: wgpu::QueryType::Timestamp,
-                        count: 2,
-                    });
-                    let resolve = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                        label: Some("timestamp resolve"),
-                        size: 16,
-                        usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
-                        mapped_at_creation: false,
-                    });
-                    (query_set, resolve)
-                });
-                (
-                    frame_buffer,
-                    image,
-                    frame_group,
-                    image_staging,
-                    small_staging,
-                    timestamps,
-                )
-            })?;
+        let targets = FrameTargets::new(ctx, &pipeline.frame_layout, width, height, "ray-query")?;
         Ok(RqRenderer {
             view: View::Shaded,
-            ctx: ctx.clone(),
             scene: scene_buffers,
             structures,
             pipeline,
-            width,
-            height,
-            frame_buffer,
-            image,
-            counters,
-            frame_group,
-            image_staging,
-            small_staging,
-            timestamps,
+            targets,
         })
     }
 
@@ -652,85 +503,15 @@ impl RqRenderer {
     /// Renders one frame (its size must be the renderer's) and reads back the counters,
     /// the pass's GPU time and, when `read_image`, the pixels. Blocks until done.
     pub fn render(&self, frame: &GpuFrame, read_image: bool) -> Result<FrameResult, GpuError> {
-        let frame = &self.view.apply(frame);
-        if (frame.width, frame.height) != (self.width, self.height) {
-            return Err(GpuError::Validation {
-                what: "render".to_owned(),
-                message: format!(
-                    "frame is {}×{}, the renderer's buffers {}×{}",
-                    frame.width, frame.height, self.width, self.height
-                ),
-            });
-        }
-        let ctx = &self.ctx;
-        let start = Instant::now();
-        ctx.scoped("ray-query frame", || {
-            ctx.queue
-                .write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(frame));
-            let mut encoder = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("ray-query encoder"),
-                });
-            encoder.clear_buffer(&self.counters, 0, None);
-            {
-                let timestamp_writes = self.timestamps.as_ref().map(|(query_set, _)| {
-                    wgpu::ComputePassTimestampWrites {
-                        query_set,
-                        beginning_of_pass_write_index: Some(0),
-                        end_of_pass_write_index: Some(1),
-                    }
-                });
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("ray-query pass"),
-                    timestamp_writes,
-                });
-                pass.set_pipeline(&self.pipeline.pipeline);
-                pass.set_bind_group(0, &self.scene.bind_group, &[]);
-                pass.set_bind_group(1, &self.frame_group, &[]);
-                pass.set_bind_group(GROUP_RQ, &self.structures.bind_group, &[]);
-                pass.dispatch_workgroups(
-                    self.width.div_ceil(TRACE_WORKGROUP),
-                    self.height.div_ceil(TRACE_WORKGROUP),
-                    1,
-                );
-            }
-            encoder.copy_buffer_to_buffer(&self.counters, 0, &self.small_staging, 0, 16);
-            if let Some((query_set, resolve)) = &self.timestamps {
-                encoder.resolve_query_set(query_set, 0..2, resolve, 0);
-                encoder.copy_buffer_to_buffer(resolve, 0, &self.small_staging, 16, 16);
-            }
-            if read_image {
-                encoder.copy_buffer_to_buffer(
-                    &self.image,
-                    0,
-                    &self.image_staging,
-                    0,
-                    self.image_staging.size(),
-                );
-            }
-            ctx.queue.submit([encoder.finish()]);
-        })?;
-        let small = map_read(ctx, &self.small_staging, "counters")?;
-        let pixels = if read_image {
-            let bytes = map_read(ctx, &self.image_staging, "image")?;
-            Some(bytemuck::pod_collect_to_vec::<u8, u32>(&bytes))
-        } else {
-            None
-        };
-        let wall_seconds = start.elapsed().as_secs_f64();
-        let counters: Counters = bytemuck::pod_read_unaligned(&small[..16]);
-        let gpu_seconds = self.timestamps.as_ref().map(|_| {
-            let t0: u64 = bytemuck::pod_read_unaligned(&small[16..24]);
-            let t1: u64 = bytemuck::pod_read_unaligned(&small[24..32]);
-            t1.saturating_sub(t0) as f64 * ctx.queue.get_timestamp_period() as f64 * 1e-9
-        });
-        Ok(FrameResult {
-            pixels,
-            counters,
-            gpu_seconds,
-            wall_seconds,
-        })
+        self.targets.run(
+            &self.view.apply(frame),
+            read_image,
+            &self.pipeline.pipeline,
+            &[
+                (0, &self.scene.bind_group),
+                (GROUP_RQ, &self.structures.bind_group),
+            ],
+        )
     }
 }
 
@@ -788,26 +569,25 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_module_replaces_the_bvh_walk_and_keeps_the_shading() {
+    fn the_module_has_the_ray_query_walk_and_the_shading() {
         let m = trace_rq_module();
         assert!(m.starts_with("enable wgpu_ray_query;"));
-        assert_eq!(m.matches("fn trace(").count(), 1, "one trace function");
+        let defines_trace = |l: &str| l.starts_with("fn trace(");
+        assert_eq!(
+            m.lines().filter(|l| defines_trace(l)).count(),
+            1,
+            "one trace function"
+        );
+        assert!(
+            TRACE_RQ.lines().any(defines_trace),
+            "trace_rq.wgsl defines it"
+        );
         assert!(m.contains("rayQueryInitialize"));
-        assert!(!m.contains("stack_t[sp]"), "the BVH walk is cut out");
+        assert!(!m.contains("stack_t[sp]"), "the BVH walk is not in it");
+        assert!(m.contains(super::super::shaders::SHADE), "shade.wgsl whole");
         for f in ["fn pixel(", "fn albedo(", "fn main(", "fn any_hit("] {
             assert!(m.contains(f), "{f} is kept");
         }
-    }
-
-    #[test]
-    fn cut_function_matches_braces() {
-        let s = "a\nfn f() -> u32 {\n  if (x) { y(); }\n  return 1u;\n}\nb\n";
-        assert_eq!(
-            cut_function(s, "fn f() -> u32 {").as_deref(),
-            Some("a\n\nb\n")
-        );
-        assert_eq!(cut_function(s, "fn g() {"), None);
-        assert_eq!(cut_function("fn f() -> u32 { {", "fn f() -> u32 {"), None);
     }
 
     #[test]

@@ -38,7 +38,21 @@ pub struct SceneBuffers {
     buffers: Vec<wgpu::Buffer>,
 }
 
-/// The layout entry of a read-only storage buffer visible to compute.
+/// The layout entry of a uniform buffer visible to compute.
+pub fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// The layout entry of a storage buffer visible to compute, read-only or read-write.
 pub fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,

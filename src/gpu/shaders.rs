@@ -7,11 +7,16 @@
 //! | `alpha.wgsl` | `alpha_at`, `alpha_passes`, `bitmask_passes` | trace, alpha probe |
 //! | `tree.wgsl` | `talk_state`, `level_order_state`: the succinct-tree look-ups | trace, tree probe |
 //! | `anyhit.wgsl` | `METHOD`, `omm_state`, `any_hit` and their counters (twin of `trace::cpu`) | trace (and any other traversal) |
-//! | `trace.wgsl` | the ray tracer's entry point (twin of `trace::cpu`) | [`super::trace`] |
-//! | `trace_rq.wgsl` | `trace` through ray queries, composed into trace.wgsl's shading | [`super::ray_query`] |
+//! | `bvh.wgsl` | `trace`: the walk of our BVH (twin of `trace::cpu`'s) | [`super::trace`] |
+//! | `trace_rq.wgsl` | `trace` through ray queries instead | [`super::ray_query`] |
+//! | `shade.wgsl` | frame uniform and group 1, camera rays, `intersect`, shading, the entry point (twin of `trace::cpu`); calls the traversal's `trace` | both traversals |
 //! | `index_probe.wgsl` | uv2index over a point list | [`super::index_probe`] |
 //! | `alpha_probe.wgsl` | the alpha test over samples | [`super::alpha_probe`] |
 //! | `tree_probe.wgsl` | the tree look-ups over (entry, point) queries | [`super::tree_probe`] |
+//!
+//! A traced frame's module is [`ANY_HIT_PARTS`], one traversal file, then `shade.wgsl`
+//! ([`trace_parts`]): `bvh.wgsl` for [`trace_module`], `trace_rq.wgsl` for
+//! [`super::ray_query::trace_rq_module`]. Files are only ever concatenated, never cut.
 //!
 //! Every module starts with [`constants`]: the flag bits and sizes the Rust side defines,
 //! written as WGSL `const`s, so they are defined once.
@@ -32,8 +37,10 @@ pub const TREE: &str = include_str!("shaders/tree.wgsl");
 pub const TREE_PROBE: &str = include_str!("shaders/tree_probe.wgsl");
 /// `anyhit.wgsl`.
 pub const ANYHIT: &str = include_str!("shaders/anyhit.wgsl");
-/// `trace.wgsl`.
-pub const TRACE: &str = include_str!("shaders/trace.wgsl");
+/// `bvh.wgsl`.
+pub const BVH: &str = include_str!("shaders/bvh.wgsl");
+/// `shade.wgsl`.
+pub const SHADE: &str = include_str!("shaders/shade.wgsl");
 /// `trace_rq.wgsl`.
 pub const TRACE_RQ: &str = include_str!("shaders/trace_rq.wgsl");
 /// `index_probe.wgsl`.
@@ -42,13 +49,14 @@ pub const INDEX_PROBE: &str = include_str!("shaders/index_probe.wgsl");
 pub const ALPHA_PROBE: &str = include_str!("shaders/alpha_probe.wgsl");
 
 /// Every file with its name, for the tests.
-pub const FILES: [(&str, &str); 10] = [
+pub const FILES: [(&str, &str); 11] = [
     ("scene.wgsl", SCENE),
     ("index.wgsl", INDEX),
     ("alpha.wgsl", ALPHA),
     ("tree.wgsl", TREE),
     ("anyhit.wgsl", ANYHIT),
-    ("trace.wgsl", TRACE),
+    ("bvh.wgsl", BVH),
+    ("shade.wgsl", SHADE),
     ("trace_rq.wgsl", TRACE_RQ),
     ("index_probe.wgsl", INDEX_PROBE),
     ("alpha_probe.wgsl", ALPHA_PROBE),
@@ -130,9 +138,16 @@ pub fn compose(parts: &[&str]) -> String {
 /// (which declares `frame`, see anyhit.wgsl's header) to [`compose`].
 pub const ANY_HIT_PARTS: [&str; 5] = [SCENE, INDEX, ALPHA, TREE, ANYHIT];
 
-/// The trace pipeline's module.
+/// The parts of a traced frame's module around its traversal file `traversal` (a file
+/// defining `fn trace(ray: Ray, tmax: f32, shadow: bool) -> Hit`): [`ANY_HIT_PARTS`],
+/// `traversal`, `shade.wgsl`.
+pub fn trace_parts(traversal: &str) -> [&str; 7] {
+    [SCENE, INDEX, ALPHA, TREE, ANYHIT, traversal, SHADE]
+}
+
+/// The trace pipeline's module: [`trace_parts`] of `bvh.wgsl`.
 pub fn trace_module() -> String {
-    compose(&[SCENE, INDEX, ALPHA, TREE, ANYHIT, TRACE])
+    compose(&trace_parts(BVH))
 }
 
 /// The index probe's module.

@@ -4,26 +4,26 @@
 //! `micromap::succinct` and `trace::cpu`.
 //!
 //! Setup: module → layouts (group 0 the scene's; group 1 queries, states, the map table's
-//! offset as a uniform) → pipeline → per-call buffers and bind group. Cost per call: 16 bytes
-//! up and 4 bytes back per query, one dispatch of `ceil(n / 64)` workgroups.
+//! offset as a uniform) → pipeline → per-call buffers and bind group
+//! ([`super::probe::ProbePipeline`]). Cost per call: 16 bytes up and 4 bytes back per query,
+//! one dispatch of `ceil(n / 64)` workgroups.
 
 use super::GpuError;
 use super::device::{GpuContext, read_buffer};
-use super::scene_buffers::{SceneBuffers, storage_buffer, storage_entry};
-use super::shaders::{PROBE_WORKGROUP, tree_probe_module};
+use super::probe::ProbePipeline;
+use super::scene_buffers::{SceneBuffers, storage_buffer, storage_entry, uniform_entry};
+use super::shaders::tree_probe_module;
 use crate::micromap::succinct::Layout;
 use crate::trace::{TraceError, TraceScene};
 
 /// The compiled probe with its scene.
 #[derive(Debug)]
 pub struct TreeProbe {
-    ctx: GpuContext,
     scene: SceneBuffers,
     layout_code: u32,
     map_table: u32,
     maps: u32,
-    layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::ComputePipeline,
+    probe: ProbePipeline,
 }
 
 impl TreeProbe {
@@ -41,56 +41,23 @@ impl TreeProbe {
             }
         };
         let scene_buffers = SceneBuffers::new(ctx, scene)?;
-        let (layout, pipeline) = ctx.scoped("tree probe pipeline", || {
-            let module = ctx
-                .device
-                .create_shader_module(wgpu::ShaderModuleDescriptor {
-                    label: Some("tree probe module"),
-                    source: wgpu::ShaderSource::Wgsl(tree_probe_module().into()),
-                });
-            let uniform = wgpu::BindGroupLayoutEntry {
-                binding: 2,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            };
-            let layout = ctx
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("tree probe layout"),
-                    entries: &[storage_entry(0, true), storage_entry(1, false), uniform],
-                });
-            let pipeline_layout =
-                ctx.device
-                    .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                        label: Some("tree probe pipeline layout"),
-                        bind_group_layouts: &[Some(&scene_buffers.layout), Some(&layout)],
-                        immediate_size: 0,
-                    });
-            let pipeline = ctx
-                .device
-                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some("tree probe pipeline"),
-                    layout: Some(&pipeline_layout),
-                    module: &module,
-                    entry_point: Some("main"),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    cache: None,
-                });
-            (layout, pipeline)
-        })?;
+        let probe = ProbePipeline::new(
+            ctx,
+            "tree probe",
+            tree_probe_module(),
+            &[
+                storage_entry(0, true),
+                storage_entry(1, false),
+                uniform_entry(2),
+            ],
+            Some(&scene_buffers.layout),
+        )?;
         Ok(TreeProbe {
-            ctx: ctx.clone(),
             scene: scene_buffers,
             layout_code,
             map_table: scene.map_table,
             maps: u32::try_from(maps).map_err(|_| TraceError::TooLarge("micromaps"))?,
-            layout,
-            pipeline,
+            probe,
         })
     }
 
@@ -115,7 +82,7 @@ impl TreeProbe {
     }
 
     fn run_kind(&self, queries: &[(u32, [f32; 2])], kind: u32) -> Result<Vec<u32>, GpuError> {
-        let ctx = &self.ctx;
+        let ctx = self.probe.ctx();
         if let Some(&(m, _)) = queries.iter().find(|(m, _)| *m >= self.maps) {
             return Err(GpuError::Validation {
                 what: "tree probe".to_owned(),
@@ -148,42 +115,11 @@ impl TreeProbe {
                     usage: wgpu::BufferUsages::UNIFORM,
                 })
         })?;
-        ctx.scoped("tree probe dispatch", || {
-            let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("tree probe bind group"),
-                layout: &self.layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: input.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: output.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: table.as_entire_binding(),
-                    },
-                ],
-            });
-            let mut encoder = ctx
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("tree probe encoder"),
-                });
-            {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("tree probe pass"),
-                    timestamp_writes: None,
-                });
-                pass.set_pipeline(&self.pipeline);
-                pass.set_bind_group(0, &self.scene.bind_group, &[]);
-                pass.set_bind_group(1, &bind_group, &[]);
-                pass.dispatch_workgroups((queries.len() as u32).div_ceil(PROBE_WORKGROUP), 1, 1);
-            }
-            ctx.queue.submit([encoder.finish()]);
-        })?;
+        self.probe.dispatch(
+            Some(&self.scene.bind_group),
+            &[&input, &output, &table],
+            queries.len(),
+        )?;
         let bytes = read_buffer(ctx, &output, size.max(16) as u64, "tree probe states")?;
         Ok(bytemuck::pod_collect_to_vec::<u8, u32>(&bytes[..size]))
     }

@@ -1,5 +1,6 @@
-//! The CPU reference tracer: `trace.wgsl` line for line, over the same [`TraceScene`]
-//! arrays, with the same f32 operations in the same order.
+//! The CPU reference tracer: `shade.wgsl` (camera rays, shading, entry point) and
+//! `bvh.wgsl` (the BVH walk) line for line, over the same [`TraceScene`] arrays, with the
+//! same f32 operations in the same order.
 //!
 //! Each function here has a WGSL twin of the same name in `src/gpu/shaders/`; when one
 //! changes, the other must too (`tests/integration/gpu_parity.rs` compares images and counters bit for
@@ -28,7 +29,7 @@ type V3 = [f32; 3];
 const SKIP_TRANSPARENT: u32 = 1;
 const SKIP_TESTED: u32 = 2;
 
-/// `0.5·a + 0.5·b` per component (trace.wgsl's `mix_half`).
+/// `0.5·a + 0.5·b` per component (shade.wgsl's `mix_half`).
 fn mix_half(a: V3, b: V3) -> V3 {
     [
         0.5 * a[0] + 0.5 * b[0],
@@ -587,7 +588,7 @@ impl TraceScene {
         self.word(frame.linear_to_srgb + (x * 4095.0 + 0.5) as u32)
     }
 
-    /// The overlay colour of a primary ray's outcome (trace.wgsl's `overlay_color`,
+    /// The overlay colour of a primary ray's outcome (shade.wgsl's `overlay_color`,
     /// [`OVERLAY_STATES`]).
     fn overlay_color(&self, hit: Option<(f32, f32, f32, usize)>, skipped: u32) -> V3 {
         let mut c = OVERLAY_MISS;

@@ -2,6 +2,7 @@
 //! (each linked test binary is hundreds of MB, and CI has two cores and limited disk).
 //! Run one group with `cargo test --test integration <module>::`.
 
+mod app_eval;
 mod app_snapshots;
 mod app_views;
 mod bake_scenes;

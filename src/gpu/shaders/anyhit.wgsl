@@ -1,11 +1,11 @@
-// The any-hit code of MASK triangles, shared by every traversal (trace.wgsl's BVH walk, and
-// ray-query traversal): the twin of `trace::cpu`'s `omm_state` and `any_hit`.
+// The any-hit code of MASK triangles, shared by every traversal (bvh.wgsl's BVH walk and
+// trace_rq.wgsl's ray queries): the twin of `trace::cpu`'s `omm_state` and `any_hit`.
 //
 // METHOD picks the any-hit code at pipeline creation (Method::code): 0 opaque, 1 texture,
 // 2 bitmask, 3 raw2, 4 raw4. The other branches are dead code for the driver to drop.
 //
 // Needs from the composing module: scene.wgsl (shades, materials, blob), index.wgsl,
-// alpha.wgsl, and a uniform `frame` with a `map_table: u32` field (trace.wgsl's `Frame`,
+// alpha.wgsl, and a uniform `frame` with a `map_table: u32` field (shade.wgsl's `Frame`,
 // `trace::layout::GpuFrame`). It counts into the private counters below; the entry point
 // adds them to its counter buffer.
 

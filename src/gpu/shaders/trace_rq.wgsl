@@ -1,10 +1,10 @@
 // The ray-query traversal: `trace` through the driver's acceleration structures
-// (`gpu::ray_query`), in place of trace.wgsl's walk of our own BVH.
+// (`gpu::ray_query`), in place of bvh.wgsl's walk of our own BVH.
 //
 // Composed by `gpu::ray_query::trace_rq_module`: `enable wgpu_ray_query;`, the constants,
-// the any-hit parts (`shaders::ANY_HIT_PARTS`: scene, index, alpha, tree, anyhit),
-// trace.wgsl with its `fn trace` cut out (so the frame, the bindings of groups 0 and 1, the
-// shading and the entry point are the very same code), then this file.
+// the any-hit parts (`shaders::ANY_HIT_PARTS`: scene, index, alpha, tree, anyhit), this
+// file, then shade.wgsl (`shaders::trace_parts`), so the frame, the bindings of groups 0 and
+// 1, the shading and the entry point are the very same code as with bvh.wgsl.
 //
 // Group 2:
 //   binding 0: the TLAS, one instance (identity) of one BLAS with two geometries: 0 the
@@ -20,11 +20,11 @@
 // RAY_FLAG_FORCE_OPAQUE: no candidate comes back at all. Shadow rays end at the first
 // committed hit (RAY_FLAG_TERMINATE_ON_FIRST_HIT). The ray's interval is [0, tmax]; the
 // committed hit's `t` and barycentrics are the driver's, so they can differ from
-// trace.wgsl's Möller–Trumbore by a few ulps: an alpha test or a nearest colour texel then
+// shade.wgsl's Möller–Trumbore by a few ulps: an alpha test or a nearest colour texel then
 // flips on a rare pixel (README, "The driver's BVH"; RETEST_HITS below measures it).
 
 // RETEST_HITS (`ray_query::Barycentrics`): 0 (default) gives any-hit and shading the
-// driver's `t` and barycentrics; 1 re-runs trace.wgsl's `intersect` on the candidate and
+// driver's `t` and barycentrics; 1 re-runs shade.wgsl's `intersect` on the candidate and
 // committed triangle and uses its (t, u, v) where it finds the hit (the driver's elsewhere),
 // which tells how many pixels differ from our BVH only because of the barycentrics.
 override RETEST_HITS: u32 = 0u;

@@ -1,0 +1,616 @@
+//! The accuracy sweep in the Timings view (issue 7): a button runs [`eval::run`] on the open
+//! scene on a worker thread, a progress bar follows it, and the finished [`Report`] is drawn
+//! as the same plots `ommscope eval` writes as PNGs ([`crate::eval::plots`]), with egui_plot.
+//!
+//! ## Threads and state
+//!
+//! | what | where |
+//! | --- | --- |
+//! | the sweep | its own thread (`ommscope-eval`), on a clone of the open scene |
+//! | progress | the latest [`Progress`] in a mutex the worker writes and the UI reads each frame |
+//! | the result | one `Result<Report, String>` over an mpsc channel |
+//! | the view's state | an [`EvalView`] in egui's memory ([`EvalView::shared`]), so the Timings view hooks it in with one call, [`show`] |
+//!
+//! The UI never waits: each frame takes what the channel has. `eval::run` has no cancellation
+//! hook, so **Cancel** (and a scene change, which cancels) detaches the job: its thread runs
+//! to the end unseen and its result is dropped. A report is kept only for the scene it was
+//! computed on; opening another scene clears it.
+//!
+//! Cost: starting a sweep clones the scene on the UI thread (a memcpy of its triangles and
+//! textures: nothing for the built-in scene's 83 KB, ~0.1 s for a 10⁶-card forest). The sweep
+//! itself is `eval::run`'s (the quick one: ~3 minutes for the built-in scene on the 2-core
+//! machine's lavapipe). Plot series are built once per report, not per frame.
+//!
+//! ## Plots
+//!
+//! | plot | x | y | one line per |
+//! | --- | --- | --- | --- |
+//! | pixel error vs memory | memory bytes (log10) | pixel error | format, mode, layout (raw, compact, lossy), over the fixed levels |
+//! | micro-triangle error vs memory | memory bytes (log10) | micro-triangle error | the same |
+//! | pixel error vs frame time | frame ms | pixel error | method, mode, layout (raw, lossy), over the fixed levels |
+//! | memory vs level | level | micromap bytes (log10) | format and layout, exact bakes |
+//!
+//! The grouping is [`sweep_panels`], which mirrors `plots::sweep_plots` (the same keys); the
+//! `opaque`, `texture` and `bitmask` methods are single points (against level, flat lines).
+//! Log axes are drawn as log10 of the value with the ticks labelled in the value.
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, TryRecvError, channel};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+
+use super::ViewerContext;
+use super::render_view::RenderView;
+use crate::eval::plots::Series;
+use crate::eval::{self, Options, Point, Progress, Report, Tracer};
+use crate::micromap::bake::Mode;
+use crate::scene::Scene;
+use crate::trace::Method;
+
+/// The label of the button that starts a sweep.
+pub const RUN_LABEL: &str = "Run accuracy sweep (quick)";
+/// The title of the Timings view's collapsing section.
+pub const SECTION_TITLE: &str = "Accuracy sweep";
+
+/// Which scene a job or report belongs to: its address while the app holds it, with its name
+/// and triangle count against an address reused by the next scene.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SceneKey {
+    address: usize,
+    name: String,
+    triangles: usize,
+}
+
+impl SceneKey {
+    /// The key of `scene`.
+    pub fn of(scene: &Scene) -> SceneKey {
+        SceneKey {
+            address: std::ptr::from_ref(scene) as usize,
+            name: scene.name.clone(),
+            triangles: scene.triangles.len(),
+        }
+    }
+}
+
+/// A sweep running on its own thread.
+#[derive(Debug)]
+pub struct EvalJob {
+    progress: Arc<Mutex<Option<Progress>>>,
+    result: Receiver<Result<Report, String>>,
+    thread: Option<JoinHandle<()>>,
+    /// Set by [`EvalJob::detach`]: the worker stops waking the UI.
+    detached: Arc<AtomicBool>,
+    /// The scene it runs on.
+    pub scene: SceneKey,
+    /// The tracer it runs with.
+    pub tracer: Tracer,
+}
+
+impl EvalJob {
+    /// Starts `eval::run(scene, options)` on a thread; `repaint` is called on each progress
+    /// step and at the end (it must be cheap).
+    /// `key` names the scene the app holds (`scene` is the worker's copy of it).
+    pub fn spawn(
+        scene: Scene,
+        key: SceneKey,
+        options: Options,
+        repaint: impl Fn() + Send + Sync + 'static,
+    ) -> EvalJob {
+        let progress = Arc::new(Mutex::new(None));
+        let detached = Arc::new(AtomicBool::new(false));
+        let (send, result) = channel();
+        let tracer = options.tracer;
+        let thread = {
+            let (progress, detached) = (progress.clone(), detached.clone());
+            std::thread::Builder::new()
+                .name("ommscope-eval".to_owned())
+                .spawn(move || {
+                    let out = eval::run(&scene, &options, &|p: &Progress| {
+                        if let Ok(mut slot) = progress.lock() {
+                            *slot = Some(p.clone());
+                        }
+                        if !detached.load(Ordering::Relaxed) {
+                            repaint();
+                        }
+                    });
+                    let _ = send.send(out.map_err(|e| e.to_string()));
+                    if !detached.load(Ordering::Relaxed) {
+                        repaint();
+                    }
+                })
+        };
+        let (thread, result) = match thread {
+            Ok(thread) => (Some(thread), result),
+            Err(e) => {
+                let (send, result) = channel();
+                let _ = send.send(Err(format!("could not start the sweep thread: {e}")));
+                (None, result)
+            }
+        };
+        EvalJob {
+            progress,
+            result,
+            thread,
+            detached,
+            scene: key,
+            tracer,
+        }
+    }
+
+    /// The latest step done, if any.
+    pub fn progress(&self) -> Option<Progress> {
+        self.progress.lock().ok().and_then(|p| p.clone())
+    }
+
+    /// The result once the sweep has ended (`None` while it runs). A thread that ended
+    /// without one (a panic) gives an error.
+    pub fn poll(&mut self) -> Option<Result<Report, String>> {
+        match self.result.try_recv() {
+            Ok(out) => {
+                if let Some(thread) = self.thread.take() {
+                    let _ = thread.join();
+                }
+                Some(out)
+            }
+            Err(TryRecvError::Empty) => None,
+            Err(TryRecvError::Disconnected) => {
+                let panicked = self.thread.take().is_none_or(|t| t.join().is_err());
+                Some(Err(if panicked {
+                    "the sweep thread panicked (see the log)".to_owned()
+                } else {
+                    "the sweep thread ended without a result".to_owned()
+                }))
+            }
+        }
+    }
+
+    /// Stops listening: the thread runs to its end unseen (`eval::run` cannot be stopped
+    /// midway) and its result is dropped with the channel.
+    pub fn detach(self) {
+        self.detached.store(true, Ordering::Relaxed);
+    }
+}
+
+/// One plot: axes and its series.
+#[derive(Clone, Debug)]
+pub struct Panel {
+    /// Caption (also the plot's id).
+    pub title: String,
+    /// X axis label.
+    pub x: String,
+    /// Y axis label.
+    pub y: String,
+    /// Logarithmic x (drawn as log10).
+    pub x_log: bool,
+    /// Logarithmic y (drawn as log10).
+    pub y_log: bool,
+    /// One line (or marker) per series, points in their own order (levels ascending).
+    pub series: Vec<Series>,
+}
+
+/// The view's state (in egui memory: [`EvalView::shared`]).
+#[derive(Debug, Default)]
+pub struct EvalView {
+    /// The options of the next sweep; `None`: [`Options::quick`] on the GPU tracer when the
+    /// app has a GPU (the render view's adapter or eframe's device), else on the CPU one.
+    pub options: Option<Options>,
+    /// The running sweep.
+    pub job: Option<EvalJob>,
+    /// The last finished sweep, for the scene in `report_scene`.
+    pub report: Option<Arc<Report>>,
+    /// Which scene `report` (or `error`) is of.
+    pub report_scene: Option<SceneKey>,
+    /// The plots of `report` ([`sweep_panels`]).
+    pub panels: Vec<Panel>,
+    /// Why the last sweep failed.
+    pub error: Option<String>,
+    /// What happened to a job that was dropped (cancelled, or its scene closed).
+    pub note: Option<String>,
+}
+
+impl EvalView {
+    /// The view's state in `ctx`'s memory (created on first use): one per egui context.
+    pub fn shared(ctx: &egui::Context) -> Arc<Mutex<EvalView>> {
+        ctx.data_mut(|d| {
+            d.get_temp_mut_or_default::<Arc<Mutex<EvalView>>>(egui::Id::unique(
+                "ommscope_eval_view",
+            ))
+            .clone()
+        })
+    }
+
+    /// The options a click would run with.
+    pub fn options_for(&self, has_gpu: bool) -> Options {
+        self.options.clone().unwrap_or_else(|| Options {
+            tracer: if has_gpu { Tracer::Gpu } else { Tracer::Cpu },
+            ..Options::quick()
+        })
+    }
+
+    /// Starts a sweep of `scene` (detaching a running one).
+    pub fn start(&mut self, scene: &Scene, options: Options, repaint: egui::Context) {
+        if let Some(job) = self.job.take() {
+            job.detach();
+        }
+        self.error = None;
+        self.note = None;
+        self.job = Some(EvalJob::spawn(
+            scene.clone(),
+            SceneKey::of(scene),
+            options,
+            move || {
+                repaint.request_repaint();
+            },
+        ));
+    }
+
+    /// Takes a finished sweep's result; drops a job, report or error of another scene.
+    pub fn update(&mut self, scene: Option<&Scene>) {
+        let key = scene.map(SceneKey::of);
+        if let Some(job) = &self.job
+            && Some(&job.scene) != key.as_ref()
+        {
+            let job = self.job.take();
+            self.note = job.map(|j| {
+                let note = format!(
+                    "the sweep of {} was dropped: the scene changed",
+                    j.scene.name
+                );
+                j.detach();
+                note
+            });
+        }
+        if self.report_scene.is_some() && self.report_scene != key {
+            self.report = None;
+            self.panels.clear();
+            self.error = None;
+            self.report_scene = None;
+        }
+        let Some(job) = &mut self.job else { return };
+        let Some(out) = job.poll() else { return };
+        let scene = job.scene.clone();
+        self.job = None;
+        self.report_scene = Some(scene);
+        match out {
+            Ok(report) => {
+                self.panels = sweep_panels(&report);
+                self.report = Some(Arc::new(report));
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    /// Draws the section's contents: button, progress, error, plots.
+    pub fn ui(&mut self, ui: &mut egui::Ui, scene: Option<&Scene>, has_gpu: bool) {
+        self.update(scene);
+        let options = self.options_for(has_gpu);
+        ui.horizontal_wrapped(|ui| {
+            let run = ui
+                .add_enabled(scene.is_some(), egui::Button::new(RUN_LABEL))
+                .on_hover_text(format!(
+                    "{} level choices, {}×{} frames, {:?} tracer, on a worker thread",
+                    options.levels.len(),
+                    options.size.0,
+                    options.size.1,
+                    options.tracer
+                ))
+                .on_disabled_hover_text("no scene is open");
+            if run.clicked()
+                && let Some(scene) = scene
+            {
+                self.start(scene, options.clone(), ui.ctx().clone());
+            }
+            if self.job.is_some() && ui.button("Cancel").clicked() {
+                if let Some(job) = self.job.take() {
+                    self.note = Some(format!(
+                        "the sweep of {} was cancelled (its thread finishes unseen)",
+                        job.scene.name
+                    ));
+                    job.detach();
+                }
+            }
+        });
+        if let Some(job) = &self.job {
+            let text = match job.progress() {
+                Some(p) => {
+                    let fraction = p.done as f32 / p.total.max(1) as f32;
+                    ui.add(
+                        egui::ProgressBar::new(fraction)
+                            .show_percentage()
+                            .text(format!("{}/{}: {}", p.done, p.total, p.label)),
+                    );
+                    None
+                }
+                None => Some(format!(
+                    "sweeping {} ({:?} tracer): starting",
+                    job.scene.name, job.tracer
+                )),
+            };
+            if let Some(text) = text {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label(text);
+                });
+            }
+            // Progress callbacks wake the UI; this is a backstop between them.
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(250));
+        }
+        if let Some(note) = &self.note {
+            ui.label(note.as_str());
+        }
+        if let Some(e) = &self.error {
+            ui.colored_label(ui.visuals().error_fg_color, format!("sweep failed: {e}"));
+        }
+        if let Some(r) = &self.report {
+            ui.label(format!(
+                "{}: {} points, {} bakes, {} renders in {:.1} s on {}",
+                r.scene,
+                r.points.len(),
+                r.bakes,
+                r.renders,
+                r.seconds,
+                r.device
+            ));
+            if !r.unavailable.is_empty() {
+                let names: Vec<String> =
+                    r.unavailable.iter().map(|u| u.method.to_string()).collect();
+                ui.label(format!("not measured here: {}", names.join(", ")));
+            }
+            let width = ((ui.available_width() - 16.0) / 2.0).max(200.0);
+            egui::Grid::new("eval_plots").num_columns(2).show(ui, |ui| {
+                for (k, panel) in self.panels.iter().enumerate() {
+                    ui.vertical(|ui| {
+                        ui.set_width(width);
+                        draw_panel(ui, panel, width);
+                    });
+                    if k % 2 == 1 {
+                        ui.end_row();
+                    }
+                }
+            });
+        }
+    }
+}
+
+/// The Timings view's hook: a collapsing section at its bottom with the view in `ctx`'s
+/// memory ([`EvalView::shared`]).
+pub fn show(ui: &mut egui::Ui, ctx: &ViewerContext<'_>, render: &RenderView) {
+    let has_gpu = render.shared_gpu.is_some() || render.adapter.is_some();
+    let state = EvalView::shared(ui.ctx());
+    egui::CollapsingHeader::new(SECTION_TITLE)
+        .default_open(false)
+        .show(ui, |ui| {
+            let mut view = state.lock().unwrap_or_else(|e| e.into_inner());
+            egui::ScrollArea::vertical()
+                .id_salt("eval_view_scroll")
+                .show(ui, |ui| view.ui(ui, ctx.scene, has_gpu));
+        });
+}
+
+fn series_color(k: usize) -> egui::Color32 {
+    egui::ecolor::Hsva::new((k as f32 * 0.618_034) % 1.0, 0.8, 0.75, 1.0).into()
+}
+
+fn tick(value: f64, log: bool) -> String {
+    let v = if log { 10f64.powf(value) } else { value };
+    let a = v.abs();
+    if a == 0.0 {
+        "0".to_owned()
+    } else if !(1e-3..1e5).contains(&a) {
+        format!("{v:.1e}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    }
+}
+
+fn draw_panel(ui: &mut egui::Ui, panel: &Panel, width: f32) {
+    ui.strong(panel.title.as_str());
+    let (x_log, y_log) = (panel.x_log, panel.y_log);
+    let map = |(x, y): (f64, f64)| -> Option<[f64; 2]> {
+        let x = if x_log {
+            (x > 0.0).then(|| x.log10())?
+        } else {
+            x
+        };
+        let y = if y_log {
+            (y > 0.0).then(|| y.log10())?
+        } else {
+            y
+        };
+        (x.is_finite() && y.is_finite()).then_some([x, y])
+    };
+    Plot::new(("eval_plot", panel.title.as_str()))
+        .legend(Legend::default().text_style(egui::TextStyle::Small))
+        .width(width)
+        .height(300.0)
+        .x_axis_label(panel.x.as_str())
+        .y_axis_label(panel.y.as_str())
+        .x_axis_formatter(move |m, _| tick(m.value, x_log))
+        .y_axis_formatter(move |m, _| tick(m.value, y_log))
+        .allow_scroll(false)
+        .show(ui, |plot| {
+            for (k, s) in panel.series.iter().enumerate() {
+                let pts: Vec<[f64; 2]> = s.points.iter().copied().filter_map(map).collect();
+                if pts.is_empty() {
+                    continue;
+                }
+                let color = series_color(k);
+                if pts.len() > 1 {
+                    plot.line(
+                        Line::new(s.name.as_str(), PlotPoints::new(pts.clone()))
+                            .color(color)
+                            .width(2.0),
+                    );
+                }
+                plot.points(
+                    Points::new(s.name.as_str(), PlotPoints::new(pts))
+                        .color(color)
+                        .radius(3.0)
+                        .filled(true),
+                );
+            }
+        });
+}
+
+/// Groups points into series by `key` (points without a key or an x/y are left out), in the
+/// points' order, series by name.
+fn group<'a>(
+    points: impl Iterator<Item = &'a Point>,
+    key: impl Fn(&Point) -> Option<String>,
+    xy: impl Fn(&Point) -> Option<(f64, f64)>,
+) -> Vec<Series> {
+    let mut by: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    for p in points {
+        if let (Some(k), Some(xy)) = (key(p), xy(p)) {
+            by.entry(k).or_default().push(xy);
+        }
+    }
+    by.into_iter()
+        .map(|(name, points)| Series { name, points })
+        .collect()
+}
+
+fn fixed_level(p: &Point) -> Option<f64> {
+    p.level.as_deref().and_then(|l| l.parse::<f64>().ok())
+}
+
+fn is_exact(p: &Point) -> bool {
+    p.mode != Some(Mode::Sampled)
+}
+
+fn mode_name(p: &Point) -> &'static str {
+    if is_exact(p) { "exact" } else { "sampled" }
+}
+
+fn is_raw_method(p: &Point) -> bool {
+    matches!(p.method, Method::Raw2 | Method::Raw4)
+}
+
+/// The sweep's plots as egui panels, grouped as `plots::sweep_plots` groups its PNGs: pixel
+/// and micro-triangle error against memory, pixel error against frame time, micromap bytes
+/// against level.
+pub fn sweep_panels(report: &Report) -> Vec<Panel> {
+    let plain: Vec<&Point> = report
+        .points
+        .iter()
+        .filter(|p| p.layout.is_none())
+        .collect();
+    let micro = || {
+        report
+            .points
+            .iter()
+            .filter(|p| p.layout.is_some() && fixed_level(p).is_some())
+    };
+    let plain_series = |x: &dyn Fn(&Point) -> Option<f64>, y: &dyn Fn(&Point) -> Option<f64>| {
+        plain
+            .iter()
+            .filter_map(|p| {
+                Some(Series {
+                    name: p.method.to_string(),
+                    points: vec![(x(p)?, y(p)?)],
+                })
+            })
+            .collect::<Vec<_>>()
+    };
+    let mem = |p: &Point| Some(p.memory_bytes as f64);
+
+    // Error against memory: the raw methods stand for their format.
+    let key = |p: &Point| -> Option<String> {
+        let layout = p.layout.as_deref()?;
+        let keep =
+            layout == "raw" || (is_exact(p) && (layout == "compact" || layout.contains(':')));
+        (keep && is_raw_method(p))
+            .then(|| format!("{}-state {} {layout}", p.format.unwrap_or(0), mode_name(p)))
+    };
+    let mut pixel = group(micro(), key, |p| Some((mem(p)?, p.pixel_error?)));
+    pixel.extend(plain_series(&mem, &|p| p.pixel_error));
+    let microtri = group(micro(), key, |p| Some((mem(p)?, p.microtri_error?)));
+    let memory_x = "memory the method reads beyond geometry (bytes)";
+
+    // Error against frame time.
+    let key = |p: &Point| -> Option<String> {
+        let layout = p.layout.as_deref()?;
+        let keep = is_exact(p) && (layout == "raw" || (layout.contains(':') && is_raw_method(p)));
+        keep.then(|| {
+            if layout == "raw" {
+                p.method.to_string()
+            } else {
+                format!("{} {layout}", p.method)
+            }
+        })
+    };
+    let mut frame = group(micro(), key, |p| Some((p.frame_ms?, p.pixel_error?)));
+    frame.extend(plain_series(&|p| p.frame_ms, &|p| p.pixel_error));
+
+    // Memory against level, exact bakes.
+    let key = |p: &Point| -> Option<String> {
+        (is_exact(p) && is_raw_method(p)).then(|| {
+            format!(
+                "{}-state {}",
+                p.format.unwrap_or(0),
+                p.layout.as_deref().unwrap_or("")
+            )
+        })
+    };
+    let mut level = group(micro(), key, |p| {
+        Some((fixed_level(p)?, p.micromap_bytes? as f64))
+    });
+    let (lo, hi) = micro()
+        .filter_map(fixed_level)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), l| {
+            (a.min(l), b.max(l))
+        });
+    if lo.is_finite() {
+        for p in plain.iter().filter(|p| p.memory_bytes > 0) {
+            level.push(Series {
+                name: format!("{} (texels)", p.method),
+                points: vec![(lo, p.memory_bytes as f64), (hi, p.memory_bytes as f64)],
+            });
+        }
+    }
+
+    let scene = &report.scene;
+    vec![
+        Panel {
+            title: format!("{scene}: pixel error vs memory"),
+            x: memory_x.to_owned(),
+            y: "pixels differing from texture".to_owned(),
+            x_log: true,
+            y_log: false,
+            series: pixel,
+        },
+        Panel {
+            title: format!("{scene}: micro-triangle error vs memory"),
+            x: memory_x.to_owned(),
+            y: "micro-triangles contradicting exact".to_owned(),
+            x_log: true,
+            y_log: false,
+            series: microtri,
+        },
+        Panel {
+            title: format!(
+                "{scene}: pixel error vs frame time ({}×{})",
+                report.options.size.0, report.options.size.1
+            ),
+            x: "median frame time (ms); along a line, levels ascend".to_owned(),
+            y: "pixels differing from texture".to_owned(),
+            x_log: false,
+            y_log: false,
+            series: frame,
+        },
+        Panel {
+            title: format!("{scene}: micromap bytes vs subdivision level"),
+            x: "level".to_owned(),
+            y: "bytes of the unique maps".to_owned(),
+            x_log: false,
+            y_log: true,
+            series: level,
+        },
+    ]
+}
