@@ -10,6 +10,15 @@
 //!
 //! The `opaque`, `texture` and `bitmask` methods are single labelled points (or, against
 //! level, flat lines). `auto` levels are in the CSV, not on the lines (they have no x order).
+//!
+//! ## One grouping for the PNGs and the app
+//!
+//! [`sweep_series`] is the only place that picks a sweep plot's series, points and axes: it
+//! returns plain [`Panel`]s (title, axis labels, log flags, legend corner, series of
+//! `(x, y)` points, and the PNG file the panel goes into). [`sweep_plots`] draws them with
+//! plotters, panels of one file side by side; the app's Timings view
+//! (`app::eval_view`) draws the same panels with egui_plot. Cost: one pass over the points
+//! per panel and a `BTreeMap` of series names, O(points · log series).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -22,29 +31,54 @@ use super::records::{Point, Report};
 use super::{EvalError, scale::ScaleReport};
 
 /// One line (or, with one point, one marker) of a plot.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Series {
     /// Legend text.
     pub name: String,
-    /// Points, drawn in x order.
+    /// Points, drawn in their own order (levels or card counts ascending), not sorted by x.
     pub points: Vec<(f64, f64)>,
 }
 
-/// A panel's axes.
-#[derive(Clone, Debug)]
-pub struct Axes {
+/// Where a panel's legend goes (the PNG's; egui_plot places its own).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Corner {
+    /// Top left.
+    UpperLeft,
+    /// Top right.
+    UpperRight,
+    /// Bottom right.
+    LowerRight,
+}
+
+impl Corner {
+    fn position(self) -> SeriesLabelPosition {
+        match self {
+            Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+            Corner::UpperRight => SeriesLabelPosition::UpperRight,
+            Corner::LowerRight => SeriesLabelPosition::LowerRight,
+        }
+    }
+}
+
+/// One plot: its axes and series, as plain data (no plotting library's types).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Panel {
+    /// The PNG it is drawn into (`error_vs_memory.png`); panels of one file sit side by side.
+    pub file: String,
     /// Caption.
     pub title: String,
     /// X axis label.
     pub x: String,
     /// Y axis label.
     pub y: String,
-    /// Logarithmic x.
+    /// Logarithmic x (points with x ≤ 0 are not drawn).
     pub x_log: bool,
-    /// Logarithmic y.
+    /// Logarithmic y (points with y ≤ 0 are not drawn).
     pub y_log: bool,
-    /// Where the legend goes.
-    pub legend: SeriesLabelPosition,
+    /// Where the PNG's legend goes.
+    pub legend: Corner,
+    /// One line (or marker) per series.
+    pub series: Vec<Series>,
 }
 
 fn plot_err<E: std::fmt::Display>(what: &str) -> impl Fn(E) -> EvalError + '_ {
@@ -87,8 +121,7 @@ fn range(values: impl Iterator<Item = f64>, log: bool, zero: bool) -> (f64, f64)
 
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
-    axes: &Axes,
-    series: &[Series],
+    axes: &Panel,
 ) -> Result<(), EvalError>
 where
     DB::ErrorType: 'static,
@@ -106,6 +139,7 @@ where
             })
             .collect()
     };
+    let series = &axes.series;
     let all: Vec<Vec<(f64, f64)>> = series.iter().map(usable).collect();
     let (x0, x1) = range(all.iter().flatten().map(|p| p.0), axes.x_log, false);
     let (y0, y1) = range(all.iter().flatten().map(|p| p.1), axes.y_log, true);
@@ -149,7 +183,7 @@ where
                 .label_font(("sans-serif", 11))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
-                .position(axes.legend.clone())
+                .position(axes.legend.position())
                 .draw()
                 .map_err(&err)?;
         }};
@@ -166,19 +200,15 @@ where
 }
 
 /// Draws panels side by side into a `width × height` PNG at `path`.
-pub fn draw(
-    path: &Path,
-    (width, height): (u32, u32),
-    panels: &[(Axes, Vec<Series>)],
-) -> Result<(), EvalError> {
+pub fn draw(path: &Path, (width, height): (u32, u32), panels: &[Panel]) -> Result<(), EvalError> {
     register_font();
     let mut buf = vec![0u8; width as usize * height as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err("background"))?;
         let areas = root.split_evenly((1, panels.len().max(1)));
-        for (area, (axes, series)) in areas.iter().zip(panels) {
-            draw_panel(area, axes, series)?;
+        for (area, panel) in areas.iter().zip(panels) {
+            draw_panel(area, panel)?;
         }
         root.present().map_err(plot_err("present"))?;
     }
@@ -223,8 +253,11 @@ fn is_raw_method(p: &Point) -> bool {
     )
 }
 
-/// The three sweep plots into `dir`; returns their paths.
-pub fn sweep_plots(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, EvalError> {
+/// The sweep's plots as plain panels, in drawing order: pixel and micro-triangle error
+/// against memory (`error_vs_memory.png`, two panels), pixel error against frame time
+/// (`error_vs_frame_time.png`), micromap bytes against level (`memory_vs_level.png`).
+/// The PNGs ([`sweep_plots`]) and the app's plots are both drawn from this.
+pub fn sweep_series(report: &Report) -> Vec<Panel> {
     let plain: Vec<&Point> = report
         .points
         .iter()
@@ -236,7 +269,7 @@ pub fn sweep_plots(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, EvalErro
             .iter()
             .filter(|p| p.layout.is_some() && fixed_level(p).is_some())
     };
-    let plain_series = |y: &dyn Fn(&Point) -> Option<f64>, x: &dyn Fn(&Point) -> Option<f64>| {
+    let plain_series = |x: &dyn Fn(&Point) -> Option<f64>, y: &dyn Fn(&Point) -> Option<f64>| {
         plain
             .iter()
             .filter_map(|p| {
@@ -247,7 +280,7 @@ pub fn sweep_plots(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, EvalErro
             })
             .collect::<Vec<_>>()
     };
-    let mut written = Vec::new();
+    let mem = |p: &Point| Some(p.memory_bytes as f64);
 
     // Error against memory: the raw methods stand for their format (tree methods read the
     // same states, so their errors are the same).
@@ -259,37 +292,9 @@ pub fn sweep_plots(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, EvalErro
         (keep && is_raw_method(p))
             .then(|| format!("{}-state {} {layout}", p.format.unwrap_or(0), mode_name(p)))
     };
-    let mem = |p: &Point| Some(p.memory_bytes as f64);
     let mut pixel = group(micro(), key, |p| Some((mem(p)?, p.pixel_error?)));
-    pixel.extend(plain_series(&|p| p.pixel_error, &mem));
+    pixel.extend(plain_series(&mem, &|p| p.pixel_error));
     let microtri = group(micro(), key, |p| Some((mem(p)?, p.microtri_error?)));
-    let path = dir.join("error_vs_memory.png");
-    let axes = |title: &str, y: &str| Axes {
-        title: format!("{}: {title}", report.scene),
-        x: "memory the method reads beyond geometry (bytes)".to_owned(),
-        y: y.to_owned(),
-        x_log: true,
-        y_log: false,
-        legend: SeriesLabelPosition::UpperRight,
-    };
-    draw(
-        &path,
-        (1400, 560),
-        &[
-            (
-                axes("pixel error vs memory", "pixels differing from texture"),
-                pixel,
-            ),
-            (
-                axes(
-                    "micro-triangle error vs memory",
-                    "micro-triangles contradicting exact",
-                ),
-                microtri,
-            ),
-        ],
-    )?;
-    written.push(path);
 
     // Error against frame time.
     let key = |p: &Point| -> Option<String> {
@@ -306,32 +311,10 @@ pub fn sweep_plots(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, EvalErro
             }
         })
     };
-    let ms = |p: &Point| p.frame_ms;
-    let mut series = group(micro(), key, |p| Some((p.frame_ms?, p.pixel_error?)));
-    series.extend(plain_series(&|p| p.pixel_error, &ms));
-    let path = dir.join("error_vs_frame_time.png");
-    draw(
-        &path,
-        (900, 600),
-        &[(
-            Axes {
-                title: format!(
-                    "{}: pixel error vs frame time ({})",
-                    report.scene,
-                    report.options_size()
-                ),
-                x: "median frame time (ms); along a line, levels ascend".to_owned(),
-                y: "pixels differing from texture".to_owned(),
-                x_log: false,
-                y_log: false,
-                legend: SeriesLabelPosition::UpperRight,
-            },
-            series,
-        )],
-    )?;
-    written.push(path);
+    let mut frame = group(micro(), key, |p| Some((p.frame_ms?, p.pixel_error?)));
+    frame.extend(plain_series(&|p| p.frame_ms, &|p| p.pixel_error));
 
-    // Memory against level, exact bakes.
+    // Memory against level, exact bakes; the plain methods' texels as flat lines.
     let key = |p: &Point| -> Option<String> {
         (mode_name(p) == "exact" && is_raw_method(p)).then(|| {
             format!(
@@ -341,42 +324,90 @@ pub fn sweep_plots(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, EvalErro
             )
         })
     };
-    let mut series = group(micro(), key, |p| {
+    let mut level = group(micro(), key, |p| {
         Some((fixed_level(p)?, p.micromap_bytes? as f64))
     });
-    let levels: Vec<f64> = micro().filter_map(fixed_level).collect();
-    let (lo, hi) = levels
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &l| {
+    let (lo, hi) = micro()
+        .filter_map(fixed_level)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), l| {
             (a.min(l), b.max(l))
         });
     if lo.is_finite() {
-        for p in &plain {
-            if p.memory_bytes > 0 {
-                series.push(Series {
-                    name: format!("{} (texels)", p.method),
-                    points: vec![(lo, p.memory_bytes as f64), (hi, p.memory_bytes as f64)],
-                });
-            }
+        for p in plain.iter().filter(|p| p.memory_bytes > 0) {
+            level.push(Series {
+                name: format!("{} (texels)", p.method),
+                points: vec![(lo, p.memory_bytes as f64), (hi, p.memory_bytes as f64)],
+            });
         }
     }
-    let path = dir.join("memory_vs_level.png");
-    draw(
-        &path,
-        (900, 600),
-        &[(
-            Axes {
-                title: format!("{}: micromap bytes vs subdivision level", report.scene),
-                x: "level".to_owned(),
-                y: "bytes of the unique maps".to_owned(),
-                x_log: false,
-                y_log: true,
-                legend: SeriesLabelPosition::LowerRight,
-            },
-            series,
-        )],
-    )?;
-    written.push(path);
+
+    let scene = &report.scene;
+    let memory = |title: &str, y: &str, series| Panel {
+        file: "error_vs_memory.png".to_owned(),
+        title: format!("{scene}: {title}"),
+        x: "memory the method reads beyond geometry (bytes)".to_owned(),
+        y: y.to_owned(),
+        x_log: true,
+        y_log: false,
+        legend: Corner::UpperRight,
+        series,
+    };
+    vec![
+        memory(
+            "pixel error vs memory",
+            "pixels differing from texture",
+            pixel,
+        ),
+        memory(
+            "micro-triangle error vs memory",
+            "micro-triangles contradicting exact",
+            microtri,
+        ),
+        Panel {
+            file: "error_vs_frame_time.png".to_owned(),
+            title: format!(
+                "{scene}: pixel error vs frame time ({})",
+                report.options_size()
+            ),
+            x: "median frame time (ms); along a line, levels ascend".to_owned(),
+            y: "pixels differing from texture".to_owned(),
+            x_log: false,
+            y_log: false,
+            legend: Corner::UpperRight,
+            series: frame,
+        },
+        Panel {
+            file: "memory_vs_level.png".to_owned(),
+            title: format!("{scene}: micromap bytes vs subdivision level"),
+            x: "level".to_owned(),
+            y: "bytes of the unique maps".to_owned(),
+            x_log: false,
+            y_log: true,
+            legend: Corner::LowerRight,
+            series: level,
+        },
+    ]
+}
+
+/// The PNG size of `panels` side by side: 900×600 for one, 700×560 each for more.
+fn png_size(panels: usize) -> (u32, u32) {
+    if panels <= 1 {
+        (900, 600)
+    } else {
+        (700 * panels as u32, 560)
+    }
+}
+
+/// The three sweep plots into `dir` (the panels of [`sweep_series`], grouped by file);
+/// returns their paths.
+pub fn sweep_plots(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, EvalError> {
+    let panels = sweep_series(report);
+    let mut written = Vec::new();
+    for chunk in panels.chunk_by(|a, b| a.file == b.file) {
+        let path = dir.join(&chunk[0].file);
+        draw(&path, png_size(chunk.len()), chunk)?;
+        written.push(path);
+    }
     Ok(written)
 }
 
@@ -403,13 +434,15 @@ pub fn scale_plots(report: &ScaleReport, dir: &Path) -> Result<Vec<PathBuf>, Eva
             .map(|(name, points)| Series { name, points })
             .collect()
     };
-    let axes = |title: &str, y: &str| Axes {
+    let panel = |file: &str, title: &str, y: &str, series| Panel {
+        file: file.to_owned(),
         title: format!("forests: {title}"),
         x: "leaf cards".to_owned(),
         y: y.to_owned(),
         x_log: true,
         y_log: true,
-        legend: SeriesLabelPosition::UpperLeft,
+        legend: Corner::UpperLeft,
+        series,
     };
     for (file, title, y, f) in [
         (
@@ -433,7 +466,11 @@ pub fn scale_plots(report: &ScaleReport, dir: &Path) -> Result<Vec<PathBuf>, Eva
         ),
     ] {
         let path = dir.join(file);
-        draw(&path, (900, 600), &[(axes(title, y), per_method(f))])?;
+        draw(
+            &path,
+            png_size(1),
+            &[panel(file, title, y, per_method(f))],
+        )?;
         written.push(path);
     }
     Ok(written)

@@ -1,5 +1,5 @@
 //! [`TraceScene`]: a scene, a method and (for the micromap methods) a bake, flattened into
-//! the arrays that the CPU reference tracer and `trace.wgsl` both read.
+//! the arrays that the CPU reference tracer and the trace shaders (`bvh.wgsl`, `shade.wgsl`) both read.
 //!
 //! | array | element | bytes each | indexed by |
 //! | --- | --- | ---: | --- |

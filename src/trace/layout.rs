@@ -1,4 +1,4 @@
-//! The structs the CPU reference tracer and `trace.wgsl` share, byte for byte.
+//! The structs the CPU reference tracer and the trace shaders (`shade.wgsl`, `bvh.wgsl`) share, byte for byte.
 //!
 //! Each is `#[repr(C)]` + [`bytemuck::Pod`], with its size asserted at compile time and its
 //! WGSL declaration and decode written beside it. WGSL's `vec3<f32>` is 16-byte aligned

@@ -111,7 +111,7 @@ impl Method {
         }
     }
 
-    /// The value of the `METHOD` override constant in `trace.wgsl` (and the CPU tracer's
+    /// The value of the `METHOD` override constant in `anyhit.wgsl` (and the CPU tracer's
     /// switch): 0 opaque, 1 texture, 2 bitmask, 3 raw2, 4 raw4, 5 tree2, 6 tree4, 7 tree2-lo,
     /// 8 tree4-lo (9, 10: the hardware methods, never compiled). `shaders::constants` writes
     /// them as WGSL `METHOD_*` constants.

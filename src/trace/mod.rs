@@ -1,5 +1,5 @@
 //! Ray tracing with every alpha-test method: the BVH, the flattened arrays the GPU reads,
-//! and a CPU reference tracer with exactly the semantics of `gpu/shaders/trace.wgsl`.
+//! and a CPU reference tracer with exactly the semantics of `gpu/shaders/bvh.wgsl` + `shade.wgsl`.
 //!
 //! | file | holds |
 //! | --- | --- |
