@@ -47,4 +47,4 @@ if [ "${1:-}" = "--" ]; then
   exec "$@"
 fi
 # The test binary `cargo test --locked` built already: no second build.
-cargo test --locked --test integration gpu_ray_query:: -- --nocapture
+cargo test --locked --test integration -- --nocapture gpu_ray_query:: app_views::rq_

@@ -9,12 +9,16 @@
 //! | the sweep | its own thread (`ommscope-eval`), on a clone of the open scene |
 //! | progress | the latest [`Progress`] in a mutex the worker writes and the UI reads each frame |
 //! | the result | one `Result<Report, String>` over an mpsc channel |
+//! | cancellation | an `Arc<AtomicBool>` per job, set by **Cancel**, a scene change or a drop of the job, read by `eval::run_with_stop` after each step |
 //! | the view's state | an [`EvalView`] in egui's memory ([`EvalView::shared`]), so the Timings view hooks it in with one call, [`show`] |
 //!
-//! The UI never waits: each frame takes what the channel has. `eval::run` has no cancellation
-//! hook, so **Cancel** (and a scene change, which cancels) detaches the job: its thread runs
-//! to the end unseen and its result is dropped. A report is kept only for the scene it was
-//! computed on; opening another scene clears it.
+//! The UI never waits: each frame takes what the channel has. **Cancel** (and a scene change,
+//! which cancels) sets the job's stop flag, the one [`eval::run_with_stop`] reads after each
+//! step, and moves the job to [`EvalView::stopping`]: its worker ends within one bake or
+//! render with `EvalError::Cancelled`, and the view drops it then (the note says where it
+//! stopped). Dropping an [`EvalJob`] sets its flag too, so closing the app stops its
+//! worker. A report is kept only for the scene it was computed on; opening another scene
+//! clears it.
 //!
 //! Cost: starting a sweep clones the scene on the UI thread (a memcpy of its triangles and
 //! textures: nothing for the built-in scene's 83 KB, ~0.1 s for a 10⁶-card forest). The sweep
@@ -30,11 +34,12 @@
 //! | pixel error vs frame time | frame ms | pixel error | method, mode, layout (raw, lossy), over the fixed levels |
 //! | memory vs level | level | micromap bytes (log10) | format and layout, exact bakes |
 //!
-//! The grouping is [`sweep_panels`], which mirrors `plots::sweep_plots` (the same keys); the
+//! The panels are [`crate::eval::plots::sweep_series`], the same [`Panel`]s that
+//! `plots::sweep_plots` draws into the PNGs (one grouping, so the two cannot drift); the
 //! `opaque`, `texture` and `bitmask` methods are single points (against level, flat lines).
-//! Log axes are drawn as log10 of the value with the ticks labelled in the value.
+//! Log axes are drawn as log10 of the value with the ticks labelled in the value; the
+//! panel's legend corner is the PNG's and is not used here.
 
-use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
 use std::sync::{Arc, Mutex};
@@ -44,11 +49,10 @@ use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 
 use super::ViewerContext;
 use super::render_view::RenderView;
-use crate::eval::plots::Series;
-use crate::eval::{self, Options, Point, Progress, Report, Tracer};
-use crate::micromap::bake::Mode;
+pub use crate::eval::plots::Panel;
+use crate::eval::plots::sweep_series;
+use crate::eval::{self, Options, Progress, Report, Tracer};
 use crate::scene::Scene;
-use crate::trace::Method;
 
 /// The label of the button that starts a sweep.
 pub const RUN_LABEL: &str = "Run accuracy sweep (quick)";
@@ -81,8 +85,9 @@ pub struct EvalJob {
     progress: Arc<Mutex<Option<Progress>>>,
     result: Receiver<Result<Report, String>>,
     thread: Option<JoinHandle<()>>,
-    /// Set by [`EvalJob::detach`]: the worker stops waking the UI.
-    detached: Arc<AtomicBool>,
+    /// Set by [`EvalJob::cancel`] (and on drop): `eval::run_with_stop` ends at its next step
+    /// and the worker stops waking the UI on progress.
+    stop: Arc<AtomicBool>,
     /// The scene it runs on.
     pub scene: SceneKey,
     /// The tracer it runs with.
@@ -100,26 +105,30 @@ impl EvalJob {
         repaint: impl Fn() + Send + Sync + 'static,
     ) -> EvalJob {
         let progress = Arc::new(Mutex::new(None));
-        let detached = Arc::new(AtomicBool::new(false));
+        let stop = Arc::new(AtomicBool::new(false));
         let (send, result) = channel();
         let tracer = options.tracer;
         let thread = {
-            let (progress, detached) = (progress.clone(), detached.clone());
+            let (progress, stop) = (progress.clone(), stop.clone());
             std::thread::Builder::new()
                 .name("ommscope-eval".to_owned())
                 .spawn(move || {
-                    let out = eval::run(&scene, &options, &|p: &Progress| {
-                        if let Ok(mut slot) = progress.lock() {
-                            *slot = Some(p.clone());
-                        }
-                        if !detached.load(Ordering::Relaxed) {
-                            repaint();
-                        }
-                    });
+                    let out = eval::run_with_stop(
+                        &scene,
+                        &options,
+                        &|p: &Progress| {
+                            if let Ok(mut slot) = progress.lock() {
+                                *slot = Some(p.clone());
+                            }
+                            if !stop.load(Ordering::Relaxed) {
+                                repaint();
+                            }
+                        },
+                        &stop,
+                    );
                     let _ = send.send(out.map_err(|e| e.to_string()));
-                    if !detached.load(Ordering::Relaxed) {
-                        repaint();
-                    }
+                    // Also when cancelled: the view drops a stopping job on the next frame.
+                    repaint();
                 })
         };
         let (thread, result) = match thread {
@@ -134,7 +143,7 @@ impl EvalJob {
             progress,
             result,
             thread,
-            detached,
+            stop,
             scene: key,
             tracer,
         }
@@ -167,28 +176,23 @@ impl EvalJob {
         }
     }
 
-    /// Stops listening: the thread runs to its end unseen (`eval::run` cannot be stopped
-    /// midway) and its result is dropped with the channel.
-    pub fn detach(self) {
-        self.detached.store(true, Ordering::Relaxed);
+    /// Asks the worker to stop: `eval::run_with_stop` returns `Cancelled` at its next step
+    /// (within one bake or render); [`EvalJob::poll`] then gives that error.
+    pub fn cancel(&self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether [`EvalJob::cancel`] (or a drop) has asked the worker to stop.
+    pub fn is_cancelled(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
     }
 }
 
-/// One plot: axes and its series.
-#[derive(Clone, Debug)]
-pub struct Panel {
-    /// Caption (also the plot's id).
-    pub title: String,
-    /// X axis label.
-    pub x: String,
-    /// Y axis label.
-    pub y: String,
-    /// Logarithmic x (drawn as log10).
-    pub x_log: bool,
-    /// Logarithmic y (drawn as log10).
-    pub y_log: bool,
-    /// One line (or marker) per series, points in their own order (levels ascending).
-    pub series: Vec<Series>,
+impl Drop for EvalJob {
+    /// A dropped job's worker stops too (its result had nowhere to go).
+    fn drop(&mut self) {
+        self.cancel();
+    }
 }
 
 /// The view's state (in egui memory: [`EvalView::shared`]).
@@ -199,11 +203,14 @@ pub struct EvalView {
     pub options: Option<Options>,
     /// The running sweep.
     pub job: Option<EvalJob>,
+    /// Cancelled sweeps whose workers have not ended yet; each is dropped once its worker
+    /// has returned (`Cancelled`, or its result if it finished first).
+    pub stopping: Vec<EvalJob>,
     /// The last finished sweep, for the scene in `report_scene`.
     pub report: Option<Arc<Report>>,
     /// Which scene `report` (or `error`) is of.
     pub report_scene: Option<SceneKey>,
-    /// The plots of `report` ([`sweep_panels`]).
+    /// The plots of `report` ([`sweep_series`], the PNGs' panels).
     pub panels: Vec<Panel>,
     /// Why the last sweep failed.
     pub error: Option<String>,
@@ -230,11 +237,22 @@ impl EvalView {
         })
     }
 
-    /// Starts a sweep of `scene` (detaching a running one).
-    pub fn start(&mut self, scene: &Scene, options: Options, repaint: egui::Context) {
+    /// Cancels the running sweep, if any, with `why` as the note; its worker is watched in
+    /// [`EvalView::stopping`] until it ends.
+    pub fn cancel(&mut self, why: &str) {
         if let Some(job) = self.job.take() {
-            job.detach();
+            job.cancel();
+            self.note = Some(format!(
+                "the sweep of {} was cancelled{why}",
+                job.scene.name
+            ));
+            self.stopping.push(job);
         }
+    }
+
+    /// Starts a sweep of `scene` (cancelling a running one).
+    pub fn start(&mut self, scene: &Scene, options: Options, repaint: egui::Context) {
+        self.cancel("");
         self.error = None;
         self.note = None;
         self.job = Some(EvalJob::spawn(
@@ -253,14 +271,26 @@ impl EvalView {
         if let Some(job) = &self.job
             && Some(&job.scene) != key.as_ref()
         {
-            let job = self.job.take();
-            self.note = job.map(|j| {
-                let note = format!(
-                    "the sweep of {} was dropped: the scene changed",
-                    j.scene.name
-                );
-                j.detach();
-                note
+            self.cancel(": the scene changed");
+        }
+        // Cancelled workers that have ended: say how, unless a new sweep is running.
+        let mut ended = Vec::new();
+        self.stopping.retain_mut(|j| match j.poll() {
+            None => true,
+            Some(out) => {
+                ended.push(match out {
+                    Ok(_) => "its worker had finished; the report was dropped".to_owned(),
+                    Err(e) => format!("its worker ended: {e}"),
+                });
+                false
+            }
+        });
+        if self.job.is_none()
+            && let Some(last) = ended.pop()
+        {
+            self.note = Some(match self.note.take() {
+                Some(note) => format!("{note} ({last})"),
+                None => last,
             });
         }
         if self.report_scene.is_some() && self.report_scene != key {
@@ -276,7 +306,7 @@ impl EvalView {
         self.report_scene = Some(scene);
         match out {
             Ok(report) => {
-                self.panels = sweep_panels(&report);
+                self.panels = sweep_series(&report);
                 self.report = Some(Arc::new(report));
                 self.error = None;
             }
@@ -305,13 +335,7 @@ impl EvalView {
                 self.start(scene, options.clone(), ui.ctx().clone());
             }
             if self.job.is_some() && ui.button("Cancel").clicked() {
-                if let Some(job) = self.job.take() {
-                    self.note = Some(format!(
-                        "the sweep of {} was cancelled (its thread finishes unseen)",
-                        job.scene.name
-                    ));
-                    job.detach();
-                }
+                self.cancel("");
             }
         });
         if let Some(job) = &self.job {
@@ -337,6 +361,18 @@ impl EvalView {
                 });
             }
             // Progress callbacks wake the UI; this is a backstop between them.
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(250));
+        }
+        if !self.stopping.is_empty() {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!(
+                    "stopping {} cancelled sweep(s) at their next step",
+                    self.stopping.len()
+                ));
+            });
+            // The worker wakes the UI when it ends; this is a backstop.
             ui.ctx()
                 .request_repaint_after(std::time::Duration::from_millis(250));
         }
@@ -456,161 +492,4 @@ fn draw_panel(ui: &mut egui::Ui, panel: &Panel, width: f32) {
                 );
             }
         });
-}
-
-/// Groups points into series by `key` (points without a key or an x/y are left out), in the
-/// points' order, series by name.
-fn group<'a>(
-    points: impl Iterator<Item = &'a Point>,
-    key: impl Fn(&Point) -> Option<String>,
-    xy: impl Fn(&Point) -> Option<(f64, f64)>,
-) -> Vec<Series> {
-    let mut by: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
-    for p in points {
-        if let (Some(k), Some(xy)) = (key(p), xy(p)) {
-            by.entry(k).or_default().push(xy);
-        }
-    }
-    by.into_iter()
-        .map(|(name, points)| Series { name, points })
-        .collect()
-}
-
-fn fixed_level(p: &Point) -> Option<f64> {
-    p.level.as_deref().and_then(|l| l.parse::<f64>().ok())
-}
-
-fn is_exact(p: &Point) -> bool {
-    p.mode != Some(Mode::Sampled)
-}
-
-fn mode_name(p: &Point) -> &'static str {
-    if is_exact(p) { "exact" } else { "sampled" }
-}
-
-fn is_raw_method(p: &Point) -> bool {
-    matches!(p.method, Method::Raw2 | Method::Raw4)
-}
-
-/// The sweep's plots as egui panels, grouped as `plots::sweep_plots` groups its PNGs: pixel
-/// and micro-triangle error against memory, pixel error against frame time, micromap bytes
-/// against level.
-pub fn sweep_panels(report: &Report) -> Vec<Panel> {
-    let plain: Vec<&Point> = report
-        .points
-        .iter()
-        .filter(|p| p.layout.is_none())
-        .collect();
-    let micro = || {
-        report
-            .points
-            .iter()
-            .filter(|p| p.layout.is_some() && fixed_level(p).is_some())
-    };
-    let plain_series = |x: &dyn Fn(&Point) -> Option<f64>, y: &dyn Fn(&Point) -> Option<f64>| {
-        plain
-            .iter()
-            .filter_map(|p| {
-                Some(Series {
-                    name: p.method.to_string(),
-                    points: vec![(x(p)?, y(p)?)],
-                })
-            })
-            .collect::<Vec<_>>()
-    };
-    let mem = |p: &Point| Some(p.memory_bytes as f64);
-
-    // Error against memory: the raw methods stand for their format.
-    let key = |p: &Point| -> Option<String> {
-        let layout = p.layout.as_deref()?;
-        let keep =
-            layout == "raw" || (is_exact(p) && (layout == "compact" || layout.contains(':')));
-        (keep && is_raw_method(p))
-            .then(|| format!("{}-state {} {layout}", p.format.unwrap_or(0), mode_name(p)))
-    };
-    let mut pixel = group(micro(), key, |p| Some((mem(p)?, p.pixel_error?)));
-    pixel.extend(plain_series(&mem, &|p| p.pixel_error));
-    let microtri = group(micro(), key, |p| Some((mem(p)?, p.microtri_error?)));
-    let memory_x = "memory the method reads beyond geometry (bytes)";
-
-    // Error against frame time.
-    let key = |p: &Point| -> Option<String> {
-        let layout = p.layout.as_deref()?;
-        let keep = is_exact(p) && (layout == "raw" || (layout.contains(':') && is_raw_method(p)));
-        keep.then(|| {
-            if layout == "raw" {
-                p.method.to_string()
-            } else {
-                format!("{} {layout}", p.method)
-            }
-        })
-    };
-    let mut frame = group(micro(), key, |p| Some((p.frame_ms?, p.pixel_error?)));
-    frame.extend(plain_series(&|p| p.frame_ms, &|p| p.pixel_error));
-
-    // Memory against level, exact bakes.
-    let key = |p: &Point| -> Option<String> {
-        (is_exact(p) && is_raw_method(p)).then(|| {
-            format!(
-                "{}-state {}",
-                p.format.unwrap_or(0),
-                p.layout.as_deref().unwrap_or("")
-            )
-        })
-    };
-    let mut level = group(micro(), key, |p| {
-        Some((fixed_level(p)?, p.micromap_bytes? as f64))
-    });
-    let (lo, hi) = micro()
-        .filter_map(fixed_level)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), l| {
-            (a.min(l), b.max(l))
-        });
-    if lo.is_finite() {
-        for p in plain.iter().filter(|p| p.memory_bytes > 0) {
-            level.push(Series {
-                name: format!("{} (texels)", p.method),
-                points: vec![(lo, p.memory_bytes as f64), (hi, p.memory_bytes as f64)],
-            });
-        }
-    }
-
-    let scene = &report.scene;
-    vec![
-        Panel {
-            title: format!("{scene}: pixel error vs memory"),
-            x: memory_x.to_owned(),
-            y: "pixels differing from texture".to_owned(),
-            x_log: true,
-            y_log: false,
-            series: pixel,
-        },
-        Panel {
-            title: format!("{scene}: micro-triangle error vs memory"),
-            x: memory_x.to_owned(),
-            y: "micro-triangles contradicting exact".to_owned(),
-            x_log: true,
-            y_log: false,
-            series: microtri,
-        },
-        Panel {
-            title: format!(
-                "{scene}: pixel error vs frame time ({}×{})",
-                report.options.size.0, report.options.size.1
-            ),
-            x: "median frame time (ms); along a line, levels ascend".to_owned(),
-            y: "pixels differing from texture".to_owned(),
-            x_log: false,
-            y_log: false,
-            series: frame,
-        },
-        Panel {
-            title: format!("{scene}: micromap bytes vs subdivision level"),
-            x: "level".to_owned(),
-            y: "bytes of the unique maps".to_owned(),
-            x_log: false,
-            y_log: true,
-            series: level,
-        },
-    ]
 }

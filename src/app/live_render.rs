@@ -3,8 +3,9 @@
 //!
 //! ```text
 //! UI thread                         worker thread ("ommscope-render")
-//! FrameRequest ── channel ──────▶  renderer for (bake, method, size)? build it (BVH + pipeline)
-//!                                   render: wgpu Renderer::render(frame, read_image = true)
+//! FrameRequest ── channel ──────▶  renderer for (bake, method, traversal, size)? build it
+//!                                   render: wgpu AnyRenderer::render(frame, read_image = true)
+//!                                           (our BVH or the driver's, ray queries)
 //!                                           or TraceScene::render_cpu
 //! FrameDone   ◀── channel ───────   pixels + counters + GPU/wall time; wakes the UI
 //! ```
@@ -15,11 +16,19 @@
 //! default 320 × 200) and go to an egui texture; at these sizes that copy is far below the
 //! trace itself (tens of ms on lavapipe).
 //!
-//! Caches: one [`Renderer`] (GPU: scene buffers, the method's pipeline, frame buffers) or one
-//! [`TraceScene`] (CPU) per `(method, size)` for the current bake, dropped when the bake
-//! changes. Building one costs the BVH build plus, on the GPU, one shader compile (~0.2 s on
-//! lavapipe), reported as [`FrameSample::setup_seconds`]; A/B mode keeps every method's
-//! renderer, so alternating costs no rebuilds.
+//! Caches: one [`AnyRenderer`] (GPU: scene buffers, the method's pipeline, frame buffers, and
+//! for [`Traversal::Rq`] the BLAS/TLAS) per `(method, traversal, size)`, or one [`TraceScene`]
+//! (CPU) per method, for the current bake, dropped when the bake changes. Building one costs
+//! the BVH build plus, on the GPU, one shader compile (~0.2 s on lavapipe) and for ray queries
+//! the acceleration-structure build (~2 ms for the built-in scene on Mesa 25 lavapipe),
+//! reported as [`FrameSample::setup_seconds`]; A/B mode keeps every renderer it cycles
+//! through, so alternating costs no rebuilds.
+//!
+//! The driver's traversal needs a device with `EXPERIMENTAL_RAY_QUERY`
+//! ([`GpuContext::ray_query`]); asked for elsewhere, the frame is an error that says so
+//! ([`crate::gpu::ray_query::require_ray_query`]), and every GPU answer carries
+//! [`FrameDone::ray_query`] so the UI can disable the option. The CPU reference tracer walks
+//! our BVH's twin only: it answers [`Traversal::Bvh`] whatever was asked.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -28,8 +37,9 @@ use std::time::Instant;
 
 use egui::ColorImage;
 
+use crate::gpu::GpuContext;
+use crate::gpu::ray_query::{AnyRenderer, Traversal};
 use crate::gpu::trace::View;
-use crate::gpu::{GpuContext, Renderer};
 use crate::scene::Scene;
 use crate::scene::bake::Bake;
 use crate::trace::flat::MethodMemory;
@@ -73,6 +83,8 @@ pub struct FrameRequest {
     pub size: [u32; 2],
     /// The tracer asked for.
     pub tracer: Tracer,
+    /// The GPU tracer's traversal (the CPU tracer has only `Bvh`).
+    pub traversal: Traversal,
     /// The shaded image or the any-hit overlay (both tracers draw both).
     pub view: View,
 }
@@ -108,12 +120,17 @@ pub struct FrameDone {
     pub method: Method,
     /// The tracer that ran (the GPU one may have been asked for and be missing).
     pub tracer: Tracer,
+    /// The traversal: on the GPU, that of the renderer that ran (or, on an error, the one
+    /// asked for); `Bvh` on the CPU.
+    pub traversal: Traversal,
     /// What the image shows.
     pub view: View,
     /// The adapter (GPU) or `None` (CPU).
     pub adapter: Option<String>,
     /// Whether the adapter gave GPU timestamps.
     pub timestamps: bool,
+    /// Whether the device has ray queries (the driver's traversal can run); `false` on the CPU.
+    pub ray_query: bool,
     /// The frame, or why there is none.
     pub result: Result<FrameSample, String>,
 }
@@ -198,11 +215,11 @@ impl RenderWorker {
     }
 }
 
-/// A GPU renderer with the flattened scene it was built from (for the frame uniform and the
+/// A GPU renderer (either traversal) with the flattened scene it was built from (for the frame uniform and the
 /// memory figures).
 struct GpuEntry {
     flat: TraceScene,
-    renderer: Renderer,
+    renderer: AnyRenderer,
 }
 
 struct WorkerState {
@@ -210,7 +227,7 @@ struct WorkerState {
     gpu: Option<Result<GpuContext, String>>,
     /// The bake the caches belong to (held, so its address cannot be reused).
     bake: Option<Arc<Bake>>,
-    renderers: HashMap<(Method, [u32; 2]), GpuEntry>,
+    renderers: HashMap<(Method, Traversal, [u32; 2]), GpuEntry>,
     cpu_scenes: HashMap<Method, TraceScene>,
 }
 
@@ -242,14 +259,16 @@ impl WorkerState {
                     serial: request.serial,
                     method: request.method,
                     tracer: Tracer::Gpu,
+                    traversal: request.traversal,
                     view: request.view,
                     adapter: None,
                     timestamps: false,
+                    ray_query: false,
                     result: Err(e.clone()),
                 };
             }
         };
-        let key = (request.method, request.size);
+        let key = (request.method, request.traversal, request.size);
         let mut setup_seconds = None;
         let built = match self.renderers.entry(key) {
             std::collections::hash_map::Entry::Occupied(e) => Ok(e.into_mut()),
@@ -262,17 +281,27 @@ impl WorkerState {
                 )
                 .map_err(|e| e.to_string())
                 .and_then(|flat| {
-                    Renderer::new(&ctx, &flat, request.size[0], request.size[1])
-                        .map(|renderer| GpuEntry { flat, renderer })
-                        .map_err(|e| e.to_string())
+                    AnyRenderer::new(
+                        &ctx,
+                        &flat,
+                        request.size[0],
+                        request.size[1],
+                        request.traversal,
+                    )
+                    .map(|renderer| GpuEntry { flat, renderer })
+                    .map_err(|e| e.to_string())
                 });
                 setup_seconds = Some(start.elapsed().as_secs_f64());
                 made.map(|entry| slot.insert(entry))
             }
         };
-        let (method, result) = match built {
+        let (method, traversal, result) = match built {
             Ok(entry) => {
-                let method = entry.renderer.pipeline.method;
+                let method = match &entry.renderer {
+                    AnyRenderer::Bvh(r) => r.pipeline.method,
+                    AnyRenderer::Rq(r) => r.pipeline.method,
+                };
+                let traversal = entry.renderer.traversal();
                 entry.renderer.set_view(request.view);
                 let result = entry
                     .flat
@@ -293,17 +322,19 @@ impl WorkerState {
                         memory: entry.flat.memory,
                         geometry_bytes: entry.flat.geometry_bytes(),
                     });
-                (method, result)
+                (method, traversal, result)
             }
-            Err(e) => (request.method, Err(e)),
+            Err(e) => (request.method, request.traversal, Err(e)),
         };
         FrameDone {
             serial: request.serial,
             method,
             tracer: Tracer::Gpu,
+            traversal,
             view: request.view,
             adapter: Some(ctx.adapter_description()),
             timestamps: ctx.timestamps,
+            ray_query: ctx.ray_query(),
             result,
         }
     }
@@ -350,9 +381,11 @@ impl WorkerState {
             serial: request.serial,
             method,
             tracer: Tracer::Cpu,
+            traversal: Traversal::Bvh,
             view: request.view,
             adapter: None,
             timestamps: false,
+            ray_query: false,
             result,
         }
     }

@@ -1,6 +1,8 @@
 //! The render view: the scene traced live by the wgpu compute tracer (or the CPU reference
 //! tracer, bit-identical) on a background thread ([`live_render`](super::live_render)), with a
-//! method switch (every method; those that cannot run are disabled with the reason), the bake's
+//! method switch (every method; those that cannot run are disabled with the reason), a
+//! traversal switch (our BVH, or the driver's through ray queries: disabled with the reason
+//! where the device has no `EXPERIMENTAL_RAY_QUERY` or the CPU tracer draws), the bake's
 //! level and format, an orbit or fly camera ([`camera_rig`](super::camera_rig)), and clicking a
 //! pixel selects the triangle and barycentric point hit.
 //!
@@ -10,10 +12,12 @@
 //! - when the image is out of date (method, camera, size, bake or tracer changed) and the view
 //!   is shown;
 //! - every frame while **continuous** is on (the same method again: a steady frame-time graph);
-//! - every frame while **A/B** is on, cycling through [`AbMode::methods`] one frame each, so the
-//!   methods share the same camera, machine load and clocks.
+//! - every frame while **A/B** is on, cycling through [`AbMode::methods`] × [`AbMode::traversals`]
+//!   one frame each, so the methods (and the same method on both traversals) share the same
+//!   camera, machine load and clocks.
 //!
-//! Each shaded frame's time and counters go to [`RenderView::timings`]. The debug overlay
+//! Each shaded frame's time and counters go to [`RenderView::timings`], keyed by method and
+//! traversal ([`Series`]). The debug overlay
 //! (each primary hit coloured by what the any-hit code decided: `gpu::trace::View::OmmStates`)
 //! traces no shadow rays, so its frames are shown but not timed, and A/B frames are always
 //! shaded.
@@ -27,9 +31,10 @@ use glam::Vec3;
 use super::camera_rig::{CameraMode, CameraRig};
 use super::live_render::{FrameDone, FrameRequest, RenderWorker, Tracer};
 use super::selection::Item;
-use super::timings::{Sample, TimeSource, TimingLog};
+use super::timings::{Sample, Series, TimeSource, TimingLog};
 use super::{AppCommand, ViewerContext};
 use crate::gpu::GpuContext;
+use crate::gpu::ray_query::Traversal;
 use crate::gpu::trace::View;
 use crate::micromap::bake::LevelChoice;
 use crate::micromap::index::{Level, Variant, uv2index};
@@ -61,6 +66,7 @@ pub const OVERLAY_LEGEND: [(&str, [f32; 3]); 7] = [
 pub struct RenderKey {
     bake: usize,
     method: Method,
+    traversal: Traversal,
     eye: [f32; 3],
     target: [f32; 3],
     size: [u32; 2],
@@ -68,13 +74,16 @@ pub struct RenderKey {
     view: View,
 }
 
-/// A/B mode: methods traced in turn, one frame each.
+/// A/B mode: methods × traversals traced in turn, one frame each.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AbMode {
     /// On or off.
     pub enabled: bool,
     /// The methods cycled through, in order (those the bake cannot trace are skipped).
     pub methods: Vec<Method>,
+    /// The traversals each method is traced on, in order (those that cannot run here are
+    /// skipped): `[Bvh, Rq]` compares the same method on our BVH and the driver's.
+    pub traversals: Vec<Traversal>,
     /// Frames started since A/B mode went on.
     pub turn: usize,
 }
@@ -84,23 +93,41 @@ impl Default for AbMode {
         AbMode {
             enabled: false,
             methods: vec![Method::Texture, Method::Raw4],
+            traversals: vec![Traversal::Bvh],
             turn: 0,
         }
     }
 }
 
 impl AbMode {
-    /// The method of the next frame (and advances), `None` when none of them can run.
-    fn next(&mut self, bake: &Bake) -> Option<Method> {
-        let runnable: Vec<Method> = self
-            .methods
+    /// The cycle: every method on every traversal, method-major, those that can run.
+    pub fn cycle(&self, bake: &Bake, traversal_ok: impl Fn(Traversal) -> bool) -> Vec<Series> {
+        self.methods
             .iter()
-            .copied()
-            .filter(|m| unavailable(*m, bake).is_none())
-            .collect();
-        let m = *runnable.get(self.turn % runnable.len().max(1))?;
+            .filter(|m| unavailable(**m, bake).is_none())
+            .flat_map(|m| {
+                self.traversals
+                    .iter()
+                    .filter(|t| traversal_ok(**t))
+                    .map(|t| Series::new(*m, *t))
+            })
+            .collect()
+    }
+
+    /// The series of the next frame (and advances), `None` when none of them can run.
+    fn next(&mut self, bake: &Bake, traversal_ok: impl Fn(Traversal) -> bool) -> Option<Series> {
+        let runnable = self.cycle(bake, traversal_ok);
+        let s = *runnable.get(self.turn % runnable.len().max(1))?;
         self.turn += 1;
-        Some(m)
+        Some(s)
+    }
+}
+
+/// How the switch names a traversal.
+pub const fn traversal_label(t: Traversal) -> &'static str {
+    match t {
+        Traversal::Bvh => "our BVH",
+        Traversal::Rq => "driver BVH (ray query)",
     }
 }
 
@@ -110,6 +137,8 @@ pub struct RenderView {
     pub method: Method,
     /// The tracer asked for (the GPU one falls back to the CPU one when no adapter opens).
     pub tracer: Tracer,
+    /// The GPU tracer's traversal: our BVH or the driver's (ray queries).
+    pub traversal: Traversal,
     /// The camera.
     pub camera: CameraRig,
     /// Image size, pixels.
@@ -126,6 +155,8 @@ pub struct RenderView {
     pub shown_method: Option<Method>,
     /// The tracer of the image shown.
     pub shown_tracer: Option<Tracer>,
+    /// The traversal of the renderer that drew the image shown.
+    pub shown_traversal: Option<Traversal>,
     /// What the image shown shows (shaded, or the overlay).
     pub shown_view: Option<View>,
     /// Milliseconds the last frame shown took (GPU timestamps when there are, else wall).
@@ -134,6 +165,9 @@ pub struct RenderView {
     pub adapter: Option<String>,
     /// Whether that adapter gives GPU timestamps.
     pub timestamps: bool,
+    /// Whether the render thread's device has ray queries: `None` until its first GPU answer
+    /// (or, on the window's device, known from `shared_gpu`).
+    pub ray_query: Option<bool>,
     /// Why the GPU tracer could not run, when it could not (the CPU one took over).
     pub gpu_error: Option<String>,
     /// Frames traced since the start.
@@ -162,6 +196,7 @@ impl Default for RenderView {
         RenderView {
             method: Method::Raw4,
             tracer: Tracer::Gpu,
+            traversal: Traversal::Bvh,
             camera: CameraRig::default(),
             size: [320, 200],
             continuous: false,
@@ -170,10 +205,12 @@ impl Default for RenderView {
             timings: TimingLog::default(),
             shown_method: None,
             shown_tracer: None,
+            shown_traversal: None,
             shown_view: None,
             last_ms: None,
             adapter: None,
             timestamps: false,
+            ray_query: None,
             gpu_error: None,
             frames: 0,
             image_rect: None,
@@ -195,6 +232,7 @@ impl std::fmt::Debug for RenderView {
         f.debug_struct("RenderView")
             .field("method", &self.method)
             .field("tracer", &self.tracer)
+            .field("traversal", &self.traversal)
             .field("camera", &self.camera)
             .finish_non_exhaustive()
     }
@@ -221,6 +259,45 @@ impl RenderView {
         self.pending.is_some()
     }
 
+    /// The error shown under the controls (the last frame's, or the render thread's), if any.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+
+    /// Whether the device the frames go to has ray queries, as far as known: the window's
+    /// device says so at once, the render thread's own after its first GPU answer.
+    fn device_ray_query(&self) -> Option<bool> {
+        match (&self.shared_gpu, self.share_device) {
+            (Some(gpu), true) => Some(gpu.ray_query()),
+            _ => self.ray_query,
+        }
+    }
+
+    /// Why `traversal` cannot draw here, if it cannot: the CPU tracer walks our BVH only, and
+    /// the driver's needs a device with `EXPERIMENTAL_RAY_QUERY`. While the device is not
+    /// known yet (before the first GPU frame) ray queries count as possible; the render thread
+    /// then answers with the error if they are not.
+    pub fn traversal_unavailable(&self, traversal: Traversal) -> Option<String> {
+        if traversal == Traversal::Bvh {
+            return None;
+        }
+        if self.tracer == Tracer::Cpu {
+            return Some(
+                "the CPU reference tracer walks our BVH only; pick the wgpu tracer for the \
+                 driver's"
+                    .to_owned(),
+            );
+        }
+        match self.device_ray_query() {
+            Some(false) => Some(format!(
+                "the adapter {} has no EXPERIMENTAL_RAY_QUERY (VK_KHR_ray_query): lavapipe has \
+                 it from Mesa 25 on (.ci/mesa25.sh), Debian 12's Mesa 22.3 does not",
+                self.adapter.as_deref().unwrap_or("of the render thread")
+            )),
+            _ => None,
+        }
+    }
+
     /// Runs every frame (before the views): takes the worker's answer and asks for the next
     /// frame if one is wanted (see the module docs). `visible`: the render view is shown.
     pub fn tick(
@@ -241,9 +318,10 @@ impl RenderView {
             return;
         };
         let animate = self.ab.enabled || self.continuous;
-        let key_for = |method: Method, view: &RenderView| RenderKey {
+        let key_for = |series: Series, view: &RenderView| RenderKey {
             bake: Arc::as_ptr(bake) as usize,
-            method,
+            method: series.method,
+            traversal: series.traversal,
             eye: camera.eye.to_array(),
             target: camera.target.to_array(),
             size: view.size,
@@ -254,18 +332,24 @@ impl RenderView {
                 View::Shaded
             },
         };
-        let method = if self.ab.enabled {
-            match self.ab.next(bake) {
-                Some(m) => m,
+        let series = if self.ab.enabled {
+            let ok: Vec<Traversal> = [Traversal::Bvh, Traversal::Rq]
+                .into_iter()
+                .filter(|t| self.traversal_unavailable(*t).is_none())
+                .collect();
+            match self.ab.next(bake, |t| ok.contains(&t)) {
+                Some(s) => s,
                 None => return,
             }
         } else {
-            if unavailable(self.method, bake).is_some() {
+            if unavailable(self.method, bake).is_some()
+                || self.traversal_unavailable(self.traversal).is_some()
+            {
                 return;
             }
-            self.method
+            Series::new(self.method, self.traversal)
         };
-        let key = key_for(method, self);
+        let key = key_for(series, self);
         let stale = visible && self.shown != Some(key);
         if !(animate || stale) {
             return;
@@ -303,6 +387,7 @@ impl RenderView {
             camera,
             size: key.size,
             tracer: key.tracer,
+            traversal: key.traversal,
             view: key.view,
         };
         match worker.request(request) {
@@ -343,7 +428,9 @@ impl RenderView {
         if done.adapter.is_some() {
             self.adapter = done.adapter.clone();
             self.timestamps = done.timestamps;
+            self.ray_query = Some(done.ray_query);
         }
+        let series = Series::new(done.method, done.traversal);
         let sample = match done.result {
             Ok(sample) => sample,
             Err(e) => {
@@ -353,7 +440,7 @@ impl RenderView {
                     self.gpu_error = Some(e);
                     self.tracer = Tracer::Cpu;
                 } else {
-                    self.error = Some(format!("{} on {}: {e}", done.method, done.tracer.name()));
+                    self.error = Some(format!("{} on {}: {e}", series.label(), done.tracer.name()));
                     self.stop_animating();
                 }
                 return;
@@ -373,6 +460,7 @@ impl RenderView {
             self.timings.record(Sample {
                 at: self.started.elapsed().as_secs_f64(),
                 method: done.method,
+                traversal: done.traversal,
                 ms,
                 source,
                 wall_ms: sample.wall_seconds * 1e3,
@@ -382,10 +470,13 @@ impl RenderView {
         }
         self.timings
             .set_memory(done.method, sample.memory, sample.geometry_bytes);
-        // In A/B mode the image shown stays the selected method's (if it is in the cycle).
+        // In A/B mode the image shown stays the selected method and traversal's (if they are
+        // in the cycle).
+        let selected = Series::new(self.method, self.traversal);
         let show = !self.ab.enabled
-            || done.method == self.method
-            || !self.ab.methods.contains(&self.method);
+            || series == selected
+            || !(self.ab.methods.contains(&self.method)
+                && self.ab.traversals.contains(&self.traversal));
         if show {
             match &mut self.texture {
                 Some(t) => t.set(sample.image, TextureOptions::NEAREST),
@@ -397,6 +488,7 @@ impl RenderView {
             self.shown = Some(key);
             self.shown_method = Some(done.method);
             self.shown_tracer = Some(done.tracer);
+            self.shown_traversal = Some(done.traversal);
             self.shown_view = Some(done.view);
             self.last_ms = Some(ms);
         }
@@ -405,8 +497,10 @@ impl RenderView {
     /// The status line under the controls.
     fn status(&self) -> String {
         let tracer = match self.shown_tracer.unwrap_or(self.tracer) {
+            // `wgpu · rq`: the compute tracer and its traversal, as the Timings rows say.
             Tracer::Gpu => format!(
-                "wgpu compute tracer on {}",
+                "wgpu · {} on {}",
+                self.shown_traversal.unwrap_or(self.traversal).name(),
                 self.adapter.as_deref().unwrap_or("the default adapter")
             ),
             Tracer::Cpu => "CPU reference tracer".to_owned(),
@@ -443,6 +537,12 @@ impl RenderView {
             ui.colored_label(ui.visuals().warn_fg_color, why);
             return;
         }
+        if let Some(why) = self.traversal_unavailable(self.traversal) {
+            ui.colored_label(
+                ui.visuals().warn_fg_color,
+                format!("{}: {why}", traversal_label(self.traversal)),
+            );
+        }
         let Some(cam) = self.camera.camera(scene) else {
             ui.label("The scene is empty.");
             return;
@@ -458,7 +558,10 @@ impl RenderView {
             ui.colored_label(ui.visuals().error_fg_color, e);
         }
         let Some(texture) = &self.texture else {
-            ui.spinner();
+            // A spinner only while a frame is on its way (one that failed says why above).
+            if self.pending.is_some() {
+                ui.spinner();
+            }
             return;
         };
         let avail = ui.available_size() - vec2(0.0, 24.0);
@@ -540,6 +643,29 @@ impl RenderView {
                 }
             }
         });
+        ui.horizontal_wrapped(|ui| {
+            ui.label("traversal");
+            for t in [Traversal::Bvh, Traversal::Rq] {
+                let why = self.traversal_unavailable(t);
+                let r = ui.add_enabled(
+                    why.is_none(),
+                    egui::Button::selectable(self.traversal == t, traversal_label(t)),
+                );
+                let r = match &why {
+                    Some(why) => r.on_disabled_hover_text(why.as_str()),
+                    None => r.on_hover_text(match t {
+                        Traversal::Bvh => "our binned-SAH BVH, walked in bvh.wgsl",
+                        Traversal::Rq => {
+                            "the driver's BLAS/TLAS through ray queries; any_hit decides each \
+                             MASK candidate"
+                        }
+                    }),
+                };
+                if r.clicked() {
+                    self.traversal = t;
+                }
+            }
+        });
     }
 
     fn controls_row(&mut self, ui: &mut egui::Ui, scene: &Scene) {
@@ -563,6 +689,7 @@ impl RenderView {
                 self.worker = None;
                 self.pending = None;
                 self.shown = None;
+                self.ray_query = None;
             }
             ui.separator();
             ui.label("camera");

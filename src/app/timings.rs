@@ -1,6 +1,8 @@
 //! The render's timing log: one [`Sample`] per traced frame, kept for the last
-//! [`TimingLog::window_seconds`], and per-method summaries ([`MethodStats`]) for the Timings
-//! view.
+//! [`TimingLog::window_seconds`], and per-series summaries ([`MethodStats`]) for the Timings
+//! view. A series is a method on a traversal ([`Series`]: `raw4 · bvh`, `raw4 · rq`), so the
+//! same method through our BVH and through the driver's (ray queries) are told apart; the CPU
+//! reference tracer walks our BVH's twin, so its frames are `bvh` ones.
 //!
 //! A sample's time is the trace pass's GPU time from timestamp queries when the adapter has
 //! them, else the frame's wall time (GPU: submit to idle with the readback; CPU: the whole
@@ -9,12 +11,50 @@
 
 use std::collections::VecDeque;
 
+use crate::gpu::ray_query::Traversal;
 use crate::trace::Method;
 use crate::trace::flat::MethodMemory;
 use crate::trace::layout::Counters;
 
 /// Samples kept at most, whatever the window.
 pub const MAX_SAMPLES: usize = 4096;
+
+/// What the log keys samples by: a method on a traversal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Series {
+    /// The method traced.
+    pub method: Method,
+    /// Who walked the acceleration structure.
+    pub traversal: Traversal,
+}
+
+impl Series {
+    /// `method` on `traversal`.
+    pub const fn new(method: Method, traversal: Traversal) -> Series {
+        Series { method, traversal }
+    }
+
+    /// Every series, in the table's order: [`Method::ALL`], our BVH before the driver's.
+    pub fn all() -> impl Iterator<Item = Series> {
+        Method::ALL.into_iter().flat_map(|m| {
+            [Traversal::Bvh, Traversal::Rq]
+                .into_iter()
+                .map(move |t| Series::new(m, t))
+        })
+    }
+
+    /// How the table and the plot's legend name it: `raw4 · rq`.
+    pub fn label(self) -> String {
+        format!("{} · {}", self.method.name(), self.traversal.name())
+    }
+}
+
+/// A method alone is its frames on our BVH.
+impl From<Method> for Series {
+    fn from(method: Method) -> Series {
+        Series::new(method, Traversal::Bvh)
+    }
+}
 
 /// Where a sample's time comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -47,6 +87,8 @@ pub struct Sample {
     pub at: f64,
     /// The method traced (the pipeline's).
     pub method: Method,
+    /// Who walked the acceleration structure (the renderer's that ran; `Bvh` on the CPU).
+    pub traversal: Traversal,
     /// The frame's time, milliseconds (see [`Sample::source`]).
     pub ms: f64,
     /// Where `ms` comes from.
@@ -59,11 +101,13 @@ pub struct Sample {
     pub pixels: u32,
 }
 
-/// A method's figures over the samples in the window.
+/// A series' figures (one method on one traversal) over the samples in the window.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MethodStats {
     /// The method.
     pub method: Method,
+    /// The traversal.
+    pub traversal: Traversal,
     /// Frames in the window.
     pub frames: usize,
     /// Median frame time, ms.
@@ -85,7 +129,8 @@ pub struct MethodStats {
     pub fallbacks: f64,
     /// Mean texture (or bitmask) look-ups per frame.
     pub texture_tests: f64,
-    /// What the method reads beyond the geometry, bytes (as last reported).
+    /// What the method reads beyond the geometry, bytes (as last reported; the same on both
+    /// traversals).
     pub memory: Option<MethodMemory>,
     /// The geometry, bytes.
     pub geometry_bytes: Option<u64>,
@@ -144,17 +189,22 @@ impl TimingLog {
         self.samples.back().map(|s| s.at)
     }
 
-    /// The methods with samples, in [`Method::ALL`] order.
-    pub fn methods(&self) -> Vec<Method> {
-        Method::ALL
-            .into_iter()
-            .filter(|m| self.samples.iter().any(|s| s.method == *m))
+    /// The series with samples, in [`Series::all`] order.
+    pub fn series(&self) -> Vec<Series> {
+        Series::all()
+            .filter(|k| self.samples.iter().any(|s| s.series() == *k))
             .collect()
     }
 
-    /// `method`'s summary, `None` without samples.
-    pub fn stats(&self, method: Method) -> Option<MethodStats> {
-        let of: Vec<&Sample> = self.samples.iter().filter(|s| s.method == method).collect();
+    /// A series' summary (a bare [`Method`] is its `bvh` series), `None` without samples.
+    pub fn stats(&self, series: impl Into<Series>) -> Option<MethodStats> {
+        let series = series.into();
+        let method = series.method;
+        let of: Vec<&Sample> = self
+            .samples
+            .iter()
+            .filter(|s| s.series() == series)
+            .collect();
         let newest = of.last()?;
         let n = of.len() as f64;
         let mut times: Vec<f64> = of.iter().map(|s| s.ms).collect();
@@ -165,6 +215,7 @@ impl TimingLog {
         let memory = self.memory.iter().find(|m| m.0 == method);
         Some(MethodStats {
             method,
+            traversal: series.traversal,
             frames: of.len(),
             median_ms: median(&times),
             median_wall_ms: median(&walls),
@@ -180,12 +231,26 @@ impl TimingLog {
         })
     }
 
-    /// Every method's summary, in [`Method::ALL`] order.
+    /// Every series' summary, in [`Series::all`] order.
     pub fn all_stats(&self) -> Vec<MethodStats> {
-        self.methods()
+        self.series()
             .into_iter()
             .filter_map(|m| self.stats(m))
             .collect()
+    }
+}
+
+impl Sample {
+    /// The series the sample belongs to.
+    pub fn series(&self) -> Series {
+        Series::new(self.method, self.traversal)
+    }
+}
+
+impl MethodStats {
+    /// The series summarised.
+    pub fn series(&self) -> Series {
+        Series::new(self.method, self.traversal)
     }
 }
 
@@ -207,6 +272,7 @@ mod tests {
         Sample {
             at,
             method,
+            traversal: Traversal::Bvh,
             ms,
             source: TimeSource::CpuWall,
             wall_ms: ms,
@@ -233,8 +299,38 @@ mod tests {
         assert_eq!(t.mean_ms, 4.0);
         assert_eq!(t.min_ms, 1.0);
         assert_eq!(t.any_hits, 3.0);
-        assert_eq!(log.methods(), vec![Method::Texture, Method::Raw4]);
+        assert_eq!(
+            log.series(),
+            vec![Method::Texture.into(), Method::Raw4.into()]
+        );
         assert!(log.stats(Method::Opaque).is_none());
+    }
+
+    #[test]
+    fn the_same_method_on_two_traversals_is_two_series() {
+        let mut log = TimingLog::default();
+        for k in 0..4 {
+            let mut s = sample(k as f64 * 0.1, Method::Raw4, 1.0 + k as f64, 0);
+            if k % 2 == 1 {
+                s.traversal = Traversal::Rq;
+            }
+            log.record(s);
+        }
+        let rq = Series::new(Method::Raw4, Traversal::Rq);
+        assert_eq!(log.series(), vec![Method::Raw4.into(), rq]);
+        // bvh: 1 and 3 ms; rq: 2 and 4 ms.
+        let b = log.stats(Method::Raw4).unwrap();
+        let r = log.stats(rq).unwrap();
+        assert_eq!(
+            (b.frames, b.median_ms, b.traversal),
+            (2, 2.0, Traversal::Bvh)
+        );
+        assert_eq!(
+            (r.frames, r.median_ms, r.traversal),
+            (2, 3.0, Traversal::Rq)
+        );
+        assert_eq!(r.series().label(), "raw4 · rq");
+        assert_eq!(log.all_stats().len(), 2);
     }
 
     #[test]

@@ -1,19 +1,22 @@
-//! The Timings view: the render's frame time per method over the last seconds (egui_plot),
-//! a table per method (frames, median / mean / fastest time, rays, any-hits, fallbacks and
+//! The Timings view: the render's frame time per method and traversal (a [`Series`]:
+//! `raw4 · bvh`, `raw4 · rq`) over the last seconds (egui_plot; the driver's traversal dashed),
+//! a table per series (frames, median / mean / fastest time, rays, any-hits, fallbacks and
 //! texture tests per frame, the bytes the method reads), the A/B controls, and the app's own
 //! frame time.
 //!
-//! The frames come from [`RenderView`]: turn on **A/B** to alternate the chosen methods one
-//! frame each (same camera, same load, interleaved in time), or **continuous** to repeat the
-//! shown method. The times are GPU timestamps of the trace pass where the adapter has
+//! The frames come from [`RenderView`]: turn on **A/B** to alternate the chosen methods on the
+//! chosen traversals one frame each (same camera, same load, interleaved in time; one method on
+//! both traversals compares our BVH with the driver's), or **continuous** to repeat the shown
+//! method. The times are GPU timestamps of the trace pass where the adapter has
 //! `TIMESTAMP_QUERY`, else wall time; the view says which.
 
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints};
 
 use super::ViewerContext;
 use super::frame_timer::FrameTimer;
-use super::render_view::{RenderView, unavailable};
-use super::timings::MethodStats;
+use super::render_view::{RenderView, traversal_label, unavailable};
+use super::timings::{MethodStats, Series};
+use crate::gpu::ray_query::Traversal;
 use crate::trace::Method;
 
 /// The view's own state (the data is the render view's).
@@ -81,14 +84,22 @@ impl TimingsView {
             .y_axis_label("ms")
             .allow_scroll(false)
             .show(ui, |plot| {
-                for method in log.methods() {
+                for series in log.series() {
                     let points: PlotPoints = log
                         .samples
                         .iter()
-                        .filter(|s| s.method == method)
+                        .filter(|s| s.series() == series)
                         .map(|s| [s.at - now, s.ms])
                         .collect();
-                    plot.line(Line::new(method.name(), points).color(method_color(method)));
+                    let style = match series.traversal {
+                        Traversal::Bvh => LineStyle::Solid,
+                        Traversal::Rq => LineStyle::dashed_loose(),
+                    };
+                    plot.line(
+                        Line::new(series.label(), points)
+                            .color(method_color(series.method))
+                            .style(style),
+                    );
                 }
             });
 
@@ -130,6 +141,29 @@ fn controls(ui: &mut egui::Ui, ctx: &mut ViewerContext<'_>, render: &mut RenderV
         }
     });
     ui.horizontal_wrapped(|ui| {
+        ui.label("A/B traversals");
+        for t in [Traversal::Bvh, Traversal::Rq] {
+            let why = render.traversal_unavailable(t);
+            let mut on = render.ab.traversals.contains(&t);
+            let r = ui.add_enabled(
+                why.is_none(),
+                egui::Checkbox::new(&mut on, format!("A/B {}", traversal_label(t))),
+            );
+            let r = match &why {
+                Some(why) => r.on_disabled_hover_text(why.as_str()),
+                None => r.on_hover_text("trace each A/B method on this traversal too"),
+            };
+            if r.changed() {
+                if on {
+                    render.ab.traversals.push(t);
+                    render.ab.traversals.sort_by_key(|x| *x == Traversal::Rq);
+                } else {
+                    render.ab.traversals.retain(|x| *x != t);
+                }
+            }
+        }
+    });
+    ui.horizontal_wrapped(|ui| {
         ui.checkbox(&mut render.continuous, "continuous")
             .on_hover_text("trace the Render tab's method every frame");
         ui.add(
@@ -150,7 +184,7 @@ fn table(ui: &mut egui::Ui, stats: &[MethodStats]) {
         .num_columns(12)
         .show(ui, |ui| {
             for h in [
-                "method",
+                "method · traversal",
                 "frames",
                 "median ms",
                 "mean ms",
@@ -167,7 +201,7 @@ fn table(ui: &mut egui::Ui, stats: &[MethodStats]) {
             }
             ui.end_row();
             for s in stats {
-                ui.colored_label(method_color(s.method), s.method.name());
+                ui.colored_label(method_color(s.method), s.series().label());
                 ui.label(s.frames.to_string());
                 ui.label(format!("{:.2}", s.median_ms));
                 ui.label(format!("{:.2}", s.mean_ms));
@@ -184,16 +218,24 @@ fn table(ui: &mut egui::Ui, stats: &[MethodStats]) {
         });
 }
 
-/// Each A/B method's median against the first one's (`× A`), when both have frames.
+/// Each A/B series' median against the first one's (`× A`), when both have frames: the
+/// methods × traversals of the cycle, method-major.
 fn ab_ratios(ui: &mut egui::Ui, render: &RenderView, stats: &[MethodStats]) {
-    let of = |m: Method| stats.iter().find(|s| s.method == m);
-    let mut present = render.ab.methods.iter().filter_map(|m| of(*m));
+    let of = |k: Series| stats.iter().find(|s| s.series() == k);
+    let cycle = render.ab.methods.iter().flat_map(|m| {
+        render
+            .ab
+            .traversals
+            .iter()
+            .map(move |t| Series::new(*m, *t))
+    });
+    let mut present = cycle.filter_map(of);
     let Some(a) = present.next() else { return };
     let rest: Vec<String> = present
         .map(|s| {
             format!(
                 "{} {:.2}x",
-                s.method.name(),
+                s.series().label(),
                 s.median_ms / a.median_ms.max(1e-9)
             )
         })
@@ -201,7 +243,7 @@ fn ab_ratios(ui: &mut egui::Ui, render: &RenderView, stats: &[MethodStats]) {
     if !rest.is_empty() {
         ui.label(format!(
             "A/B, median against {} (= 1): {}",
-            a.method.name(),
+            a.series().label(),
             rest.join(", ")
         ));
     }

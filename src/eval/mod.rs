@@ -34,6 +34,15 @@
 //! (12 level choices, 2 budgets) makes 48 bakes and 3 + 12 · 48 = 579 renders; `--quick`
 //! (5 level choices, 1 budget, 200×150) 20 bakes and 153 renders, under 3 minutes for the
 //! built-in scene on the 2-core machine's lavapipe.
+//!
+//! ## Stopping
+//!
+//! [`run_with_stop`] takes an `&AtomicBool`; the sweep reads it (one relaxed load) before it
+//! starts, after each progress step and between the layouts of a bake, and returns
+//! [`EvalError::Cancelled`] with the steps done. What it does not interrupt is one unit of
+//! work: a bake (`scene::bake::bake_scene` has no stop hook; level 12 of a large scene is the
+//! longest), one (bake, layout) look-up loop (time-boxed by `lookup_budget_ms`), one render's
+//! `warmup + frames` frames. [`run`] is `run_with_stop` with a flag nobody sets.
 
 mod accuracy;
 mod frames;
@@ -47,7 +56,7 @@ pub use accuracy::{Accuracy, compare};
 pub use frames::{FrameStats, Tracer, pixel_error};
 pub use layouts::EvalLayout;
 pub use records::{CSV_COLUMNS, Point, Report, Unavailable, csv, write_outputs};
-pub use sweep::run;
+pub use sweep::{run, run_with_stop};
 
 use crate::micromap::bake::{LevelChoice, Mode};
 use crate::micromap::index::Level;
@@ -86,6 +95,14 @@ pub enum EvalError {
     /// Drawing a plot.
     #[error("plot {0}")]
     Plot(String),
+    /// The stop signal of [`run_with_stop`] was set; the sweep ended at its next step.
+    #[error("cancelled after {done} of {total} steps")]
+    Cancelled {
+        /// Steps done (reported to the progress callback) before it stopped.
+        done: usize,
+        /// Steps of the whole sweep.
+        total: usize,
+    },
 }
 
 /// One step of the sweep done, for a progress bar.

@@ -466,11 +466,7 @@ pub fn scale_plots(report: &ScaleReport, dir: &Path) -> Result<Vec<PathBuf>, Eva
         ),
     ] {
         let path = dir.join(file);
-        draw(
-            &path,
-            png_size(1),
-            &[panel(file, title, y, per_method(f))],
-        )?;
+        draw(&path, png_size(1), &[panel(file, title, y, per_method(f))])?;
         written.push(path);
     }
     Ok(written)

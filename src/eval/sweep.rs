@@ -1,7 +1,7 @@
 //! The sweep behind [`run`]: bakes per (level, format, mode), layouts per bake, renders per
 //! (state set, method), joined into points (the plan is in the module docs of `eval`).
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::gpu::GpuContext;
@@ -18,21 +18,36 @@ use super::layouts;
 use super::records::{Point, Report, Unavailable};
 use super::{EvalError, Options, Progress, format_states, level_label};
 
-/// Counts steps and reports them.
+/// Counts steps, reports them and checks the stop signal.
 struct Steps<'a> {
     done: AtomicUsize,
     total: usize,
     progress: &'a (dyn Fn(&Progress) + Sync),
+    stop: &'a AtomicBool,
 }
 
 impl Steps<'_> {
-    fn step(&self, label: String) {
+    /// Reports a step done, then stops if asked to.
+    fn step(&self, label: String) -> Result<(), EvalError> {
         let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
         (self.progress)(&Progress {
             done,
             total: self.total,
             label,
         });
+        self.check()
+    }
+
+    /// `Err(Cancelled)` once the stop signal is set.
+    fn check(&self) -> Result<(), EvalError> {
+        if self.stop.load(Ordering::Relaxed) {
+            Err(EvalError::Cancelled {
+                done: self.done.load(Ordering::Relaxed),
+                total: self.total,
+            })
+        } else {
+            Ok(())
+        }
     }
 }
 
@@ -85,6 +100,19 @@ pub fn run(
     options: &Options,
     progress: &(dyn Fn(&Progress) + Sync),
 ) -> Result<Report, EvalError> {
+    run_with_stop(scene, options, progress, &AtomicBool::new(false))
+}
+
+/// [`run`] that stops when `stop` is set: it is read before the sweep starts, after each
+/// progress step and between the layouts of a bake, so the sweep ends within one bake,
+/// look-up loop or render of the signal with [`EvalError::Cancelled`] (the steps done and
+/// the total). Set it from another thread, or from `progress`.
+pub fn run_with_stop(
+    scene: &Scene,
+    options: &Options,
+    progress: &(dyn Fn(&Progress) + Sync),
+    stop: &AtomicBool,
+) -> Result<Report, EvalError> {
     options.check()?;
     let start = Instant::now();
     let gpu = match options.tracer {
@@ -130,7 +158,9 @@ pub fn run(
         done: AtomicUsize::new(0),
         total: plain.len() + options.levels.len() * per_level,
         progress,
+        stop,
     };
+    steps.check()?;
 
     let masked = scene.masked_triangles().len() as u64;
     let mut points = Vec::new();
@@ -176,7 +206,7 @@ pub fn run(
             method_bytes: flat.memory.total(),
             mean_level: None,
         });
-        steps.step(format!("{method} frames"));
+        steps.step(format!("{method} frames"))?;
     }
     let camera = camera.unwrap_or_else(|| Camera::framing(glam::Vec3::ZERO, glam::Vec3::ONE));
 
@@ -194,7 +224,7 @@ pub fn run(
         let truth = bake(Format::FourState, Mode::Exact);
         bakes += 1;
         if truth_extra {
-            steps.step(format!("level {ll}: exact 4-state truth"));
+            steps.step(format!("level {ll}: exact 4-state truth"))?;
         }
         for &format in &options.formats {
             for &mode in &options.modes {
@@ -207,7 +237,7 @@ pub fn run(
                     bakes += 1;
                     &own
                 };
-                steps.step(format!("{here}: bake"));
+                steps.step(format!("{here}: bake"))?;
                 let maps = &b.micromaps;
                 let mean_level = (!maps.entries.is_empty()).then(|| {
                     maps.entries
@@ -220,9 +250,12 @@ pub fn run(
                 let results = options
                     .eval_layouts(format)
                     .into_iter()
-                    .map(|l| layouts::measure(maps, l, &queries, budget))
+                    .map(|l| {
+                        steps.check()?;
+                        layouts::measure(maps, l, &queries, budget)
+                    })
                     .collect::<Result<Vec<_>, _>>()?;
-                steps.step(format!("{here}: layouts"));
+                steps.step(format!("{here}: layouts"))?;
 
                 // State sets: the bake's own (every lossless layout), then each lossy one.
                 let mut sets: Vec<(&Micromaps, Accuracy, Vec<(Method, Measured)>)> = Vec::new();
@@ -247,7 +280,7 @@ pub fn run(
                         renders += 1;
                         let pixel_error = pixel_error(&frame.pixels, &reference);
                         measured.push((method, Measured { frame, pixel_error }));
-                        steps.step(format!("{here}: {method} frames, state set {k}"));
+                        steps.step(format!("{here}: {method} frames, state set {k}"))?;
                     }
                     sets.push((set, acc, measured));
                 }

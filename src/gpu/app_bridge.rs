@@ -4,7 +4,8 @@
 //!
 //! - [`device_descriptor`] is what the host should ask its adapter for: the host's own
 //!   limits, plus `TIMESTAMP_QUERY` when the adapter has it (so [`super::Renderer`] can time
-//!   its pass) and the adapter's storage-buffer limits (so large scenes fit one binding, as
+//!   its pass), `EXPERIMENTAL_RAY_QUERY` when it has that (so the app's live render can use
+//!   the driver's traversal, [`super::ray_query`]) and the adapter's storage-buffer limits (so large scenes fit one binding, as
 //!   with [`GpuContext::new`]).
 //! - [`GpuContext::from_shared`] wraps the host's adapter, device and queue. Nothing is
 //!   created; cloning the handles costs a reference count.
@@ -13,8 +14,9 @@ use super::GpuContext;
 
 /// The device descriptor a host opens its device with so that the tracer runs on it at full
 /// capability: `base` (the host's own descriptor: its limits, label, memory hints) with
-/// `TIMESTAMP_QUERY` added when `adapter` has it, and `max_storage_buffer_binding_size` /
-/// `max_buffer_size` raised to the adapter's.
+/// `TIMESTAMP_QUERY` and `EXPERIMENTAL_RAY_QUERY` added when `adapter` has them (the latter
+/// with wgpu's experimental features turned on, as [`GpuContext::new`] does), and
+/// `max_storage_buffer_binding_size` / `max_buffer_size` raised to the adapter's.
 pub fn device_descriptor(
     adapter: &wgpu::Adapter,
     base: wgpu::DeviceDescriptor<'static>,
@@ -23,6 +25,13 @@ pub fn device_descriptor(
     let mut required_features = base.required_features;
     if have.contains(wgpu::Features::TIMESTAMP_QUERY) {
         required_features |= wgpu::Features::TIMESTAMP_QUERY;
+    }
+    let mut experimental_features = base.experimental_features;
+    if have.contains(wgpu::Features::EXPERIMENTAL_RAY_QUERY) {
+        required_features |= wgpu::Features::EXPERIMENTAL_RAY_QUERY;
+        // SAFETY: as in `GpuContext::new`: wgpu's experimental features may have bugs, not
+        // undefined behaviour of their own; only the ray-query traversal uses them.
+        experimental_features = unsafe { wgpu::ExperimentalFeatures::enabled() };
     }
     let adapter_limits = adapter.limits();
     let required_limits = wgpu::Limits {
@@ -37,6 +46,7 @@ pub fn device_descriptor(
     wgpu::DeviceDescriptor {
         required_features,
         required_limits,
+        experimental_features,
         ..base
     }
 }

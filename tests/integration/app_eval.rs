@@ -14,6 +14,7 @@ use egui_kittest::kittest::{NodeT, Queryable};
 use ommscope::app::bake_job::SceneSource;
 use ommscope::app::eval_view::{EvalView, RUN_LABEL, SECTION_TITLE};
 use ommscope::app::{AppCommand, OmmApp, Tab};
+use ommscope::eval::plots::{self, Panel};
 use ommscope::eval::{self, Options, Tracer};
 use ommscope::micromap::bake::{LevelChoice, Mode};
 use ommscope::micromap::index::Level;
@@ -147,6 +148,30 @@ fn the_sweep_runs_in_the_background_and_is_plotted() {
         [2.0, 3.0]
     );
     assert!(bytes.points[1].1 > bytes.points[0].1);
+    // One grouping: the view's panels are the PNGs' (`plots::sweep_series`), and the PNG
+    // files written from the report are the panels' files.
+    let pngs = plots::sweep_series(report);
+    let shape = |ps: &[Panel]| -> Vec<(String, Vec<(String, usize)>)> {
+        ps.iter()
+            .map(|p| {
+                let series = p.series.iter().map(|s| (s.name.clone(), s.points.len()));
+                (p.title.clone(), series.collect())
+            })
+            .collect()
+    };
+    assert_eq!(shape(&view.panels), shape(&pngs));
+    assert_eq!(view.panels, pngs);
+    let dir = std::env::temp_dir().join(format!("ommscope-app-eval-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let written = plots::sweep_plots(report, &dir).expect("the PNGs are drawn");
+    let mut files: Vec<String> = view.panels.iter().map(|p| p.file.clone()).collect();
+    files.dedup();
+    let names: Vec<String> = written
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, files, "one PNG per panel file");
+    let _ = std::fs::remove_dir_all(&dir);
     let title = view.panels[3].title.clone();
     drop(view);
     assert!(has_text(&harness, &title), "no caption '{title}' drawn");
@@ -184,11 +209,51 @@ fn a_failing_sweep_shows_its_error_and_a_new_scene_clears_it() {
     );
 }
 
+/// A sweep that cannot end in the seconds the tests give it: every level choice (auto, then
+/// 2..=12 ascending, so the first steps are cheap); a cancelled one stops at its next step.
+fn long() -> Options {
+    Options {
+        levels: Options::all_levels(),
+        ..tiny()
+    }
+}
+
+/// Steps frames until the view has no job stopping; returns the frames it took.
+fn wait_stopped(harness: &mut Harness<'_, OmmApp>) -> usize {
+    let view = EvalView::shared(&harness.ctx);
+    let deadline = Instant::now() + Duration::from_secs(300);
+    let mut frames = 0;
+    while !view.lock().unwrap().stopping.is_empty() {
+        assert!(
+            Instant::now() < deadline,
+            "the cancelled worker did not end"
+        );
+        harness.step();
+        frames += 1;
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    harness.step();
+    frames
+}
+
+/// Asserts the note says the worker ended cancelled, after fewer steps than the sweep has.
+fn assert_stopped_early(note: &str) {
+    let (_, rest) = note
+        .split_once("its worker ended: cancelled after ")
+        .unwrap_or_else(|| panic!("the note does not say the worker was cancelled: {note}"));
+    let mut nums = rest
+        .split(|c: char| !c.is_ascii_digit())
+        .filter(|w| !w.is_empty())
+        .map(|w| w.parse::<usize>().unwrap());
+    let (done, total) = (nums.next().unwrap(), nums.next().unwrap());
+    assert!(done < total, "{note}");
+}
+
 #[test]
-fn a_scene_change_drops_the_running_sweep() {
+fn a_scene_change_cancels_the_running_sweep_and_its_worker_ends() {
     let mut harness = harness(timings_app());
     let view = EvalView::shared(&harness.ctx);
-    view.lock().unwrap().options = Some(tiny());
+    view.lock().unwrap().options = Some(long());
     harness.run();
     harness.get_by_label(SECTION_TITLE).click();
     harness.run();
@@ -198,7 +263,7 @@ fn a_scene_change_drops_the_running_sweep() {
         view.lock().unwrap().job.is_some(),
         "the click started a sweep"
     );
-    // A new load while it runs (or just after it ended, unseen: the scene is checked first).
+    // A new load while it runs.
     harness
         .state_mut()
         .run_command(AppCommand::Open(SceneSource::Named("builtin".to_owned())));
@@ -211,8 +276,28 @@ fn a_scene_change_drops_the_running_sweep() {
         let note = v.note.clone().expect("a note says why");
         assert!(note.contains("scene changed"), "{note}");
     }
-    // It stays dropped: nothing arrives later.
-    std::thread::sleep(Duration::from_millis(500));
+    // The worker itself ends (cancelled at its next step), not just the listening.
+    wait_stopped(&mut harness);
+    let v = view.lock().unwrap();
+    assert!(v.report.is_none(), "the cancelled sweep left a report");
+    assert_stopped_early(v.note.as_deref().unwrap_or(""));
+}
+
+#[test]
+fn cancel_stops_the_worker() {
+    let mut harness = harness(timings_app());
+    let view = EvalView::shared(&harness.ctx);
+    view.lock().unwrap().options = Some(long());
+    harness.run();
+    harness.get_by_label(SECTION_TITLE).click();
+    harness.run();
+    harness.get_by_label(RUN_LABEL).click();
     harness.step();
-    assert!(view.lock().unwrap().report.is_none());
+    harness.get_by_label("Cancel").click();
+    harness.step();
+    assert!(view.lock().unwrap().job.is_none(), "Cancel dropped the job");
+    wait_stopped(&mut harness);
+    let note = view.lock().unwrap().note.clone().unwrap_or_default();
+    assert!(note.contains("was cancelled"), "{note}");
+    assert_stopped_early(&note);
 }

@@ -123,6 +123,7 @@ fn timings_app() -> OmmApp {
         log.record(Sample {
             at: k as f64 * 0.1,
             method,
+            traversal: ommscope::gpu::ray_query::Traversal::Bvh,
             ms: base + (k % 7) as f64,
             source: TimeSource::GpuTimestamps,
             wall_ms: base + 5.0,

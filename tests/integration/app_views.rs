@@ -1,17 +1,25 @@
 //! The app's behaviour, headless (egui_kittest without a renderer: no display): clicks in the
 //! subdivision view, stepping the tree view, errors shown in the window, the live render's
-//! method switch, A/B mode and the Timings view.
+//! method and traversal switches, A/B mode and the Timings view.
 //!
 //! The render view traces on the wgpu tracer when an adapter opens (lavapipe here) and falls
 //! back to the CPU reference tracer otherwise; with `OMMSCOPE_REQUIRE_GPU=1` (CI) the render
 //! tests fail instead of falling back.
+//!
+//! The `rq_` tests are about the traversal switch: without ray query (Debian's Mesa 22.3) the
+//! driver's traversal is disabled with the reason; with it (Mesa 25 lavapipe, `.ci/mesa25.sh`,
+//! which sets `OMMSCOPE_REQUIRE_RAY_QUERY=1`) the render thread draws through it.
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 use ommscope::app::bake_job::SceneSource;
 use ommscope::app::live_render::Tracer;
+use ommscope::app::render_view::traversal_label;
+use ommscope::app::timings::Series;
 use ommscope::app::timings_view::bytes;
 use ommscope::app::{AppCommand, OmmApp, Tab};
+use ommscope::gpu::GpuContext;
+use ommscope::gpu::ray_query::Traversal;
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::{Level, Variant, uv2index};
 use ommscope::micromap::micromaps::OmmIndex;
@@ -377,10 +385,12 @@ fn the_timings_view_shows_per_method_rows_with_counts() {
         .chain([bytes(memory)])
         .flat_map(|v| [v.clone(), v])
         .collect();
-        // method, frames, median, mean, fastest, wall median, then the counts and bytes.
+        // method · traversal, frames, median, mean, fastest, wall median, then the counts
+        // and bytes.
+        let label = Series::from(method).label();
         let row = values
             .windows(22)
-            .find(|w| w[0] == method.name() && w[1] == method.name() && w[12..22] == want[..]);
+            .find(|w| w[0] == label && w[1] == label && w[12..22] == want[..]);
         assert!(
             row.is_some(),
             "no row '{method}' with counts {want:?} in {values:?}"
@@ -457,5 +467,195 @@ fn clicking_a_pixel_selects_the_triangle_and_point_hit() {
     assert!(
         (su - u).abs() < 1e-6 && (sv - v).abs() < 1e-6,
         "({su}, {sv}) vs ({u}, {v})"
+    );
+}
+
+fn require_ray_query() -> bool {
+    std::env::var("OMMSCOPE_REQUIRE_RAY_QUERY").as_deref() == Ok("1")
+}
+
+/// Whether the device the render thread opens ([`GpuContext::new`]) has ray queries; `None`
+/// when no adapter opens.
+fn device_ray_query() -> Option<bool> {
+    GpuContext::new().ok().map(|c| c.ray_query())
+}
+
+fn is_disabled(harness: &Harness<'_, OmmApp>, label: &str) -> bool {
+    harness.get_by_label(label).accesskit_node().is_disabled()
+}
+
+#[test]
+fn rq_option_is_disabled_without_ray_query() {
+    if device_ray_query() == Some(true) {
+        eprintln!(
+            "SKIPPED: the adapter has ray query (rq_traversal_draws_through_the_driver tests it)"
+        );
+        return;
+    }
+    let rq = traversal_label(Traversal::Rq);
+    let mut app = baked_app(3);
+    app.tab = Tab::Render;
+    app.render.size = [160, 100];
+    // Chosen programmatically before the device is known: the render thread answers with an
+    // error that names the missing feature, the app goes on.
+    app.render.traversal = Traversal::Rq;
+    let mut harness = harness(app);
+    step_until(&mut harness, "the ray-query answer", |a| {
+        a.render.ray_query.is_some() || a.render.gpu_error.is_some()
+    });
+    harness.run();
+    let app = harness.state();
+    let shown: Vec<String> = harness
+        .root()
+        .children_recursive()
+        .filter_map(|n| n.accesskit_node().value())
+        .collect();
+    match &app.render.gpu_error {
+        Some(e) => {
+            // No adapter at all: the CPU tracer took over, and it walks our BVH only.
+            assert!(
+                !std::env::var("OMMSCOPE_REQUIRE_GPU").is_ok_and(|v| v == "1"),
+                "OMMSCOPE_REQUIRE_GPU=1 but the GPU tracer failed: {e}"
+            );
+            assert_eq!(app.render.tracer, Tracer::Cpu);
+            let why = app.render.traversal_unavailable(Traversal::Rq).unwrap();
+            assert!(why.contains("CPU reference tracer"), "{why}");
+        }
+        None => {
+            assert_eq!(app.render.ray_query, Some(false));
+            let error = app.render.error().expect("the rq frame failed");
+            assert!(
+                error.starts_with("raw4 · rq on wgpu: ")
+                    && error.contains("EXPERIMENTAL_RAY_QUERY"),
+                "{error}"
+            );
+            assert!(
+                shown.iter().any(|t| t == error),
+                "the error is not shown: {shown:?}"
+            );
+            let why = app.render.traversal_unavailable(Traversal::Rq).unwrap();
+            assert!(why.contains("EXPERIMENTAL_RAY_QUERY"), "{why}");
+            let warn = format!("{rq}: {why}");
+            assert!(shown.iter().any(|t| *t == warn), "no '{warn}' in {shown:?}");
+            assert!(
+                app.render.timings.samples.is_empty(),
+                "an rq frame was timed"
+            );
+        }
+    }
+    // The option is disabled: clicking it picks nothing; our BVH draws again.
+    assert!(is_disabled(&harness, rq), "'{rq}' is enabled");
+    assert!(!is_disabled(&harness, traversal_label(Traversal::Bvh)));
+    harness
+        .get_by_label(traversal_label(Traversal::Bvh))
+        .click();
+    harness.run_steps(2);
+    assert_eq!(harness.state().render.traversal, Traversal::Bvh);
+    step_until(&mut harness, "the BVH frame", |a| {
+        a.render.shown_traversal == Some(Traversal::Bvh) && !a.render.timings.samples.is_empty()
+    });
+    assert!(harness.state().render.error().is_none());
+    harness.get_by_label(rq).click();
+    harness.run_steps(2);
+    assert_eq!(harness.state().render.traversal, Traversal::Bvh);
+    // A/B cannot pick it either.
+    harness.state_mut().tab = Tab::Timings;
+    harness.run();
+    assert!(is_disabled(&harness, &format!("A/B {rq}")));
+}
+
+#[test]
+fn rq_traversal_draws_through_the_driver() {
+    match device_ray_query() {
+        Some(true) => {}
+        other => {
+            let why = match other {
+                Some(_) => "the adapter has no EXPERIMENTAL_RAY_QUERY",
+                None => "no GPU adapter",
+            };
+            if require_ray_query() {
+                panic!("OMMSCOPE_REQUIRE_RAY_QUERY=1 but {why}");
+            }
+            eprintln!("SKIPPED: {why}; run .ci/mesa25.sh (Mesa 25 lavapipe)");
+            return;
+        }
+    }
+    let rq = traversal_label(Traversal::Rq);
+    let mut app = baked_app(3);
+    app.tab = Tab::Render;
+    app.render.size = [160, 100];
+    let mut harness = harness(app);
+    step_until(&mut harness, "the BVH frame", |a| {
+        a.render.shown_traversal == Some(Traversal::Bvh)
+    });
+    harness.run();
+    assert_eq!(harness.state().render.ray_query, Some(true));
+    assert!(!is_disabled(&harness, rq), "'{rq}' is disabled");
+    harness.get_by_label(rq).click();
+    harness.run_steps(2);
+    assert_eq!(harness.state().render.traversal, Traversal::Rq);
+    step_until(&mut harness, "the rq frame", |a| {
+        a.render.shown_traversal == Some(Traversal::Rq)
+    });
+    let app = harness.state();
+    assert!(app.render.error().is_none(), "{:?}", app.render.error());
+    assert_eq!(app.render.shown_tracer, Some(Tracer::Gpu));
+    let rq_raw4 = Series::new(Method::Raw4, Traversal::Rq);
+    let s = app.render.timings.stats(rq_raw4).expect("an rq sample");
+    eprintln!(
+        "{} on {:?}: {} frame(s), median {:.2} ms",
+        s.series().label(),
+        app.render.adapter,
+        s.frames,
+        s.median_ms
+    );
+    // The driver's traversal traces the same rays as the CPU reference.
+    assert_eq!(s.rays, reference(app, Method::Raw4).0.rays as f64);
+
+    // A/B: raw4 on both traversals, in turn.
+    {
+        let render = &mut harness.state_mut().render;
+        render.timings.clear();
+        render.ab.methods = vec![Method::Raw4];
+        render.ab.traversals = vec![Traversal::Bvh, Traversal::Rq];
+        render.ab.enabled = true;
+    }
+    harness.state_mut().tab = Tab::Timings;
+    step_until(&mut harness, "A/B frames on both traversals", |a| {
+        let log = &a.render.timings;
+        [Method::Raw4.into(), rq_raw4]
+            .iter()
+            .all(|k: &Series| log.stats(*k).is_some_and(|s| s.frames >= 2))
+    });
+    harness.state_mut().render.ab.enabled = false;
+    step_until(&mut harness, "the last A/B frame", |a| !a.render.busy());
+    harness.run();
+    let samples: Vec<_> = harness
+        .state()
+        .render
+        .timings
+        .samples
+        .iter()
+        .copied()
+        .collect();
+    for pair in samples.windows(2) {
+        assert_ne!(pair[0].traversal, pair[1].traversal, "{samples:?}");
+    }
+    let values: Vec<String> = harness
+        .root()
+        .children_recursive()
+        .filter_map(|n| n.accesskit_node().value())
+        .collect();
+    for label in ["raw4 · bvh", "raw4 · rq"] {
+        assert!(
+            values.iter().any(|v| v == label),
+            "no row '{label}' in {values:?}"
+        );
+    }
+    assert!(
+        values
+            .iter()
+            .any(|v| v.starts_with("A/B, median against raw4 · bvh (= 1): raw4 · rq ")),
+        "no A/B ratio line in {values:?}"
     );
 }

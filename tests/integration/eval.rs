@@ -5,8 +5,10 @@
 
 use std::process::Command;
 use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use ommscope::eval::{self, CSV_COLUMNS, Options, Point, Report, Tracer};
+use ommscope::eval::plots;
+use ommscope::eval::{self, CSV_COLUMNS, EvalError, Options, Point, Progress, Report, Tracer};
 use ommscope::gpu::GpuContext;
 use ommscope::micromap::bake::{LevelChoice, Mode};
 use ommscope::micromap::index::Level;
@@ -32,13 +34,22 @@ fn tiny() -> Options {
     }
 }
 
-/// The tiny sweep, run once for all the tests here.
-fn report() -> &'static Report {
-    static REPORT: OnceLock<Report> = OnceLock::new();
+/// The tiny sweep, run once for all the tests here, with the progress reports it made.
+fn sweep() -> &'static (Report, usize) {
+    static REPORT: OnceLock<(Report, usize)> = OnceLock::new();
     REPORT.get_or_init(|| {
         let scene = load::open("builtin").expect("the built-in scene loads");
-        eval::run(&scene, &tiny(), &|_| {}).expect("the tiny sweep runs")
+        let steps = AtomicUsize::new(0);
+        let report = eval::run(&scene, &tiny(), &|_| {
+            steps.fetch_add(1, Ordering::Relaxed);
+        })
+        .expect("the tiny sweep runs");
+        (report, steps.into_inner())
     })
+}
+
+fn report() -> &'static Report {
+    &sweep().0
 }
 
 fn micromap_points(r: &Report) -> impl Iterator<Item = &Point> {
@@ -306,4 +317,77 @@ fn a_bad_out_is_a_clear_error() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("needs a SCENE"));
     let _ = std::fs::remove_file(file);
+}
+
+#[test]
+fn a_sweep_cancelled_after_its_first_step_stops_there() {
+    let scene = load::open("builtin").unwrap();
+    let stop = AtomicBool::new(false);
+    let reports = AtomicUsize::new(0);
+    let out = eval::run_with_stop(
+        &scene,
+        &tiny(),
+        &|_: &Progress| {
+            reports.fetch_add(1, Ordering::Relaxed);
+            stop.store(true, Ordering::Relaxed);
+        },
+        &stop,
+    );
+    let full_steps = sweep().1;
+    match out {
+        Err(EvalError::Cancelled { done, total }) => {
+            assert_eq!(done, 1, "it stopped at the first step");
+            assert_eq!(reports.into_inner(), 1, "no step after the stop");
+            assert_eq!(total, full_steps, "the total is the full sweep's steps");
+            assert!(total >= 10 * done, "{done} of {total}: not far fewer");
+        }
+        Ok(r) => panic!(
+            "the cancelled sweep ran to the end: {} points",
+            r.points.len()
+        ),
+        Err(e) => panic!("not Cancelled: {e}"),
+    }
+    // A stop set before the start does no step at all.
+    let stop = AtomicBool::new(true);
+    let reports = AtomicUsize::new(0);
+    let out = eval::run_with_stop(
+        &scene,
+        &tiny(),
+        &|_: &Progress| {
+            reports.fetch_add(1, Ordering::Relaxed);
+        },
+        &stop,
+    );
+    assert!(
+        matches!(out, Err(EvalError::Cancelled { done: 0, .. })),
+        "{out:?}"
+    );
+    assert_eq!(reports.into_inner(), 0);
+    let e = EvalError::Cancelled { done: 3, total: 9 }.to_string();
+    assert!(e.contains("cancelled after 3 of 9"), "{e}");
+}
+
+#[test]
+fn the_pngs_are_the_panels_of_sweep_series() {
+    let r = report();
+    let panels = plots::sweep_series(r);
+    // The PNG files, in order, are the panels' files grouped.
+    let dir = std::env::temp_dir().join(format!("ommscope-eval-series-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let written = plots::sweep_plots(r, &dir).expect("plots");
+    let mut files: Vec<String> = panels.iter().map(|p| p.file.clone()).collect();
+    files.dedup();
+    let names: Vec<String> = written
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, files);
+    let _ = std::fs::remove_dir_all(&dir);
+    // And the series follow the points: the 4-state exact raw line has one point per level.
+    let raw4 = panels[0]
+        .series
+        .iter()
+        .find(|s| s.name == "4-state exact raw")
+        .expect("a 4-state exact raw line");
+    assert_eq!(raw4.points.len(), r.options.levels.len());
 }
