@@ -419,7 +419,7 @@ impl OmmApp {
                 for s in render.timings.all_stats() {
                     eprintln!(
                         "render {}: {} frames, median {:.2} ms, mean {:.2} ms, wall median {:.2} ms ({})",
-                        s.method,
+                        s.series().label(),
                         s.frames,
                         s.median_ms,
                         s.mean_ms,

@@ -292,7 +292,11 @@ impl RenderView {
             Some(false) => Some(format!(
                 "the adapter {} has no EXPERIMENTAL_RAY_QUERY (VK_KHR_ray_query): lavapipe has \
                  it from Mesa 25 on (.ci/mesa25.sh), Debian 12's Mesa 22.3 does not",
-                self.adapter.as_deref().unwrap_or("of the render thread")
+                match (&self.adapter, &self.shared_gpu) {
+                    (Some(a), _) => a.clone(),
+                    (None, Some(gpu)) => gpu.adapter_description(),
+                    (None, None) => "of the render thread".to_owned(),
+                }
             )),
             _ => None,
         }
@@ -441,7 +445,12 @@ impl RenderView {
                     self.tracer = Tracer::Cpu;
                 } else {
                     self.error = Some(format!("{} on {}: {e}", series.label(), done.tracer.name()));
-                    self.stop_animating();
+                    // Ray queries asked for before the device was known: from now on the
+                    // option is disabled and A/B skips it, so A/B and continuous go on.
+                    let rq_missing = done.traversal == Traversal::Rq && !done.ray_query;
+                    if !rq_missing {
+                        self.stop_animating();
+                    }
                 }
                 return;
             }

@@ -15,8 +15,9 @@ use super::GpuContext;
 /// The device descriptor a host opens its device with so that the tracer runs on it at full
 /// capability: `base` (the host's own descriptor: its limits, label, memory hints) with
 /// `TIMESTAMP_QUERY` and `EXPERIMENTAL_RAY_QUERY` added when `adapter` has them (the latter
-/// with wgpu's experimental features turned on, as [`GpuContext::new`] does), and
-/// `max_storage_buffer_binding_size` / `max_buffer_size` raised to the adapter's.
+/// with wgpu's experimental features turned on and the acceleration-structure limits raised to
+/// the adapter's, as [`GpuContext::new`] does), and `max_storage_buffer_binding_size` /
+/// `max_buffer_size` raised to the adapter's.
 pub fn device_descriptor(
     adapter: &wgpu::Adapter,
     base: wgpu::DeviceDescriptor<'static>,
@@ -34,14 +35,24 @@ pub fn device_descriptor(
         experimental_features = unsafe { wgpu::ExperimentalFeatures::enabled() };
     }
     let adapter_limits = adapter.limits();
+    let mut base_limits = base.required_limits;
+    if required_features.contains(wgpu::Features::EXPERIMENTAL_RAY_QUERY) {
+        // The acceleration-structure limits default to 0, which refuses every BLAS: raise
+        // them to the adapter's (what `GpuContext::new` asks for).
+        base_limits.max_blas_primitive_count = adapter_limits.max_blas_primitive_count;
+        base_limits.max_blas_geometry_count = adapter_limits.max_blas_geometry_count;
+        base_limits.max_tlas_instance_count = adapter_limits.max_tlas_instance_count;
+        base_limits.max_acceleration_structures_per_shader_stage =
+            adapter_limits.max_acceleration_structures_per_shader_stage;
+    }
     let required_limits = wgpu::Limits {
         max_storage_buffer_binding_size: adapter_limits
             .max_storage_buffer_binding_size
-            .max(base.required_limits.max_storage_buffer_binding_size),
+            .max(base_limits.max_storage_buffer_binding_size),
         max_buffer_size: adapter_limits
             .max_buffer_size
-            .max(base.required_limits.max_buffer_size),
-        ..base.required_limits
+            .max(base_limits.max_buffer_size),
+        ..base_limits
     };
     wgpu::DeviceDescriptor {
         required_features,

@@ -536,7 +536,7 @@ fn rq_option_is_disabled_without_ray_query() {
             let why = app.render.traversal_unavailable(Traversal::Rq).unwrap();
             assert!(why.contains("EXPERIMENTAL_RAY_QUERY"), "{why}");
             let warn = format!("{rq}: {why}");
-            assert!(shown.iter().any(|t| *t == warn), "no '{warn}' in {shown:?}");
+            assert!(shown.contains(&warn), "no '{warn}' in {shown:?}");
             assert!(
                 app.render.timings.samples.is_empty(),
                 "an rq frame was timed"
@@ -652,10 +652,67 @@ fn rq_traversal_draws_through_the_driver() {
             "no row '{label}' in {values:?}"
         );
     }
+    let ratio = values
+        .iter()
+        .find(|v| v.starts_with("A/B, median against raw4 · bvh (= 1): raw4 · rq "))
+        .unwrap_or_else(|| panic!("no A/B ratio line in {values:?}"));
+    eprintln!("{ratio}");
+}
+
+/// The window's device (eframe opens it with `app_bridge::device_descriptor`) has ray
+/// queries where the adapter offers them, and the render view traces through the driver's
+/// BVH on it.
+#[test]
+fn rq_on_the_windows_device() {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::from_env().unwrap_or_default(),
+        force_fallback_adapter: false,
+        compatible_surface: None,
+        apply_limit_buckets: false,
+    }));
+    let offered = adapter.as_ref().is_ok_and(|a| {
+        a.features()
+            .contains(wgpu::Features::EXPERIMENTAL_RAY_QUERY)
+    });
+    if !offered {
+        if require_ray_query() {
+            panic!("OMMSCOPE_REQUIRE_RAY_QUERY=1 but the adapter offers no ray query");
+        }
+        eprintln!("SKIPPED: no adapter with EXPERIMENTAL_RAY_QUERY; run .ci/mesa25.sh");
+        return;
+    }
+    let adapter = adapter.unwrap();
+    let descriptor =
+        ommscope::gpu::app_bridge::device_descriptor(&adapter, wgpu::DeviceDescriptor::default());
     assert!(
-        values
-            .iter()
-            .any(|v| v.starts_with("A/B, median against raw4 · bvh (= 1): raw4 · rq ")),
-        "no A/B ratio line in {values:?}"
+        descriptor
+            .required_features
+            .contains(wgpu::Features::EXPERIMENTAL_RAY_QUERY)
+    );
+    let (device, queue) =
+        pollster::block_on(adapter.request_device(&descriptor)).expect("the device opens");
+    let shared = GpuContext::from_shared(&adapter, device, queue);
+    assert!(shared.ray_query());
+
+    let mut app = baked_app(3);
+    app.tab = Tab::Render;
+    app.render.size = [160, 100];
+    app.render.shared_gpu = Some(shared);
+    app.render.share_device = true;
+    app.render.traversal = Traversal::Rq;
+    let mut harness = harness(app);
+    step_until(&mut harness, "the rq frame on the window's device", |a| {
+        a.render.shown_traversal == Some(Traversal::Rq) || a.render.error().is_some()
+    });
+    let render = &harness.state().render;
+    assert_eq!(render.error(), None);
+    assert_eq!(render.ray_query, Some(true));
+    assert!(
+        render
+            .timings
+            .stats(Series::new(Method::Raw4, Traversal::Rq))
+            .is_some()
     );
 }
