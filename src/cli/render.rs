@@ -22,7 +22,8 @@ pub struct RenderArgs {
     scene: String,
     /// opaque, texture, bitmask, raw2, raw4 (or raw with --format), tree2, tree4 (the talk's
     /// succinct tree, or tree with --format), tree2-lo, tree4-lo (the level-order tree, or
-    /// tree-lo with --format); fast-build and fast-trace are named but not available.
+    /// tree-lo with --format), tree2-cr, tree4-cr (the child-rank tree, or tree-cr with
+    /// --format); fast-build and fast-trace are named but not available.
     #[arg(long, default_value = "texture")]
     method: String,
     /// Fixed subdivision level 0..=12 of the bake (default: automatic, 2×2 texels per
@@ -82,6 +83,8 @@ pub fn parse_method(name: &str, format: Option<u32>) -> Result<Method> {
         ("tree", Some(2)) => Method::Tree2,
         ("tree-lo", None | Some(4)) => Method::Tree4Lo,
         ("tree-lo", Some(2)) => Method::Tree2Lo,
+        ("tree-cr", None | Some(4)) => Method::Tree4Cr,
+        ("tree-cr", Some(2)) => Method::Tree2Cr,
         (_, Some(f)) if f != 2 && f != 4 => bail!("--format {f}: expected 2 or 4"),
         (name, format) => {
             let method: Method = name.parse()?;

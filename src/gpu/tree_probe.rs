@@ -1,5 +1,5 @@
 //! A compute pipeline that runs the WGSL succinct-tree look-ups (`shaders/tree.wgsl`:
-//! `talk_state`, `level_order_state`) over `(map, u, v)` queries of an uploaded
+//! `talk_state`, `level_order_state`, `child_rank_state`) over `(map, u, v)` queries of an uploaded
 //! [`TraceScene`] built for a tree method, for the parity tests against
 //! `micromap::succinct` and `trace::cpu`.
 //!
@@ -33,6 +33,7 @@ impl TreeProbe {
         let layout_code = match scene.method.tree_layout() {
             Some(Layout::Talk) => 0,
             Some(Layout::LevelOrder) => 1,
+            Some(Layout::ChildRank) => 4,
             _ => {
                 return Err(GpuError::Trace(TraceError::Tree(format!(
                     "the tree probe needs a scene built for a tree method, not {}",

@@ -256,18 +256,25 @@ impl TraceScene {
 
     /// Whether the method reads a 2-state micromap (`reads_two_state` in anyhit.wgsl).
     fn reads_two_state(&self) -> bool {
-        matches!(self.method, Method::Raw2 | Method::Tree2 | Method::Tree2Lo)
+        matches!(
+            self.method,
+            Method::Raw2 | Method::Tree2 | Method::Tree2Lo | Method::Tree2Cr
+        )
     }
 
     /// Whether the method reads a 4-state micromap (`reads_four_state`).
     fn reads_four_state(&self) -> bool {
-        matches!(self.method, Method::Raw4 | Method::Tree4 | Method::Tree4Lo)
+        matches!(
+            self.method,
+            Method::Raw4 | Method::Tree4 | Method::Tree4Lo | Method::Tree4Cr
+        )
     }
 
     /// The 2-bit state micromap index `omm` gives the clamped barycentrics `(u, v)`:
     /// special indices directly, maps through `exact::uv2index` into the raw array (`raw2`,
     /// `raw4`) or through the succinct tree ([`TraceScene::talk_state`],
-    /// [`TraceScene::level_order_state`] for the `tree*` methods). [`OMM_NONE`] reads as
+    /// [`TraceScene::level_order_state`], [`TraceScene::child_rank_state`] for the `tree*`
+    /// methods). [`OMM_NONE`] reads as
     /// unknown-opaque.
     pub fn omm_state(&self, omm: i32, u: f32, v: f32) -> u32 {
         if omm == OMM_NONE {
@@ -286,6 +293,9 @@ impl TraceScene {
                     u,
                     v,
                 );
+            }
+            Method::Tree2Cr | Method::Tree4Cr => {
+                return self.child_rank_state(self.map_table + TREE_ENTRY_WORDS * omm as u32, u, v);
             }
             _ => {}
         }
@@ -444,6 +454,40 @@ impl TraceScene {
                 .wrapping_add((index >> shift) & 3);
         };
         self.section_value(e.values, value, b)
+    }
+
+    /// The child-rank look-up of the tree whose entry is at word `at` (tree.wgsl's
+    /// `child_rank_state`, `ChildRank::lookup_index`): a uniform map answers from `flags`;
+    /// else the exact index once, the raw fallback's state, or the top record of its depth-`t`
+    /// prefix and then per depth 2 bits of the index: a leaf child's state, or the record
+    /// `values + 4 + R + popcount(i_0..i_{c-1})`. At most `L - t` loads; 3 (unknown-opaque)
+    /// if a malformed blob would step past the deepest level.
+    pub fn child_rank_state(&self, at: u32, u: f32, v: f32) -> u32 {
+        let e = self.tree_entry(at);
+        if e.flags & TREE_UNIFORM != 0 {
+            return (e.flags >> TREE_STATE_SHIFT) & 3;
+        }
+        let level = e.level.min(12);
+        let index = exact::uv2index(u, v, Level::new(level).unwrap_or(Level::MAX));
+        if e.flags & TREE_RAW != 0 {
+            return self.section_value(e.values, index, e.bits_per_state);
+        }
+        let top = e.node_bits.min(level);
+        let mut shift = 2 * (level - top);
+        let mut rec = self.word(e.nodes.wrapping_add(index >> shift));
+        while shift > 0 {
+            shift -= 2;
+            let c = (index >> shift) & 3;
+            if (rec >> c) & 1 == 0 {
+                return (rec >> (4 + 2 * c)) & 3;
+            }
+            let before = rec & ((1 << c) - 1);
+            let child = 4u32
+                .wrapping_add(rec >> 12)
+                .wrapping_add((0x3221_2110u32 >> (4 * before)) & 0xf);
+            rec = self.word(e.values.wrapping_add(child));
+        }
+        3
     }
 
     /// The any-hit code of a candidate hit on `MASK` triangle `k`: whether the hit stands.

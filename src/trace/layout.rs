@@ -273,6 +273,11 @@ pub const TREE_FULL_MASK: u32 = 0xf;
 /// [`GpuTreeEntry::flags`]: the level-order tree fell back to the raw array (its states are
 /// at `values`, `bits_per_state` bits each, no nodes).
 pub const TREE_RAW: u32 = 1 << 4;
+/// [`GpuTreeEntry::flags`]: the child-rank map is uniform; its one state is in bits
+/// [`TREE_STATE_SHIFT`]`..+2` of `flags` (no sections).
+pub const TREE_UNIFORM: u32 = 1 << 5;
+/// [`GpuTreeEntry::flags`]: where a uniform child-rank map's state starts (2 bits).
+pub const TREE_STATE_SHIFT: u32 = 8;
 
 /// One entry of the succinct-tree map table (`tree*` methods), 32 bytes = 8 blob words at
 /// `map_table + 8·i`, where `i` is the triangle's micromap index.
@@ -287,24 +292,33 @@ pub const TREE_RAW: u32 = 1 << 4;
 /// section borders and otherwise unchanged: bit `j` of a section is bit `j % 32` of its word
 /// `j / 32` (the `u64` words of `BitVec` split low half first).
 ///
-/// | field | `tree2`, `tree4`: talk ([`Talk`]) | `tree2-lo`, `tree4-lo`: level-order ([`LevelOrder`]) |
-/// | --- | --- | --- |
-/// | `nodes` | word offset of the preorder node bits (`1` internal) | word offset of the stored node bits, depths `k..L`, level order |
-/// | `values` | word offset of the leaf values, preorder | word offset of the leaf values, level order (raw fallback: all `4^L` states) |
-/// | `directory` | 0 | word offset of the rank directory, one `u64` (2 words, low first) per 256 node bits, when `node_bits > 64`; else 0 |
-/// | `node_bits` | `tree_len` | stored node bits `n` (0 for the raw fallback) |
-/// | `ones` | internal nodes | internal stored nodes (`rank1(n)`) |
-/// | `level` | the map's level `L` | the same |
-/// | `bits_per_state` | `b`: 1 (2-state) or 2 (4-state) | the same |
-/// | `flags` | 0 | `k` in [`TREE_FULL_MASK`], [`TREE_RAW`] |
+/// | field | `tree2`, `tree4`: talk ([`Talk`]) | `tree2-lo`, `tree4-lo`: level-order ([`LevelOrder`]) | `tree2-cr`, `tree4-cr`: child-rank ([`ChildRank`]) |
+/// | --- | --- | --- | --- |
+/// | `nodes` | word offset of the preorder node bits (`1` internal) | word offset of the stored node bits, depths `k..L`, level order | word offset of the `4^t` top records, one word each (0 for raw and uniform) |
+/// | `values` | word offset of the leaf values, preorder | word offset of the leaf values, level order (raw fallback: all `4^L` states) | word offset of the records: the 4 uniform records, then the `n` deep ones, one word each (raw fallback: all `4^L` states; uniform: 0) |
+/// | `directory` | 0 | word offset of the rank directory, one `u64` (2 words, low first) per 256 node bits, when `node_bits > 64`; else 0 | 0 |
+/// | `node_bits` | `tree_len` | stored node bits `n` (0 for the raw fallback) | `t`, the top depth (0 for raw and uniform) |
+/// | `ones` | internal nodes | internal stored nodes (`rank1(n)`) | `n`, the deep records |
+/// | `level` | the map's level `L` | the same | the same |
+/// | `bits_per_state` | `b`: 1 (2-state) or 2 (4-state) | the same | the same |
+/// | `flags` | 0 | `k` in [`TREE_FULL_MASK`], [`TREE_RAW`] | 0, [`TREE_RAW`], or [`TREE_UNIFORM`] with the state at [`TREE_STATE_SHIFT`] |
+///
+/// A child-rank record word is the CPU record unchanged (LSB first: child flags `i0..i3` in
+/// bits 0–3, leaf states `s0..s3` in bits 4–11, the rank `R` in bits 12–31); internal child
+/// `c` of a record is word `values + 4 + R + popcount(i_0..i_{c-1})`.
 ///
 /// Sizes: the talk's tree takes `ceil(tree_len / 32) + ceil(leaves·b / 32)` words, the
 /// level-order one `ceil(n / 32) + ceil(leaves·b / 32) + 2·ceil(n / 256)` (directory only
 /// when `n > 64`), or `ceil(4^L·b / 32)` for the raw fallback: the serialized bits plus at
 /// most 31 bits of padding per section (the level-order header, flag and `k`, moves into
-/// `flags`). Look-up costs: the talk's O(node bits before the leaf) bit reads; level-order
-/// at most `L - k` steps of two node words, one directory entry and two `countOneBits`.
+/// `flags`). The child-rank tree takes `4^t + 4 + n` words (its serialized records plus
+/// the 4 uniform records; header in the entry), the raw fallback `ceil(4^L·b / 32)`, a
+/// uniform map none. Look-up costs: the talk's O(node bits before the leaf) bit reads;
+/// level-order at most `L - k` steps of two node words, one directory entry and two
+/// `countOneBits`; child-rank one index, then at most `L - t` record loads (a uniform map:
+/// none).
 ///
+/// [`ChildRank`]: crate::micromap::succinct::ChildRank
 /// [`Talk`]: crate::micromap::succinct::Talk
 /// [`LevelOrder`]: crate::micromap::succinct::LevelOrder
 #[repr(C)]
@@ -324,7 +338,7 @@ pub struct GpuTreeEntry {
     pub level: u32,
     /// 1 or 2.
     pub bits_per_state: u32,
-    /// [`TREE_FULL_MASK`], [`TREE_RAW`].
+    /// [`TREE_FULL_MASK`], [`TREE_RAW`], [`TREE_UNIFORM`].
     pub flags: u32,
 }
 const _: () = assert!(std::mem::size_of::<GpuTreeEntry>() == 4 * TREE_ENTRY_WORDS as usize);

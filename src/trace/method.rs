@@ -10,12 +10,14 @@
 //! | `tree2` | the 1-bit state in the talk's succinct tree (preorder, bitscan look-up) | as `raw2` |
 //! | `tree4` | the 2-bit state in the talk's tree; unknown states fall back to the texture test | yes |
 //! | `tree2-lo`, `tree4-lo` | the same in the level-order tree (rank directory, look-up bounded by the depth) | as `tree2`, `tree4` |
+//! | `tree2-cr`, `tree4-cr` | the same in the child-rank tree (one 32-bit record per internal node, top table) | as `tree2`, `tree4` |
 //! | `fast-build`, `fast-trace` | hardware micromaps (`VK_EXT_opacity_micromap`) | never faked: wgpu has no such API |
 //!
 //! The tree methods answer exactly what `raw2`/`raw4` answer (the same bake, another
 //! encoding), so their images equal those methods' pixel for pixel; only the cost differs.
 //! `-lo` is the level-order layout ([`crate::micromap::succinct::LevelOrder`]), named as its
-//! own method so that `bench` tables and the app's method switch show it as one row.
+//! own method so that `bench` tables and the app's method switch show it as one row; `-cr` is
+//! the child-rank layout ([`crate::micromap::succinct::ChildRank`]) likewise.
 //!
 //! `OPAQUE` and `BLEND` triangles never run any of this: they carry no
 //! [`TRIANGLE_MASKED`](super::layout::TRIANGLE_MASKED) flag.
@@ -49,6 +51,12 @@ pub enum Method {
     /// Level-order succinct tree, 4-state.
     #[serde(rename = "tree4-lo")]
     Tree4Lo,
+    /// Child-rank succinct tree, 2-state.
+    #[serde(rename = "tree2-cr")]
+    Tree2Cr,
+    /// Child-rank succinct tree, 4-state.
+    #[serde(rename = "tree4-cr")]
+    Tree4Cr,
     /// Hardware micromaps built for speed of building.
     FastBuild,
     /// Hardware micromaps built for speed of tracing.
@@ -60,7 +68,7 @@ pub enum Method {
 pub enum MethodError {
     /// The name is not a method.
     #[error(
-        "unknown method '{0}': expected one of opaque, texture, bitmask, raw2, raw4, tree2, tree4, tree2-lo, tree4-lo, fast-build, fast-trace (or all)"
+        "unknown method '{0}': expected one of opaque, texture, bitmask, raw2, raw4, tree2, tree4, tree2-lo, tree4-lo, tree2-cr, tree4-cr, fast-build, fast-trace (or all)"
     )]
     Unknown(String),
     /// The method is named but cannot run in this build.
@@ -75,7 +83,7 @@ pub enum MethodError {
 
 impl Method {
     /// Every named method, in the order tables show them.
-    pub const ALL: [Method; 11] = [
+    pub const ALL: [Method; 13] = [
         Method::Opaque,
         Method::Texture,
         Method::Bitmask,
@@ -85,6 +93,8 @@ impl Method {
         Method::Tree4,
         Method::Tree2Lo,
         Method::Tree4Lo,
+        Method::Tree2Cr,
+        Method::Tree4Cr,
         Method::FastBuild,
         Method::FastTrace,
     ];
@@ -106,6 +116,8 @@ impl Method {
             Method::Tree4 => "tree4",
             Method::Tree2Lo => "tree2-lo",
             Method::Tree4Lo => "tree4-lo",
+            Method::Tree2Cr => "tree2-cr",
+            Method::Tree4Cr => "tree4-cr",
             Method::FastBuild => "fast-build",
             Method::FastTrace => "fast-trace",
         }
@@ -113,7 +125,7 @@ impl Method {
 
     /// The value of the `METHOD` override constant in `anyhit.wgsl` (and the CPU tracer's
     /// switch): 0 opaque, 1 texture, 2 bitmask, 3 raw2, 4 raw4, 5 tree2, 6 tree4, 7 tree2-lo,
-    /// 8 tree4-lo (9, 10: the hardware methods, never compiled). `shaders::constants` writes
+    /// 8 tree4-lo, 9 tree2-cr, 10 tree4-cr (11, 12: the hardware methods, never compiled). `shaders::constants` writes
     /// them as WGSL `METHOD_*` constants.
     pub const fn code(self) -> u32 {
         match self {
@@ -126,8 +138,10 @@ impl Method {
             Method::Tree4 => 6,
             Method::Tree2Lo => 7,
             Method::Tree4Lo => 8,
-            Method::FastBuild => 9,
-            Method::FastTrace => 10,
+            Method::Tree2Cr => 9,
+            Method::Tree4Cr => 10,
+            Method::FastBuild => 11,
+            Method::FastTrace => 12,
         }
     }
 
@@ -142,7 +156,9 @@ impl Method {
             | Method::Tree2
             | Method::Tree4
             | Method::Tree2Lo
-            | Method::Tree4Lo => {
+            | Method::Tree4Lo
+            | Method::Tree2Cr
+            | Method::Tree4Cr => {
                 return Ok(());
             }
             Method::FastBuild | Method::FastTrace => {
@@ -158,8 +174,12 @@ impl Method {
     /// The micromap format the method reads, if it reads one.
     pub const fn micromap_format(self) -> Option<Format> {
         match self {
-            Method::Raw2 | Method::Tree2 | Method::Tree2Lo => Some(Format::TwoState),
-            Method::Raw4 | Method::Tree4 | Method::Tree4Lo => Some(Format::FourState),
+            Method::Raw2 | Method::Tree2 | Method::Tree2Lo | Method::Tree2Cr => {
+                Some(Format::TwoState)
+            }
+            Method::Raw4 | Method::Tree4 | Method::Tree4Lo | Method::Tree4Cr => {
+                Some(Format::FourState)
+            }
             _ => None,
         }
     }
@@ -168,7 +188,7 @@ impl Method {
     pub const fn reads_alpha_texels(self) -> bool {
         matches!(
             self,
-            Method::Texture | Method::Raw4 | Method::Tree4 | Method::Tree4Lo
+            Method::Texture | Method::Raw4 | Method::Tree4 | Method::Tree4Lo | Method::Tree4Cr
         )
     }
 
@@ -178,6 +198,7 @@ impl Method {
         match self {
             Method::Tree2 | Method::Tree4 => Some(Layout::Talk),
             Method::Tree2Lo | Method::Tree4Lo => Some(Layout::LevelOrder),
+            Method::Tree2Cr | Method::Tree4Cr => Some(Layout::ChildRank),
             _ => None,
         }
     }

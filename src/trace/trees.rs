@@ -8,7 +8,7 @@
 use super::TraceError;
 use super::layout::*;
 use crate::micromap::raw::RawMicromap;
-use crate::micromap::succinct::{BitVec, Layout, LevelOrder, OpacityTree, Talk};
+use crate::micromap::succinct::{BitVec, ChildRank, Layout, LevelOrder, OpacityTree, Talk};
 
 /// `bits` as blob words: bit `j` at bit `j % 32` of word `j / 32`, `ceil(len / 32)` words.
 pub fn bit_words(bits: &BitVec) -> Vec<u32> {
@@ -28,7 +28,7 @@ fn fits(x: usize) -> Result<u32, TraceError> {
     u32::try_from(x).map_err(|_| TraceError::TooLarge("tree bits"))
 }
 
-/// Builds `map`'s tree in `layout` (talk or level-order), appends its sections to `blob` and
+/// Builds `map`'s tree in `layout` (talk, level-order or child-rank), appends its sections to `blob` and
 /// returns its entry. Other layouts are an error.
 pub fn pack_tree(
     map: &RawMicromap,
@@ -88,9 +88,34 @@ pub fn pack_tree(
                 blob.extend(bit_words(&bits.slice(values_end, bits.len())));
             }
         }
+        Layout::ChildRank => {
+            // Header in the entry, records as words (`GpuTreeEntry`'s docs).
+            let tree = ChildRank::build(&states, level, format).map_err(bad)?;
+            if let Some(s) = tree.uniform_state() {
+                entry.flags = TREE_UNIFORM | ((s.bits() as u32) << TREE_STATE_SHIFT);
+            } else if let Some(raw) = tree.raw_states() {
+                entry.flags = TREE_RAW;
+                entry.values = offset(blob)?;
+                blob.extend(bit_words(raw));
+            } else {
+                let (Some(t), Some(top), Some(records)) =
+                    (tree.top_depth(), tree.top_records(), tree.records())
+                else {
+                    return Err(TraceError::Tree(
+                        "child-rank tree without its records".to_owned(),
+                    ));
+                };
+                entry.node_bits = t;
+                entry.ones = fits(records.len() - 4)?;
+                entry.nodes = offset(blob)?;
+                blob.extend_from_slice(top);
+                entry.values = offset(blob)?;
+                blob.extend_from_slice(records);
+            }
+        }
         other => {
             return Err(TraceError::Tree(format!(
-                "layout {other} has no GPU look-up (talk and level-order do)"
+                "layout {other} has no GPU look-up (talk, level-order and child-rank do)"
             )));
         }
     }

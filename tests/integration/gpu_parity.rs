@@ -15,7 +15,7 @@ use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::{Level, exact};
 use ommscope::micromap::micromaps::{Micromaps, OmmIndex};
 use ommscope::micromap::state::Format;
-use ommscope::micromap::succinct::{Layout, LevelOrder, OpacityTree, Talk};
+use ommscope::micromap::succinct::{ChildRank, Layout, LevelOrder, OpacityTree, Talk};
 use ommscope::scene::bake::{BakeSettings, bake_scene};
 use ommscope::scene::{AlphaMode, Scene, load};
 use ommscope::trace::layout::{self, Counters};
@@ -255,14 +255,14 @@ fn gpu_frames_equal_the_cpu_reference() {
     }
 }
 
-/// Every WGSL tree look-up (talk and level-order, 2- and 4-state) on the hard-case points
+/// Every WGSL tree look-up (talk, level-order, child-rank; 2- and 4-state) on the hard-case points
 /// and on random points of random baked triangles of the built-in scene and a shared scene
 /// answers what `micromap::succinct`'s look-ups, the raw map and the CPU twin answer.
 #[test]
 fn wgsl_tree_lookups_equal_rust_and_raw() {
     let Some(ctx) = adapter_or_skip() else { return };
     let mut rng = SmallRng::seed_from_u64(17);
-    let mut checked = [0usize; 4];
+    let mut checked = [0usize; 6];
     for spec in ["builtin".to_string(), shared("GlassVaseFlowers")] {
         let scene = load::open(&spec).expect("scene loads");
         for format in [Format::TwoState, Format::FourState] {
@@ -293,8 +293,8 @@ fn wgsl_tree_lookups_equal_rust_and_raw() {
                 queries.push((m, [u, v]));
             }
             let methods = match format {
-                Format::TwoState => [Method::Tree2, Method::Tree2Lo],
-                Format::FourState => [Method::Tree4, Method::Tree4Lo],
+                Format::TwoState => [Method::Tree2, Method::Tree2Lo, Method::Tree2Cr],
+                Format::FourState => [Method::Tree4, Method::Tree4Lo, Method::Tree4Cr],
             };
             for method in methods {
                 let flat = TraceScene::new(&scene, method, Some(&maps)).expect("flattens");
@@ -309,6 +309,9 @@ fn wgsl_tree_lookups_equal_rust_and_raw() {
                         match layout {
                             Layout::Talk => {
                                 Box::new(Talk::build(&states, map.level(), format).unwrap())
+                            }
+                            Layout::ChildRank => {
+                                Box::new(ChildRank::build(&states, map.level(), format).unwrap())
                             }
                             _ => Box::new(LevelOrder::build(&states, map.level(), format).unwrap()),
                         }
@@ -363,6 +366,90 @@ fn wgsl_tree_lookups_equal_rust_and_raw() {
     assert!(checked.iter().all(|&n| n > 20_000), "{checked:?}");
 }
 
+/// The child-rank look-up's three stored forms (a uniform map, level 0 included; the raw
+/// fallback of a noisy map; a tree) packed into the blob: the CPU twin and the WGSL
+/// `child_rank_state` answer what `ChildRank` and the raw map answer on the hard-case points.
+/// Bakes never store uniform maps (they become special indices), so the maps are swapped in.
+#[test]
+fn child_rank_forms_equal_rust_and_raw() {
+    use ommscope::micromap::raw::RawMicromap;
+    use ommscope::micromap::state::OpacityState;
+    use ommscope::micromap::succinct::samples;
+    let scene = builtin();
+    let ctx = adapter_or_skip();
+    for (format, method) in [
+        (Format::TwoState, Method::Tree2Cr),
+        (Format::FourState, Method::Tree4Cr),
+    ] {
+        let level = |l| Level::new(l).expect("level");
+        let top = match format {
+            Format::TwoState => OpacityState::Opaque,
+            Format::FourState => OpacityState::UnknownOpaque,
+        };
+        let forms = [
+            samples::uniform(level(4), top),
+            samples::uniform(level(0), OpacityState::Opaque),
+            samples::noisy(&samples::uniform(level(3), top), format, 1.0, 5),
+            samples::blobby(level(8), format, 1.5, 9),
+        ];
+        let mut maps = bake(&scene, format, None);
+        assert!(maps.maps.len() >= forms.len(), "the bake has enough maps");
+        let mut trees = Vec::new();
+        for (m, states) in forms.iter().enumerate() {
+            let l = level(states.len().trailing_zeros() / 2);
+            maps.maps[m] = RawMicromap::from_states(states, l, format).expect("packs");
+            trees.push(ChildRank::build(states, l, format).expect("builds"));
+        }
+        assert!(
+            trees[0].is_uniform() && trees[1].is_uniform(),
+            "{method}: uniform"
+        );
+        assert!(
+            trees[2].is_raw(),
+            "{method}: the noisy map falls back to raw"
+        );
+        assert!(trees[3].top_depth().is_some(), "{method}: a tree");
+        let flat = TraceScene::new(&scene, method, Some(&maps)).expect("flattens");
+        let mut queries: Vec<(u32, [f32; 2])> = Vec::new();
+        for (m, tree) in trees.iter().enumerate() {
+            for p in hard_points(tree.level(), 300, 40 + m as u64) {
+                queries.push((m as u32, p));
+            }
+        }
+        let expected: Vec<u32> = queries
+            .iter()
+            .map(|&(m, [u, v])| {
+                let map = &maps.maps[m as usize];
+                let raw = map
+                    .get(exact::uv2index(u, v, map.level()))
+                    .expect("index in range")
+                    .bits() as u32;
+                let rust = trees[m as usize].lookup_unchecked(u, v).bits() as u32;
+                assert_eq!(rust, raw, "{method} map {m} at u={u:e} v={v:e}: rust");
+                let twin = flat.omm_state(m as i32, u, v);
+                assert_eq!(twin, raw, "{method} map {m} at u={u:e} v={v:e}: cpu twin");
+                raw
+            })
+            .collect();
+        let Some(ctx) = &ctx else { continue };
+        let probe = TreeProbe::new(ctx, &flat, maps.maps.len()).expect("probe compiles");
+        let gpu = probe.run(&queries).expect("probe runs");
+        let wrong = queries
+            .iter()
+            .zip(gpu.iter().zip(&expected))
+            .filter(|(_, (g, e))| g != e)
+            .inspect(|((m, [u, v]), (g, e))| {
+                eprintln!("{method} map {m} at u={u:e} v={v:e}: raw {e}, wgsl {g}")
+            })
+            .count();
+        eprintln!(
+            "{method}: {} queries over 4 forms, {wrong} differ",
+            queries.len()
+        );
+        assert_eq!(wrong, 0, "{method}");
+    }
+}
+
 /// On the GPU: `raw4` (4-state + texture fallback) renders exactly what `texture` renders,
 /// `raw2` differs on a few pixels, `opaque` on many.
 #[test]
@@ -387,8 +474,10 @@ fn methods_agree_and_differ_as_they_should() {
     for (method, reference, counters, maps) in [
         (Method::Tree4, &texture, rc, &bake4),
         (Method::Tree4Lo, &texture, rc, &bake4),
+        (Method::Tree4Cr, &texture, rc, &bake4),
         (Method::Tree2, &raw2, r2c, &bake2),
         (Method::Tree2Lo, &raw2, r2c, &bake2),
+        (Method::Tree2Cr, &raw2, r2c, &bake2),
     ] {
         let (image, c) = render(method, Some(maps));
         assert_eq!(differ(reference, &image), 0, "{method}");
@@ -438,6 +527,7 @@ fn the_overlay_colours_hits_by_their_state() {
         (Method::Texture, None),
         (Method::Tree4, Some(&bake4)),
         (Method::Tree4Lo, Some(&bake4)),
+        (Method::Tree4Cr, Some(&bake4)),
     ] {
         let flat = TraceScene::new(&scene, method, maps).expect("flattens");
         let frame = flat.frame(&flat.default_camera(), w, h).expect("frame");

@@ -115,6 +115,8 @@ fn cpu_methods_on_the_builtin_scene() {
         Method::Tree4,
         Method::Tree2Lo,
         Method::Tree4Lo,
+        Method::Tree2Cr,
+        Method::Tree4Cr,
     ] {
         let maps = match method.micromap_format() {
             Some(Format::TwoState) => Some(&bake2.micromaps),
@@ -135,8 +137,10 @@ fn cpu_methods_on_the_builtin_scene() {
     for (tree, raw) in [
         (Method::Tree4, Method::Raw4),
         (Method::Tree4Lo, Method::Raw4),
+        (Method::Tree4Cr, Method::Raw4),
         (Method::Tree2, Method::Raw2),
         (Method::Tree2Lo, Method::Raw2),
+        (Method::Tree2Cr, Method::Raw2),
     ] {
         assert_eq!(get(tree).1, get(raw).1, "{tree} renders as {raw}");
         assert_eq!(get(tree).2, get(raw).2, "{tree} counts as {raw}");

@@ -31,12 +31,14 @@ fn hit_uv(shade: Shade, u: f32, v: f32) -> vec2<f32> {
 
 // Whether the method reads a 2-state (1 bit per micro-triangle) micromap.
 fn reads_two_state() -> bool {
-    return METHOD == METHOD_RAW2 || METHOD == METHOD_TREE2 || METHOD == METHOD_TREE2_LO;
+    return METHOD == METHOD_RAW2 || METHOD == METHOD_TREE2 || METHOD == METHOD_TREE2_LO
+        || METHOD == METHOD_TREE2_CR;
 }
 
 // Whether the method reads a 4-state micromap (unknown states fall back to the texture).
 fn reads_four_state() -> bool {
-    return METHOD == METHOD_RAW4 || METHOD == METHOD_TREE4 || METHOD == METHOD_TREE4_LO;
+    return METHOD == METHOD_RAW4 || METHOD == METHOD_TREE4 || METHOD == METHOD_TREE4_LO
+        || METHOD == METHOD_TREE4_CR;
 }
 
 // The 2-bit state of micromap index `omm` at clamped barycentrics (u, v): special indices
@@ -54,6 +56,9 @@ fn omm_state(omm: i32, u: f32, v: f32) -> u32 {
     }
     if (METHOD == METHOD_TREE2_LO || METHOD == METHOD_TREE4_LO) {
         return level_order_state(frame.map_table + TREE_ENTRY_WORDS * u32(omm), u, v);
+    }
+    if (METHOD == METHOD_TREE2_CR || METHOD == METHOD_TREE4_CR) {
+        return child_rank_state(frame.map_table + TREE_ENTRY_WORDS * u32(omm), u, v);
     }
     let entry = frame.map_table + 2u * u32(omm);
     let words = blob[entry];

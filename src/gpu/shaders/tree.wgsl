@@ -1,5 +1,6 @@
-// The succinct-tree look-ups: the WGSL twins of `trace::cpu`'s `talk_state` and
-// `level_order_state`, which answer what `micromap::succinct::{Talk, LevelOrder}` answer.
+// The succinct-tree look-ups: the WGSL twins of `trace::cpu`'s `talk_state`,
+// `level_order_state` and `child_rank_state`, which answer what
+// `micromap::succinct::{Talk, LevelOrder, ChildRank}` answer.
 // Entries and sections: `trace::layout::GpuTreeEntry` (8 blob words at `at`). Pure functions
 // of the blob; composed after scene.wgsl and index.wgsl.
 
@@ -227,9 +228,46 @@ fn level_order_state(at: u32, u: f32, v: f32) -> u32 {
     return section_value(e.values, value, b);
 }
 
+// The child-rank look-up (`ChildRank::lookup_index` of the exact index): a uniform map
+// answers from `flags`; else the full index once, the raw fallback's state, or the top
+// record of the index's depth-t prefix (`nodes`), then per depth 2 bits of the index: a
+// leaf child's state (bits 4 + 2c), or record 4 + R + popcount(i_0..i_{c-1}) of `values`
+// (the popcount of at most three bits: a nibble of 0x32212110). At most L - t loads;
+// 3 (unknown-opaque) if a malformed blob would step past the deepest level.
+fn child_rank_state(at: u32, u: f32, v: f32) -> u32 {
+    let e = tree_entry(at);
+    if ((e.flags & TREE_UNIFORM) != 0u) {
+        return (e.flags >> TREE_STATE_SHIFT) & 3u;
+    }
+    let level = min(e.level, 12u);
+    let index = uv2index_exact(u, v, level);
+    if ((e.flags & TREE_RAW) != 0u) {
+        return section_value(e.values, index, e.bits_per_state);
+    }
+    let top = min(e.node_bits, level);
+    var shift = 2u * (level - top);
+    var rec = blob[e.nodes + (index >> shift)];
+    loop {
+        if (shift == 0u) {
+            break;
+        }
+        shift -= 2u;
+        let c = (index >> shift) & 3u;
+        if (((rec >> c) & 1u) == 0u) {
+            return (rec >> (4u + 2u * c)) & 3u;
+        }
+        let before = rec & ((1u << c) - 1u);
+        rec = blob[e.values + 4u + (rec >> 12u) + ((0x32212110u >> (4u * before)) & 15u)];
+    }
+    return 3u;
+}
+
 // What the probe asks of the tree at `at`: `kind` 0 the talk's state, 1 the level-order
-// state, 2 the talk's leaf node bit, 3 the talk's leaf value index.
+// state, 2 the talk's leaf node bit, 3 the talk's leaf value index, 4 the child-rank state.
 fn tree_state(at: u32, kind: u32, u: f32, v: f32) -> u32 {
+    if (kind == 4u) {
+        return child_rank_state(at, u, v);
+    }
     if (kind == 0u) {
         return talk_state(at, u, v);
     }

@@ -492,6 +492,40 @@ impl ChildRank {
         }
     }
 
+    /// The one state of a uniform map (`None` unless the uniform form is stored).
+    pub fn uniform_state(&self) -> Option<OpacityState> {
+        match &self.form {
+            Form::Uniform(s) => Some(*s),
+            _ => None,
+        }
+    }
+
+    /// The raw fallback's packed states, `b` bits each in index order (`None` unless raw).
+    pub fn raw_states(&self) -> Option<&BitVec> {
+        match &self.form {
+            Form::Raw(r) => Some(r),
+            _ => None,
+        }
+    }
+
+    /// The `4^t` top records, the depth-`t` nodes in curve order (`None` unless a tree).
+    pub fn top_records(&self) -> Option<&[u32]> {
+        match &self.form {
+            Form::Tree(t) => Some(&t.top_records),
+            _ => None,
+        }
+    }
+
+    /// The records as the look-up indexes them: the four uniform records (`0..4`), then the
+    /// `n` deep records in level order (`None` unless a tree). A record's internal child `c`
+    /// is record `4 + R + popcount(i_0..i_{c-1})` of this slice.
+    pub fn records(&self) -> Option<&[u32]> {
+        match &self.form {
+            Form::Tree(t) => Some(&t.records),
+            _ => None,
+        }
+    }
+
     /// The record with serialized number `k` (top records first); `k < 4^t + n` is the
     /// caller's contract.
     fn record(tree: &Tree, k: usize) -> u32 {
