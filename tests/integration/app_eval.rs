@@ -15,27 +15,13 @@ use ommscope::app::bake_job::SceneSource;
 use ommscope::app::eval_view::{EvalView, RUN_LABEL, SECTION_TITLE};
 use ommscope::app::{AppCommand, OmmApp, Tab};
 use ommscope::eval::plots::{self, Panel};
-use ommscope::eval::{self, Options, Tracer};
+use ommscope::eval::{self, Options};
 use ommscope::micromap::bake::{LevelChoice, Mode};
 use ommscope::micromap::index::Level;
 use ommscope::scene::load;
 
-fn tiny() -> Options {
-    Options {
-        levels: vec![
-            LevelChoice::Fixed(Level::new(2).unwrap()),
-            LevelChoice::Fixed(Level::new(3).unwrap()),
-        ],
-        budgets: vec![0.05],
-        size: (48, 32),
-        frames: 1,
-        warmup: 0,
-        lookups: 256,
-        lookup_budget_ms: 1.0,
-        tracer: Tracer::Cpu,
-        ..Options::full()
-    }
-}
+/// The eval tests' tiny sweep (levels 2 and 3, 48×32 frames, CPU tracer).
+use crate::eval::tiny;
 
 /// The app on the built-in scene (baked at level 2), showing the Timings tab.
 fn timings_app() -> OmmApp {

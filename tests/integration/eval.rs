@@ -17,7 +17,8 @@ use ommscope::micromap::succinct::Layout;
 use ommscope::scene::load;
 use ommscope::trace::Method;
 
-fn tiny() -> Options {
+/// A tiny sweep: levels 2 and 3, 48×32 frames, the CPU tracer (also used by `app_eval`).
+pub(crate) fn tiny() -> Options {
     Options {
         levels: vec![
             LevelChoice::Fixed(Level::new(2).unwrap()),
