@@ -7,6 +7,8 @@ mod app_snapshots;
 mod app_views;
 mod bake_scenes;
 mod bake_triangle;
+#[allow(dead_code)]
+mod capped;
 mod cli_bake;
 mod cli_index;
 mod container;
