@@ -14,6 +14,7 @@
 //! | [`eval`] | the accuracy/time sweep behind `ommscope eval`: points, CSV/JSON, PNG plots | windows |
 //! | [`bench`] | measurement harnesses behind `ommscope bench` (point sets, timings, error rates) | GPUs, windows |
 //! | [`app`] | the desktop app: eframe views over one shared selection | — |
+//! | [`output`] | atomic file writes (temporary file, fsync, rename) and the checks before them | what is written |
 //! | `cli` (binary only) | argument parsing and the commands | — |
 //!
 //! Every algorithm has a naive oracle beside it, and the tests hold the fast code to it.
@@ -23,5 +24,6 @@ pub mod bench;
 pub mod eval;
 pub mod gpu;
 pub mod micromap;
+pub mod output;
 pub mod scene;
 pub mod trace;

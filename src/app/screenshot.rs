@@ -105,7 +105,8 @@ impl Screenshot {
     }
 }
 
-/// Saves an egui image as an 8-bit RGBA PNG.
+/// Saves an egui image as an 8-bit RGBA PNG (or RGB JPEG, by the extension), atomically
+/// (`crate::output`): a failure leaves a previous file at `path` as it was.
 pub fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), String> {
     let [w, h] = image.size;
     let bytes: Vec<u8> = image
@@ -113,12 +114,12 @@ pub fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), 
         .iter()
         .flat_map(|c| c.to_srgba_unmultiplied())
         .collect();
-    image::save_buffer(
-        path,
-        &bytes,
-        w as u32,
-        h as u32,
-        image::ExtendedColorType::Rgba8,
-    )
-    .map_err(|e| format!("could not save {}: {e}", path.display()))
+    let rgba = image::RgbaImage::from_raw(w as u32, h as u32, bytes).ok_or_else(|| {
+        format!(
+            "cannot save {}: the image has the wrong size",
+            path.display()
+        )
+    })?;
+    crate::output::write_image(path, &image::DynamicImage::ImageRgba8(rgba))
+        .map_err(|e| e.to_string())
 }

@@ -9,6 +9,7 @@ use ommscope::micromap::bake::{LevelChoice, Mode};
 use ommscope::micromap::container;
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
+use ommscope::output;
 use ommscope::scene::bake::{Bake, BakeSettings, bake_scene};
 use ommscope::scene::stats::Stats;
 use ommscope::scene::{Scene, load};
@@ -66,8 +67,9 @@ pub struct BakeArgs {
     scene: String,
     #[command(flatten)]
     options: BakeOptions,
-    /// Where to write the micromap container (.omm).
-    #[arg(long)]
+    /// Where to write the micromap container: FILE.omm. Checked before the bake (never the
+    /// input scene); written atomically (a failure leaves an old file as it was).
+    #[arg(long, value_name = "FILE.omm", value_parser = omm_out)]
     out: PathBuf,
 }
 
@@ -80,6 +82,13 @@ pub struct StatsArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+/// `bake --out` as a clap value parser: the container is the only format `bake` writes.
+fn omm_out(s: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(s);
+    output::check_extension(&path, &["omm"]).map_err(|e| e.to_string())?;
+    Ok(path)
 }
 
 /// Loads and bakes with a progress bar on standard error.
@@ -100,9 +109,13 @@ fn load_and_bake(spec: &str, options: &BakeOptions) -> Result<(Scene, Bake)> {
 }
 
 pub fn run_bake(args: BakeArgs) -> Result<ExitCode> {
+    // Before any work: the output can be written and is not the scene (a container is not
+    // glTF, so no flag allows that).
+    output::check_target(&args.out)?;
+    output::refuse_overwriting_input(&args.scene, &args.out, false, false)?;
     let (scene, bake) = load_and_bake(&args.scene, &args.options)?;
     let bytes = container::encode(&bake.micromaps);
-    std::fs::write(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
+    output::write_bytes_atomic(&args.out, &bytes)?;
     let stats = Stats::new(&scene, &bake);
     eprintln!(
         "wrote {} ({} bytes): {} masked triangles, {} unique micromaps, {} special, {:.3} s",

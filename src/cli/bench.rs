@@ -15,11 +15,12 @@ pub struct BenchArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
-    /// Points per set.
-    #[arg(long, default_value_t = 1 << 20)]
-    points: usize,
-    /// Timed passes per measurement (the median is reported).
-    #[arg(long, default_value_t = 7)]
+    /// Points per set, 1..=2^28 (268435456; about 20 bytes each).
+    #[arg(long, default_value_t = 1 << 20, value_parser = clap::value_parser!(u64).range(1..=MAX_POINTS))]
+    points: u64,
+    /// Timed passes per measurement (the median is reported), 1..=1000 (`bench bake` runs at
+    /// most 3).
+    #[arg(long, default_value_t = 7, value_parser = count(1, 1000))]
     repetitions: usize,
     /// Seed of the point sets.
     #[arg(long, default_value_t = 1)]
@@ -27,15 +28,15 @@ pub struct BenchArgs {
     /// Frame benchmark: `all` or a comma-separated list of methods.
     #[arg(long, default_value = "all")]
     methods: String,
-    /// Frame benchmark: timed frames per method (the camera walks a fixed path).
-    #[arg(long, default_value_t = 30)]
+    /// Frame benchmark: timed frames per method (the camera walks a fixed path), 1..=100000.
+    #[arg(long, default_value_t = 30, value_parser = count(1, MAX_FRAMES))]
     frames: usize,
-    /// Frame benchmark: untimed frames before them.
-    #[arg(long, default_value_t = 3)]
+    /// Frame benchmark: untimed frames before them, 0..=100000.
+    #[arg(long, default_value_t = 3, value_parser = count(0, MAX_FRAMES))]
     warmup: usize,
-    /// Frame benchmark: image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "640x360")]
-    size: String,
+    /// Frame benchmark: image size, WIDTHxHEIGHT, each side 1..=16384.
+    #[arg(long, default_value = "640x360", value_parser = super::render::size_arg)]
+    size: (u32, u32),
     /// Frame benchmark: fixed bake level for the micromap methods (default automatic).
     #[arg(long)]
     level: Option<ommscope::micromap::index::Level>,
@@ -45,12 +46,24 @@ pub struct BenchArgs {
     traversal: String,
 }
 
+/// The most points per set: 2^28. Memory is about 20 bytes a point (two sets of `[f32; 2]`
+/// and the reference indices), 5 GiB at this bound.
+const MAX_POINTS: u64 = 1 << 28;
+
+/// The most timed (or warm-up) frames per method.
+pub const MAX_FRAMES: u64 = 100_000;
+
+/// A clap value parser for a count in `min..=max`.
+pub fn count(min: u64, max: u64) -> clap::builder::RangedU64ValueParser<usize> {
+    clap::builder::RangedU64ValueParser::<usize>::new().range(min..=max)
+}
+
 pub fn run(args: BenchArgs) -> Result<ExitCode> {
     match args.target.as_str() {
         "index" => {
             let config = index::Config {
-                points: args.points.max(1),
-                repetitions: args.repetitions.max(1),
+                points: args.points as usize,
+                repetitions: args.repetitions,
                 seed: args.seed,
                 ..index::Config::default()
             };
@@ -104,7 +117,7 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
             methods: args.methods,
             frames: args.frames,
             warmup: args.warmup,
-            size: super::render::parse_size(&args.size)?,
+            size: args.size,
             level: args.level,
             json: args.json,
             traversals: match args.traversal.as_str() {

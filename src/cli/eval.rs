@@ -15,7 +15,8 @@ use ommscope::scene::load;
 pub struct EvalArgs {
     /// A .gltf / .glb file, or `builtin` (not needed with --scale).
     scene: Option<String>,
-    /// Directory for eval.json, eval.csv and the PNG plots (created if missing).
+    /// Directory for eval.json, eval.csv and the PNG plots (created if missing; checked before
+    /// the sweep; each file is replaced atomically).
     #[arg(long, default_value = "eval")]
     out: PathBuf,
     /// The reduced sweep: auto and levels 3, 5, 7, 9, one lossy budget, 200×150 frames.
@@ -28,11 +29,11 @@ pub struct EvalArgs {
     /// With --scale, add a forest of 10^6 cards (about 2.6 M triangles; several GB).
     #[arg(long, requires = "scale")]
     huge: bool,
-    /// Frame size, WIDTHxHEIGHT (default 320x240, --quick 200x150).
-    #[arg(long)]
-    size: Option<String>,
-    /// Timed frames per render.
-    #[arg(long)]
+    /// Frame size, WIDTHxHEIGHT, each side 1..=16384 (default 320x240, --quick 200x150).
+    #[arg(long, value_parser = super::render::size_arg)]
+    size: Option<(u32, u32)>,
+    /// Timed frames per render, 1..=100000.
+    #[arg(long, value_parser = super::bench::count(1, super::bench::MAX_FRAMES))]
     frames: Option<usize>,
     /// Comma-separated level choices instead of the sweep's (`auto`, 0..=12), e.g. `auto,4,8`.
     #[arg(long)]
@@ -81,12 +82,10 @@ pub fn prepare_out(dir: &Path) -> Result<()> {
     }
     std::fs::create_dir_all(dir)
         .with_context(|| format!("--out {}: cannot create the directory", dir.display()))?;
-    // Fail now, not after the sweep, when the directory cannot be written.
-    let probe = dir.join(".ommscope-eval-probe");
-    std::fs::write(&probe, b"")
-        .with_context(|| format!("--out {}: the directory is not writable", dir.display()))?;
-    let _ = std::fs::remove_file(probe);
-    Ok(())
+    // Fail now, not after the sweep, when the directory cannot be written (asked of the
+    // file system, without creating a file).
+    ommscope::output::check_folder(dir)
+        .map_err(|why| anyhow::anyhow!("--out {}: {why}", dir.display()))
 }
 
 fn bar() -> ProgressBar {
@@ -101,14 +100,7 @@ fn bar() -> ProgressBar {
 
 pub fn run(args: EvalArgs) -> Result<ExitCode> {
     let tracer = if args.cpu { Tracer::Cpu } else { Tracer::Gpu };
-    let size = args
-        .size
-        .as_deref()
-        .map(super::render::parse_size)
-        .transpose()?;
-    if args.frames == Some(0) {
-        bail!("--frames must be at least 1");
-    }
+    let size = args.size;
     let bar = bar();
     let progress = |p: &Progress| {
         bar.set_length(p.total as u64);
@@ -156,8 +148,9 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     let Some(spec) = args.scene.as_deref() else {
         bail!("eval needs a SCENE (a .gltf/.glb file or `builtin`), or --scale");
     };
-    let scene = load::open(spec).with_context(|| format!("loading {spec}"))?;
+    // Before any work: the output folder (made if missing) can be written.
     prepare_out(&args.out)?;
+    let scene = load::open(spec).with_context(|| format!("loading {spec}"))?;
     let mut options = if args.quick {
         Options::quick()
     } else {

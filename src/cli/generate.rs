@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
+use ommscope::output;
 use ommscope::scene::generate::{self, MAX_FOREST_CARDS};
 
 /// Arguments of `ommscope generate`.
@@ -19,8 +20,8 @@ enum What {
     /// The built-in default scene: a clearing with five trees of leaf cards, a chain-link
     /// fence, a grate and a sun (about 85 KB).
     Builtin {
-        /// The file to write.
-        #[arg(long, value_name = "FILE", default_value = "assets/builtin.glb")]
+        /// The file to write: FILE.glb (its folder is created if missing; written atomically).
+        #[arg(long, value_name = "FILE.glb", default_value = "assets/builtin.glb", value_parser = glb_out)]
         out: PathBuf,
     },
     /// A forest of leaf cards, one trunk per 20 cards, at constant density: DIR/forest.glb.
@@ -31,18 +32,28 @@ enum What {
         /// Seed of the layout: the same seed gives the same file.
         #[arg(long, value_name = "S", default_value_t = 1)]
         seed: u64,
-        /// Directory to write forest.glb into (created if missing).
+        /// Directory to write forest.glb into (created if missing; the file is written
+        /// atomically).
         #[arg(long, value_name = "DIR", default_value = ".")]
         out: PathBuf,
     },
 }
 
-fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+/// `generate builtin --out` as a clap value parser: the generator writes GLB only.
+fn glb_out(s: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(s);
+    output::check_extension(&path, &["glb"]).map_err(|e| e.to_string())?;
+    Ok(path)
+}
+
+/// Makes `path`'s folder if missing and checks that `path` can be written, before the
+/// scene is generated.
+fn prepare(path: &Path) -> Result<()> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("creating directory {}", parent.display()))?;
     }
-    std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))
+    Ok(output::check_target(path)?)
 }
 
 /// Runs `ommscope generate`.
@@ -50,8 +61,9 @@ pub fn run(args: GenerateArgs) -> Result<ExitCode> {
     let start = Instant::now();
     match args.what {
         What::Builtin { out } => {
+            prepare(&out)?;
             let bytes = generate::builtin_glb();
-            write(&out, &bytes)?;
+            output::write_bytes_atomic(&out, &bytes)?;
             println!(
                 "wrote {}: {} leaf cards, {} triangles ({} MASK), {} bytes, in {:.2} s",
                 out.display(),
@@ -64,11 +76,13 @@ pub fn run(args: GenerateArgs) -> Result<ExitCode> {
         }
         What::Forest { cards, seed, out } => {
             let cards = cards as usize;
-            std::fs::create_dir_all(&out)
-                .with_context(|| format!("creating directory {}", out.display()))?;
-            let bytes = generate::forest_glb(cards, seed);
+            if out.is_file() {
+                anyhow::bail!("--out {}: is a file, not a directory", out.display());
+            }
             let path = out.join("forest.glb");
-            write(&path, &bytes)?;
+            prepare(&path)?;
+            let bytes = generate::forest_glb(cards, seed);
+            output::write_bytes_atomic(&path, &bytes)?;
             let counts = generate::forest_counts(cards);
             println!(
                 "wrote {}: {} cards, {} trunks, {} triangles ({} MASK), {} bytes, seed {}, in {:.2} s",

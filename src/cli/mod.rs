@@ -22,9 +22,9 @@ struct Cli {
     command: Option<Command>,
     /// The scene the app opens: `builtin` (the default) or a `.gltf` / `.glb` file.
     scene: Option<String>,
-    /// Open the window, let the views draw the finished bake, save the window as this PNG and
-    /// exit.
-    #[arg(long, value_name = "FILE.png")]
+    /// Open the window, let the views draw the finished bake, save the window as this PNG (or
+    /// .jpg / .jpeg; checked before the window opens, written atomically) and exit.
+    #[arg(long, value_name = "FILE.png", value_parser = render::image_out)]
     screenshot: Option<std::path::PathBuf>,
     /// The app's tab at start: subdivision, tree, both, render or timings.
     #[arg(long, value_name = "TAB", value_parser = ommscope::app::Tab::parse)]
@@ -50,10 +50,19 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Writes the project's own scenes (the built-in scene, forests of leaf cards).
     Generate(generate::GenerateArgs),
-    /// Renders one frame of a scene with an alpha-test method (GPU, or the CPU reference) to a PNG.
+    /// Renders one frame of a scene with an alpha-test method (GPU, or the CPU reference) to a
+    /// PNG or JPEG.
     Render(render::RenderArgs),
     /// The succinct trees of one map: encode its states, or look points up through a tree.
     Tree(tree::TreeArgs),
+}
+
+/// `--screenshot FILE` can be written: checked before the window opens.
+fn screenshot_target(path: Option<&std::path::Path>) -> anyhow::Result<()> {
+    Ok(path
+        .map(ommscope::output::check_target)
+        .transpose()?
+        .unwrap_or(()))
 }
 
 /// Parses the arguments and runs the command; errors are printed once, here.
@@ -68,13 +77,15 @@ pub fn main() -> ExitCode {
         Some(Command::Generate(args)) => generate::run(args),
         Some(Command::Render(args)) => render::run(args),
         Some(Command::Tree(args)) => tree::run(args),
-        None => ommscope::app::run(ommscope::app::StartOptions {
-            scene: cli.scene,
-            screenshot: cli.screenshot,
-            view: cli.view,
-            ab: cli.ab,
-        })
-        .map(|()| ExitCode::SUCCESS),
+        None => screenshot_target(cli.screenshot.as_deref()).and_then(|()| {
+            ommscope::app::run(ommscope::app::StartOptions {
+                scene: cli.scene,
+                screenshot: cli.screenshot,
+                view: cli.view,
+                ab: cli.ab,
+            })
+            .map(|()| ExitCode::SUCCESS)
+        }),
     };
     match result {
         Ok(code) => code,

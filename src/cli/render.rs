@@ -1,7 +1,7 @@
 //! `ommscope render` (one frame to a PNG) and the frame benchmark behind
 //! `ommscope bench SCENE --methods ... --frames N`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -11,6 +11,7 @@ use ommscope::gpu::{GpuContext, View};
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
+use ommscope::output::{self, ImageKind};
 use ommscope::scene::bake::{BakeSettings, bake_scene};
 use ommscope::scene::{Scene, load};
 use ommscope::trace::layout::Counters;
@@ -33,15 +34,17 @@ pub struct RenderArgs {
     /// 2 or 4 states, for `raw` / `tree` (raw2 and raw4 name it already).
     #[arg(long)]
     format: Option<u32>,
-    /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "640x480")]
-    size: String,
+    /// Image size, WIDTHxHEIGHT, each side 1..=16384.
+    #[arg(long, default_value = "640x480", value_parser = size_arg)]
+    size: (u32, u32),
     /// EX,EY,EZ,TX,TY,TZ[,FOV]: eye, target, vertical field of view in degrees (default:
-    /// frame the scene's bounds).
-    #[arg(long)]
-    camera: Option<String>,
-    /// Where to write the PNG.
-    #[arg(long)]
+    /// frame the scene's bounds). A negative first number is fine: `--camera -0.5,1,2,0,0,0`
+    /// (or `--camera=-0.5,1,2,0,0,0`).
+    #[arg(long, allow_hyphen_values = true, value_parser = Camera::parse)]
+    camera: Option<Camera>,
+    /// Where to write the image: FILE.png, or FILE.jpg / FILE.jpeg (RGB: JPEG has no alpha).
+    /// Checked before any work; written atomically (a failure leaves an old file as it was).
+    #[arg(long, value_name = "FILE", value_parser = image_out)]
     out: PathBuf,
     /// Render with the CPU reference tracer instead of the GPU.
     #[arg(long)]
@@ -72,6 +75,19 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
         .with_context(|| format!("height in '{s}'"))?;
     ommscope::trace::check_size(w, h)?;
     Ok((w, h))
+}
+
+/// `--size WIDTHxHEIGHT` as a clap value parser: each side 1..=16384 (`trace::check_size`).
+pub fn size_arg(s: &str) -> Result<(u32, u32), String> {
+    parse_size(s).map_err(|e| format!("{e:#}"))
+}
+
+/// An image output path as a clap value parser: `.png`, `.jpg` or `.jpeg`
+/// (`ommscope::output::ImageKind`), else an error naming the extension and those accepted.
+pub fn image_out(s: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(s);
+    ImageKind::from_path(&path).map_err(|e| e.to_string())?;
+    Ok(path)
 }
 
 /// The method a name and an optional `--format` give.
@@ -130,12 +146,14 @@ fn bake(
     b.micromaps
 }
 
-fn save_png(path: &PathBuf, width: u32, height: u32, pixels: &[u32]) -> Result<()> {
+/// Writes the frame as PNG or JPEG (by the extension), encoded in memory and then written
+/// atomically (`ommscope::output`).
+fn save_image(path: &Path, width: u32, height: u32, pixels: &[u32]) -> Result<()> {
     let bytes: Vec<u8> = pixels.iter().flat_map(|p| p.to_le_bytes()).collect();
     let img = image::RgbaImage::from_raw(width, height, bytes)
         .context("the image has the wrong number of pixels")?;
-    img.save(path)
-        .with_context(|| format!("writing {}", path.display()))
+    output::write_image(path, &image::DynamicImage::ImageRgba8(img))?;
+    Ok(())
 }
 
 fn print_counters(c: &Counters) {
@@ -147,8 +165,11 @@ fn print_counters(c: &Counters) {
 
 pub fn run(args: RenderArgs) -> Result<ExitCode> {
     let method = parse_method(&args.method, args.format)?;
-    let (width, height) = parse_size(&args.size)?;
-    let camera = args.camera.as_deref().map(Camera::parse).transpose()?;
+    let (width, height) = args.size;
+    let camera = args.camera;
+    // Before any work: the output can be written and is not the scene.
+    output::check_target(&args.out)?;
+    output::refuse_overwriting_input(&args.scene, &args.out, false, false)?;
     let scene = load::open(&args.scene).with_context(|| format!("loading {}", args.scene))?;
     let flat = flatten(&scene, method, args.level)?;
     let camera = camera.unwrap_or_else(|| flat.default_camera());
@@ -209,7 +230,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         flat.memory.micromaps,
         flat.memory.micromap_indices
     );
-    save_png(&args.out, width, height, &pixels)?;
+    save_image(&args.out, width, height, &pixels)?;
     println!("wrote {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -84,14 +84,9 @@ pub enum EvalError {
     /// Bad options.
     #[error("bad evaluation options: {0}")]
     Options(String),
-    /// Writing the outputs.
-    #[error("{what}: {source}")]
-    Io {
-        /// What was being written.
-        what: String,
-        /// Why it failed.
-        source: std::io::Error,
-    },
+    /// Writing the outputs (each file atomically: `crate::output`).
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
     /// Drawing a plot.
     #[error("plot {0}")]
     Plot(String),

@@ -214,8 +214,11 @@ pub fn draw(path: &Path, (width, height): (u32, u32), panels: &[Panel]) -> Resul
     }
     let img = image::RgbImage::from_raw(width, height, buf)
         .ok_or_else(|| EvalError::Plot("buffer size".to_owned()))?;
-    img.save(path)
-        .map_err(|e| EvalError::Plot(format!("writing {}: {e}", path.display())))
+    // Encoded in memory, then written atomically (`crate::output`).
+    Ok(crate::output::write_image(
+        path,
+        &image::DynamicImage::ImageRgb8(img),
+    )?)
 }
 
 /// Groups points into series by `key` (points without a key or an x/y are left out).

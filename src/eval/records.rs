@@ -159,15 +159,14 @@ pub fn csv(report: &Report) -> String {
     out
 }
 
+/// Writes one output file atomically (`crate::output`): a failure leaves the previous file.
 pub(super) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
-    std::fs::write(path, bytes).map_err(|source| EvalError::Io {
-        what: format!("writing {}", path.display()),
-        source,
-    })
+    Ok(crate::output::write_bytes_atomic(path, bytes)?)
 }
 
 /// Writes `eval.json`, `eval.csv` and the plots ([`super::plots::sweep_plots`]) into `dir`
-/// (which must exist); returns the paths written.
+/// (which must exist); returns the paths written. Each file is replaced atomically
+/// (`crate::output`): a failure leaves that file, and those not yet written, as they were.
 pub fn write_outputs(report: &Report, dir: &Path) -> Result<Vec<std::path::PathBuf>, EvalError> {
     let json = serde_json::to_string_pretty(report)
         .map_err(|e| EvalError::Mismatch(format!("serialising the report: {e}")))?;
