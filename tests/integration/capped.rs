@@ -73,6 +73,17 @@ pub fn run_capped(args: &[&str], deadline: Duration) -> Capped {
 
 /// [`run_capped`] with a working directory.
 pub fn run_capped_in(args: &[&str], deadline: Duration, dir: Option<&std::path::Path>) -> Capped {
+    run_capped_with(args, deadline, dir, || Ok(()))
+}
+
+/// [`run_capped_in`] with `setup` run in the child after the cap is set, before exec (it must
+/// be async-signal-safe: e.g. more `setrlimit`s or `signal`s).
+pub fn run_capped_with(
+    args: &[&str],
+    deadline: Duration,
+    dir: Option<&std::path::Path>,
+    mut setup: impl FnMut() -> std::io::Result<()> + Send + Sync + 'static,
+) -> Capped {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_ommscope"));
     cmd.args(args)
         .stdin(Stdio::null())
@@ -86,7 +97,7 @@ pub fn run_capped_in(args: &[&str], deadline: Duration, dir: Option<&std::path::
         use std::os::unix::process::CommandExt;
         // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
         unsafe {
-            cmd.pre_exec(|| {
+            cmd.pre_exec(move || {
                 let lim = libc::rlimit {
                     rlim_cur: ADDRESS_SPACE_CAP as libc::rlim_t,
                     rlim_max: ADDRESS_SPACE_CAP as libc::rlim_t,
@@ -94,7 +105,7 @@ pub fn run_capped_in(args: &[&str], deadline: Duration, dir: Option<&std::path::
                 if libc::setrlimit(libc::RLIMIT_AS, &lim) != 0 {
                     return Err(std::io::Error::last_os_error());
                 }
-                Ok(())
+                setup()
             });
         }
     }

@@ -11,6 +11,7 @@ mod bake_triangle;
 mod capped;
 mod cli_bake;
 mod cli_index;
+mod cli_outputs;
 mod container;
 mod eval;
 mod gpu_parity;
