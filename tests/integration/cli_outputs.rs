@@ -544,3 +544,38 @@ fn a_negative_first_camera_value_is_taken() {
     assert!(run.stderr.contains("6 or 7 numbers"), "{}", run.stderr);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn an_image_past_the_storage_limit_is_refused_in_one_grammatical_line() {
+    if let Err(e) = ommscope::gpu::GpuContext::new() {
+        if std::env::var("OMMSCOPE_REQUIRE_GPU").as_deref() == Ok("1") {
+            panic!("OMMSCOPE_REQUIRE_GPU=1 but no GPU: {e}");
+        }
+        eprintln!("SKIPPED: no GPU adapter ({e}); set OMMSCOPE_REQUIRE_GPU=1 to fail instead");
+        return;
+    }
+    let d = folder("storage-limit");
+    let out = d.join("big.png");
+    // 16384² RGBA8 is 1 GiB: past every adapter's 128 MiB..1 GiB default binding limit, or at it.
+    let run = run_capped(
+        &[
+            "render",
+            "builtin",
+            "--size",
+            "16384x16384",
+            "--out",
+            s(&out),
+        ],
+        DEADLINE,
+    );
+    if run.code == Some(0) {
+        eprintln!("SKIPPED: this adapter binds a 1 GiB image");
+    } else {
+        run.assert_error(&[
+            "the image buffer takes 1073741824 bytes, past the device's storage binding limit of",
+        ]);
+        assert!(run.stderr.trim_end().ends_with(" bytes"), "{}", run.stderr);
+        assert!(!out.exists());
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
