@@ -8,7 +8,9 @@
 //! before it (the closure's, a full disk, a file-size limit, a failed sync) the temporary file
 //! is removed and the error returned. So a reader sees the old file or the complete new one,
 //! never a mix. A replaced file keeps its permission bits. A symbolic link at `NAME` is
-//! followed: its target is replaced, the link stays.
+//! followed: its target is replaced, the link stays. A process killed outright (SIGKILL, a
+//! power cut) mid-write can leave its `.NAME.tmp-*` behind, never a partial `NAME`. The
+//! guarantee is per file: `eval` replaces its JSON, CSV and PNGs one by one.
 //!
 //! **Checks before the work.** [`check_target`] says up front whether a path can be written
 //! (not a folder or a device, its folder exists and is writable) without creating anything;

@@ -59,10 +59,10 @@ enum Command {
 
 /// `--screenshot FILE` can be written: checked before the window opens.
 fn screenshot_target(path: Option<&std::path::Path>) -> anyhow::Result<()> {
-    Ok(path
-        .map(ommscope::output::check_target)
-        .transpose()?
-        .unwrap_or(()))
+    if let Some(path) = path {
+        ommscope::output::check_target(path)?;
+    }
+    Ok(())
 }
 
 /// Parses the arguments and runs the command; errors are printed once, here.
