@@ -121,24 +121,21 @@ pub fn write_atomic(
     let dir = folder_of(&target);
     let (temp, file) =
         create_temporary(dir, name).map_err(io_err("creating a temporary file: "))?;
-    // From here on the temporary file is removed on every error path.
-    let result = (|| {
-        let mut out = BufWriter::new(file);
-        write(&mut out).map_err(io_err(""))?;
-        let file = out.into_inner().map_err(|e| io_err("")(e.into_error()))?;
-        file.sync_all().map_err(io_err("syncing: "))?;
-        if let Ok(old) = fs::metadata(&target) {
-            // Keep the replaced file's permission bits (best effort: a failure changes only
-            // the mode of a file we are about to publish).
-            let _ = fs::set_permissions(&temp, old.permissions());
-        }
-        drop(file);
-        fs::rename(&temp, &target).map_err(io_err("renaming the temporary file into place: "))
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&temp);
-        return result;
+    // Removes the temporary file on every way out before the rename (errors, a panic in
+    // `write`).
+    let temp = Temporary(Some(temp));
+    let mut out = BufWriter::new(file);
+    write(&mut out).map_err(io_err(""))?;
+    let file = out.into_inner().map_err(|e| io_err("")(e.into_error()))?;
+    file.sync_all().map_err(io_err("syncing: "))?;
+    drop(file);
+    if let Ok(old) = fs::metadata(&target) {
+        // Keep the replaced file's permission bits (best effort: a failure changes only the
+        // mode of the file about to be published).
+        let _ = fs::set_permissions(temp.path(), old.permissions());
     }
+    fs::rename(temp.path(), &target).map_err(io_err("renaming the temporary file into place: "))?;
+    temp.published();
     // The rename is durable once the folder is synced; a folder that cannot be opened or
     // synced (some file systems) still holds the complete new file.
     #[cfg(unix)]
@@ -146,6 +143,28 @@ pub fn write_atomic(
         let _ = d.sync_all();
     }
     Ok(())
+}
+
+/// A temporary file that is removed when dropped, unless it was renamed into place.
+struct Temporary(Option<PathBuf>);
+
+impl Temporary {
+    fn path(&self) -> &Path {
+        self.0.as_deref().unwrap_or(Path::new(""))
+    }
+
+    /// It is the target now: nothing to remove.
+    fn published(mut self) {
+        self.0 = None;
+    }
+}
+
+impl Drop for Temporary {
+    fn drop(&mut self) {
+        if let Some(path) = self.0.take() {
+            let _ = fs::remove_file(path);
+        }
+    }
 }
 
 /// [`write_atomic`] of a finished byte buffer.
@@ -373,6 +392,23 @@ mod tests {
             "{text}"
         );
         assert_eq!(text.matches("out.bin").count(), 1, "{text}");
+        let _ = fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_panic_in_the_closure_leaves_the_old_file_and_no_temporary() {
+        let d = folder("closure-panic");
+        let path = d.join("out.bin");
+        fs::write(&path, b"the good file").unwrap();
+        let caught = std::panic::catch_unwind(|| {
+            let _ = write_atomic(&path, |w| {
+                w.write_all(&[7; 100_000])?;
+                panic!("a bug in the encoder");
+            });
+        });
+        assert!(caught.is_err());
+        assert_eq!(fs::read(&path).unwrap(), b"the good file");
+        assert_eq!(others(&d, &["out.bin"]), Vec::<String>::new());
         let _ = fs::remove_dir_all(&d);
     }
 
