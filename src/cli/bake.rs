@@ -9,9 +9,9 @@ use ommscope::micromap::bake::{LevelChoice, Mode};
 use ommscope::micromap::container;
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
+use ommscope::scene::Scene;
 use ommscope::scene::bake::{Bake, BakeSettings, bake_scene};
 use ommscope::scene::stats::Stats;
-use ommscope::scene::{Scene, load};
 
 /// How to bake (shared by `bake` and `stats`).
 #[derive(Debug, clap::Args)]
@@ -34,6 +34,8 @@ pub struct BakeOptions {
     /// exact (conservative and tight) or sampled (one test at each centroid).
     #[arg(long, default_value = "exact")]
     mode: Mode,
+    #[command(flatten)]
+    load: super::load_options::LoadOptions,
 }
 
 fn parse_format(s: &str) -> Result<Format, String> {
@@ -84,7 +86,7 @@ pub struct StatsArgs {
 
 /// Loads and bakes with a progress bar on standard error.
 fn load_and_bake(spec: &str, options: &BakeOptions) -> Result<(Scene, Bake)> {
-    let scene = load::open(spec).with_context(|| format!("loading scene '{spec}'"))?;
+    let scene = options.load.open(spec)?;
     let total = scene.masked_triangles().len() as u64;
     let bar = ProgressBar::new(total).with_style(
         ProgressStyle::with_template("baking {bar:40} {pos}/{len} triangles, {eta} left")

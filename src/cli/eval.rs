@@ -9,7 +9,6 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ommscope::eval::{self, Options, Progress, Tracer, scale};
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
-use ommscope::scene::load;
 
 #[derive(Debug, clap::Args)]
 pub struct EvalArgs {
@@ -43,6 +42,8 @@ pub struct EvalArgs {
     /// Trace with the CPU reference tracer instead of the GPU.
     #[arg(long)]
     cpu: bool,
+    #[command(flatten)]
+    load: super::load_options::LoadOptions,
 }
 
 /// Parses `--levels`.
@@ -156,7 +157,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     let Some(spec) = args.scene.as_deref() else {
         bail!("eval needs a SCENE (a .gltf/.glb file or `builtin`), or --scale");
     };
-    let scene = load::open(spec).with_context(|| format!("loading {spec}"))?;
+    let scene = args.load.open(spec)?;
     prepare_out(&args.out)?;
     let mut options = if args.quick {
         Options::quick()

@@ -55,6 +55,8 @@ pub struct RenderArgs {
     /// through ray queries; needs EXPERIMENTAL_RAY_QUERY, e.g. Mesa 25 lavapipe).
     #[arg(long, default_value = "bvh")]
     traversal: Traversal,
+    #[command(flatten)]
+    load: super::load_options::LoadOptions,
 }
 
 /// Parses `WIDTHxHEIGHT`.
@@ -149,7 +151,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     let method = parse_method(&args.method, args.format)?;
     let (width, height) = parse_size(&args.size)?;
     let camera = args.camera.as_deref().map(Camera::parse).transpose()?;
-    let scene = load::open(&args.scene).with_context(|| format!("loading {}", args.scene))?;
+    let scene = args.load.open(&args.scene)?;
     let flat = flatten(&scene, method, args.level)?;
     let camera = camera.unwrap_or_else(|| flat.default_camera());
     let view = if args.overlay {
@@ -294,12 +296,8 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
     if b.frames == 0 {
         bail!("--frames must be at least 1");
     }
-    let scene = load::open(&b.scene).with_context(|| {
-        format!(
-            "loading {} (a benchmark target other than `index` and `bake` is a scene)",
-            b.scene
-        )
-    })?;
+    let scene = load::open(&b.scene)
+        .context("loading the scene (a benchmark target other than `index` and `bake` is one)")?;
     let ctx = GpuContext::new()?;
     let timing = if ctx.timestamps {
         "GPU timestamp queries"

@@ -13,7 +13,8 @@
 //!   states (same one-line format) from the file, then `U V` lines from stdin, and prints one
 //!   state digit per line found through the tree, or `error: REASON` for a bad line, and
 //!   keeps going (exit 0). With `--trace`, each answer is preceded by its `step ...` lines
-//!   and a `leaf ...` line (`ommscope::micromap::succinct::Trace`'s display).
+//!   and a `leaf ...` line (`ommscope::micromap::succinct::Trace`'s display). STATES_FILE must
+//!   be a regular file (not a device, FIFO or socket) of at most [`STATES_FILE_LIMIT`] bytes.
 //!
 //! A wrong state count or a bad digit is an error on stderr and a non-zero exit.
 
@@ -69,9 +70,14 @@ struct LookupArgs {
     /// Also print each step of every look-up.
     #[arg(long)]
     trace: bool,
-    /// A file holding one line of state digits.
+    /// A regular file holding one line of state digits (at most 64 MiB: a level-12 map's
+    /// 16 777 216 digits with room for whitespace).
     states_file: PathBuf,
 }
+
+/// The most bytes `tree lookup` reads from its states file: 64 MiB, four bytes for each of a
+/// level-12 map's 4¹² digits (whitespace between digits is allowed).
+pub const STATES_FILE_LIMIT: u64 = 64 << 20;
 
 fn parse_format(s: &str) -> Result<Format, String> {
     match s {
@@ -179,8 +185,10 @@ fn lookup(args: LookupArgs) -> Result<ExitCode> {
         format,
         layout,
     } = args.map;
-    let text = std::fs::read_to_string(&args.states_file)
+    let bytes = ommscope::scene::load::read_regular_file(&args.states_file, STATES_FILE_LIMIT)
         .with_context(|| format!("reading {}", args.states_file.display()))?;
+    let text = String::from_utf8(bytes)
+        .with_context(|| format!("reading {}: not UTF-8 text", args.states_file.display()))?;
     let first = text.lines().next().unwrap_or("");
     let states = parse_states(first, level, format)
         .with_context(|| format!("in {}", args.states_file.display()))?;

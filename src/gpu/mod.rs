@@ -60,7 +60,10 @@ pub enum GpuError {
         message: String,
     },
     /// A buffer past the device's storage binding limit.
-    #[error("the {what} take {bytes} bytes, past the device's storage binding limit of {limit}")]
+    #[error(
+        "the {what} buffer takes {bytes} bytes, past the device's storage binding limit of \
+         {limit}"
+    )]
     TooLarge {
         /// Which buffer.
         what: String,

@@ -107,7 +107,11 @@ impl Ctx<'_> {
                 strided(bytes, accessor.offset(), stride, size, count, &read)
                     .map_err(|r| self.error(accessor, user, r))?
             }
-            None => vec![zero; count],
+            None => {
+                let mut zeros = reserved(count).map_err(|r| self.error(accessor, user, r))?;
+                zeros.resize(count, zero);
+                zeros
+            }
         };
         if let Some(sparse) = accessor.sparse() {
             let n = sparse.count();
@@ -182,9 +186,22 @@ fn strided<T>(
         ));
     }
     // In range: the last element ends at `end <= bytes.len()`.
-    Ok((0..count)
-        .map(|i| read(&bytes[offset + i * stride..offset + i * stride + size]))
-        .collect())
+    let mut out = reserved(count)?;
+    out.extend((0..count).map(|i| read(&bytes[offset + i * stride..offset + i * stride + size])));
+    Ok(out)
+}
+
+/// An empty vector with room for `count` elements, or why there is none (the allocation
+/// failed: the process is not aborted).
+fn reserved<T>(count: usize) -> Result<Vec<T>, String> {
+    let mut out = Vec::new();
+    out.try_reserve_exact(count).map_err(|_| {
+        format!(
+            "cannot allocate {} bytes for its {count} elements",
+            count as u128 * size_of::<T>() as u128
+        )
+    })?;
+    Ok(out)
 }
 
 /// One integer component as `u32`. `b` holds at least one component of type `ty`.

@@ -1,10 +1,18 @@
 //! Stage 2: the bytes of every buffer, and URI resolution (shared with the image stage).
 
 use std::borrow::Cow;
-use std::io;
 use std::path::{Path, PathBuf};
 
-use super::SceneError;
+use super::files::{Excess, FileError, read_bounded};
+use super::{LoadLimits, SceneError};
+
+/// Where external files may be read from, and how much of them.
+pub(super) struct Files<'a> {
+    /// The folder relative URIs are resolved against (`None`: loaded from memory, no files).
+    pub base_dir: Option<&'a Path>,
+    /// The limits (the image limit, whether files outside `base_dir` may be read).
+    pub limits: &'a LoadLimits,
+}
 
 /// Every buffer's bytes, indexed like the document's buffers. The GLB `BIN` chunk is borrowed
 /// from the input; data URIs and files are owned.
@@ -16,24 +24,51 @@ pub(super) enum UriError {
     Io {
         /// The path the URI resolved to.
         path: PathBuf,
-        /// The operating system's reason.
-        source: io::Error,
+        /// Why.
+        error: FileError,
+    },
+    /// The file lies outside the scene's folder, and that is not allowed.
+    Outside {
+        /// The canonical path the URI resolved to.
+        path: PathBuf,
+        /// The scene's folder, canonical; `None` when loaded from memory.
+        folder: Option<PathBuf>,
     },
     /// The URI itself is unusable (bad base64, unsupported scheme, no base directory).
     Bad(String),
 }
 
+impl UriError {
+    /// The [`SceneError::OutsideFolder`] for an [`UriError::Outside`] named by `what`.
+    pub fn outside(
+        file: &str,
+        what: String,
+        uri: &str,
+        path: PathBuf,
+        folder: Option<PathBuf>,
+    ) -> SceneError {
+        SceneError::OutsideFolder {
+            file: file.to_owned(),
+            what,
+            uri: short_uri(uri),
+            path,
+            folder: folder
+                .unwrap_or_else(|| PathBuf::from("(none: the scene was loaded from memory)")),
+        }
+    }
+}
+
 /// Reads every buffer: a buffer without a URI is the GLB `BIN` chunk, a `data:` URI is decoded
-/// (base64), anything else is a file relative to `base_dir`. Each must hold at least
-/// `byteLength` bytes.
+/// (base64), anything else is a file relative to `base_dir`, read up to its `byteLength` (bytes
+/// past it are never read). Each must hold at least `byteLength` bytes.
 pub(super) fn resolve<'a>(
     document: &gltf::Document,
     blob: Option<&'a [u8]>,
-    base_dir: Option<&Path>,
+    files: &Files<'_>,
     file: &str,
 ) -> Result<Buffers<'a>, SceneError> {
     let mut blob = blob;
-    let mut buffers = Vec::with_capacity(document.buffers().len());
+    let mut buffers = Vec::new();
     for buffer in document.buffers() {
         let index = buffer.index();
         let data: Cow<'a, [u8]> = match buffer.source() {
@@ -48,25 +83,36 @@ pub(super) fn resolve<'a>(
                     });
                 }
             },
-            gltf::buffer::Source::Uri(uri) => match read_uri(uri, base_dir) {
-                Ok(bytes) => Cow::Owned(bytes),
-                Err(UriError::Io { path, source }) => {
-                    return Err(SceneError::MissingBuffer {
-                        file: file.to_owned(),
-                        buffer: index,
-                        uri: short_uri(uri),
-                        path,
-                        source,
-                    });
+            gltf::buffer::Source::Uri(uri) => {
+                match read_uri(uri, files, buffer.length() as u64, Excess::Ignore) {
+                    Ok(bytes) => Cow::Owned(bytes),
+                    Err(UriError::Io { path, error }) => {
+                        return Err(SceneError::MissingBuffer {
+                            file: file.to_owned(),
+                            buffer: index,
+                            uri: short_uri(uri),
+                            path,
+                            error,
+                        });
+                    }
+                    Err(UriError::Outside { path, folder }) => {
+                        return Err(UriError::outside(
+                            file,
+                            format!("buffer {index}"),
+                            uri,
+                            path,
+                            folder,
+                        ));
+                    }
+                    Err(UriError::Bad(reason)) => {
+                        return Err(SceneError::BadBuffer {
+                            file: file.to_owned(),
+                            buffer: index,
+                            reason,
+                        });
+                    }
                 }
-                Err(UriError::Bad(reason)) => {
-                    return Err(SceneError::BadBuffer {
-                        file: file.to_owned(),
-                        buffer: index,
-                        reason,
-                    });
-                }
-            },
+            }
         };
         if data.len() < buffer.length() {
             return Err(SceneError::BufferTooShort {
@@ -106,8 +152,17 @@ pub(super) fn view_bytes<'b>(
 }
 
 /// The bytes behind a URI: a `data:` URI (base64 or percent-encoded), a `file:` URI, or a
-/// percent-encoded path relative to `base_dir`.
-pub(super) fn read_uri(uri: &str, base_dir: Option<&Path>) -> Result<Vec<u8>, UriError> {
+/// percent-encoded path relative to `files.base_dir`. A file must be a regular file
+/// (`files` module), inside the scene's folder unless `files.limits.allow_outside_files`, and
+/// is read up to `limit` bytes (a longer one is refused with [`Excess::Refuse`], read in part
+/// with [`Excess::Ignore`]).
+pub(super) fn read_uri(
+    uri: &str,
+    files: &Files<'_>,
+    limit: u64,
+    excess: Excess,
+) -> Result<Vec<u8>, UriError> {
+    let base_dir = files.base_dir;
     let path = match scheme(uri) {
         Some(scheme) if scheme.eq_ignore_ascii_case("data") => return decode_data_uri(uri),
         Some(scheme) if scheme.eq_ignore_ascii_case("file") => {
@@ -133,7 +188,37 @@ pub(super) fn read_uri(uri: &str, base_dir: Option<&Path>) -> Result<Vec<u8>, Ur
             base_dir.join(percent_decode_path(uri)?)
         }
     };
-    std::fs::read(&path).map_err(|source| UriError::Io { path, source })
+    let path = if files.limits.allow_outside_files {
+        path
+    } else {
+        inside_folder(&path, base_dir)?
+    };
+    read_bounded(&path, limit, excess).map_err(|error| UriError::Io { path, error })
+}
+
+/// `path` canonicalised, if it lies inside `base_dir` (canonicalised too, so that neither `..`
+/// nor a symlink can lead out of it).
+fn inside_folder(path: &Path, base_dir: Option<&Path>) -> Result<PathBuf, UriError> {
+    let io = |path: &Path, e: std::io::Error| UriError::Io {
+        path: path.to_owned(),
+        error: FileError::Io(e),
+    };
+    let Some(base_dir) = base_dir else {
+        return Err(UriError::Outside {
+            path: path.to_owned(),
+            folder: None,
+        });
+    };
+    let canonical = path.canonicalize().map_err(|e| io(path, e))?;
+    let folder = base_dir.canonicalize().map_err(|e| io(base_dir, e))?;
+    if canonical.starts_with(&folder) {
+        Ok(canonical)
+    } else {
+        Err(UriError::Outside {
+            path: canonical,
+            folder: Some(folder),
+        })
+    }
 }
 
 /// A URI as messages show it: data URIs are cut after their header.
@@ -167,6 +252,7 @@ fn decode_data_uri(uri: &str) -> Result<Vec<u8>, UriError> {
             short_uri(uri)
         )));
     };
+    // Both decodings are no longer than their text, which is part of the file already read.
     if header.to_ascii_lowercase().ends_with(";base64") {
         base64::decode(payload.trim_end()).map_err(|e| {
             UriError::Bad(format!(

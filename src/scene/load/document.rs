@@ -41,6 +41,7 @@ pub(super) fn parse<'a>(
     bytes: &'a [u8],
     file: &str,
 ) -> Result<(gltf::Document, Option<&'a [u8]>), SceneError> {
+    not_a_scene(bytes, file)?;
     let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
         split_glb(bytes, file)?
     } else {
@@ -56,14 +57,36 @@ pub(super) fn parse<'a>(
         None => &[],
     };
     let root: json::Root =
-        json::deserialize::from_slice(json_bytes).map_err(|source| SceneError::Json {
+        json::deserialize::from_slice(json_bytes).map_err(|error| SceneError::Json {
             file: file.to_owned(),
-            source,
+            error,
         })?;
     check_extensions(&root, file)?;
     check_references(&root, file)?;
     validate(&root, file)?;
     Ok((gltf::Document::from_json_without_validation(root), blob))
+}
+
+/// Recognises, by their magic bytes, files that ommscope knows and that are not scenes: its own
+/// micromap container (`OMMSCOPE`), and PNG and JPEG images.
+fn not_a_scene(bytes: &[u8], file: &str) -> Result<(), SceneError> {
+    let (what, hint) = if bytes.starts_with(crate::micromap::container::MAGIC) {
+        (
+            "an ommscope micromap container (.omm, magic OMMSCOPE)",
+            "give the .gltf or .glb scene it was baked from",
+        )
+    } else if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+        ("a PNG image", "give the .gltf or .glb scene that uses it")
+    } else if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        ("a JPEG image", "give the .gltf or .glb scene that uses it")
+    } else {
+        return Ok(());
+    };
+    Err(SceneError::NotAScene {
+        file: file.to_owned(),
+        what: what.to_owned(),
+        hint: hint.to_owned(),
+    })
 }
 
 /// Splits a GLB file (12-byte header `glTF`, version 2, length; then chunks of

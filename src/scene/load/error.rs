@@ -1,7 +1,8 @@
 //! [`SceneError`]: every way a scene file can be refused.
 
-use std::io;
 use std::path::PathBuf;
+
+use super::files::FileError;
 
 /// Why a scene could not be loaded.
 ///
@@ -9,16 +10,33 @@ use std::path::PathBuf;
 /// [`load_path`](super::load_path), or the name given to [`load_slice`](super::load_slice)) and
 /// the glTF object at fault, written as `mesh 3 "Leaves"` (index, then name when the file has
 /// one). Indices are the file's own (0-based JSON array positions).
+///
+/// Every variant is a leaf: the underlying reason (an OS error, the JSON parser's message) is
+/// part of the message, and `source()` is `None`, so a chain printer (`anyhow`'s `{:#}`) shows
+/// each cause once.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    /// The scene file itself could not be read (missing, a directory, no permission).
-    #[error("cannot read {}: {source}", path.display())]
+    /// The scene file itself could not be read: missing, no permission, not a regular file
+    /// (a directory, a device, a FIFO), or larger than
+    /// [`LoadLimits::max_scene_bytes`](super::LoadLimits::max_scene_bytes).
+    #[error("cannot read {}: {error}", path.display())]
     Io {
         /// The path that was opened.
         path: PathBuf,
-        /// The operating system's reason.
-        #[source]
-        source: io::Error,
+        /// Why.
+        error: FileError,
+    },
+
+    /// The file is something ommscope knows that is not a glTF scene (a micromap container,
+    /// an image), recognised by its magic bytes.
+    #[error("{file} is {what}, not a glTF scene: {hint}")]
+    NotAScene {
+        /// The file.
+        file: String,
+        /// What it is (`an ommscope micromap container (.omm)`).
+        what: String,
+        /// What to give instead.
+        hint: String,
     },
 
     /// The file starts like a `.glb` (magic `glTF`) but its header or chunks are broken
@@ -33,13 +51,12 @@ pub enum SceneError {
 
     /// The JSON (of a `.gltf`, or the JSON chunk of a `.glb`) does not parse as glTF: not JSON
     /// at all, cut off, or a property of the wrong type.
-    #[error("{file}: not glTF JSON: {source}")]
+    #[error("{file}: not glTF JSON: {error}")]
     Json {
         /// The file.
         file: String,
         /// The parser's message, with line and column.
-        #[source]
-        source: serde_json::Error,
+        error: serde_json::Error,
     },
 
     /// The JSON parses but breaks glTF 2.0 rules that the `gltf` crate checks (a reference to an
@@ -88,8 +105,9 @@ pub enum SceneError {
         count: usize,
     },
 
-    /// An external buffer file (`.bin`) could not be read.
-    #[error("{file}: buffer {buffer} ({uri}): cannot read {}: {source}", path.display())]
+    /// An external buffer file (`.bin`) could not be read: missing, no permission, or not a
+    /// regular file (a device, a FIFO, a socket, a directory).
+    #[error("{file}: buffer {buffer} ({uri}): cannot read {}: {error}", path.display())]
     MissingBuffer {
         /// The file.
         file: String,
@@ -99,9 +117,30 @@ pub enum SceneError {
         uri: String,
         /// The path it resolved to.
         path: PathBuf,
-        /// The operating system's reason.
-        #[source]
-        source: io::Error,
+        /// Why.
+        error: FileError,
+    },
+
+    /// A buffer or image URI names a file outside the scene's folder (an absolute path, a
+    /// `file:` URI, `..`, or a symlink pointing out), and
+    /// [`LoadLimits::allow_outside_files`](super::LoadLimits::allow_outside_files) is off.
+    #[error(
+        "{file}: {what}: {uri:?} resolves to {}, outside the scene's folder {}; files outside \
+         it are read only with --allow-outside-files (LoadLimits::allow_outside_files)",
+        path.display(),
+        folder.display()
+    )]
+    OutsideFolder {
+        /// The file.
+        file: String,
+        /// Who names it (`buffer 0`, `image 1 "Leaf"`).
+        what: String,
+        /// The URI as written (data URIs cut short).
+        uri: String,
+        /// The canonical path it resolved to.
+        path: PathBuf,
+        /// The scene's folder, canonical (or `(none: loaded from memory)`).
+        folder: PathBuf,
     },
 
     /// A buffer's source is unusable: bad base64 in a data URI, an unsupported URI scheme, an
@@ -144,8 +183,10 @@ pub enum SceneError {
         reason: String,
     },
 
-    /// An image file that a material needs could not be read.
-    #[error("{file}: image {image} ({name}): cannot read {}: {source}", path.display())]
+    /// An image file that a material needs could not be read: missing, no permission, not a
+    /// regular file, or larger than
+    /// [`LoadLimits::max_image_bytes`](super::LoadLimits::max_image_bytes).
+    #[error("{file}: image {image} ({name}): cannot read {}: {error}", path.display())]
     MissingImage {
         /// The file.
         file: String,
@@ -155,9 +196,8 @@ pub enum SceneError {
         name: String,
         /// The path it resolved to.
         path: PathBuf,
-        /// The operating system's reason.
-        #[source]
-        source: io::Error,
+        /// Why.
+        error: FileError,
     },
 
     /// An image that a material needs is there but cannot be decoded (corrupt data, a format
@@ -244,5 +284,71 @@ pub enum SceneError {
         node: String,
         /// What is wrong.
         reason: String,
+    },
+
+    /// A vertex position (as stored, or in world space) is finite but larger in magnitude than
+    /// [`MAX_COORDINATE`](super::MAX_COORDINATE), past which the tracer's f32 arithmetic
+    /// (cubic in the coordinates in the ray–triangle test) overflows.
+    #[error(
+        "{file}: vertex {vertex} of primitive {primitive} of {mesh} (accessor {accessor}) has \
+         the {attribute} {value}, past the supported magnitude of {bound:e} per coordinate"
+    )]
+    PositionOutOfRange {
+        /// The file.
+        file: String,
+        /// The mesh (`mesh 1 "Leaves"`).
+        mesh: String,
+        /// The primitive's index in the mesh.
+        primitive: usize,
+        /// The POSITION accessor's index.
+        accessor: usize,
+        /// The vertex index.
+        vertex: usize,
+        /// Which value (`POSITION`, `world-space POSITION (node 4)`).
+        attribute: String,
+        /// The value, as printed by `{:?}`.
+        value: String,
+        /// The bound.
+        bound: f32,
+    },
+
+    /// The scene has more triangles once every mesh instance is expanded than
+    /// [`LoadLimits::max_triangles`](super::LoadLimits::max_triangles) allows. Counted from
+    /// the accessors before anything is allocated.
+    #[error(
+        "{file}: the scene draws {total} triangles after instancing ({bytes} bytes as \
+         world-space triangles), past the limit of {limit}; {node} draws {mesh} ({per_mesh} \
+         triangles) as mesh instance {instance}, which passes it. Raise the limit with \
+         --max-triangles (LoadLimits::max_triangles)"
+    )]
+    TooManyTriangles {
+        /// The file.
+        file: String,
+        /// The node whose instance passes the limit (`node 9 "Tree"`).
+        node: String,
+        /// Its mesh (`mesh 0 "Leaves"`).
+        mesh: String,
+        /// The mesh's triangles.
+        per_mesh: u64,
+        /// The instance's position among the drawn mesh instances (0-based).
+        instance: usize,
+        /// Every drawn instance's triangles, summed (saturating).
+        total: u64,
+        /// `total` × the bytes of one triangle.
+        bytes: u64,
+        /// The limit.
+        limit: u64,
+    },
+
+    /// Memory for something the file asks for could not be had (the allocation failed; the
+    /// process was not aborted).
+    #[error("{file}: cannot allocate {bytes} bytes for {what}")]
+    OutOfMemory {
+        /// The file.
+        file: String,
+        /// What the memory was for.
+        what: String,
+        /// How many bytes were asked for.
+        bytes: u128,
     },
 }

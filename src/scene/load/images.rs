@@ -1,12 +1,12 @@
 //! Stage 3: the base-colour images, decoded into [`Texture`]s.
 
 use std::io::Cursor;
-use std::path::Path;
 
-use image::{DynamicImage, ImageFormat, ImageReader};
+use image::{DynamicImage, ImageFormat, ImageReader, Limits};
 
 use super::SceneError;
-use super::buffers::{Buffers, UriError, read_uri, short_uri, view_bytes};
+use super::buffers::{Buffers, Files, UriError, read_uri, short_uri, view_bytes};
+use super::files::Excess;
 use crate::scene::Texture;
 
 /// The decoded textures, and for each one the glTF image it came from.
@@ -21,7 +21,7 @@ pub(super) struct Images {
 pub(super) fn decode(
     document: &gltf::Document,
     buffers: &Buffers<'_>,
-    base_dir: Option<&Path>,
+    files: &Files<'_>,
     file: &str,
 ) -> Result<Images, SceneError> {
     let mut slots = Vec::new();
@@ -35,17 +35,19 @@ pub(super) fn decode(
     }
     let textures = slots
         .iter()
-        .map(|&image| decode_one(document, image, buffers, base_dir, file))
+        .map(|&image| decode_one(document, image, buffers, files, file))
         .collect::<Result<_, _>>()?;
     Ok(Images { textures, slots })
 }
 
-/// Reads and decodes glTF image `index`.
+/// Reads and decodes glTF image `index`: a file is read only up to
+/// [`LoadLimits::max_image_bytes`](super::LoadLimits::max_image_bytes), and the decoder may
+/// allocate no more than that.
 fn decode_one(
     document: &gltf::Document,
     index: usize,
     buffers: &Buffers<'_>,
-    base_dir: Option<&Path>,
+    files: &Files<'_>,
     file: &str,
 ) -> Result<Texture, SceneError> {
     // The JSON is read directly: `gltf::Image::source` unwraps a missing mimeType.
@@ -71,21 +73,31 @@ fn decode_one(
             .ok_or_else(|| bad(format!("its buffer view {} does not exist", view.value())))?;
         view_bytes(&view, buffers).map_err(bad)?
     } else if let Some(uri) = json.uri.as_deref() {
-        owned = read_uri(uri, base_dir).map_err(|e| match e {
-            UriError::Io { path, source } => SceneError::MissingImage {
+        let limit = files.limits.max_image_bytes;
+        owned = read_uri(uri, files, limit, Excess::Refuse).map_err(|e| match e {
+            UriError::Io { path, error } => SceneError::MissingImage {
                 file: file.to_owned(),
                 image: index,
                 name: name.clone(),
                 path,
-                source,
+                error,
             },
+            UriError::Outside { path, folder } => {
+                UriError::outside(file, format!("image {index} ({name})"), uri, path, folder)
+            }
             UriError::Bad(reason) => bad(reason),
         })?;
         &owned
     } else {
         return Err(bad("it has neither a uri nor a bufferView".to_owned()));
     };
-    let image = decode_bytes(bytes, mime_type, json.uri.as_deref()).map_err(bad)?;
+    let image = decode_bytes(
+        bytes,
+        mime_type,
+        json.uri.as_deref(),
+        files.limits.max_image_bytes,
+    )
+    .map_err(bad)?;
     if image.width() == 0 || image.height() == 0 {
         return Err(bad("it has no texels".to_owned()));
     }
@@ -94,15 +106,19 @@ fn decode_one(
 
 /// Decodes PNG or JPEG bytes. The format is sniffed from the data first (files with a wrong
 /// `mimeType` are common), then taken from `mimeType`, a data URI's media type or the URI's
-/// extension.
+/// extension. The decoder may allocate at most `max_alloc` bytes (the decoded image counts).
 fn decode_bytes(
     bytes: &[u8],
     mime_type: Option<&str>,
     uri: Option<&str>,
+    max_alloc: u64,
 ) -> Result<DynamicImage, String> {
     let mut reader = ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| e.to_string())?;
+    let mut limits = Limits::default();
+    limits.max_alloc = Some(max_alloc);
+    reader.limits(limits);
     if reader.format().is_none() {
         let data_uri_type = uri
             .and_then(|u| u.strip_prefix("data:"))

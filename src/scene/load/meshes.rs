@@ -8,7 +8,7 @@ use super::accessor::Ctx;
 use super::buffers::Buffers;
 use super::materials::Materials;
 use super::nodes::Instance;
-use super::{SceneError, label};
+use super::{LoadLimits, MAX_COORDINATE, SceneError, label};
 use crate::scene::{AlphaMode, Triangle};
 
 /// A triangle of a mesh in the mesh's own space, with where it came from (for messages).
@@ -18,18 +18,106 @@ struct LocalTriangle {
     triangle: Triangle,
     /// The primitive's index in its mesh.
     primitive: usize,
+    /// Its POSITION accessor's index.
+    accessor: usize,
     /// The corners' vertex indices.
     vertices: [u32; 3],
 }
 
-/// Every triangle of every drawn mesh instance, in instance order, in world space. Each mesh
-/// is decoded once however often it is drawn. A world matrix with a negative determinant
-/// (a mirroring transform) swaps corners 1 and 2 so that the winding stays counter-clockwise
-/// as seen from the front.
+/// The triangles a primitive makes, from its accessors' counts alone (nothing is read):
+/// `n / 3` for a list, `n − 2` for a strip or fan, where `n` is the index count (the POSITION
+/// count without indices); none for points and lines. Exactly what [`triangle_list`] makes.
+fn primitive_triangles(primitive: &gltf::Primitive) -> u64 {
+    let n = match primitive.indices() {
+        Some(indices) => indices.count(),
+        None => primitive
+            .get(&Semantic::Positions)
+            .map_or(0, |positions| positions.count()),
+    } as u64;
+    match primitive.mode() {
+        Mode::Triangles => n / 3,
+        Mode::TriangleStrip | Mode::TriangleFan => n.saturating_sub(2),
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => 0,
+    }
+}
+
+/// The number of world-space triangles the scene will have: every drawn instance's mesh
+/// triangles, counted from the accessors before anything is decoded. Past
+/// `limits.max_triangles` it is a [`SceneError::TooManyTriangles`] naming the node and mesh
+/// whose instance passes the limit. Cost: O(primitives + instances).
+pub(super) fn count(
+    document: &gltf::Document,
+    instances: &[Instance],
+    limits: &LoadLimits,
+    file: &str,
+) -> Result<usize, SceneError> {
+    let per_mesh: Vec<u64> = document
+        .meshes()
+        .map(|mesh| {
+            mesh.primitives()
+                .map(|p| primitive_triangles(&p))
+                .fold(0u64, u64::saturating_add)
+        })
+        .collect();
+    let nodes: Vec<gltf::Node> = document.nodes().collect();
+    let drawn = instances.iter().filter_map(|instance| {
+        let node = nodes.get(instance.node)?;
+        let mesh = node.mesh()?;
+        Some((node, mesh))
+    });
+    let mut total = 0u64;
+    let mut passed = None;
+    for (k, (node, mesh)) in drawn.enumerate() {
+        let n = per_mesh.get(mesh.index()).copied().unwrap_or(0);
+        total = total.saturating_add(n);
+        if total > limits.max_triangles && passed.is_none() {
+            passed = Some((k, node, mesh, n));
+        }
+    }
+    match passed {
+        None => usize::try_from(total).map_err(|_| SceneError::OutOfMemory {
+            file: file.to_owned(),
+            what: format!("{total} triangles"),
+            bytes: total as u128 * LoadLimits::TRIANGLE_BYTES as u128,
+        }),
+        Some((instance, node, mesh, per_mesh)) => Err(SceneError::TooManyTriangles {
+            file: file.to_owned(),
+            node: label("node", node.index(), node.name()),
+            mesh: label("mesh", mesh.index(), mesh.name()),
+            per_mesh,
+            instance,
+            total,
+            bytes: total.saturating_mul(LoadLimits::TRIANGLE_BYTES),
+            limit: limits.max_triangles,
+        }),
+    }
+}
+
+/// An empty vector with room for `n` elements, or a [`SceneError::OutOfMemory`] for `what`.
+fn with_capacity<T>(
+    n: usize,
+    file: &str,
+    what: impl FnOnce() -> String,
+) -> Result<Vec<T>, SceneError> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n)
+        .map_err(|_| SceneError::OutOfMemory {
+            file: file.to_owned(),
+            what: what(),
+            bytes: n as u128 * size_of::<T>() as u128,
+        })?;
+    Ok(v)
+}
+
+/// Every triangle of every drawn mesh instance, in instance order, in world space; `total` is
+/// their number ([`count`]), allocated up front. Each mesh is decoded once however often it is
+/// drawn. A world matrix with a negative determinant (a mirroring transform) swaps corners 1
+/// and 2 so that the winding stays counter-clockwise as seen from the front.
 pub(super) fn triangles(
     document: &gltf::Document,
     buffers: &Buffers<'_>,
     instances: &[Instance],
+    total: usize,
     materials: &mut Materials,
     warnings: &mut Vec<String>,
     file: &str,
@@ -38,7 +126,9 @@ pub(super) fn triangles(
     let meshes: Vec<gltf::Mesh> = document.meshes().collect();
     let nodes: Vec<gltf::Node> = document.nodes().collect();
     let mut decoded: Vec<Option<Vec<LocalTriangle>>> = vec![None; meshes.len()];
-    let mut out = Vec::new();
+    let mut out = with_capacity(total, file, || {
+        format!("the scene's {total} world-space triangles")
+    })?;
     for instance in instances {
         let Some(node) = nodes.get(instance.node) else {
             continue;
@@ -61,17 +151,34 @@ pub(super) fn triangles(
             let mut triangle = t.triangle;
             for (k, p) in triangle.positions.iter_mut().enumerate() {
                 *p = instance.world.transform_point3(*p);
-                if !p.is_finite() {
-                    return Err(SceneError::NonFinite {
-                        file: file.to_owned(),
-                        mesh: label("mesh", mesh.index(), mesh.name()),
-                        primitive: t.primitive,
-                        vertex: t.vertices[k] as usize,
-                        attribute: format!(
-                            "world-space POSITION ({})",
-                            label("node", node.index(), node.name())
-                        ),
-                        value: format!("{p:?}"),
+                let finite = p.is_finite();
+                if !finite || p.abs().max_element() > MAX_COORDINATE {
+                    let mesh_label = label("mesh", mesh.index(), mesh.name());
+                    let attribute = format!(
+                        "world-space POSITION ({})",
+                        label("node", node.index(), node.name())
+                    );
+                    let (vertex, value) = (t.vertices[k] as usize, format!("{p:?}"));
+                    return Err(if finite {
+                        SceneError::PositionOutOfRange {
+                            file: file.to_owned(),
+                            mesh: mesh_label,
+                            primitive: t.primitive,
+                            accessor: t.accessor,
+                            vertex,
+                            attribute,
+                            value,
+                            bound: MAX_COORDINATE,
+                        }
+                    } else {
+                        SceneError::NonFinite {
+                            file: file.to_owned(),
+                            mesh: mesh_label,
+                            primitive: t.primitive,
+                            vertex,
+                            attribute,
+                            value,
+                        }
                     });
                 }
             }
@@ -85,14 +192,22 @@ pub(super) fn triangles(
     Ok(out)
 }
 
-/// Decodes every primitive of a mesh into local-space triangles.
+/// Decodes every primitive of a mesh into local-space triangles (room for all of them is
+/// reserved first, from the accessors' counts).
 fn decode_mesh(
     mesh: &gltf::Mesh,
     ctx: &Ctx<'_>,
     materials: &mut Materials,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<LocalTriangle>, SceneError> {
-    let mut out = Vec::new();
+    let n = mesh
+        .primitives()
+        .map(|p| primitive_triangles(&p))
+        .fold(0u64, u64::saturating_add);
+    let label = || label("mesh", mesh.index(), mesh.name());
+    let mut out = with_capacity(usize::try_from(n).unwrap_or(usize::MAX), ctx.file, || {
+        format!("the {n} triangles of {}", label())
+    })?;
     for primitive in mesh.primitives() {
         decode_primitive(mesh, &primitive, ctx, materials, warnings, &mut out)?;
     }
@@ -159,7 +274,7 @@ fn decode_primitive(
             "primitive {p} of {mesh_label} has morph targets; its base shape is used"
         ));
     }
-    let positions = read_positions(primitive, &site)?;
+    let (positions, accessor) = read_positions(primitive, &site)?;
     let indices = read_indices(primitive, &site, positions.len())?;
     let material = materials.index_for(primitive.material().index());
     let uvs = read_uvs(
@@ -180,8 +295,13 @@ fn decode_primitive(
         ));
     }
     // Every index is below `positions.len()` (checked), and `uvs` has at least as many
-    // elements (checked).
-    out.extend(triangle_list(mode, &indices).into_iter().map(|vertices| {
+    // elements (checked). `out` has room for these triangles ([`decode_mesh`]).
+    let list = triangle_list(mode, &indices).map_err(|bytes| SceneError::OutOfMemory {
+        file: ctx.file.to_owned(),
+        what: format!("the triangles of primitive {p} of {mesh_label}"),
+        bytes,
+    })?;
+    out.extend(list.into_iter().map(|vertices| {
         let [a, b, c] = vertices.map(|v| v as usize);
         LocalTriangle {
             triangle: Triangle {
@@ -193,14 +313,19 @@ fn decode_primitive(
                 material,
             },
             primitive: p,
+            accessor,
             vertices,
         }
     }));
     Ok(())
 }
 
-/// The primitive's POSITION attribute, all finite.
-fn read_positions(primitive: &gltf::Primitive, site: &Site) -> Result<Vec<Vec3>, SceneError> {
+/// The primitive's POSITION attribute, all finite and at most [`MAX_COORDINATE`] in magnitude,
+/// with the accessor's index.
+fn read_positions(
+    primitive: &gltf::Primitive,
+    site: &Site,
+) -> Result<(Vec<Vec3>, usize), SceneError> {
     let Some(accessor) = primitive.get(&Semantic::Positions) else {
         return Err(SceneError::Invalid {
             file: site.ctx.file.to_owned(),
@@ -213,9 +338,24 @@ fn read_positions(primitive: &gltf::Primitive, site: &Site) -> Result<Vec<Vec3>,
         .into_iter()
         .map(Vec3::from)
         .collect();
-    match positions.iter().position(|p| !p.is_finite()) {
-        Some(v) => Err(site.non_finite(v, "POSITION".to_owned(), format!("{:?}", positions[v]))),
-        None => Ok(positions),
+    if let Some(v) = positions.iter().position(|p| !p.is_finite()) {
+        return Err(site.non_finite(v, "POSITION".to_owned(), format!("{:?}", positions[v])));
+    }
+    match positions
+        .iter()
+        .position(|p| p.abs().max_element() > MAX_COORDINATE)
+    {
+        Some(v) => Err(SceneError::PositionOutOfRange {
+            file: site.ctx.file.to_owned(),
+            mesh: site.mesh.clone(),
+            primitive: site.primitive,
+            accessor: accessor.index(),
+            vertex: v,
+            attribute: "POSITION".to_owned(),
+            value: format!("{:?}", positions[v]),
+            bound: MAX_COORDINATE,
+        }),
+        None => Ok((positions, accessor.index())),
     }
 }
 
@@ -226,6 +366,7 @@ fn read_indices(
     vertex_count: usize,
 ) -> Result<Vec<u32>, SceneError> {
     let Some(accessor) = primitive.indices() else {
+        // `vertex_count` elements were just read, so this many more fit.
         return Ok((0..vertex_count as u32).collect());
     };
     let indices = site.ctx.indices(&accessor, &site.user("the indices"))?;
@@ -293,7 +434,9 @@ fn read_uvs(
             ),
         });
     }
-    let mut uvs = Vec::with_capacity(raw.len());
+    let mut uvs = with_capacity(raw.len(), site.ctx.file, || {
+        format!("the {} UVs of {}", raw.len(), site.user(&name))
+    })?;
     for (v, uv) in raw.into_iter().enumerate() {
         let uv = Vec2::from(uv);
         if !uv.is_finite() {
@@ -315,28 +458,38 @@ fn read_uvs(
 /// The triangles of a primitive as vertex-index triples, following the glTF spec (§3.7.2.1):
 /// a list takes `{v₃ᵢ, v₃ᵢ₊₁, v₃ᵢ₊₂}` (a trailing partial triangle is dropped); a strip takes
 /// `{vᵢ, vᵢ₊₁₊ᵢ%₂, vᵢ₊₂₋ᵢ%₂}`, so every triangle keeps the first one's winding; a fan takes
-/// `{vᵢ₊₁, vᵢ₊₂, v₀}`. Other modes give no triangles.
-fn triangle_list(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
+/// `{vᵢ₊₁, vᵢ₊₂, v₀}`. Other modes give no triangles. The list is allocated with
+/// `try_reserve`; on failure, the bytes asked for.
+fn triangle_list(mode: Mode, indices: &[u32]) -> Result<Vec<[u32; 3]>, u128> {
+    let n = match mode {
+        Mode::Triangles => indices.len() / 3,
+        Mode::TriangleStrip | Mode::TriangleFan => indices.len().saturating_sub(2),
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => 0,
+    };
+    let mut list = Vec::new();
+    list.try_reserve_exact(n)
+        .map_err(|_| n as u128 * size_of::<[u32; 3]>() as u128)?;
+    list.extend(triangle_iter(mode, indices));
+    Ok(list)
+}
+
+/// The triangles of [`triangle_list`], one by one.
+fn triangle_iter(mode: Mode, indices: &[u32]) -> Box<dyn Iterator<Item = [u32; 3]> + '_> {
     match mode {
-        Mode::Triangles => indices
-            .chunks_exact(3)
-            .map(|t| [t[0], t[1], t[2]])
-            .collect(),
-        Mode::TriangleStrip => indices
-            .windows(3)
-            .enumerate()
-            .map(|(i, w)| {
-                if i % 2 == 0 {
-                    [w[0], w[1], w[2]]
-                } else {
-                    [w[0], w[2], w[1]]
-                }
-            })
-            .collect(),
+        Mode::Triangles => Box::new(indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]])),
+        Mode::TriangleStrip => Box::new(indices.windows(3).enumerate().map(|(i, w)| {
+            if i % 2 == 0 {
+                [w[0], w[1], w[2]]
+            } else {
+                [w[0], w[2], w[1]]
+            }
+        })),
         Mode::TriangleFan => match indices.split_first() {
-            Some((&first, rest)) => rest.windows(2).map(|w| [w[0], w[1], first]).collect(),
-            None => Vec::new(),
+            Some((&first, rest)) => Box::new(rest.windows(2).map(move |w| [w[0], w[1], first])),
+            None => Box::new(std::iter::empty()),
         },
-        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => Vec::new(),
+        Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => {
+            Box::new(std::iter::empty())
+        }
     }
 }

@@ -27,14 +27,35 @@
 //! - Zero-area triangles are kept as they are: a ray can never hit them, and the baker handles
 //!   them. UVs of any finite size are kept; only NaN and infinities are refused.
 //! - Skins and morph targets are ignored (the bind pose / base shape is loaded, with a warning).
+//! - Positions must be finite and at most [`MAX_COORDINATE`] in magnitude, as stored and in
+//!   world space.
 //! - Nothing in here panics on bad input: every problem is a [`SceneError`] naming the file and
 //!   the glTF object at fault.
+//!
+//! ## Bounds (hostile files)
+//!
+//! A load runs under [`LoadLimits`] ([`load_path`] and [`open`] use
+//! [`LoadLimits::DEFAULT`]; [`load_path_with`], [`open_with`] and [`load_slice_with`] take
+//! others):
+//!
+//! - Files (the scene, external buffers, images) are read only when they are regular files
+//!   (never a device, a FIFO or a socket: see `files`), up to a size limit: the scene file
+//!   [`LoadLimits::max_scene_bytes`], a buffer its `byteLength`, an image
+//!   [`LoadLimits::max_image_bytes`].
+//! - Buffer and image files must lie inside the scene's folder (compared canonicalised)
+//!   unless [`LoadLimits::allow_outside_files`]; loaded from memory, only embedded data is
+//!   read unless it is set.
+//! - The triangles of every drawn mesh instance are counted from the accessors before any
+//!   triangle is made, against [`LoadLimits::max_triangles`]; every allocation whose size comes
+//!   from the file is a `try_reserve`, its failure a [`SceneError::OutOfMemory`].
 
 mod accessor;
 mod buffers;
 mod document;
 mod error;
+mod files;
 mod images;
+mod limits;
 mod materials;
 mod meshes;
 mod nodes;
@@ -42,6 +63,15 @@ mod nodes;
 use std::path::Path;
 
 pub use error::SceneError;
+pub use files::{FileError, read_regular_file};
+pub use limits::LoadLimits;
+
+/// The largest magnitude a vertex coordinate may have, as stored and in world space: 10¹²
+/// (metres: about seven times the Earth–Sun distance). The tracer's ray–triangle test
+/// multiplies three lengths of the scene's size in f32 (`e₂ · (s × e₁)`, with `s` up to a few
+/// scene radii from the default camera); at 10¹² that product stays below 10³⁸, under f32's
+/// 3.4 × 10³⁸, with room to spare.
+pub const MAX_COORDINATE: f32 = 1e12;
 
 use super::Scene;
 
@@ -49,21 +79,37 @@ use super::Scene;
 /// (`assets/builtin.glb`, compiled into the binary); anything else is a path to a `.gltf` or
 /// `.glb` file, loaded with [`load_path`].
 pub fn open(spec: &str) -> Result<Scene, SceneError> {
+    open_with(spec, &LoadLimits::DEFAULT)
+}
+
+/// [`open`] under `limits`.
+pub fn open_with(spec: &str, limits: &LoadLimits) -> Result<Scene, SceneError> {
     if spec == "builtin" {
-        load_slice(crate::scene::generate::builtin_glb_bytes(), None, "builtin")
+        load_slice_with(
+            crate::scene::generate::builtin_glb_bytes(),
+            None,
+            "builtin",
+            limits,
+        )
     } else {
-        load_path(Path::new(spec))
+        load_path_with(Path::new(spec), limits)
     }
 }
 
-/// Loads a `.gltf` or `.glb` file (told apart by the GLB magic `glTF`, not by the extension).
-/// External buffers and images are resolved relative to the file's folder.
-/// [`Scene::name`] is the file stem.
+/// Loads a `.gltf` or `.glb` file (told apart by the GLB magic `glTF`, not by the extension)
+/// under [`LoadLimits::DEFAULT`]. External buffers and images are resolved relative to the
+/// file's folder. [`Scene::name`] is the file stem.
 pub fn load_path(path: &Path) -> Result<Scene, SceneError> {
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
+    load_path_with(path, &LoadLimits::DEFAULT)
+}
+
+/// [`load_path`] under `limits`.
+pub fn load_path_with(path: &Path, limits: &LoadLimits) -> Result<Scene, SceneError> {
+    let bytes =
+        read_regular_file(path, limits.max_scene_bytes).map_err(|error| SceneError::Io {
+            path: path.to_owned(),
+            error,
+        })?;
     let base_dir = match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir,
         _ => Path::new("."),
@@ -72,7 +118,13 @@ pub fn load_path(path: &Path) -> Result<Scene, SceneError> {
         .file_stem()
         .map(|stem| stem.to_string_lossy().into_owned())
         .unwrap_or_else(|| path.display().to_string());
-    load(&bytes, Some(base_dir), &path.display().to_string(), name)
+    load(
+        &bytes,
+        Some(base_dir),
+        &path.display().to_string(),
+        name,
+        limits,
+    )
 }
 
 /// Loads a scene from the bytes of a `.gltf` or `.glb` file.
@@ -82,26 +134,40 @@ pub fn load_path(path: &Path) -> Result<Scene, SceneError> {
 /// an external reference is a [`SceneError::BadBuffer`] / [`SceneError::BadImage`]. `name`
 /// becomes [`Scene::name`] and names the file in error messages.
 pub fn load_slice(bytes: &[u8], base_dir: Option<&Path>, name: &str) -> Result<Scene, SceneError> {
-    load(bytes, base_dir, name, name.to_owned())
+    load_slice_with(bytes, base_dir, name, &LoadLimits::DEFAULT)
 }
 
-/// The pipeline: document → buffers → images → materials → nodes → meshes → lights.
+/// [`load_slice`] under `limits`.
+pub fn load_slice_with(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    name: &str,
+    limits: &LoadLimits,
+) -> Result<Scene, SceneError> {
+    load(bytes, base_dir, name, name.to_owned(), limits)
+}
+
+/// The pipeline: document → buffers → images → materials → nodes → (count) → meshes → lights.
 fn load(
     bytes: &[u8],
     base_dir: Option<&Path>,
     file: &str,
     name: String,
+    limits: &LoadLimits,
 ) -> Result<Scene, SceneError> {
     let (document, blob) = document::parse(bytes, file)?;
-    let buffers = buffers::resolve(&document, blob, base_dir, file)?;
-    let images = images::decode(&document, &buffers, base_dir, file)?;
+    let files = buffers::Files { base_dir, limits };
+    let buffers = buffers::resolve(&document, blob, &files, file)?;
+    let images = images::decode(&document, &buffers, &files, file)?;
     let mut materials = materials::read(&document, &images.slots);
     let instances = nodes::instances(&document, file)?;
+    let total = meshes::count(&document, &instances, limits, file)?;
     let mut warnings = Vec::new();
     let triangles = meshes::triangles(
         &document,
         &buffers,
         &instances,
+        total,
         &mut materials,
         &mut warnings,
         file,

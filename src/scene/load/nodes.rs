@@ -17,15 +17,17 @@ pub(super) struct Instance {
 /// order), with world matrices.
 ///
 /// The roots are those of the default scene (`scene`), else of scene 0, else (a file with no
-/// scenes) every node that is no node's child. The hierarchy must be a forest of trees, as
-/// glTF requires: a node reached twice (a cycle, or two parents) is a [`SceneError::BadNode`],
-/// and so is a transform that is not finite. The walk keeps its own stack, so deep
-/// hierarchies cannot overflow the thread's stack.
+/// scenes) every node that is no node's child. The whole hierarchy (every node, drawn or not)
+/// must be a forest of trees, as glTF requires ([`check_forest`]): a cycle or a node with two
+/// parents is a [`SceneError::BadNode`], and so is a node reached twice from the roots and a
+/// transform that is not finite. The walk keeps its own stack, so deep hierarchies cannot
+/// overflow the thread's stack.
 pub(super) fn instances(
     document: &gltf::Document,
     file: &str,
 ) -> Result<Vec<Instance>, SceneError> {
     let nodes: Vec<gltf::Node> = document.nodes().collect();
+    check_forest(&nodes, file)?;
     let roots: Vec<usize> = match document
         .default_scene()
         .or_else(|| document.scenes().next())
@@ -78,6 +80,94 @@ pub(super) fn instances(
         stack.extend(children.into_iter().rev().map(|c| (c, world)));
     }
     Ok(out)
+}
+
+/// Checks that the nodes form a forest: no node is a child twice (of two parents, or twice of
+/// one), and no chain of children leads back to where it started. A cycle is named node by
+/// node, from its lowest index: `node 0 "A" → node 1 → node 0 "A"`. Cost: O(nodes + children).
+fn check_forest(nodes: &[gltf::Node], file: &str) -> Result<(), SceneError> {
+    let name = |i: usize| match nodes.get(i) {
+        Some(node) => label("node", i, node.name()),
+        None => label("node", i, None),
+    };
+    let bad = |node: usize, reason: String| SceneError::BadNode {
+        file: file.to_owned(),
+        node: name(node),
+        reason,
+    };
+    let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
+    for node in nodes {
+        for child in node.children() {
+            let c = child.index();
+            let Some(slot) = parent.get_mut(c) else {
+                continue; // Validation guarantees every child index.
+            };
+            match *slot {
+                Some(p) if p == node.index() => {
+                    return Err(bad(
+                        c,
+                        format!(
+                            "it is listed twice among the children of {}; glTF node \
+                             hierarchies must be trees",
+                            name(p)
+                        ),
+                    ));
+                }
+                Some(p) => {
+                    return Err(bad(
+                        c,
+                        format!(
+                            "it is a child of both {} and {}; glTF node hierarchies must be \
+                             trees",
+                            name(p),
+                            name(node.index())
+                        ),
+                    ));
+                }
+                None => *slot = Some(node.index()),
+            }
+        }
+    }
+    // Each node has at most one parent, so following parents from any node either ends at a
+    // root or runs into a cycle. 0: not seen, 1: on the current path, 2: known to end at a root
+    // (or already reported).
+    let mut state = vec![0u8; nodes.len()];
+    for start in 0..nodes.len() {
+        let mut path = Vec::new();
+        let mut at = Some(start);
+        while let Some(i) = at {
+            match state[i] {
+                2 => break,
+                1 => {
+                    let from = path.iter().position(|&p| p == i).unwrap_or(0);
+                    // `path[from..]` follows parents; reversed it follows children.
+                    let mut cycle: Vec<usize> = path[from..].iter().rev().copied().collect();
+                    let lowest = (0..cycle.len()).min_by_key(|&k| cycle[k]).unwrap_or(0);
+                    cycle.rotate_left(lowest);
+                    let first = cycle[0];
+                    let mut names: Vec<String> = cycle.iter().map(|&n| name(n)).collect();
+                    names.push(name(first));
+                    return Err(bad(
+                        first,
+                        format!(
+                            "its children lead back to it, a cycle: {} (each → a child); glTF \
+                             node hierarchies must be trees",
+                            names.join(" → ")
+                        ),
+                    ));
+                }
+                _ => {
+                    state[i] = 1;
+                    path.push(i);
+                    at = parent[i];
+                }
+            }
+        }
+        for i in path {
+            state[i] = 2;
+        }
+    }
+    Ok(())
 }
 
 /// A node's local matrix: its `matrix`, or `T · R · S` from `translation`, `rotation` (a
