@@ -302,7 +302,8 @@ fn a_missing_scene_is_a_clear_error() {
     let out = ommscope(&["eval", "/nonexistent/scene.glb", "--cpu"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("loading /nonexistent/scene.glb"), "{err}");
+    assert!(err.contains("cannot read /nonexistent/scene.glb"), "{err}");
+    assert_eq!(err.matches("/nonexistent/scene.glb").count(), 1, "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
 

@@ -21,6 +21,7 @@ mod index_hard_cases;
 mod index_props;
 mod raw_layout;
 mod scene_generate;
+mod scene_hostile;
 mod scene_load;
 mod succinct_baked;
 mod succinct_child_rank;
