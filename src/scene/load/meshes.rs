@@ -26,19 +26,39 @@ struct LocalTriangle {
 
 /// The triangles a primitive makes, from its accessors' counts alone (nothing is read):
 /// `n / 3` for a list, `n − 2` for a strip or fan, where `n` is the index count (the POSITION
-/// count without indices); none for points and lines. Exactly what [`triangle_list`] makes.
+/// count without indices); none for points and lines. Exactly what [`triangle_list`] makes
+/// from an accessor that can be read ([`readable_count`]).
 fn primitive_triangles(primitive: &gltf::Primitive) -> u64 {
     let n = match primitive.indices() {
-        Some(indices) => indices.count(),
+        Some(indices) => readable_count(&indices),
         None => primitive
             .get(&Semantic::Positions)
-            .map_or(0, |positions| positions.count()),
-    } as u64;
+            .map_or(0, |positions| readable_count(&positions)),
+    };
     match primitive.mode() {
         Mode::Triangles => n / 3,
         Mode::TriangleStrip | Mode::TriangleFan => n.saturating_sub(2),
         Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => 0,
     }
+}
+
+/// An accessor's count, clamped to what its buffer view can hold (an accessor claiming more is
+/// refused as a [`SceneError::BadAccessor`] when it is read, and should not be reported as a
+/// scene too large instead).
+fn readable_count(accessor: &gltf::Accessor) -> u64 {
+    let count = accessor.count() as u64;
+    let Some(view) = accessor.view() else {
+        return count;
+    };
+    let size = accessor.size() as u64;
+    let stride = view.stride().map_or(size, |s| s as u64).max(1);
+    let room = (view.length() as u64).saturating_sub(accessor.offset() as u64);
+    let fits = if room < size {
+        0
+    } else {
+        (room - size) / stride + 1
+    };
+    count.min(fits)
 }
 
 /// The number of world-space triangles the scene will have: every drawn instance's mesh
