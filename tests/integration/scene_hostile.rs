@@ -211,7 +211,6 @@ fn instancing_bomb_is_refused_before_allocating() {
             per_mesh,
             instance,
             total,
-            bytes,
             limit,
             ..
         } => {
@@ -221,16 +220,17 @@ fn instancing_bomb_is_refused_before_allocating() {
             assert_eq!(*per_mesh, 65_536);
             assert_eq!(*instance, 256);
             assert_eq!(*total, 655_360_000);
-            assert_eq!(*bytes, 655_360_000 * LoadLimits::TRIANGLE_BYTES);
             assert_eq!(*limit, LoadLimits::DEFAULT.max_triangles);
         }
         other => panic!("{other}"),
     }
     let message = err.to_string();
+    let bytes = (655_360_000 * LoadLimits::TRIANGLE_BYTES).to_string();
     for needle in [
         "node 256",
         "mesh 0 \"Bomb\"",
         "655360000",
+        &bytes,
         "--max-triangles",
     ] {
         assert!(message.contains(needle), "{needle:?} missing: {message}");
@@ -468,7 +468,7 @@ fn files_outside_the_scene_folder_need_the_flag() {
         let err = load_path(&path).unwrap_err();
         match &err {
             SceneError::OutsideFolder { what, path, .. } => {
-                assert_eq!(what, "image 0 (LeafAlpha)", "{uri}");
+                assert_eq!(what, &format!("image 0 (LeafAlpha), uri {uri:?}"));
                 assert_eq!(path, &leaf.canonicalize().unwrap(), "{uri}");
             }
             other => panic!("{uri}: {other}"),
@@ -703,13 +703,12 @@ fn huge_positions_are_refused_at_load_naming_the_accessor() {
             vertex: 1,
             attribute,
             value,
-            bound,
             ..
         } => {
             assert_eq!(mesh, "mesh 0 \"Thing\"");
             assert_eq!(attribute, "POSITION");
-            assert!(value.contains("1e30"), "{value}");
-            assert_eq!(*bound, MAX_COORDINATE);
+            assert_eq!(*value, [1e30, 0.0, 0.0]);
+            assert!(err.to_string().contains("1e12"), "{err}");
         }
         other => panic!("{other}"),
     }

@@ -49,8 +49,7 @@ impl UriError {
     ) -> SceneError {
         SceneError::OutsideFolder {
             file: file.to_owned(),
-            what,
-            uri: short_uri(uri),
+            what: format!("{what}, uri {:?}", short_uri(uri)),
             path,
             folder: folder
                 .unwrap_or_else(|| PathBuf::from("(none: the scene was loaded from memory)")),

@@ -125,18 +125,16 @@ pub enum SceneError {
     /// `file:` URI, `..`, or a symlink pointing out), and
     /// [`LoadLimits::allow_outside_files`](super::LoadLimits::allow_outside_files) is off.
     #[error(
-        "{file}: {what}: {uri:?} resolves to {}, outside the scene's folder {}; files outside \
-         it are read only with --allow-outside-files (LoadLimits::allow_outside_files)",
+        "{file}: {what} resolves to {}, outside the scene's folder {}; files outside it are \
+         read only with --allow-outside-files (LoadLimits::allow_outside_files)",
         path.display(),
         folder.display()
     )]
     OutsideFolder {
         /// The file.
         file: String,
-        /// Who names it (`buffer 0`, `image 1 "Leaf"`).
+        /// Who names it, and the URI as written: `image 1 (Leaf), uri "/dev/zero"`.
         what: String,
-        /// The URI as written (data URIs cut short).
-        uri: String,
         /// The canonical path it resolved to.
         path: PathBuf,
         /// The scene's folder, canonical (or `(none: loaded from memory)`).
@@ -291,7 +289,8 @@ pub enum SceneError {
     /// (cubic in the coordinates in the ray–triangle test) overflows.
     #[error(
         "{file}: vertex {vertex} of primitive {primitive} of {mesh} (accessor {accessor}) has \
-         the {attribute} {value}, past the supported magnitude of {bound:e} per coordinate"
+         the {attribute} {value:?}, past the supported magnitude of {:e} per coordinate",
+        super::MAX_COORDINATE
     )]
     PositionOutOfRange {
         /// The file.
@@ -302,24 +301,23 @@ pub enum SceneError {
         primitive: usize,
         /// The POSITION accessor's index.
         accessor: usize,
-        /// The vertex index.
-        vertex: usize,
+        /// The vertex index (a `u32`, as glTF indices are).
+        vertex: u32,
         /// Which value (`POSITION`, `world-space POSITION (node 4)`).
         attribute: String,
-        /// The value, as printed by `{:?}`.
-        value: String,
-        /// The bound.
-        bound: f32,
+        /// The position.
+        value: [f32; 3],
     },
 
     /// The scene has more triangles once every mesh instance is expanded than
     /// [`LoadLimits::max_triangles`](super::LoadLimits::max_triangles) allows. Counted from
     /// the accessors before anything is allocated.
     #[error(
-        "{file}: the scene draws {total} triangles after instancing ({bytes} bytes as \
-         world-space triangles), past the limit of {limit}; {node} draws {mesh} ({per_mesh} \
+        "{file}: the scene draws {total} triangles after instancing ({} bytes as world-space \
+         triangles), past the limit of {limit}; {node} draws {mesh} ({per_mesh} \
          triangles) as mesh instance {instance}, which passes it. Raise the limit with \
-         --max-triangles (LoadLimits::max_triangles)"
+         --max-triangles (LoadLimits::max_triangles)",
+        *total as u128 * super::LoadLimits::TRIANGLE_BYTES as u128
     )]
     TooManyTriangles {
         /// The file.
@@ -332,10 +330,9 @@ pub enum SceneError {
         per_mesh: u64,
         /// The instance's position among the drawn mesh instances (0-based).
         instance: usize,
-        /// Every drawn instance's triangles, summed (saturating).
+        /// Every drawn instance's triangles, summed (saturating); times
+        /// [`LoadLimits::TRIANGLE_BYTES`](super::LoadLimits::TRIANGLE_BYTES) in bytes.
         total: u64,
-        /// `total` × the bytes of one triangle.
-        bytes: u64,
         /// The limit.
         limit: u64,
     },

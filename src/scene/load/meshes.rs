@@ -107,7 +107,6 @@ pub(super) fn count(
             per_mesh,
             instance,
             total,
-            bytes: total.saturating_mul(LoadLimits::TRIANGLE_BYTES),
             limit: limits.max_triangles,
         }),
     }
@@ -178,7 +177,7 @@ pub(super) fn triangles(
                         "world-space POSITION ({})",
                         label("node", node.index(), node.name())
                     );
-                    let (vertex, value) = (t.vertices[k] as usize, format!("{p:?}"));
+                    let vertex = t.vertices[k];
                     return Err(if finite {
                         SceneError::PositionOutOfRange {
                             file: file.to_owned(),
@@ -187,17 +186,16 @@ pub(super) fn triangles(
                             accessor: t.accessor,
                             vertex,
                             attribute,
-                            value,
-                            bound: MAX_COORDINATE,
+                            value: p.to_array(),
                         }
                     } else {
                         SceneError::NonFinite {
                             file: file.to_owned(),
                             mesh: mesh_label,
                             primitive: t.primitive,
-                            vertex,
+                            vertex: vertex as usize,
                             attribute,
-                            value,
+                            value: format!("{p:?}"),
                         }
                     });
                 }
@@ -370,10 +368,9 @@ fn read_positions(
             mesh: site.mesh.clone(),
             primitive: site.primitive,
             accessor: accessor.index(),
-            vertex: v,
+            vertex: v as u32,
             attribute: "POSITION".to_owned(),
-            value: format!("{:?}", positions[v]),
-            bound: MAX_COORDINATE,
+            value: positions[v].to_array(),
         }),
         None => Ok((positions, accessor.index())),
     }
