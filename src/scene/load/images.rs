@@ -83,7 +83,12 @@ fn decode_one(
                 error,
             },
             UriError::Outside { path, folder } => {
-                UriError::outside(file, format!("image {index} ({name})"), uri, path, folder)
+                // The URI is named in the message already; the image's own name, if any.
+                let what = match &json.name {
+                    Some(own) => format!("image {index} ({own})"),
+                    None => format!("image {index}"),
+                };
+                UriError::outside(file, what, uri, path, folder)
             }
             UriError::Bad(reason) => bad(reason),
         })?;
