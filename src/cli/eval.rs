@@ -9,7 +9,6 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ommscope::eval::{self, Options, Progress, Tracer, scale};
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
-use ommscope::scene::load;
 
 #[derive(Debug, clap::Args)]
 pub struct EvalArgs {
@@ -44,6 +43,8 @@ pub struct EvalArgs {
     /// Trace with the CPU reference tracer instead of the GPU.
     #[arg(long)]
     cpu: bool,
+    #[command(flatten)]
+    load: super::load_options::LoadOptions,
 }
 
 /// Parses `--levels`.
@@ -150,7 +151,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     };
     // Before any work: the output folder (made if missing) can be written.
     prepare_out(&args.out)?;
-    let scene = load::open(spec).with_context(|| format!("loading {spec}"))?;
+    let scene = args.load.open(spec)?;
     let mut options = if args.quick {
         Options::quick()
     } else {

@@ -61,7 +61,8 @@ pub enum GpuError {
     },
     /// A buffer past the device's storage binding limit.
     #[error(
-        "the {what} buffer takes {bytes} bytes, past the device's storage binding limit of {limit} bytes"
+        "the {what} buffer takes {bytes} bytes, past the device's storage binding limit of \
+         {limit} bytes"
     )]
     TooLarge {
         /// Which buffer.
