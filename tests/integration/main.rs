@@ -13,6 +13,14 @@ mod cli_bake;
 mod cli_index;
 mod container;
 mod eval;
+mod fuzz_glb;
+mod fuzz_gltf;
+mod fuzz_harness;
+mod fuzz_index;
+mod fuzz_omm;
+mod fuzz_png;
+mod fuzz_scene;
+mod fuzz_tree;
 mod gpu_parity;
 mod gpu_ray_query;
 mod gpu_shaders;
@@ -32,3 +40,7 @@ mod succinct_scene;
 mod succinct_sizes;
 mod succinct_talk;
 mod trace_cpu;
+
+/// Plain `System`, with a live-memory cap inside fuzz cases (`fuzz_harness`).
+#[global_allocator]
+static ALLOCATOR: fuzz_harness::CappedAlloc = fuzz_harness::CappedAlloc;
