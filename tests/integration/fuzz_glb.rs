@@ -3,7 +3,7 @@
 //! truncation, the JSON chunk's tree (as in `fuzz_gltf`, URIs kept to `data:`) and the BIN
 //! chunk's bytes, through `ommscope::scene::load::load_slice` with no base folder.
 //!
-//! Budget: 2 000 cases (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
+//! Budget: 5 000 cases (about 2 s in the debug test build on 2 cores) (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
 //! (`fuzz_harness`).
 
 use std::sync::Arc;
@@ -15,7 +15,7 @@ use super::fuzz_scene::{load_and_check, loads};
 fn mutated_glb_chunks_load_or_fail_cleanly() {
     fuzz(
         "glb",
-        2000,
+        5000,
         &seed_glbs(),
         mutate_glb_bytes,
         Arc::new(load_and_check),

@@ -5,7 +5,7 @@
 //! ranges, deep nesting, and now and then raw byte edits; every URI that is not `data:` is
 //! replaced by an absent relative name, so nothing outside the input is ever read.
 //!
-//! Budget: 2 000 cases (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
+//! Budget: 5 000 cases (about 5 s in the debug test build on 2 cores) (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
 //! (`fuzz_harness`).
 
 use std::sync::Arc;
@@ -34,7 +34,7 @@ fn seeds() -> Vec<Vec<u8>> {
 fn mutated_gltf_json_loads_or_fails_cleanly() {
     fuzz(
         "gltf",
-        2000,
+        5000,
         &seeds(),
         mutate_gltf_json,
         Arc::new(load_and_check),

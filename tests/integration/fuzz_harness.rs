@@ -63,6 +63,8 @@ thread_local! {
     static REFUSED: Cell<usize> = const { Cell::new(0) };
     /// The format being fuzzed, for the refusal message.
     static FORMAT: Cell<&'static str> = const { Cell::new("") };
+    /// No refusal message (the harness's own test).
+    static QUIET: Cell<bool> = const { Cell::new(false) };
 }
 
 /// The integration tests' global allocator: [`System`], plus a live-byte cap inside fuzz cases
@@ -97,6 +99,9 @@ impl CappedAlloc {
 #[cold]
 fn refuse(size: usize) {
     REFUSED.set(REFUSED.get().max(size));
+    if QUIET.get() {
+        return;
+    }
     let mut digits = [0u8; 20];
     let mut n = size;
     let mut at = digits.len();
@@ -395,7 +400,8 @@ pub fn mutate_json(rng: &mut Rng, root: &mut Value) {
     let Some(node) = at_path(root, &path).map(|v| v.clone()) else {
         return;
     };
-    match rng.below(10) {
+    // Weights: the loader-deep edits (indices, numbers, counts) twice as often as the rest.
+    match rng.below(14) {
         // Delete this node from its parent.
         0 if !path.is_empty() => {
             match (at_path(root, &path[..path.len() - 1]), path.last().unwrap()) {
@@ -437,7 +443,7 @@ pub fn mutate_json(rng: &mut Rng, root: &mut Value) {
             }
         }
         // Index keys get a neighbour or a far index.
-        3 | 4 if key.as_deref().is_some_and(|k| INDEX_KEYS.contains(&k)) => {
+        3..=5 if key.as_deref().is_some_and(|k| INDEX_KEYS.contains(&k)) => {
             let v = at_path(root, &path).unwrap();
             *v = match rng.below(3) {
                 0 => Value::from(rng.below(12)),
@@ -446,7 +452,7 @@ pub fn mutate_json(rng: &mut Rng, root: &mut Value) {
             };
         }
         // Numbers become extremes.
-        3..=5 => {
+        3..=7 => {
             let v = at_path(root, &path).unwrap();
             if v.is_number() || rng.chance(0.3) {
                 *v = extreme_number(rng);
@@ -458,7 +464,7 @@ pub fn mutate_json(rng: &mut Rng, root: &mut Value) {
             }
         }
         // Counts and byte ranges become huge or off by one.
-        6 => {
+        8..=10 => {
             let targets: Vec<&Vec<Step>> = all
                 .iter()
                 .filter(|p| {
@@ -481,9 +487,9 @@ pub fn mutate_json(rng: &mut Rng, root: &mut Value) {
             }
         }
         // A different type.
-        7 => *at_path(root, &path).unwrap() = random_value(rng),
+        11 => *at_path(root, &path).unwrap() = random_value(rng),
         // Deep nesting.
-        8 => {
+        12 => {
             let mut inner = node;
             for _ in 0..rng.below(300) {
                 inner = if rng.chance(0.5) {
@@ -550,7 +556,7 @@ pub fn mutate_gltf_json(rng: &mut Rng, json: &[u8]) -> Vec<u8> {
             return out;
         }
     };
-    for _ in 0..1 + rng.below(4) {
+    for _ in 0..1 + rng.below(3) {
         mutate_json(rng, &mut root);
     }
     defuse_uris(&mut root);
@@ -642,7 +648,7 @@ pub fn mutate_glb(rng: &mut Rng, glb: &mut Glb, raw: &mut Option<Vec<u8>>) {
         mutate_glb_fields(rng, bytes);
         return;
     }
-    match rng.below(12) {
+    match rng.below(16) {
         0 => glb.magic = *rng.pick(&[*b"glTF", *b"GLTF", *b"glTf", [0; 4], *b"OMMS"]),
         1 => glb.version = *rng.pick(&INTERESTING_U32),
         2 if !glb.chunks.is_empty() => {
@@ -662,11 +668,11 @@ pub fn mutate_glb(rng: &mut Rng, glb: &mut Glb, raw: &mut Option<Vec<u8>>) {
                 glb.chunks.push(c);
             }
         }
-        5..=7 if !glb.chunks.is_empty() && glb.chunks[0].0 == JSON_CHUNK => {
+        5..=10 if !glb.chunks.is_empty() && glb.chunks[0].0 == JSON_CHUNK => {
             let json = glb.chunks[0].1.clone();
             glb.chunks[0].1 = mutate_gltf_json(rng, &json);
         }
-        8 | 9 => {
+        11..=13 => {
             if let Some((_, bin)) = glb.chunks.iter_mut().find(|(k, _)| *k == BIN_CHUNK) {
                 for _ in 0..1 + rng.below(3) {
                     mutate_bytes(rng, bin);
@@ -715,11 +721,11 @@ fn mutate_glb_fields(rng: &mut Rng, bytes: &mut Vec<u8>) {
     }
 }
 
-/// A mutated copy of a GLB: 1 to 3 container mutations.
+/// A mutated copy of a GLB: 1 or 2 container mutations.
 pub fn mutate_glb_bytes(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
     let mut glb = Glb::parse(seed);
     let mut raw = None;
-    for _ in 0..1 + rng.below(3) {
+    for _ in 0..1 + rng.below(2) {
         mutate_glb(rng, &mut glb, &mut raw);
     }
     raw.unwrap_or_else(|| glb.to_bytes())
@@ -750,13 +756,57 @@ pub fn glb_from_parts(json: &Value, bin: Vec<u8>) -> Vec<u8> {
     .to_bytes()
 }
 
-/// Small valid scenes to mutate: generated forests of 0 and 3 leaf cards (ground, trunks,
-/// an alpha-masked leaf material with a PNG texture in a buffer view, a sun light).
+/// Small valid scenes to mutate: generated forests of 3 and 0 leaf cards (ground, trunks,
+/// an alpha-masked leaf material with a PNG texture in a buffer view, a sun light), the
+/// 3-card forest with more of glTF in use ([`dressed_forest`]), and the built-in scene
+/// (three PNG textures, samplers that repeat and mirror, a node hierarchy).
 pub fn seed_glbs() -> Vec<Vec<u8>> {
     vec![
         ommscope::scene::generate::forest_glb(3, 1),
         ommscope::scene::generate::forest_glb(0, 2),
+        dressed_forest(),
+        ommscope::scene::generate::builtin_glb_bytes().to_vec(),
     ]
+}
+
+/// The 3-card forest with a `KHR_texture_transform` and a mirrored-repeat sampler on the leaf
+/// texture, a group node with a matrix over the trunks and cards, a camera, and the cards
+/// drawn again as a triangle strip and a fan.
+pub fn dressed_forest() -> Vec<u8> {
+    let (mut json, bin) = glb_parts(&ommscope::scene::generate::forest_glb(3, 1));
+    json["extensionsUsed"]
+        .as_array_mut()
+        .unwrap()
+        .push("KHR_texture_transform".into());
+    json["samplers"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({"wrapS": 33648, "wrapT": 10497}));
+    json["textures"][0]["sampler"] = 1.into();
+    json["materials"][2]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] = serde_json::json!(
+        {"KHR_texture_transform": {"offset": [0.25, 0.0], "rotation": 0.5, "scale": [2.0, 3.0]}}
+    );
+    let nodes = json["nodes"].as_array_mut().unwrap();
+    nodes.push(serde_json::json!({
+        "name": "group",
+        "matrix": [1.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 3.0, 1.0],
+        "children": [1, 2],
+    }));
+    nodes.push(serde_json::json!({"name": "eye", "camera": 0, "translation": [0.0, 2.0, 9.0]}));
+    json["scenes"][0]["nodes"] = serde_json::json!([0, 4, 3, 5]);
+    json["cameras"] = serde_json::json!([
+        {"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1, "zfar": 100.0}}
+    ]);
+    let cards = json["meshes"][2]["primitives"][0].clone();
+    for mode in [5, 6] {
+        let mut p = cards.clone();
+        p["mode"] = mode.into();
+        json["meshes"][2]["primitives"]
+            .as_array_mut()
+            .unwrap()
+            .push(p);
+    }
+    glb_from_parts(&json, bin)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -854,6 +904,7 @@ impl Worker {
             .stack_size(8 << 20)
             .spawn(move || {
                 FORMAT.set(format);
+                QUIET.set(format == "selftest");
                 for input in cases {
                     let start = Instant::now();
                     LIVE.set(0);
@@ -1100,4 +1151,42 @@ pub fn run_binary(args: &[&str], stdin: &[u8]) -> Run {
         stdout,
         stderr,
     }
+}
+
+/// The runner itself: a reservation past the cap fails inside a case (and is recorded), a
+/// panic is caught and reported with its message, and an ordinary case passes untouched.
+#[test]
+fn the_runner_caps_allocations_and_catches_panics() {
+    let check: Check = Arc::new(|input: &[u8]| match input {
+        b"reserve" => {
+            let mut v = Vec::<u8>::new();
+            match v.try_reserve(ALLOCATION_CAP + 1) {
+                Ok(()) => Err("a reservation past the cap was granted".into()),
+                Err(_) => Ok("refused".into()),
+            }
+        }
+        b"panic" => panic!("on purpose"),
+        _ => Ok(vec![7u8; 1 << 20].len().to_string()),
+    });
+    let worker = Worker::new("selftest", check);
+    match worker.run("selftest", b"reserve", "reserve") {
+        (Outcome::Passed { refused, kind }, _) => {
+            assert_eq!(kind, "refused");
+            assert_eq!(refused, ALLOCATION_CAP + 1);
+        }
+        other => panic!("{other:?}"),
+    }
+    match worker.run("selftest", b"panic", "panic") {
+        (Outcome::Panicked(msg), _) => assert_eq!(msg, "on purpose"),
+        other => panic!("{other:?}"),
+    }
+    match worker.run("selftest", b"small", "small") {
+        (Outcome::Passed { refused, kind }, elapsed) => {
+            assert_eq!((refused, kind.as_str()), (0, "1048576"));
+            assert!(elapsed < CASE_LIMIT);
+        }
+        other => panic!("{other:?}"),
+    }
+    // Outside a case the cap does not apply: the same megabyte is fine and nothing counts.
+    assert!(!CAPPED.with(Cell::get));
 }

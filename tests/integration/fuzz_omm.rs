@@ -5,7 +5,7 @@
 //! would stop every mutation at the checksum). A container that decodes must survive a round
 //! trip and answer state queries for each entry.
 //!
-//! Budget: 2 000 cases (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
+//! Budget: 20 000 cases (well under a second in the debug test build) (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
 //! (`fuzz_harness`).
 
 use std::sync::Arc;
@@ -176,7 +176,7 @@ fn check(bytes: &[u8]) -> Verdict {
 fn mutated_omm_containers_decode_or_fail_cleanly() {
     fuzz(
         "omm",
-        2000,
+        20000,
         &seeds(),
         mutate_container,
         Arc::new(check),

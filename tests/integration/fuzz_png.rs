@@ -5,8 +5,8 @@
 //! the file truncated; the mutated PNG is appended to the BIN chunk and the image's buffer
 //! view pointed at it, then the GLB is loaded by `ommscope::scene::load::load_slice`.
 //!
-//! Budget: 1 000 cases (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
-//! (`fuzz_harness`): a case decodes a PNG, so fewer than for the container formats.
+//! Budget: 3 000 cases (about 3 s in the debug test build on 2 cores) (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
+//! (`fuzz_harness`): a case decodes a PNG, so fewer than for the other scene formats.
 
 use std::sync::Arc;
 
@@ -182,7 +182,7 @@ fn mutated_png_headers_in_a_glb_load_or_fail_cleanly() {
     let seeds = vec![ommscope::scene::generate::forest_glb(3, 1)];
     fuzz(
         "png",
-        1000,
+        3000,
         &seeds,
         mutate_png_in_glb,
         Arc::new(load_and_check),

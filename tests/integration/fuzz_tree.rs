@@ -6,7 +6,7 @@
 //!   or layout. A tree that loads must validate, give one state per micro-triangle that its
 //!   look-ups agree with, trace every index, and reload from its own bits as the same tree.
 //!   The input file is text: `LAYOUT LEVEL FORMAT` then a line of `0`/`1` bits.
-//!   Budget: 2 000 cases.
+//!   Budget: 10 000 cases (under a second in the debug test build).
 //! - `tree_states`: the states file of `ommscope tree lookup` and the stdin line of
 //!   `ommscope tree encode` (`cli::tree`'s parser is private to the binary, so each case is one
 //!   run of it): digits changed to other characters (invalid digits, Unicode digits and
@@ -177,7 +177,7 @@ fn check_bits(input: &[u8]) -> Verdict {
 fn mutated_tree_bits_load_or_fail_cleanly() {
     fuzz(
         "tree_bits",
-        2000,
+        10000,
         &bit_seeds(),
         mutate_bits_case,
         Arc::new(check_bits),
