@@ -3,8 +3,8 @@
 //! truncation, the JSON chunk's tree (as in `fuzz_gltf`, URIs kept to `data:`) and the BIN
 //! chunk's bytes, through `ommscope::scene::load::load_slice` with no base folder.
 //!
-//! Budget: 5 000 cases (about 2 s in the debug test build on 2 cores) (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
-//! (`fuzz_harness`).
+//! Budget: 5 000 cases, about 5 s in the debug test build on 2 cores
+//! (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB (`fuzz_harness`).
 
 use std::sync::Arc;
 

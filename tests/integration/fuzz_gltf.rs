@@ -5,8 +5,8 @@
 //! ranges, deep nesting, and now and then raw byte edits; every URI that is not `data:` is
 //! replaced by an absent relative name, so nothing outside the input is ever read.
 //!
-//! Budget: 5 000 cases (about 5 s in the debug test build on 2 cores) (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
-//! (`fuzz_harness`).
+//! Budget: 5 000 cases, about 7 s in the debug test build on 2 cores
+//! (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB (`fuzz_harness`).
 
 use std::sync::Arc;
 

@@ -5,8 +5,8 @@
 //! would stop every mutation at the checksum). A container that decodes must survive a round
 //! trip and answer state queries for each entry.
 //!
-//! Budget: 20 000 cases (well under a second in the debug test build) (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
-//! (`fuzz_harness`).
+//! Budget: 20 000 cases, about 2 s in the debug test build on 2 cores
+//! (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB (`fuzz_harness`).
 
 use std::sync::Arc;
 

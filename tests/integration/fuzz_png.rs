@@ -1,12 +1,17 @@
-//! Fuzzing the PNG texture inside a GLB: the alpha-masked leaf material's PNG (a buffer-view
+//! Fuzzing the PNG (and JPEG) texture inside a GLB: the alpha-masked leaf material's PNG (a buffer-view
 //! image of a generated forest) with its IHDR width, height, bit depth, colour type,
 //! compression, filter and interlace fields changed to edge values, chunk lengths off,
 //! CRCs wrong or recomputed, chunks dropped, repeated or reordered, IDAT bytes edited and
 //! the file truncated; the mutated PNG is appended to the BIN chunk and the image's buffer
 //! view pointed at it, then the GLB is loaded by `ommscope::scene::load::load_slice`.
 //!
-//! Budget: 3 000 cases (about 3 s in the debug test build on 2 cores) (`OMMSCOPE_FUZZ_CASES` overrides), each within 2 s and 1 GiB
-//! (`fuzz_harness`): a case decodes a PNG, so fewer than for the other scene formats.
+//! The same for JPEG (`mutated_jpeg_headers…`): the leaf texture re-encoded as colour and
+//! greyscale JPEG, its frame header (precision, size, components, sampling factors, table
+//! numbers) and frame type, segments, restart interval and scan bytes mutated.
+//!
+//! Budget: 3 000 cases each (`OMMSCOPE_FUZZ_CASES` overrides; PNG about 2 s, JPEG about
+//! 35 s in the debug test build on 2 cores: a mutated JPEG may decode a large image), each
+//! within 2 s and 1 GiB (`fuzz_harness`).
 
 use std::sync::Arc;
 
@@ -43,15 +48,21 @@ fn crc(kind: &[u8; 4], data: &[u8]) -> u32 {
 
 /// The leaf PNG of a seed GLB: (JSON, BIN, the image's view index, the PNG).
 fn leaf_png(glb: &[u8]) -> (Value, Vec<u8>, usize, Vec<u8>) {
+    let found = leaf_image(glb);
+    assert_eq!(&found.3[..8], SIGNATURE, "the seed's image is a PNG");
+    found
+}
+
+/// The leaf image of a seed GLB: (JSON, BIN, the image's view index, the image's bytes).
+fn leaf_image(glb: &[u8]) -> (Value, Vec<u8>, usize, Vec<u8>) {
     let (json, bin) = glb_parts(glb);
     let view = json["images"][0]["bufferView"].as_u64().unwrap() as usize;
     let offset = json["bufferViews"][view]["byteOffset"]
         .as_u64()
         .unwrap_or(0) as usize;
     let length = json["bufferViews"][view]["byteLength"].as_u64().unwrap() as usize;
-    let png = bin[offset..offset + length].to_vec();
-    assert_eq!(&png[..8], SIGNATURE, "the seed's image is a PNG");
-    (json, bin, view, png)
+    let bytes = bin[offset..offset + length].to_vec();
+    (json, bin, view, bytes)
 }
 
 /// One PNG-structure mutation.
@@ -141,9 +152,25 @@ fn join_png(chunks: &Chunks, fix_crc: bool) -> Vec<u8> {
     out
 }
 
-/// A mutated PNG put back into the GLB: appended to BIN, the image's view pointed at it.
+/// `image` put into the seed GLB in place of the leaf PNG: appended to BIN, the image's view
+/// pointed at it, its `mimeType` set.
+fn replace_leaf_image(seed: &[u8], image: &[u8], mime: &str) -> Vec<u8> {
+    let (mut json, mut bin, view, _) = leaf_image(seed);
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let offset = bin.len();
+    bin.extend_from_slice(image);
+    json["bufferViews"][view]["byteOffset"] = Value::from(offset);
+    json["bufferViews"][view]["byteLength"] = Value::from(image.len());
+    json["buffers"][0]["byteLength"] = Value::from(bin.len());
+    json["images"][0]["mimeType"] = Value::from(mime);
+    glb_from_parts(&json, bin)
+}
+
+/// A mutated PNG put back into the GLB.
 fn mutate_png_in_glb(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
-    let (mut json, mut bin, view, png) = leaf_png(seed);
+    let (_, _, _, png) = leaf_png(seed);
     let mut chunks = split_png(&png);
     let mut fix_crc = true;
     for _ in 0..1 + rng.below(3) {
@@ -166,15 +193,7 @@ fn mutate_png_in_glb(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
         }
         _ => {}
     }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let offset = bin.len();
-    bin.extend_from_slice(&png);
-    json["bufferViews"][view]["byteOffset"] = Value::from(offset);
-    json["bufferViews"][view]["byteLength"] = Value::from(png.len());
-    json["buffers"][0]["byteLength"] = Value::from(bin.len());
-    glb_from_parts(&json, bin)
+    replace_leaf_image(seed, &png, "image/png")
 }
 
 #[test]
@@ -188,4 +207,164 @@ fn mutated_png_headers_in_a_glb_load_or_fail_cleanly() {
         Arc::new(load_and_check),
         loads,
     );
+}
+
+// ---------------------------------------------------------------------------------------------
+// JPEG: the loader decodes JPEG textures too.
+
+/// A JPEG's segments before the scan (marker, payload), and the rest from the SOS marker on.
+fn split_jpeg(jpeg: &[u8]) -> (Vec<(u8, Vec<u8>)>, Vec<u8>) {
+    let mut segments = Vec::new();
+    let mut at = 2; // after SOI
+    while at + 4 <= jpeg.len() && jpeg[at] == 0xff && jpeg[at + 1] != 0xda {
+        let len = u16::from_be_bytes([jpeg[at + 2], jpeg[at + 3]]) as usize;
+        segments.push((jpeg[at + 1], jpeg[at + 4..at + 2 + len].to_vec()));
+        at += 2 + len;
+    }
+    (segments, jpeg[at..].to_vec())
+}
+
+fn join_jpeg(segments: &[(u8, Vec<u8>)], rest: &[u8]) -> Vec<u8> {
+    let mut out = vec![0xff, 0xd8];
+    for (marker, payload) in segments {
+        out.extend_from_slice(&[0xff, *marker]);
+        out.extend_from_slice(&((payload.len() + 2).min(0xffff) as u16).to_be_bytes());
+        out.extend_from_slice(payload);
+    }
+    out.extend_from_slice(rest);
+    out
+}
+
+/// The leaf texture as JPEG (colour and greyscale) in the forest.
+fn jpeg_seeds() -> Vec<Vec<u8>> {
+    let forest = ommscope::scene::generate::forest_glb(3, 1);
+    let (_, _, _, png) = leaf_png(&forest);
+    let leaf = image::load_from_memory(&png).unwrap();
+    [
+        leaf.to_rgb8().into(),
+        image::DynamicImage::from(leaf.to_luma8()),
+    ]
+    .iter()
+    .map(|img: &image::DynamicImage| {
+        let mut jpeg = Vec::new();
+        img.write_with_encoder(image::codecs::jpeg::JpegEncoder::new_with_quality(
+            &mut jpeg, 80,
+        ))
+        .unwrap();
+        replace_leaf_image(&forest, &jpeg, "image/jpeg")
+    })
+    .collect()
+}
+
+/// One JPEG-structure mutation: frame header fields (precision, size, components, sampling
+/// factors, table numbers), the frame type, segment payloads and lengths, a restart interval,
+/// the scan's bytes, truncation.
+fn mutate_jpeg(rng: &mut Rng, segments: &mut Vec<(u8, Vec<u8>)>, rest: &mut Vec<u8>) {
+    let sof = segments
+        .iter()
+        .position(|(m, _)| matches!(m, 0xc0..=0xc3 | 0xc5..=0xc7 | 0xc9..=0xcb | 0xcd..=0xcf));
+    match rng.below(9) {
+        0 | 1 if sof.is_some() => {
+            let frame = &mut segments[sof.unwrap()].1;
+            let field = rng.below(6);
+            let u16s = [0u16, 1, 2, 7, 8, 255, 256, 4096, 16384, 65500, 65535];
+            match field {
+                0 if !frame.is_empty() => frame[0] = *rng.pick(&[0, 1, 8, 12, 16, 255]),
+                1 | 2 if frame.len() >= 5 => {
+                    let at = 1 + 2 * (field - 1);
+                    let v = *rng.pick(&u16s);
+                    frame[at..at + 2].copy_from_slice(&v.to_be_bytes());
+                }
+                3 if frame.len() > 5 => frame[5] = *rng.pick(&[0, 1, 2, 3, 4, 5, 255]),
+                _ if frame.len() > 6 => {
+                    let i = 6 + rng.below(frame.len() - 6);
+                    frame[i] = *rng.pick(&[0, 0x11, 0x22, 0x44, 0x41, 0x14, 0xff, 3, 4]);
+                }
+                _ => {}
+            }
+        }
+        2 if sof.is_some() => {
+            segments[sof.unwrap()].0 = *rng.pick(&[0xc0, 0xc1, 0xc2, 0xc3, 0xc5, 0xc9, 0xcf]);
+        }
+        3 | 4 if !segments.is_empty() => {
+            let i = rng.below(segments.len());
+            mutate_bytes(rng, &mut segments[i].1);
+        }
+        5 => {
+            let interval = *rng.pick(&[0u16, 1, 7, 65535]);
+            segments.push((0xdd, interval.to_be_bytes().to_vec()));
+        }
+        6 if !segments.is_empty() => {
+            let i = rng.below(segments.len());
+            if rng.chance(0.5) {
+                segments.remove(i);
+            } else {
+                let s = segments[i].clone();
+                segments.insert(rng.below(segments.len() + 1), s);
+            }
+        }
+        7 => {
+            let n = rng.below(rest.len() + 1);
+            rest.truncate(n);
+        }
+        _ => {
+            for _ in 0..1 + rng.below(4) {
+                mutate_bytes(rng, rest);
+            }
+        }
+    }
+}
+
+fn mutate_jpeg_in_glb(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
+    let (_, _, _, jpeg) = leaf_image(seed);
+    let (mut segments, mut rest) = split_jpeg(&jpeg);
+    for _ in 0..1 + rng.below(3) {
+        mutate_jpeg(rng, &mut segments, &mut rest);
+    }
+    replace_leaf_image(seed, &join_jpeg(&segments, &rest), "image/jpeg")
+}
+
+#[test]
+fn mutated_jpeg_headers_in_a_glb_load_or_fail_cleanly() {
+    fuzz(
+        "jpeg",
+        3000,
+        &jpeg_seeds(),
+        mutate_jpeg_in_glb,
+        Arc::new(load_and_check),
+        loads,
+    );
+}
+
+/// Found by hand while sizing the JPEG fuzzer: a few-KB JPEG whose frame header claims
+/// 13 000 × 13 000 texels (under the `image` crate's 512 MiB decode limit as RGB) decodes to
+/// a grey image; then the texture conversion (RGBA8 plus an `f32` alpha per texel) and the
+/// baker's per-texel square grid (`micromap::bake::grid`, 676 MB more) need over 3 GB:
+/// `ommscope stats`
+/// aborts with `memory allocation of 676208016 bytes failed` after ~12 s (debug build).
+/// Run as a process under the 3 GiB address-space cap, since in-process the fuzz cap would
+/// abort the whole test binary. It must end within the deadline without a signal: an answer,
+/// or (the likely fix, a texel limit) a clear error that names the image.
+#[test]
+fn a_tiny_jpeg_claiming_13000_squared_texels_ends_cleanly_under_the_cap() {
+    let glb = jpeg_seeds().remove(0);
+    let (_, _, _, jpeg) = leaf_image(&glb);
+    let (mut segments, rest) = split_jpeg(&jpeg);
+    let frame = segments.iter_mut().find(|(m, _)| *m == 0xc0).unwrap();
+    frame.1[1..3].copy_from_slice(&13000u16.to_be_bytes());
+    frame.1[3..5].copy_from_slice(&13000u16.to_be_bytes());
+    let hostile = replace_leaf_image(&glb, &join_jpeg(&segments, &rest), "image/jpeg");
+    let dir = std::env::temp_dir().join(format!("ommscope-fuzz-jpeg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("huge-frame.glb");
+    std::fs::write(&path, &hostile).unwrap();
+    let run = super::capped::run_capped(
+        &["stats", path.to_str().unwrap(), "--level", "1"],
+        std::time::Duration::from_secs(20),
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    if run.code != Some(0) {
+        run.assert_error(&["leaf"]);
+    }
+    assert!(!run.timed_out, "{run:#?}");
 }
