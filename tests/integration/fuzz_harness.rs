@@ -9,7 +9,8 @@
 //! [`Rng`] seeded by the format's name and `i`, so every case can be rebuilt alone and a run is
 //! the same on every machine. The case count is the format's default, or
 //! `OMMSCOPE_FUZZ_CASES` when set (e.g. `OMMSCOPE_FUZZ_CASES=100000` to fuzz for longer
-//! locally; `0` replays the regressions and seeds only).
+//! locally; `0` replays the regressions and seeds only). `OMMSCOPE_FUZZ_SAVE=case17` saves
+//! case 17's input to the regression folder (to study a slow or odd case).
 //!
 //! ## What a case must do
 //!
@@ -984,12 +985,20 @@ pub fn fuzz(
     let start = Instant::now();
     let worker = Worker::new(format, check);
     let mut failures = Vec::new();
-    let mut slowest = Duration::ZERO;
+    let mut slowest = (Duration::ZERO, String::new());
     let mut refusals = 0usize;
     let mut kinds = std::collections::BTreeMap::<String, usize>::new();
     let mut judge = |label: String, input: &[u8], saved_already: bool| {
+        if std::env::var("OMMSCOPE_FUZZ_SAVE").is_ok_and(|l| l == label) {
+            eprintln!(
+                "fuzz {format}: {label} saved to {}",
+                save(format, &label, input).display()
+            );
+        }
         let (outcome, elapsed) = worker.run(format, input, &label);
-        slowest = slowest.max(elapsed);
+        if elapsed > slowest.0 {
+            slowest = (elapsed, label.clone());
+        }
         let problem = match outcome {
             Outcome::Passed { refused, kind } => {
                 refusals += (refused > 0) as usize;
@@ -1025,11 +1034,13 @@ pub fn fuzz(
         judge(format!("case{case}"), &input, false);
     }
     eprintln!(
-        "fuzz {format}: {} regressions, {} seeds, {cases} cases in {:.1?} (slowest case \
-         {slowest:.1?}, {refusals} with an allocation refused), {} failed",
+        "fuzz {format}: {} regressions, {} seeds, {cases} cases in {:.1?} (slowest {} \
+         {:.1?}, {refusals} with an allocation refused), {} failed",
         replays.len(),
         seeds.len(),
         start.elapsed(),
+        slowest.1,
+        slowest.0,
         failures.len()
     );
     let mut kinds: Vec<(usize, String)> = kinds.into_iter().map(|(k, n)| (n, k)).collect();

@@ -9,9 +9,9 @@
 //! greyscale JPEG, its frame header (precision, size, components, sampling factors, table
 //! numbers) and frame type, segments, restart interval and scan bytes mutated.
 //!
-//! Budget: 3 000 cases each (`OMMSCOPE_FUZZ_CASES` overrides; PNG about 2 s, JPEG about
-//! 35 s in the debug test build on 2 cores: a mutated JPEG may decode a large image), each
-//! within 2 s and 1 GiB (`fuzz_harness`).
+//! Budget: 3 000 cases each (`OMMSCOPE_FUZZ_CASES` overrides; PNG about 3 s, JPEG about
+//! 7 s in the debug test build on 2 cores), each within 2 s and 1 GiB (`fuzz_harness`). JPEG
+//! frames are kept to at most 2^22 texels (see `mutate_jpeg_in_glb`).
 
 use std::sync::Arc;
 
@@ -320,6 +320,17 @@ fn mutate_jpeg_in_glb(rng: &mut Rng, seed: &[u8]) -> Vec<u8> {
     let (mut segments, mut rest) = split_jpeg(&jpeg);
     for _ in 0..1 + rng.below(3) {
         mutate_jpeg(rng, &mut segments, &mut rest);
+    }
+    // At most 2^22 texels: a JPEG decodes to whatever size its frame claims, and past that
+    // the missing texel limit costs seconds and gigabytes (the 13 000² test below covers it,
+    // as a separate process).
+    for (marker, frame) in &mut segments {
+        if matches!(marker, 0xc0..=0xcf) && frame.len() >= 5 {
+            let side = |i: usize| u16::from_be_bytes([frame[i], frame[i + 1]]) as u64;
+            if side(1) * side(3) > 1 << 22 {
+                frame[1..3].copy_from_slice(&16u16.to_be_bytes());
+            }
+        }
     }
     replace_leaf_image(seed, &join_jpeg(&segments, &rest), "image/jpeg")
 }
