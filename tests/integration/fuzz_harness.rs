@@ -771,10 +771,30 @@ pub fn seed_glbs() -> Vec<Vec<u8>> {
 }
 
 /// The 3-card forest with a `KHR_texture_transform` and a mirrored-repeat sampler on the leaf
-/// texture, a group node with a matrix over the trunks and cards, a camera, and the cards
-/// drawn again as a triangle strip and a fan.
+/// texture, a group node with a matrix over the trunks and cards, a camera, the cards drawn
+/// again as a triangle strip and a fan, and a sparse substitution in the cards' UVs.
 pub fn dressed_forest() -> Vec<u8> {
-    let (mut json, bin) = glb_parts(&ommscope::scene::generate::forest_glb(3, 1));
+    let (mut json, mut bin) = glb_parts(&ommscope::scene::generate::forest_glb(3, 1));
+    let uvs = json["meshes"][2]["primitives"][0]["attributes"]["TEXCOORD_0"]
+        .as_u64()
+        .unwrap() as usize;
+    let views = json["bufferViews"].as_array().unwrap().len();
+    let start = bin.len();
+    bin.extend_from_slice(&1u32.to_le_bytes());
+    bin.extend_from_slice(&0.5f32.to_le_bytes());
+    bin.extend_from_slice(&0.25f32.to_le_bytes());
+    for (offset, length) in [(start, 4), (start + 4, 8)] {
+        json["bufferViews"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"buffer": 0, "byteOffset": offset, "byteLength": length}));
+    }
+    json["buffers"][0]["byteLength"] = bin.len().into();
+    json["accessors"][uvs]["sparse"] = serde_json::json!({
+        "count": 1,
+        "indices": {"bufferView": views, "componentType": 5125},
+        "values": {"bufferView": views + 1},
+    });
     json["extensionsUsed"]
         .as_array_mut()
         .unwrap()

@@ -1,7 +1,14 @@
-//! What the scene fuzzers (glTF JSON, GLB, PNG) check about a loaded scene: it is internally
-//! consistent, so every later stage can index it without a bounds check of its own.
+//! What the scene fuzzers (glTF JSON, GLB, PNG, JPEG) check about a loaded scene: it is
+//! internally consistent, so every later stage can index it without a bounds check of its own,
+//! and, when that is cheap, it bakes (level 2) to one entry per masked triangle that survives
+//! the `.omm` container.
 
+use ommscope::micromap::bake::{LevelChoice, Mode};
+use ommscope::micromap::container;
+use ommscope::micromap::index::Level;
+use ommscope::micromap::state::Format;
 use ommscope::scene::Scene;
+use ommscope::scene::bake::{BakeSettings, bake_scene};
 use ommscope::scene::load::load_slice;
 
 use super::fuzz_harness::{Verdict, kind_of};
@@ -25,6 +32,32 @@ pub fn load_and_check(bytes: &[u8]) -> Verdict {
 /// Whether `bytes` load (for the seeds).
 pub fn loads(bytes: &[u8]) -> bool {
     load_slice(bytes, None, "fuzz").is_ok()
+}
+
+/// The bake run on loaded scenes: level 2, exact, 4-state.
+fn small_bake() -> BakeSettings {
+    BakeSettings {
+        level: LevelChoice::Fixed(Level::new(2).unwrap()),
+        format: Format::FourState,
+        mode: Mode::Exact,
+    }
+}
+
+/// Whether a bake stays cheap: at most 64 masked triangles, UVs within ±8 and textures of at
+/// most 2^20 texels. (The bake's cost grows with the UV span today, issue 14 item 1; that is
+/// tested where it is fixed, not here.)
+fn bake_is_cheap(scene: &Scene, masked: &[u32]) -> bool {
+    masked.len() <= 64
+        && masked.iter().all(|&t| {
+            scene.triangles[t as usize]
+                .uvs
+                .iter()
+                .all(|uv| uv.abs().max_element() <= 8.0)
+        })
+        && scene
+            .textures
+            .iter()
+            .all(|t| t.width as u64 * t.height as u64 <= 1 << 20)
 }
 
 /// Every triangle names a material, every material's texture exists, every texture holds
@@ -66,11 +99,27 @@ fn consistent(scene: &Scene) -> Verdict {
             ));
         }
     }
-    let _ = scene.masked_triangles();
+    let masked = scene.masked_triangles();
     let _ = scene.bounds();
     let _ = scene.sun();
+    let baked = bake_is_cheap(scene, &masked);
+    if baked {
+        let bake = bake_scene(scene, &small_bake(), &|_, _| {});
+        if bake.micromaps.entries.len() != masked.len() {
+            return Err(format!(
+                "{} masked triangles baked into {} entries",
+                masked.len(),
+                bake.micromaps.entries.len()
+            ));
+        }
+        let bytes = container::encode(&bake.micromaps);
+        if container::decode(&bytes).as_ref() != Ok(&bake.micromaps) {
+            return Err("a bake does not survive its container".into());
+        }
+    }
     Ok(format!(
-        "loaded, {} triangles",
-        scene.triangles.len().min(10)
+        "loaded, {} triangles{}",
+        scene.triangles.len(),
+        if baked { ", baked" } else { "" }
     ))
 }
