@@ -177,3 +177,36 @@ fn mutated_index_lines_are_answered_like_the_library() {
         check(b).is_ok()
     });
 }
+
+/// Found while writing this fuzzer: `index` and `tree lookup` promise one answer (or
+/// `error: REASON`) per line and to keep going, but a line that is not UTF-8 ends the whole
+/// stream with `error: reading standard input: stream did not contain valid UTF-8` and exit
+/// 1, and every later line goes unanswered. The bad line should get its own `error:` line.
+#[test]
+fn a_line_that_is_not_utf8_gets_an_error_line_and_the_stream_goes_on() {
+    let lines = b"0 0\n\xff 1\n0.28 0.4\n";
+    let run = run_binary(&["index", "--level", "2"], lines);
+    let expected_last = uv2index(Variant::Exact, 0.28, 0.4, Level::new(2).unwrap())
+        .unwrap()
+        .to_string();
+    let answers: Vec<&str> = run.stdout.lines().collect();
+    assert_eq!(run.code, Some(0), "index: {run:?}");
+    assert_eq!(answers.len(), 3, "index: {run:?}");
+    assert!(answers[1].starts_with("error: "), "index: {run:?}");
+    assert_eq!(answers[2], expected_last, "index: {run:?}");
+
+    let dir = std::env::temp_dir().join(format!("ommscope-fuzz-utf8-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let states = dir.join("states.txt");
+    std::fs::write(&states, "3\n").unwrap();
+    let run = run_binary(
+        &["tree", "lookup", "--level", "0", states.to_str().unwrap()],
+        b"0.1 0.1\n\xff\n0.2 0.2\n",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let answers: Vec<&str> = run.stdout.lines().collect();
+    assert_eq!(run.code, Some(0), "tree lookup: {run:?}");
+    assert_eq!(answers.len(), 3, "tree lookup: {run:?}");
+    assert!(answers[1].starts_with("error: "), "tree lookup: {run:?}");
+    assert_eq!(answers[2], "3", "tree lookup: {run:?}");
+}
