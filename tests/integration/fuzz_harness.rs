@@ -33,7 +33,9 @@
 //!
 //! Cases run one at a time on one worker thread per format (8 MiB stack, like a main thread);
 //! the allocation cap applies to that thread only, so other tests in the binary are
-//! unaffected (their cost: one thread-local read per allocation).
+//! unaffected (their cost: one thread-local read per allocation). Allocations on other
+//! threads (the bake's rayon workers, a child process) are not counted; a run of the binary
+//! gets a 3 GiB address-space cap instead ([`run_binary`]).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
