@@ -528,6 +528,54 @@ pub fn mutate_json(rng: &mut Rng, root: &mut Value) {
     }
 }
 
+/// Draws a random node again 2, 50 or 1 000 times from the default scene (at most 640 000
+/// triangles from the built-in scene's leaf cards: instancing that stays within the limits).
+fn instance_nodes(rng: &mut Rng, root: &mut Value) {
+    let Some(nodes) = root.get_mut("nodes").and_then(Value::as_array_mut) else {
+        return;
+    };
+    if nodes.is_empty() {
+        return;
+    }
+    let node = rng.pick(nodes).clone();
+    let first = nodes.len();
+    let copies = *rng.pick(&[2, 50, 1000]);
+    nodes.extend(std::iter::repeat_n(node, copies));
+    if let Some(list) = root
+        .pointer_mut("/scenes/0/nodes")
+        .and_then(Value::as_array_mut)
+    {
+        list.extend((first..first + copies).map(Value::from));
+    }
+}
+
+/// Makes a node its own child, or a child of one of its children (a cycle).
+fn cycle_nodes(rng: &mut Rng, root: &mut Value) {
+    let Some(nodes) = root.get_mut("nodes").and_then(Value::as_array_mut) else {
+        return;
+    };
+    if nodes.is_empty() {
+        return;
+    }
+    let a = rng.below(nodes.len());
+    let b = match nodes[a].get("children").and_then(Value::as_array) {
+        Some(children) if !children.is_empty() && rng.chance(0.7) => {
+            rng.pick(children).as_u64().unwrap_or(0) as usize
+        }
+        _ => a,
+    };
+    if let Some(node) = nodes.get_mut(b)
+        && let Some(map) = node.as_object_mut()
+    {
+        let children = map
+            .entry("children")
+            .or_insert_with(|| Value::Array(vec![]));
+        if let Some(list) = children.as_array_mut() {
+            list.push(Value::from(a));
+        }
+    }
+}
+
 /// Keeps every URI harmless: `data:` URIs stay, anything else (a path, `file:`, another
 /// scheme) becomes a relative name that does not exist, so a mutated scene can never read a
 /// device or a file outside the (absent) base folder.
@@ -560,7 +608,11 @@ pub fn mutate_gltf_json(rng: &mut Rng, json: &[u8]) -> Vec<u8> {
         }
     };
     for _ in 0..1 + rng.below(3) {
-        mutate_json(rng, &mut root);
+        match rng.below(12) {
+            0 => instance_nodes(rng, &mut root),
+            1 => cycle_nodes(rng, &mut root),
+            _ => mutate_json(rng, &mut root),
+        }
     }
     defuse_uris(&mut root);
     let mut out = serde_json::to_vec(&root).expect("a JSON value serialises");
