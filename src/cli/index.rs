@@ -1,6 +1,6 @@
 //! `ommscope index`: one point for people, or a stream of `U V` lines for scripts.
 
-use std::io::{self, BufRead, BufWriter, Write};
+use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
@@ -51,19 +51,18 @@ pub fn run(args: IndexArgs) -> Result<ExitCode> {
 }
 
 fn stream(variant: Variant, level: Level) -> Result<ExitCode> {
-    let stdin = io::stdin().lock();
     let mut out = BufWriter::new(io::stdout().lock());
-    for line in stdin.lines() {
-        let line = line.context("reading standard input")?;
-        let written = match index_line(&line, variant, level) {
-            Ok(i) => writeln!(out, "{i}"),
+    super::lines::for_each_line(io::stdin().lock(), |line| {
+        let written = match line
+            .and_then(|line| index_line(line, variant, level).map_err(|e| e.to_string()))
+        {
+            Ok(answer) => writeln!(out, "{answer}"),
             Err(reason) => writeln!(out, "error: {reason}"),
         };
-        if written.is_err() {
-            // The reader went away (a closed pipe): stop quietly.
-            return Ok(ExitCode::SUCCESS);
-        }
-    }
+        // A failed write: the reader went away (a closed pipe), so stop quietly.
+        written.is_ok()
+    })
+    .context("reading standard input")?;
     let _ = out.flush();
     Ok(ExitCode::SUCCESS)
 }

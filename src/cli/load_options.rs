@@ -17,6 +17,15 @@ pub struct LoadOptions {
         value_parser = clap::value_parser!(u64).range(1..=1 << 40),
     )]
     pub max_triangles: u64,
+    /// The most texels (width × height) an image may have, read from its header before it is
+    /// decoded (about 21 bytes each once loaded and baked). 1..=2^32.
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = LoadLimits::DEFAULT.max_image_texels,
+        value_parser = clap::value_parser!(u64).range(1..=1 << 32),
+    )]
+    pub max_image_texels: u64,
     /// Read buffer and image files outside the scene's folder too (absolute paths, `file:`
     /// URIs, `..`, symlinks pointing out).
     #[arg(long)]
@@ -28,6 +37,7 @@ impl LoadOptions {
     pub fn limits(&self) -> LoadLimits {
         LoadLimits {
             max_triangles: self.max_triangles,
+            max_image_texels: self.max_image_texels,
             allow_outside_files: self.allow_outside_files,
             ..LoadLimits::DEFAULT
         }

@@ -6,6 +6,7 @@ mod bench;
 mod eval;
 mod generate;
 mod index;
+mod lines;
 mod load_options;
 mod render;
 mod tree;

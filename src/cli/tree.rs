@@ -18,7 +18,10 @@
 //!
 //! A wrong state count or a bad digit is an error on stderr and a non-zero exit.
 
-use std::io::{self, BufRead, BufWriter, Write};
+use std::io::{self, BufRead, BufWriter, Read, Write};
+
+/// The most bytes `tree encode` reads for its states line: 4^12 digits and slack for spaces.
+const STATES_LINE_LIMIT: u64 = 64 << 20;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -133,10 +136,15 @@ fn encode(args: EncodeArgs) -> Result<ExitCode> {
         layout,
     } = args.map;
     let mut line = String::new();
+    // One line of at most 4^12 digits (and its end): bounded, so an endless input ends here.
     io::stdin()
         .lock()
+        .take(STATES_LINE_LIMIT)
         .read_line(&mut line)
         .context("reading the states from standard input")?;
+    if line.len() as u64 >= STATES_LINE_LIMIT {
+        anyhow::bail!("the states line on standard input is longer than {STATES_LINE_LIMIT} bytes");
+    }
     let states = parse_states(&line, level, format)?;
     let tree = layout.build(&states, level, format)?;
     let listing = tree.listing();
@@ -194,17 +202,17 @@ fn lookup(args: LookupArgs) -> Result<ExitCode> {
         .with_context(|| format!("in {}", args.states_file.display()))?;
     let tree = layout.build(&states, level, format)?;
     let mut out = BufWriter::new(io::stdout().lock());
-    for line in io::stdin().lock().lines() {
-        let line = line.context("reading standard input")?;
-        let written = match lookup_line(&line, &tree, args.trace) {
+    super::lines::for_each_line(io::stdin().lock(), |line| {
+        let written = match line
+            .and_then(|line| lookup_line(line, &tree, args.trace).map_err(|e| e.to_string()))
+        {
             Ok(answer) => writeln!(out, "{answer}"),
             Err(reason) => writeln!(out, "error: {reason}"),
         };
-        if written.is_err() {
-            // The reader went away (a closed pipe): stop quietly.
-            return Ok(ExitCode::SUCCESS);
-        }
-    }
+        // A failed write: the reader went away (a closed pipe), so stop quietly.
+        written.is_ok()
+    })
+    .context("reading standard input")?;
     let _ = out.flush();
     Ok(ExitCode::SUCCESS)
 }

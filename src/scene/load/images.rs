@@ -96,13 +96,7 @@ fn decode_one(
     } else {
         return Err(bad("it has neither a uri nor a bufferView".to_owned()));
     };
-    let image = decode_bytes(
-        bytes,
-        mime_type,
-        json.uri.as_deref(),
-        files.limits.max_image_bytes,
-    )
-    .map_err(bad)?;
+    let image = decode_bytes(bytes, mime_type, json.uri.as_deref(), &files.limits).map_err(bad)?;
     if image.width() == 0 || image.height() == 0 {
         return Err(bad("it has no texels".to_owned()));
     }
@@ -111,34 +105,57 @@ fn decode_one(
 
 /// Decodes PNG or JPEG bytes. The format is sniffed from the data first (files with a wrong
 /// `mimeType` are common), then taken from `mimeType`, a data URI's media type or the URI's
-/// extension. The decoder may allocate at most `max_alloc` bytes (the decoded image counts).
+/// extension. The header's width × height must be at most `limits.max_image_texels` (checked
+/// before decoding), and the decoder may allocate at most `limits.max_image_bytes` bytes (the
+/// decoded image counts).
 fn decode_bytes(
     bytes: &[u8],
     mime_type: Option<&str>,
     uri: Option<&str>,
-    max_alloc: u64,
+    limits: &super::LoadLimits,
 ) -> Result<DynamicImage, String> {
-    let mut reader = ImageReader::new(Cursor::new(bytes))
-        .with_guessed_format()
+    let format = image_format(bytes, mime_type, uri)?;
+    let reader = |format| {
+        let mut reader = ImageReader::new(Cursor::new(bytes));
+        reader.set_format(format);
+        let mut decoder_limits = Limits::default();
+        decoder_limits.max_alloc = Some(limits.max_image_bytes);
+        reader.limits(decoder_limits);
+        reader
+    };
+    let (width, height) = reader(format)
+        .into_dimensions()
         .map_err(|e| e.to_string())?;
-    let mut limits = Limits::default();
-    limits.max_alloc = Some(max_alloc);
-    reader.limits(limits);
-    if reader.format().is_none() {
-        let data_uri_type = uri
-            .and_then(|u| u.strip_prefix("data:"))
-            .and_then(|rest| rest.split([';', ',']).next());
-        let extension = uri.and_then(|u| u.rsplit_once('.')).map(|(_, ext)| ext);
-        let hinted = mime_type
-            .or(data_uri_type)
-            .and_then(ImageFormat::from_mime_type)
-            .or_else(|| extension.and_then(ImageFormat::from_extension));
-        match hinted {
-            Some(format) => reader.set_format(format),
-            None => return Err("the data is neither PNG nor JPEG".to_owned()),
-        }
+    let texels = width as u64 * height as u64;
+    if texels > limits.max_image_texels {
+        return Err(format!(
+            "its header says {width}×{height} = {texels} texels, past the limit of {} \
+             (--max-image-texels raises it)",
+            limits.max_image_texels
+        ));
     }
-    reader.decode().map_err(|e| e.to_string())
+    reader(format).decode().map_err(|e| e.to_string())
+}
+
+/// The image format: sniffed from the data, else from `mimeType`, a data URI's media type or
+/// the URI's extension.
+fn image_format(
+    bytes: &[u8],
+    mime_type: Option<&str>,
+    uri: Option<&str>,
+) -> Result<ImageFormat, String> {
+    if let Ok(format) = image::guess_format(bytes) {
+        return Ok(format);
+    }
+    let data_uri_type = uri
+        .and_then(|u| u.strip_prefix("data:"))
+        .and_then(|rest| rest.split([';', ',']).next());
+    let extension = uri.and_then(|u| u.rsplit_once('.')).map(|(_, ext)| ext);
+    mime_type
+        .or(data_uri_type)
+        .and_then(ImageFormat::from_mime_type)
+        .or_else(|| extension.and_then(ImageFormat::from_extension))
+        .ok_or_else(|| "the data is neither PNG nor JPEG".to_owned())
 }
 
 /// Converts a decoded image to a [`Texture`]: RGBA8 colour (grey expanded, 16-bit scaled) and

@@ -10,6 +10,7 @@ use crate::scene::Triangle;
 /// |---|---|---|
 /// | `max_triangles` | 2²⁴ = 16 777 216 | world-space triangles after instancing (64 bytes each: 1 GiB) |
 /// | `max_image_bytes` | 256 MiB | an image file's size, and what its decoder may allocate |
+/// | `max_image_texels` | 2²⁶ = 8192² | an image's width × height, read from its header before decoding |
 /// | `max_scene_bytes` | 2 GiB | the `.gltf` / `.glb` file itself |
 /// | `allow_outside_files` | `false` | whether buffers and images may lie outside the scene's folder |
 ///
@@ -23,6 +24,12 @@ pub struct LoadLimits {
     /// The most bytes an image file may hold; also the decoder's allocation limit
     /// (`image::Limits::max_alloc`) for every image, embedded or not.
     pub max_image_bytes: u64,
+    /// The most texels (width × height) an image may have (`--max-image-texels`), checked on its
+    /// header before it is decoded. A small, well-compressed file can claim a huge image; each
+    /// texel then costs about 21 bytes between the decoded image, the texture's colour and
+    /// alpha, and the baker's square grid (four times that for a mirrored-repeat grid), so the
+    /// default 8192² stays near 1.4 GiB.
+    pub max_image_texels: u64,
     /// The most bytes the scene file may hold.
     pub max_scene_bytes: u64,
     /// Whether buffer and image URIs may name files outside the scene's folder (absolute paths,
@@ -36,6 +43,7 @@ impl LoadLimits {
     pub const DEFAULT: LoadLimits = LoadLimits {
         max_triangles: 1 << 24,
         max_image_bytes: 256 << 20,
+        max_image_texels: 1 << 26,
         max_scene_bytes: 2 << 30,
         allow_outside_files: false,
     };
