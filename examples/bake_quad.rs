@@ -31,12 +31,15 @@ fn main() {
         level: LevelChoice::Fixed(Level::new(level).expect("level")),
         format: Format::FourState,
         mode,
+        max_work: u64::MAX,
     };
     let mut best = f64::MAX;
     let mut n = 0;
     for _ in 0..5 {
         let t = std::time::Instant::now();
-        let bake = pool.install(|| bake_scene(&scene, &settings, &|_, _| {}));
+        let bake = pool
+            .install(|| bake_scene(&scene, &settings, &|_, _| {}))
+            .expect("no work limit");
         let _total = t.elapsed().as_secs_f64();
         best = best.min(bake.classify_seconds);
         eprintln!(

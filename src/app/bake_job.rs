@@ -106,6 +106,14 @@ impl BakeJob {
                             repaint();
                         }
                     });
+                    let bake = match bake {
+                        Ok(bake) => bake,
+                        Err(e) => {
+                            let _ = send.send(JobEvent::Failed(format!("{e:#}")));
+                            repaint();
+                            return;
+                        }
+                    };
                     let _ = send.send(JobEvent::Baked(Arc::new(bake)));
                     repaint();
                 })

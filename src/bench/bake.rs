@@ -142,12 +142,18 @@ pub fn run(
                         level: *level,
                         format: Format::FourState,
                         mode,
+                        // A benchmark measures what it is given, however long.
+                        max_work: u64::MAX,
                     };
                     let mut best: Option<(f64, f64, f64)> = None;
                     let mut micro = 0;
                     for _ in 0..repetitions.max(1) {
                         let start = Instant::now();
-                        let bake = pool.install(|| bake_scene(scene, &settings, &|_, _| {}));
+                        // Cannot be refused: there is no work limit.
+                        let Ok(bake) = pool.install(|| bake_scene(scene, &settings, &|_, _| {}))
+                        else {
+                            continue;
+                        };
                         let total = start.elapsed().as_secs_f64();
                         micro = bake.micro_triangles;
                         if best.is_none_or(|b| bake.classify_seconds < b.2) {

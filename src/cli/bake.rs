@@ -9,7 +9,7 @@ use ommscope::micromap::bake::{LevelChoice, Mode};
 use ommscope::micromap::container;
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
-use ommscope::scene::bake::{Bake, BakeSettings, bake_scene};
+use ommscope::scene::bake::{Bake, BakeSettings, DEFAULT_MAX_WORK, bake_scene};
 use ommscope::scene::stats::Stats;
 use ommscope::scene::{Scene, load};
 
@@ -34,6 +34,12 @@ pub struct BakeOptions {
     /// exact (conservative and tight) or sampled (one test at each centroid).
     #[arg(long, default_value = "exact")]
     mode: Mode,
+    /// Refuse a bake whose estimated work is past this many units (one unit: one texel square
+    /// visited; an upper bound, worked out before the bake starts). 1..=2^64-1; the default is
+    /// 2^34 = 17179869184.
+    #[arg(long, default_value_t = DEFAULT_MAX_WORK,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    max_bake_work: u64,
 }
 
 fn parse_format(s: &str) -> Result<Format, String> {
@@ -56,6 +62,7 @@ impl BakeOptions {
             },
             format: self.format,
             mode: self.mode,
+            max_work: self.max_bake_work,
         }
     }
 }
@@ -96,6 +103,7 @@ fn load_and_bake(spec: &str, options: &BakeOptions) -> Result<(Scene, Bake)> {
         }
     });
     bar.finish_and_clear();
+    let bake = bake.with_context(|| format!("baking scene '{spec}'"))?;
     Ok((scene, bake))
 }
 

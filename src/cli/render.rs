@@ -104,7 +104,8 @@ pub fn parse_method(name: &str, format: Option<u32>) -> Result<Method> {
 pub fn flatten(scene: &Scene, method: Method, level: Option<Level>) -> Result<TraceScene> {
     let maps = method
         .micromap_format()
-        .map(|format| bake(scene, format, level));
+        .map(|format| bake(scene, format, level))
+        .transpose()?;
     Ok(TraceScene::new(scene, method, maps.as_ref())?)
 }
 
@@ -112,13 +113,13 @@ fn bake(
     scene: &Scene,
     format: Format,
     level: Option<Level>,
-) -> ommscope::micromap::micromaps::Micromaps {
+) -> Result<ommscope::micromap::micromaps::Micromaps> {
     let settings = BakeSettings {
         level: level.map_or_else(LevelChoice::default, LevelChoice::Fixed),
         format,
         ..BakeSettings::default()
     };
-    let b = bake_scene(scene, &settings, &|_, _| {});
+    let b = bake_scene(scene, &settings, &|_, _| {})?;
     eprintln!(
         "baked {} masked triangles ({} maps, {} bytes, {}-state) in {:.2} s",
         b.micromaps.entries.len(),
@@ -127,7 +128,7 @@ fn bake(
         format.bits_per_state() * 2,
         b.seconds
     );
-    b.micromaps
+    Ok(b.micromaps)
 }
 
 fn save_png(path: &PathBuf, width: u32, height: u32, pixels: &[u32]) -> Result<()> {

@@ -78,6 +78,9 @@ pub enum EvalError {
     /// Loading a generated scene.
     #[error(transparent)]
     Scene(#[from] crate::scene::load::SceneError),
+    /// A bake refused by its work estimate.
+    #[error(transparent)]
+    Bake(#[from] crate::scene::bake::BakeError),
     /// Two bakes that should line up do not (a bug, reported instead of a panic).
     #[error("bakes do not line up: {0}")]
     Mismatch(String),

@@ -142,9 +142,9 @@ pub fn run_scale(
                     mode: Mode::Exact,
                     ..BakeSettings::default()
                 };
-                (format, bake_scene(&scene, &settings, &|_, _| {}))
+                Ok((format, bake_scene(&scene, &settings, &|_, _| {})?))
             })
-            .collect();
+            .collect::<Result<_, EvalError>>()?;
         step(format!("{cards} cards: generate and bake"));
         for &method in &available {
             let bake = method

@@ -218,10 +218,11 @@ pub fn run_with_stop(
                 level: *level,
                 format,
                 mode,
+                ..BakeSettings::default()
             };
             bake_scene(scene, &settings, &|_, _| {})
         };
-        let truth = bake(Format::FourState, Mode::Exact);
+        let truth = bake(Format::FourState, Mode::Exact)?;
         bakes += 1;
         if truth_extra {
             steps.step(format!("level {ll}: exact 4-state truth"))?;
@@ -233,7 +234,7 @@ pub fn run_with_stop(
                 let b = if (format, mode) == (Format::FourState, Mode::Exact) {
                     &truth
                 } else {
-                    own = bake(format, mode);
+                    own = bake(format, mode)?;
                     bakes += 1;
                     &own
                 };

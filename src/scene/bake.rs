@@ -1,5 +1,12 @@
 //! Baking a whole scene: the micromap stages run over every masked triangle, in parallel
 //! (rayon), with progress reported as triangles finish.
+//!
+//! Before any classification, the bake's cost is estimated (the sum of
+//! [`TriangleBaker::work_estimate`] over the distinct bake inputs, in units of one texel
+//! square visited; roughly 10⁸ units per second per core) and checked against
+//! [`BakeSettings::max_work`]: a bake past it is refused with [`BakeError::TooMuchWork`],
+//! which names its costliest triangle and that triangle's UV span, instead of running for
+//! minutes.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -15,6 +22,10 @@ use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
 use crate::micromap::state::Format;
 
+/// The default [`BakeSettings::max_work`]: 2³⁴ units (about 1.7·10¹⁰ square visits, a few
+/// minutes of one core at worst; the estimate is an upper bound, real bakes are much faster).
+pub const DEFAULT_MAX_WORK: u64 = 1 << 34;
+
 /// What to bake.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct BakeSettings {
@@ -24,6 +35,9 @@ pub struct BakeSettings {
     pub format: Format,
     /// Exact or sampled classification.
     pub mode: Mode,
+    /// The most estimated work a bake may take (units of [`TriangleBaker::work_estimate`]);
+    /// past it the bake is refused before it starts.
+    pub max_work: u64,
 }
 
 impl Default for BakeSettings {
@@ -32,8 +46,39 @@ impl Default for BakeSettings {
             level: LevelChoice::default(),
             format: Format::FourState,
             mode: Mode::Exact,
+            max_work: DEFAULT_MAX_WORK,
         }
     }
+}
+
+/// Why a bake was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum BakeError {
+    /// The estimated work is past [`BakeSettings::max_work`].
+    #[error(
+        "the bake is estimated at {total} units of work, past the limit of {limit} \
+         (raise it with --max-bake-work); the costliest input is triangle {triangle} \
+         (material '{material}'), whose UVs span {span_u} × {span_v} texture repeats, \
+         at level {level}: {work} units"
+    )]
+    TooMuchWork {
+        /// Estimated work of the whole bake.
+        total: u64,
+        /// The limit it is past.
+        limit: u64,
+        /// Index into [`Scene::triangles`] of the costliest distinct input.
+        triangle: u32,
+        /// Its material's name.
+        material: String,
+        /// Its UV extent along u, in texture repeats.
+        span_u: f32,
+        /// Its UV extent along v, in texture repeats.
+        span_v: f32,
+        /// Its level.
+        level: u32,
+        /// Its estimated work.
+        work: u64,
+    },
 }
 
 /// A finished bake.
@@ -79,11 +124,16 @@ impl MaterialBake {
 
 /// Bakes every masked triangle of `scene`. `progress(done, total)` is called from worker
 /// threads as triangles finish (often; keep it cheap).
+///
+/// # Errors
+///
+/// [`BakeError::TooMuchWork`] when the estimated work is past `settings.max_work` (checked
+/// before any classification).
 pub fn bake_scene(
     scene: &Scene,
     settings: &BakeSettings,
     progress: &(dyn Fn(usize, usize) + Sync),
-) -> Bake {
+) -> Result<Bake, BakeError> {
     let start = Instant::now();
     let masked = scene.masked_triangles();
     // Per material: premultiplied texels and the largest UV magnitude among its triangles
@@ -148,6 +198,7 @@ pub fn bake_scene(
         });
         job_of_triangle.push(Some(job));
     }
+    check_work(scene, settings, &bakers, &jobs)?;
 
     // Stage 2, classify each distinct input, in parallel.
     let done = AtomicUsize::new(0);
@@ -181,7 +232,7 @@ pub fn bake_scene(
             builder.add(t, jobs[job].1, &baked[job]);
         }
     }
-    Bake {
+    Ok(Bake {
         settings: *settings,
         micromaps: builder.finish(),
         seconds: start.elapsed().as_secs_f64(),
@@ -189,5 +240,48 @@ pub fn bake_scene(
         classify_seconds,
         micro_triangles,
         distinct_inputs: jobs.len(),
+    })
+}
+
+/// Sums the work estimates of the distinct inputs `jobs` (triangle, level) and refuses the
+/// bake when the sum is past the limit, naming the costliest one.
+fn check_work(
+    scene: &Scene,
+    settings: &BakeSettings,
+    bakers: &[Option<TriangleBaker<'_>>],
+    jobs: &[(u32, Level)],
+) -> Result<(), BakeError> {
+    let estimate = |&(t, level): &(u32, Level)| {
+        let tri = &scene.triangles[t as usize];
+        let uvs = tri.uvs.map(|p| [p.x, p.y]);
+        match bakers[tri.material as usize].as_ref() {
+            Some(baker) => baker.work_estimate(uvs, level, settings.mode),
+            None => 0,
+        }
+    };
+    let works: Vec<u64> = jobs.par_iter().map(estimate).collect();
+    let total = works.iter().fold(0u64, |a, &w| a.saturating_add(w));
+    if total <= settings.max_work {
+        return Ok(());
     }
+    let Some((k, &work)) = works.iter().enumerate().max_by_key(|&(_, w)| *w) else {
+        return Ok(());
+    };
+    let (t, level) = jobs[k];
+    let tri = &scene.triangles[t as usize];
+    let span = |f: fn(&glam::Vec2) -> f32| {
+        let v = tri.uvs.map(|p| f(&p));
+        v.iter().copied().fold(f32::NEG_INFINITY, f32::max)
+            - v.iter().copied().fold(f32::INFINITY, f32::min)
+    };
+    Err(BakeError::TooMuchWork {
+        total,
+        limit: settings.max_work,
+        triangle: t,
+        material: scene.materials[tri.material as usize].name.clone(),
+        span_u: span(|p| p.x),
+        span_v: span(|p| p.y),
+        level: level.get(),
+        work,
+    })
 }

@@ -32,9 +32,11 @@ fn bake(scene: &Scene, level: LevelChoice, format: Format, mode: Mode) -> Bake {
             level,
             format,
             mode,
+            ..BakeSettings::default()
         },
         &|_, _| {},
     )
+    .unwrap()
 }
 
 /// Checks `points` random points on every masked triangle; returns (points checked, points

@@ -54,7 +54,7 @@ fn bake(scene: &Scene, format: Format, level: Option<u32>) -> Micromaps {
         format,
         ..BakeSettings::default()
     };
-    bake_scene(scene, &settings, &|_, _| {}).micromaps
+    bake_scene(scene, &settings, &|_, _| {}).unwrap().micromaps
 }
 
 fn shared(name: &str) -> String {

@@ -68,7 +68,7 @@ fn bake(scene: &Scene, format: Format) -> Micromaps {
         format,
         ..BakeSettings::default()
     };
-    bake_scene(scene, &settings, &|_, _| {}).micromaps
+    bake_scene(scene, &settings, &|_, _| {}).unwrap().micromaps
 }
 
 /// The image and counters of one frame with `traversal` from `camera` (default framing

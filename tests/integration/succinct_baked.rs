@@ -49,9 +49,11 @@ fn lossless_layouts_equal_raw_on_baked_scenes() {
                     level,
                     format,
                     mode: Mode::Exact,
+                    ..BakeSettings::default()
                 },
                 &|_, _| {},
-            );
+            )
+            .unwrap();
             // At most 16 maps per bake keeps the test quick in debug builds.
             for map in bake.micromaps.maps.iter().take(16) {
                 let states = map.states();

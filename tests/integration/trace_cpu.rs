@@ -101,8 +101,8 @@ fn cpu_methods_on_the_builtin_scene() {
         format,
         ..BakeSettings::default()
     };
-    let bake4 = bake_scene(&scene, &settings(Format::FourState), &|_, _| {});
-    let bake2 = bake_scene(&scene, &settings(Format::TwoState), &|_, _| {});
+    let bake4 = bake_scene(&scene, &settings(Format::FourState), &|_, _| {}).unwrap();
+    let bake2 = bake_scene(&scene, &settings(Format::TwoState), &|_, _| {}).unwrap();
     let (w, h) = (160, 120);
     let mut images = Vec::new();
     for method in [

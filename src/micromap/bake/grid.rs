@@ -10,6 +10,12 @@
 //! A square is *surely opaque* when its lowest corner is `>= cutoff + margin`, *surely
 //! transparent* when its highest is `<= cutoff - margin`, *mixed* otherwise.
 //!
+//! The grid also knows its **period** (both axes repeat or mirror-repeat: `gw × gh` squares;
+//! none under clamp-to-edge on either axis), whether that period is uniform, and the period's
+//! **lean**: whether at least half of the image's texels pass the alpha test. A triangle that
+//! contains a whole period (see `TriangleBaker`) reaches every alpha value of the texture, so
+//! it is mixed unless the period is uniform, and that lean is the one fair guess for it.
+//!
 //! Memory: two `u32` prefix tables of `(gw + 1)·(gh + 1)` entries, where `gw × gh` is the
 //! texture's period (`W × H` for repeat, `2W × 2H` for mirrored repeat, `W + 1` for clamp
 //! with bilinear filtering): 8 MiB for a 1024² repeating texture.
@@ -147,6 +153,10 @@ pub struct SquareGrid {
     prefix_opaque: Vec<u32>,
     /// Prefix counts of transparent squares.
     prefix_transparent: Vec<u32>,
+    /// Whether at least half of the image's texels pass the alpha test (`alpha >= cutoff`).
+    leans_opaque: bool,
+    /// Whether every square has the same class.
+    uniform: bool,
 }
 
 impl SquareGrid {
@@ -205,14 +215,42 @@ impl SquareGrid {
         };
         let prefix_opaque = prefix(SquareClass::Opaque);
         let prefix_transparent = prefix(SquareClass::Transparent);
+        let passing = texture
+            .texels
+            .iter()
+            .filter(|&&a| a as f64 >= cutoff)
+            .count();
         SquareGrid {
             axis_x,
             axis_y,
             gw,
-            classes,
             prefix_opaque,
             prefix_transparent,
+            leans_opaque: 2 * passing >= texture.texels.len(),
+            uniform: classes.iter().all(|&c| Some(c) == classes.first().copied()),
+            classes,
         }
+    }
+
+    /// The period in squares `(along x, along y)` when both axes repeat (or mirror-repeat);
+    /// `None` under clamp-to-edge on either axis.
+    pub fn period(&self) -> Option<(i64, i64)> {
+        match (self.axis_x, self.axis_y) {
+            (Axis::Periodic { period: px }, Axis::Periodic { period: py }) => Some((px, py)),
+            _ => None,
+        }
+    }
+
+    /// Whether every square of the grid has one class (then every rectangle's count says so,
+    /// and nothing is ever mixed).
+    pub fn is_uniform(&self) -> bool {
+        self.uniform
+    }
+
+    /// The period's lean: whether at least half of the image's texels pass the alpha test.
+    /// The state given to a micro-triangle that contains a whole period leans this way.
+    pub fn leans_opaque(&self) -> bool {
+        self.leans_opaque
     }
 
     /// The class of square `(i, j)`.

@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 
 use glam::DVec2;
 
-use super::grid::{SquareClass, SquareGrid};
+use super::grid::{Counts, SquareClass, SquareGrid};
 use super::polygon::{Bilinear, Polygon};
 use super::{Mode, Verdict};
 use crate::micromap::alpha::{AlphaTest, Filter, floor_to_int_f64 as floor};
@@ -19,6 +19,25 @@ const POSITION_ULPS: f64 = 1.0 / (1u64 << 19) as f64;
 
 /// Absolute error allowed for the f32 bilinear blend of values in `[0, 1]`: `2^-20`.
 const ALPHA_ERROR: f64 = 1.0 / (1u64 << 20) as f64;
+
+/// The most work spent classifying one micro-triangle exactly, in units of one texel square
+/// visited or one sub-triangle classified by its O(1) box counts (two more O(1) counts, the
+/// bounding box and an inscribed rectangle, come on top). A micro-triangle that is not decided
+/// within it is called unknown: conservative, never wrong, and the one place where the exact
+/// mode gives up tightness. It can only happen to a micro-triangle whose grown bounding box
+/// holds more than this many squares (below that it is walked square by square, as always),
+/// which is neither proven uniform by its box nor mixed by an inscribed rectangle, and whose
+/// alpha boundary is long or only just avoided (a thin opaque sliver in a large transparent
+/// region, say): a huge UV span under clamp-to-edge, or a level far below the texel scale.
+pub const MICRO_TRIANGLE_WORK_BOUND: u32 = 64;
+
+/// Leaves whose grown bounding box holds at most this many squares are walked square by
+/// square (the walk fits the work bound, and the result is the exact one).
+const DIRECT_WALK_SQUARES: u64 = MICRO_TRIANGLE_WORK_BOUND as u64;
+
+/// Inner nodes and sub-triangles with at most this many squares in their grown bounding box
+/// are walked square by square; larger ones are split.
+const SPLIT_SQUARES: u64 = 16;
 
 /// The alpha test of one material, prepared for baking many triangles.
 ///
@@ -191,6 +210,10 @@ impl<'a> TriangleBaker<'a> {
         out: &mut [OpacityState],
     ) {
         let p = uvs.map(|uv| self.texel_space(uv));
+        if let Some(state) = self.whole_period_state(grid, &p, level, format) {
+            out.fill(state);
+            return;
+        }
         let samples = majority_samples();
         let l = level.get();
         // Depth-first over (depth, index at that depth).
@@ -253,44 +276,201 @@ impl<'a> TriangleBaker<'a> {
                 self.test.passes(Self::uv_at(uvs, b))
             })
             .count();
-        let leans_opaque = 2 * opaque >= samples.len();
-        match (format, leans_opaque) {
-            (Format::FourState, true) => OpacityState::UnknownOpaque,
-            (Format::FourState, false) => OpacityState::UnknownTransparent,
-            (Format::TwoState, true) => OpacityState::Opaque,
-            (Format::TwoState, false) => OpacityState::Transparent,
+        mixed_leaning(2 * opaque >= samples.len(), format)
+    }
+
+    /// The state of every micro-triangle of triangle `p` (texel space) at `level` when each of
+    /// them contains a whole texture period (and the period is not uniform): unknown, leaning
+    /// as the period does. `None` otherwise.
+    ///
+    /// Micro-triangles of one level are translates or point reflections of one shape, so one
+    /// of them answers for all. A triangle that contains a whole period (an axis-aligned
+    /// period rectangle, with the position margin to spare) reaches every alpha value of the
+    /// texture, so the exact walk would find it mixed: this finds the same in O(1).
+    fn whole_period_state(
+        &self,
+        grid: &SquareGrid,
+        p: &[DVec2; 3],
+        level: Level,
+        format: Format,
+    ) -> Option<OpacityState> {
+        if grid.is_uniform() {
+            return None;
         }
+        let (px, py) = grid.period()?;
+        let first = MicroTriangle::from_index(0, level).ok()?;
+        let leaf = node_corners(p, &first);
+        rectangle_inside(&leaf, px as f64, py as f64, self.position_margin)?;
+        Some(mixed_leaning(grid.leans_opaque(), format))
+    }
+
+    /// An upper bound on the work of baking the triangle with corner UVs `uvs` at `level`, in
+    /// the units of [`MICRO_TRIANGLE_WORK_BOUND`] (one square visited, one O(1) count, one
+    /// state written):
+    ///
+    /// - sampled mode, or micro-triangles that each contain a whole period: `4^level`;
+    /// - otherwise `4^level × (8 + min(S, MICRO_TRIANGLE_WORK_BOUND))`, where `S` bounds the
+    ///   squares in one micro-triangle's grown bounding box (the 8 pays for its counts and its
+    ///   share of the inner nodes, a third of a node per leaf, each walking at most 16 squares).
+    ///
+    /// O(1) (after the grid is built).
+    pub fn work_estimate(&self, uvs: [[f32; 2]; 3], level: Level, mode: Mode) -> u64 {
+        let n = level.micro_triangle_count() as u64;
+        if self.test.texture.is_none() {
+            return 1;
+        }
+        let grid = match (mode, self.grid()) {
+            (Mode::Exact, Some(grid)) => grid,
+            _ => return n,
+        };
+        if grid.is_uniform() {
+            return 1;
+        }
+        let p = uvs.map(|uv| self.texel_space(uv));
+        if self
+            .whole_period_state(grid, &p, level, Format::FourState)
+            .is_some()
+        {
+            return n;
+        }
+        let Ok(first) = MicroTriangle::from_index(0, level) else {
+            return n;
+        };
+        let (lo, hi) = bounds(&node_corners(&p, &first));
+        let side = |d: f64| (d + 2.0 * self.position_margin).floor().max(0.0) as u64 + 2;
+        let squares = side(hi.x - lo.x).saturating_mul(side(hi.y - lo.y));
+        n.saturating_mul(8 + squares.min(MICRO_TRIANGLE_WORK_BOUND as u64))
+    }
+
+    /// The squares of triangle `q`'s bounding box grown by the position margin:
+    /// `(columns, rows)`, inclusive.
+    fn grown_box(&self, q: &[DVec2; 3]) -> ((i64, i64), (i64, i64)) {
+        let eps = self.position_margin;
+        let (lo, hi) = bounds(q);
+        (
+            (floor(lo.x - eps), floor(hi.x + eps)),
+            (floor(lo.y - eps), floor(hi.y + eps)),
+        )
     }
 
     /// Decides a (micro-)triangle `q` in texel space: `Some(Opaque | Transparent)` when the
-    /// alpha test surely gives that answer on all of it, `Some(Mixed)` when it surely does not,
-    /// `None` when a large node should rather be split. `exact` forces a decision.
-    fn classify(&self, grid: &SquareGrid, q: &[DVec2; 3], exact: bool) -> Option<Verdict> {
-        let eps = self.position_margin;
-        let (lo, hi) = bounds(q);
-        let i0 = floor(lo.x - eps);
-        let i1 = floor(hi.x + eps);
-        let j0 = floor(lo.y - eps);
-        let j1 = floor(hi.y + eps);
-        let counts = grid.count((i0, i1), (j0, j1));
-        if counts.mixed == 0 && counts.transparent == 0 {
-            return Some(Verdict::Opaque);
+    /// alpha test surely gives that answer on all of it, `Some(Mixed)` when it surely does not
+    /// (or, for a leaf, when its work bound ran out), `None` when a large node should rather be
+    /// split. `leaf` forces a decision.
+    fn classify(&self, grid: &SquareGrid, q: &[DVec2; 3], leaf: bool) -> Option<Verdict> {
+        let (columns, rows) = self.grown_box(q);
+        let counts = grid.count(columns, rows);
+        if let Some(v) = uniform(&counts) {
+            return Some(v);
         }
-        if counts.mixed == 0 && counts.opaque == 0 {
-            return Some(Verdict::Transparent);
+        let squares = box_squares(columns, rows);
+        if !leaf {
+            if squares > SPLIT_SQUARES {
+                return None;
+            }
+            let mut evidence = Evidence::default();
+            let mixed = self.walk_rows(grid, q, rows, &mut evidence);
+            return Some(if mixed {
+                Verdict::Mixed
+            } else {
+                evidence.verdict()
+            });
         }
-        let squares = (i1 - i0 + 1) as u64 * (j1 - j0 + 1) as u64;
-        if !exact && squares > 16 {
-            return None;
-        }
-        Some(self.classify_exactly(grid, q, (j0, j1)))
+        Some(self.classify_leaf(grid, q, rows, squares))
     }
 
-    /// Walks the squares that the triangle (grown by the position margin) overlaps, row by row.
-    fn classify_exactly(&self, grid: &SquareGrid, q: &[DVec2; 3], rows: (i64, i64)) -> Verdict {
+    /// Decides a micro-triangle whose bounding box is not uniform, within
+    /// [`MICRO_TRIANGLE_WORK_BOUND`]: small ones square by square; large ones first by an
+    /// inscribed rectangle (mixed when the squares inside it are), then by splitting into
+    /// sub-triangles whose boxes are counted in O(1), walking only small non-uniform parts and
+    /// stopping at the first proof of mixed.
+    fn classify_leaf(
+        &self,
+        grid: &SquareGrid,
+        q: &[DVec2; 3],
+        rows: (i64, i64),
+        squares: u64,
+    ) -> Verdict {
+        let mut evidence = Evidence::default();
+        if squares <= DIRECT_WALK_SQUARES {
+            return if self.walk_rows(grid, q, rows, &mut evidence) {
+                Verdict::Mixed
+            } else {
+                evidence.verdict()
+            };
+        }
+        if self.inscribed_mixed(grid, q) {
+            return Verdict::Mixed;
+        }
+        let mut stack = vec![*q];
+        while let Some(s) = stack.pop() {
+            evidence.work += 1;
+            if evidence.work > MICRO_TRIANGLE_WORK_BOUND {
+                return Verdict::Mixed;
+            }
+            let (columns, rows) = self.grown_box(&s);
+            match uniform(&grid.count(columns, rows)) {
+                Some(Verdict::Opaque) => evidence.opaque = true,
+                Some(_) => evidence.transparent = true,
+                None if box_squares(columns, rows) <= SPLIT_SQUARES => {
+                    if self.walk_rows(grid, &s, rows, &mut evidence) {
+                        return Verdict::Mixed;
+                    }
+                }
+                None => {
+                    if self.inscribed_mixed(grid, &s) {
+                        return Verdict::Mixed;
+                    }
+                    stack.extend(split(&s));
+                }
+            }
+            if evidence.opaque && evidence.transparent {
+                return Verdict::Mixed;
+            }
+        }
+        evidence.verdict()
+    }
+
+    /// Whether the squares that lie wholly inside triangle `q` (inside an inscribed
+    /// axis-aligned rectangle of its bounding box's proportions) prove it mixed: one mixed
+    /// square, or an opaque and a transparent one. O(1). The squares wholly inside are among
+    /// those the walk visits, and a whole mixed square's patch reaches its corner values, so
+    /// this never says mixed where the walk would not.
+    fn inscribed_mixed(&self, grid: &SquareGrid, q: &[DVec2; 3]) -> bool {
+        let eps = self.position_margin;
+        let (lo, hi) = bounds(q);
+        let (bw, bh) = (hi.x - lo.x, hi.y - lo.y);
+        let twice_area = (q[1] - q[0]).perp_dot(q[2] - q[0]).abs();
+        let perimeter = (q[1] - q[0]).length() + (q[2] - q[1]).length() + (q[0] - q[2]).length();
+        let scale = (twice_area - eps * perimeter) / (2.0 * bw * bh);
+        if !(scale > 0.0 && scale.is_finite()) {
+            return false;
+        }
+        let (w, h) = (scale * bw, scale * bh);
+        let Some(corner) = rectangle_inside(q, w, h, eps) else {
+            return false;
+        };
+        let columns = (-floor(-corner.x), floor(corner.x + w) - 1);
+        let rows = (-floor(-corner.y), floor(corner.y + h) - 1);
+        if columns.0 > columns.1 || rows.0 > rows.1 {
+            return false;
+        }
+        let c = grid.count(columns, rows);
+        c.mixed > 0 || (c.opaque > 0 && c.transparent > 0)
+    }
+
+    /// Walks the squares that triangle `q` (grown by the position margin) overlaps in `rows`,
+    /// row by row, adding to `evidence`; `true` as soon as it is proven mixed or the work bound
+    /// runs out.
+    fn walk_rows(
+        &self,
+        grid: &SquareGrid,
+        q: &[DVec2; 3],
+        rows: (i64, i64),
+        evidence: &mut Evidence,
+    ) -> bool {
         let eps = self.position_margin;
         let tri = Polygon::triangle(q);
-        let (mut seen_opaque, mut seen_transparent) = (false, false);
         for j in rows.0..=rows.1 {
             let strip = tri
                 .clip(1, j as f64 - eps, true)
@@ -299,26 +479,26 @@ impl<'a> TriangleBaker<'a> {
                 continue;
             };
             for i in floor(x0 - eps)..=floor(x1 + eps) {
+                evidence.work += 1;
+                if evidence.work > MICRO_TRIANGLE_WORK_BOUND {
+                    return true;
+                }
                 match grid.class(i, j) {
-                    SquareClass::Opaque => seen_opaque = true,
-                    SquareClass::Transparent => seen_transparent = true,
+                    SquareClass::Opaque => evidence.opaque = true,
+                    SquareClass::Transparent => evidence.transparent = true,
                     SquareClass::Mixed => match self.mixed_square(&tri, i, j) {
-                        Some(Verdict::Opaque) => seen_opaque = true,
-                        Some(Verdict::Transparent) => seen_transparent = true,
-                        Some(Verdict::Mixed) => return Verdict::Mixed,
+                        Some(Verdict::Opaque) => evidence.opaque = true,
+                        Some(Verdict::Transparent) => evidence.transparent = true,
+                        Some(Verdict::Mixed) => return true,
                         None => {}
                     },
                 }
-                if seen_opaque && seen_transparent {
-                    return Verdict::Mixed;
+                if evidence.opaque && evidence.transparent {
+                    return true;
                 }
             }
         }
-        match (seen_opaque, seen_transparent) {
-            (true, false) => Verdict::Opaque,
-            (false, true) => Verdict::Transparent,
-            _ => Verdict::Mixed,
-        }
+        false
     }
 
     /// The verdict on the part of the triangle inside a mixed square; `None` when the triangle
@@ -363,4 +543,97 @@ fn node_corners(p: &[DVec2; 3], tri: &MicroTriangle) -> [DVec2; 3] {
 
 fn bounds(q: &[DVec2; 3]) -> (DVec2, DVec2) {
     (q[0].min(q[1]).min(q[2]), q[0].max(q[1]).max(q[2]))
+}
+
+/// What a walk has seen so far of one micro-triangle.
+#[derive(Default)]
+struct Evidence {
+    opaque: bool,
+    transparent: bool,
+    /// Units of work spent (see [`MICRO_TRIANGLE_WORK_BOUND`]).
+    work: u32,
+}
+
+impl Evidence {
+    /// The verdict once everything has been seen.
+    fn verdict(&self) -> Verdict {
+        match (self.opaque, self.transparent) {
+            (true, false) => Verdict::Opaque,
+            (false, true) => Verdict::Transparent,
+            _ => Verdict::Mixed,
+        }
+    }
+}
+
+/// The verdict of a box whose squares all have one class; `None` otherwise.
+fn uniform(c: &Counts) -> Option<Verdict> {
+    if c.mixed == 0 && c.transparent == 0 {
+        Some(Verdict::Opaque)
+    } else if c.mixed == 0 && c.opaque == 0 {
+        Some(Verdict::Transparent)
+    } else {
+        None
+    }
+}
+
+fn box_squares((i0, i1): (i64, i64), (j0, j1): (i64, i64)) -> u64 {
+    ((i1 - i0 + 1) as u64).saturating_mul((j1 - j0 + 1) as u64)
+}
+
+/// The four halves-scaled sub-triangles of `t` (corners and edge midpoints).
+fn split(t: &[DVec2; 3]) -> [[DVec2; 3]; 4] {
+    let m01 = (t[0] + t[1]) * 0.5;
+    let m12 = (t[1] + t[2]) * 0.5;
+    let m20 = (t[2] + t[0]) * 0.5;
+    [
+        [t[0], m01, m20],
+        [m01, t[1], m12],
+        [m20, m12, t[2]],
+        [m01, m12, m20],
+    ]
+}
+
+/// The state of a mixed micro-triangle: unknown, leaning opaque or transparent; in 2-state,
+/// the side it leans to.
+fn mixed_leaning(leans_opaque: bool, format: Format) -> OpacityState {
+    match (format, leans_opaque) {
+        (Format::FourState, true) => OpacityState::UnknownOpaque,
+        (Format::FourState, false) => OpacityState::UnknownTransparent,
+        (Format::TwoState, true) => OpacityState::Opaque,
+        (Format::TwoState, false) => OpacityState::Transparent,
+    }
+}
+
+/// The lower corner of an axis-aligned `w × h` rectangle that lies inside triangle `q` shrunk
+/// by `margin` (every point of it at least `margin` inside), if one fits; `None` otherwise.
+///
+/// The rectangle `[x, x + w] × [y, y + h]` is inside when, for every edge with outward unit
+/// normal `n` through corner `c`, `n·(x, y) + max(0, n.x)·w + max(0, n.y)·h <= n·c - margin`:
+/// three half-planes with the triangle's own normals, so the corners that fit form a smaller
+/// copy of the triangle (empty or inverted when nothing fits; summing the constraints shows it
+/// is non-empty exactly when `w·height + h·width <= 2·area - margin·perimeter`, with the
+/// bounding box's width and height). Its centroid is tried. O(1).
+pub(crate) fn rectangle_inside(q: &[DVec2; 3], w: f64, h: f64, margin: f64) -> Option<DVec2> {
+    let cross = (q[1] - q[0]).perp_dot(q[2] - q[0]);
+    if !(cross.is_finite() && cross != 0.0 && w.is_finite() && h.is_finite()) {
+        return None;
+    }
+    // Counter-clockwise, so that (e.y, -e.x) points out.
+    let q = if cross > 0.0 { *q } else { [q[0], q[2], q[1]] };
+    let line = |k: usize| {
+        let e = q[(k + 1) % 3] - q[k];
+        let n = DVec2::new(e.y, -e.x) / e.length();
+        (
+            n,
+            n.dot(q[k]) - margin - n.x.max(0.0) * w - n.y.max(0.0) * h,
+        )
+    };
+    let lines = [line(0), line(1), line(2)];
+    let meet = |(a, da): (DVec2, f64), (b, db): (DVec2, f64)| {
+        let det = a.perp_dot(b);
+        DVec2::new(da * b.y - db * a.y, a.x * db - b.x * da) / det
+    };
+    let c = (meet(lines[0], lines[1]) + meet(lines[1], lines[2]) + meet(lines[2], lines[0])) / 3.0;
+    let slack = 1e-3 * margin;
+    (c.is_finite() && lines.iter().all(|&(n, d)| n.dot(c) <= d + slack)).then_some(c)
 }
