@@ -155,8 +155,10 @@ pub struct SquareGrid {
     prefix_transparent: Vec<u32>,
     /// Whether at least half of the image's texels pass the alpha test (`alpha >= cutoff`).
     leans_opaque: bool,
-    /// Whether every square has the same class.
+    /// Whether every square is surely opaque, or every one surely transparent.
     uniform: bool,
+    /// Whether every texel lies strictly within the margin of the cutoff.
+    undecidable: bool,
 }
 
 impl SquareGrid {
@@ -215,6 +217,12 @@ impl SquareGrid {
         };
         let prefix_opaque = prefix(SquareClass::Opaque);
         let prefix_transparent = prefix(SquareClass::Transparent);
+        let (lo, hi) = texture
+            .texels
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
+                (lo.min(a as f64), hi.max(a as f64))
+            });
         let passing = texture
             .texels
             .iter()
@@ -227,7 +235,9 @@ impl SquareGrid {
             prefix_opaque,
             prefix_transparent,
             leans_opaque: 2 * passing >= texture.texels.len(),
-            uniform: classes.iter().all(|&c| Some(c) == classes.first().copied()),
+            uniform: classes.iter().all(|&c| c == SquareClass::Opaque)
+                || classes.iter().all(|&c| c == SquareClass::Transparent),
+            undecidable: cutoff - margin < lo && hi < cutoff + margin,
             classes,
         }
     }
@@ -241,10 +251,19 @@ impl SquareGrid {
         }
     }
 
-    /// Whether every square of the grid has one class (then every rectangle's count says so,
-    /// and nothing is ever mixed).
+    /// Whether every square is surely opaque, or every one surely transparent (then every
+    /// rectangle's count says so, and nothing is ever mixed). A grid whose squares are all
+    /// mixed (at huge UV magnitudes the margins make them so) is not uniform.
     pub fn is_uniform(&self) -> bool {
         self.uniform
+    }
+
+    /// Whether no point of texel space can be decided: every texel (so every filtered alpha,
+    /// a blend of texels) lies strictly within the margin of the cutoff. This happens when UV
+    /// magnitudes are so large that the position margin, turned into an alpha margin for
+    /// bilinear filtering, covers the whole alpha range: every micro-triangle is then unknown.
+    pub fn is_undecidable(&self) -> bool {
+        self.undecidable
     }
 
     /// The period's lean: whether at least half of the image's texels pass the alpha test.

@@ -18,14 +18,48 @@
 //! The walk goes down the bird-curve hierarchy and stops at the first node proven uniform, so
 //! the cost follows the length of the alpha boundary, not the number of micro-triangles.
 //!
+//! ## Cost: bounded by the output, not by the UV span
+//!
+//! A micro-triangle's bounding box is classified by O(1) prefix counts. One whose grown box
+//! holds at most [`MICRO_TRIANGLE_WORK_BOUND`] (64) squares is walked square by square, as
+//! described above. A larger one is first tested with an inscribed axis-aligned rectangle
+//! (O(1): mixed when the squares wholly inside it include a mixed one, or an opaque and a
+//! transparent one), then split into sub-triangles whose boxes are counted in O(1); only small
+//! non-uniform parts are walked, and the first proof of mixed ends it. All of this is bounded
+//! by [`MICRO_TRIANGLE_WORK_BOUND`] units (a square visited, a sub-triangle counted) per
+//! micro-triangle; past it the micro-triangle is called unknown. That is conservative, and the
+//! **one place where tightness is given up**: it can only happen to micro-triangles larger
+//! than 64 squares that neither count proves uniform nor the rectangle proves mixed (in
+//! practice: huge UV spans under clamp-to-edge, or levels far coarser than the texels).
+//! Whole bakes are filled at once, in O(`4^level`), when
+//!
+//! - every micro-triangle **contains a whole texture period** (repeat or mirrored repeat on
+//!   both axes; the test: a period-sized axis-aligned rectangle fits inside, with the position
+//!   margin to spare; micro-triangles of one level are translates or point reflections of one
+//!   shape, so one answers for all): it reaches every alpha value, so it is mixed unless the
+//!   period is uniform;
+//! - or **nothing can be decided**: every texel lies within the alpha margin of the cutoff
+//!   (at UV magnitudes where the position margin, turned into an alpha margin for bilinear
+//!   filtering, spans the whole alpha range).
+//!
+//! So a quad whose UVs span 10⁷ repeats bakes at level 12 in milliseconds. Before a scene is
+//! baked, its cost is estimated ([`TriangleBaker::work_estimate`]) and checked against a limit
+//! (`scene::bake::BakeSettings::max_work`).
+//!
+//! ## The lean of unknown micro-triangles
+//!
 //! Mixed micro-triangles become unknown-opaque or unknown-transparent by which side covers more
-//! of 16 sample points (2-state: that side).
+//! of 16 sample points (4-state: 4 of them; 2-state: that side), except in the two whole-bake
+//! fills above, where the samples would say nothing about a micro-triangle that spans a whole
+//! period (or on which no hit can be placed within the margins): there they lean as the
+//! texture does, opaque when at least half of its texels pass the alpha test
+//! (`alpha >= cutoff`), computed once per material.
 
 pub mod grid;
 pub mod polygon;
 mod triangle;
 
-pub use triangle::TriangleBaker;
+pub use triangle::{MICRO_TRIANGLE_WORK_BOUND, TriangleBaker};
 
 use crate::micromap::index::Level;
 

@@ -210,6 +210,10 @@ impl<'a> TriangleBaker<'a> {
         out: &mut [OpacityState],
     ) {
         let p = uvs.map(|uv| self.texel_space(uv));
+        if grid.is_undecidable() {
+            out.fill(mixed_leaning(grid.leans_opaque(), format));
+            return;
+        }
         if let Some(state) = self.whole_period_state(grid, &p, level, format) {
             out.fill(state);
             return;
@@ -308,7 +312,8 @@ impl<'a> TriangleBaker<'a> {
     /// the units of [`MICRO_TRIANGLE_WORK_BOUND`] (one square visited, one O(1) count, one
     /// state written):
     ///
-    /// - sampled mode, or micro-triangles that each contain a whole period: `4^level`;
+    /// - sampled mode, micro-triangles that each contain a whole period, or a texture whose
+    ///   alpha range lies within the margins (nothing can be decided): `4^level`;
     /// - otherwise `4^level × (8 + min(S, MICRO_TRIANGLE_WORK_BOUND))`, where `S` bounds the
     ///   squares in one micro-triangle's grown bounding box (the 8 pays for its counts and its
     ///   share of the inner nodes, a third of a node per leaf, each walking at most 16 squares).
@@ -325,6 +330,9 @@ impl<'a> TriangleBaker<'a> {
         };
         if grid.is_uniform() {
             return 1;
+        }
+        if grid.is_undecidable() {
+            return n;
         }
         let p = uvs.map(|uv| self.texel_space(uv));
         if self
