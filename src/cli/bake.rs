@@ -35,8 +35,8 @@ pub struct BakeOptions {
     #[arg(long, default_value = "exact")]
     mode: Mode,
     /// Refuse a bake whose estimated work is past this many units (one unit: one texel square
-    /// visited; an upper bound, worked out before the bake starts). 1..=2^64-1; the default is
-    /// 2^34 = 17179869184.
+    /// visited; an upper bound, worked out before the bake starts; `stats --json` prints a
+    /// bake's estimate as `estimated_work`). 1..=2^64-1; the default is 2^36.
     #[arg(long, default_value_t = DEFAULT_MAX_WORK,
           value_parser = clap::value_parser!(u64).range(1..))]
     max_bake_work: u64,

@@ -3,7 +3,8 @@
 //!
 //! Before any classification, the bake's cost is estimated (the sum of
 //! [`TriangleBaker::work_estimate`] over the distinct bake inputs, in units of one texel
-//! square visited; roughly 10⁸ units per second per core) and checked against
+//! square visited; an upper bound, real bakes run at a few 10⁸ units per second per core)
+//! and checked against
 //! [`BakeSettings::max_work`]: a bake past it is refused with [`BakeError::TooMuchWork`],
 //! which names its costliest triangle and that triangle's UV span, instead of running for
 //! minutes.
@@ -22,9 +23,12 @@ use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
 use crate::micromap::state::Format;
 
-/// The default [`BakeSettings::max_work`]: 2³⁴ units (about 1.7·10¹⁰ square visits, a few
-/// minutes of one core at worst; the estimate is an upper bound, real bakes are much faster).
-pub const DEFAULT_MAX_WORK: u64 = 1 << 34;
+/// The default [`BakeSettings::max_work`]: 2³⁶ units (about 6.9·10¹⁰). Estimates are upper
+/// bounds; real bakes run at a few 10⁸ units per second per core, so this refuses what
+/// would take minutes (or, far more often, would not fit in memory: level 12 on thousands of
+/// distinct triangles), and lets the shared scenes through at every level up to 10 and the
+/// built-in scene at every level.
+pub const DEFAULT_MAX_WORK: u64 = 1 << 36;
 
 /// What to bake.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -56,12 +60,15 @@ impl Default for BakeSettings {
 pub enum BakeError {
     /// The estimated work is past [`BakeSettings::max_work`].
     #[error(
-        "the bake is estimated at {total} units of work, past the limit of {limit} \
+        "the bake of {inputs} distinct triangles is estimated at {total} units of work, past \
+         the limit of {limit} \
          (raise it with --max-bake-work); the costliest input is triangle {triangle} \
          (material '{material}'), whose UVs span {span_u} × {span_v} texture repeats, \
          at level {level}: {work} units"
     )]
     TooMuchWork {
+        /// Distinct bake inputs (triangles with their own material, level and UVs).
+        inputs: usize,
         /// Estimated work of the whole bake.
         total: u64,
         /// The limit it is past.
@@ -99,6 +106,9 @@ pub struct Bake {
     pub micro_triangles: u64,
     /// Distinct bake inputs classified.
     pub distinct_inputs: usize,
+    /// The estimated work that was checked against [`BakeSettings::max_work`] (units of
+    /// [`TriangleBaker::work_estimate`]).
+    pub estimated_work: u64,
 }
 
 /// Per-material preparation: its alpha texels and the baker over them.
@@ -198,7 +208,7 @@ pub fn bake_scene(
         });
         job_of_triangle.push(Some(job));
     }
-    check_work(scene, settings, &bakers, &jobs)?;
+    let estimated_work = check_work(scene, settings, &bakers, &jobs)?;
 
     // Stage 2, classify each distinct input, in parallel.
     let done = AtomicUsize::new(0);
@@ -240,17 +250,18 @@ pub fn bake_scene(
         classify_seconds,
         micro_triangles,
         distinct_inputs: jobs.len(),
+        estimated_work,
     })
 }
 
 /// Sums the work estimates of the distinct inputs `jobs` (triangle, level) and refuses the
-/// bake when the sum is past the limit, naming the costliest one.
+/// bake when the sum is past the limit, naming the costliest one; returns the sum.
 fn check_work(
     scene: &Scene,
     settings: &BakeSettings,
     bakers: &[Option<TriangleBaker<'_>>],
     jobs: &[(u32, Level)],
-) -> Result<(), BakeError> {
+) -> Result<u64, BakeError> {
     let estimate = |&(t, level): &(u32, Level)| {
         let tri = &scene.triangles[t as usize];
         let uvs = tri.uvs.map(|p| [p.x, p.y]);
@@ -262,10 +273,10 @@ fn check_work(
     let works: Vec<u64> = jobs.par_iter().map(estimate).collect();
     let total = works.iter().fold(0u64, |a, &w| a.saturating_add(w));
     if total <= settings.max_work {
-        return Ok(());
+        return Ok(total);
     }
     let Some((k, &work)) = works.iter().enumerate().max_by_key(|&(_, w)| *w) else {
-        return Ok(());
+        return Ok(total);
     };
     let (t, level) = jobs[k];
     let tri = &scene.triangles[t as usize];
@@ -275,6 +286,7 @@ fn check_work(
             - v.iter().copied().fold(f32::INFINITY, f32::min)
     };
     Err(BakeError::TooMuchWork {
+        inputs: jobs.len(),
         total,
         limit: settings.max_work,
         triangle: t,

@@ -84,6 +84,8 @@ pub struct Stats {
     pub distinct_inputs: usize,
     /// Micro-triangles classified per second of classification.
     pub micro_triangles_per_second: f64,
+    /// The bake's estimated work (an upper bound, checked against the settings' `max_work`).
+    pub estimated_work: u64,
     /// Masked triangles per chosen subdivision level.
     pub levels: BTreeMap<u32, usize>,
     /// The bake's settings.
@@ -207,6 +209,7 @@ impl Stats {
             distinct_inputs: bake.distinct_inputs,
             micro_triangles_per_second: bake.micro_triangles as f64
                 / bake.classify_seconds.max(1e-9),
+            estimated_work: bake.estimated_work,
             levels,
             settings: bake.settings,
             // Encoding can only fail on a map of the wrong length, which a bake never makes.

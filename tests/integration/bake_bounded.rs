@@ -510,6 +510,7 @@ fn a_bake_past_the_work_limit_is_refused_naming_the_triangle() {
     s.max_work = 1000;
     let err = bake_scene(&scene, &s, &|_, _| {}).unwrap_err();
     let BakeError::TooMuchWork {
+        inputs,
         triangle,
         span_u,
         span_v,
@@ -520,6 +521,7 @@ fn a_bake_past_the_work_limit_is_refused_naming_the_triangle() {
         ..
     } = &err;
     assert!(*triangle < 2);
+    assert_eq!(*inputs, 2);
     assert_eq!((*span_u, *span_v, *l, *limit), (1000.0, 1000.0, 6, 1000));
     assert!(
         *total > 1000 && *work <= *total && 2 * *work >= *total,

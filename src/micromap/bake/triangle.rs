@@ -613,7 +613,8 @@ fn mixed_leaning(leans_opaque: bool, format: Format) -> OpacityState {
 }
 
 /// The lower corner of an axis-aligned `w × h` rectangle that lies inside triangle `q` shrunk
-/// by `margin` (every point of it at least `margin` inside), if one fits; `None` otherwise.
+/// by `margin` (every point of it at least `0.999 · margin` inside: the last thousandth
+/// absorbs rounding where it only just fits), if one fits; `None` otherwise.
 ///
 /// The rectangle `[x, x + w] × [y, y + h]` is inside when, for every edge with outward unit
 /// normal `n` through corner `c`, `n·(x, y) + max(0, n.x)·w + max(0, n.y)·h <= n·c - margin`:
@@ -644,4 +645,80 @@ pub(crate) fn rectangle_inside(q: &[DVec2; 3], w: f64, h: f64, margin: f64) -> O
     let c = (meet(lines[0], lines[1]) + meet(lines[1], lines[2]) + meet(lines[2], lines[0])) / 3.0;
     let slack = 1e-3 * margin;
     (c.is_finite() && lines.iter().all(|&(n, d)| n.dot(c) <= d + slack)).then_some(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::rngs::SmallRng;
+    use rand::{RngExt, SeedableRng};
+
+    /// Signed distance of `p` inside triangle `q` (positive inside): the least over its edges.
+    fn depth(q: &[DVec2; 3], p: DVec2) -> f64 {
+        let ccw = (q[1] - q[0]).perp_dot(q[2] - q[0]) > 0.0;
+        (0..3)
+            .map(|k| {
+                let e = q[(k + 1) % 3] - q[k];
+                let d = e.perp_dot(p - q[k]) / e.length();
+                if ccw { d } else { -d }
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn the_largest_square_in_a_right_isosceles_triangle_has_half_its_leg() {
+        let l = 10.0;
+        for q in [
+            [DVec2::ZERO, DVec2::new(l, 0.0), DVec2::new(0.0, l)],
+            [DVec2::ZERO, DVec2::new(0.0, l), DVec2::new(l, 0.0)],
+            [DVec2::new(l, l), DVec2::new(0.0, l), DVec2::new(l, 0.0)],
+        ] {
+            assert!(rectangle_inside(&q, 4.99, 4.99, 0.0).is_some(), "{q:?}");
+            assert!(rectangle_inside(&q, 5.01, 5.01, 0.0).is_none(), "{q:?}");
+            // A margin of 0.1 costs 0.1·perimeter / (2·leg) of the side.
+            let side = 5.0 - 0.1 * (2.0 + 2f64.sqrt()) * l / (2.0 * l);
+            assert!(rectangle_inside(&q, side - 0.01, side - 0.01, 0.1).is_some());
+            assert!(rectangle_inside(&q, side + 0.01, side + 0.01, 0.1).is_none());
+        }
+    }
+
+    #[test]
+    fn a_rectangle_fits_exactly_when_the_area_rule_says_so_and_then_lies_inside() {
+        let mut rng = SmallRng::seed_from_u64(14);
+        let (mut fits, mut not) = (0, 0);
+        for _ in 0..20_000 {
+            let mut p = || DVec2::new(rng.random_range(-50.0..50.0), rng.random_range(-50.0..50.0));
+            let q = [p(), p(), p()];
+            let (w, h) = (rng.random_range(0.0..30.0), rng.random_range(0.0..30.0));
+            let margin = rng.random_range(0.0..2.0);
+            let (lo, hi) = bounds(&q);
+            let twice_area = (q[1] - q[0]).perp_dot(q[2] - q[0]).abs();
+            let perimeter =
+                (q[1] - q[0]).length() + (q[2] - q[1]).length() + (q[0] - q[2]).length();
+            let slack = twice_area - margin * perimeter - (w * (hi.y - lo.y) + h * (hi.x - lo.x));
+            match rectangle_inside(&q, w, h, margin) {
+                Some(c) => {
+                    fits += 1;
+                    let tolerance = 1e-3 * margin * perimeter + 1e-6;
+                    assert!(slack > -tolerance, "{q:?} {w} {h} {margin}: slack {slack}");
+                    for corner in [
+                        c,
+                        c + DVec2::new(w, 0.0),
+                        c + DVec2::new(0.0, h),
+                        c + DVec2::new(w, h),
+                    ] {
+                        assert!(
+                            depth(&q, corner) >= 0.999 * margin - 1e-6,
+                            "{q:?} {w} {h} {margin}"
+                        );
+                    }
+                }
+                None => {
+                    not += 1;
+                    assert!(slack < 1e-6, "{q:?} {w} {h} {margin}: slack {slack}");
+                }
+            }
+        }
+        assert!(fits > 100 && not > 100, "{fits} {not}");
+    }
 }
