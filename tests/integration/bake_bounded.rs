@@ -529,7 +529,8 @@ fn a_bake_past_the_work_limit_is_refused_naming_the_triangle() {
     );
     let text = err.to_string();
     for needle in [
-        "triangle",
+        "2 distinct triangles",
+        "triangle ",
         "1000 × 1000 texture repeats",
         "--max-bake-work",
         "level 6",
@@ -657,7 +658,8 @@ fn stats_past_the_work_limit_names_the_triangle_and_the_flag_raises_it() {
         Duration::from_secs(60),
     );
     run.assert_error(&[
-        "triangle",
+        "2 distinct triangles",
+        "triangle ",
         "1000 × 1000 texture repeats",
         "--max-bake-work",
         "level 6",
