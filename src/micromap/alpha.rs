@@ -52,6 +52,9 @@ impl Wrap {
             return i as u32;
         }
         let t = match self {
+            // Power-of-two widths (most textures): a mask is the Euclidean remainder, without
+            // a division (this is on the bake's hot path: four texels per alpha sample).
+            Wrap::Repeat if n & (n - 1) == 0 => i & (n - 1),
             Wrap::Repeat => i.rem_euclid(n),
             Wrap::ClampToEdge => i.clamp(0, n - 1),
             Wrap::MirroredRepeat => {

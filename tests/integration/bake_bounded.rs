@@ -528,6 +528,10 @@ fn a_bake_past_the_work_limit_is_refused_naming_the_triangle() {
         "{err}"
     );
     let text = err.to_string();
+    assert!(
+        text.contains(&format!("triangle {triangle} (material 'tiled')")),
+        "{text}"
+    );
     for needle in [
         "2 distinct triangles",
         "triangle ",

@@ -74,7 +74,7 @@ impl Axis {
     fn column(self, i: i64) -> usize {
         match self {
             Axis::Periodic { period } if (0..period).contains(&i) => i as usize,
-            Axis::Periodic { period } => i.rem_euclid(period) as usize,
+            Axis::Periodic { period } => modulo(i, period) as usize,
             Axis::Clamped { lo, n } => (i.clamp(lo, lo + n - 1) - lo) as usize,
         }
     }
@@ -96,11 +96,15 @@ impl Axis {
             }
             Axis::Periodic { period } => {
                 let len = i1 - i0 + 1;
-                let full = len / period;
-                let rem = len % period;
+                let rem = modulo(len, period);
+                let full = if period & (period - 1) == 0 {
+                    len >> period.trailing_zeros()
+                } else {
+                    len / period
+                };
                 push(0, period as usize - 1, full as u64);
                 if rem > 0 {
-                    let a = i0.rem_euclid(period);
+                    let a = modulo(i0, period);
                     if a + rem <= period {
                         push(a as usize, (a + rem - 1) as usize, 1);
                     } else {
@@ -128,6 +132,17 @@ impl Axis {
             }
         }
         (out, k)
+    }
+}
+
+/// `i mod period` in `0..period` (Euclidean), by a mask when the period is a power of two (the
+/// usual case: counts run on every node of a bake, and a division costs tens of cycles).
+#[inline]
+fn modulo(i: i64, period: i64) -> i64 {
+    if period & (period - 1) == 0 {
+        i & (period - 1)
+    } else {
+        i.rem_euclid(period)
     }
 }
 

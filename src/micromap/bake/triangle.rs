@@ -35,6 +35,9 @@ pub const MICRO_TRIANGLE_WORK_BOUND: u32 = 64;
 /// square (the walk fits the work bound, and the result is the exact one).
 const DIRECT_WALK_SQUARES: u64 = MICRO_TRIANGLE_WORK_BOUND as u64;
 
+/// Leaves with at most this many squares are walked without trying the inscribed rectangle.
+const SMALL_SQUARES: u64 = 9;
+
 /// Inner nodes and sub-triangles with at most this many squares in their grown bounding box
 /// are walked square by square; larger ones are split.
 const SPLIT_SQUARES: u64 = 16;
@@ -388,8 +391,9 @@ impl<'a> TriangleBaker<'a> {
     }
 
     /// Decides a micro-triangle whose bounding box is not uniform, within
-    /// [`MICRO_TRIANGLE_WORK_BOUND`]: small ones square by square; large ones first by an
-    /// inscribed rectangle (mixed when the squares inside it are), then by splitting into
+    /// [`MICRO_TRIANGLE_WORK_BOUND`]: all but the smallest first by an inscribed rectangle
+    /// (mixed when the squares inside it are, O(1)); then small ones square by square; large
+    /// ones by splitting into
     /// sub-triangles whose boxes are counted in O(1), walking only small non-uniform parts and
     /// stopping at the first proof of mixed.
     fn classify_leaf(
@@ -400,15 +404,16 @@ impl<'a> TriangleBaker<'a> {
         squares: u64,
     ) -> Verdict {
         let mut evidence = Evidence::default();
+        // The O(1) rectangle proof first, unless the walk is as cheap.
+        if squares > SMALL_SQUARES && self.inscribed_mixed(grid, q) {
+            return Verdict::Mixed;
+        }
         if squares <= DIRECT_WALK_SQUARES {
             return if self.walk_rows(grid, q, rows, &mut evidence) {
                 Verdict::Mixed
             } else {
                 evidence.verdict()
             };
-        }
-        if self.inscribed_mixed(grid, q) {
-            return Verdict::Mixed;
         }
         let mut stack = vec![*q];
         while let Some(s) = stack.pop() {
