@@ -147,8 +147,8 @@ fn ten_million_repeats_bake_at_level_12_and_auto_level_in_well_under_a_second() 
     ] {
         let (bake, elapsed) = timed(&scene, &settings(choice, format));
         eprintln!("1e7 repeats, {choice:?}, {format:?}: {elapsed:?}");
-        // Generous for a debug build on a shared machine; release is far faster (see the
-        // commit message for the measured figure).
+        // Generous for a debug build on a shared machine; optimised builds take about 0.03 s
+        // (measured figures in `micromap::bake`'s module docs).
         assert!(elapsed < Duration::from_secs(5), "{choice:?}: {elapsed:?}");
         assert_eq!(bake.micro_triangles, 2 << 24, "both triangles at level 12");
         // Every micro-triangle spans thousands of periods: unknown, leaning as the period.

@@ -42,7 +42,11 @@
 //!   (at UV magnitudes where the position margin, turned into an alpha margin for bilinear
 //!   filtering, spans the whole alpha range).
 //!
-//! So a quad whose UVs span 10⁷ repeats bakes at level 12 in milliseconds. Before a scene is
+//! So a quad whose UVs span 10⁴ to 10⁷ repeats of a 16² texture bakes at level 12 (2 × 16 M
+//! micro-triangles) in 0.03 s, where it took 16.7 s at 10⁴ before (`stats --level 12`, this
+//! crate at -O3 and its dependencies at -O2, two shared cores). At 10³ repeats the
+//! micro-triangles are about 4 texels across and each needs its own classification: 6–8 s
+//! (it was 8–24 s, by texture), within the work estimate of about 10⁹ units. Before a scene is
 //! baked, its cost is estimated ([`TriangleBaker::work_estimate`]) and checked against a limit
 //! (`scene::bake::BakeSettings::max_work`).
 //!
