@@ -29,39 +29,19 @@ impl Capped {
     /// (case-sensitive), within the deadline and without a panic.
     #[track_caller]
     pub fn assert_error(&self, needles: &[&str]) {
-        assert!(
-            !self.timed_out,
-            "timed out after {:?}: {self:#?}",
-            self.elapsed
-        );
+        assert!(!self.timed_out, "timed out after {:?}: {self:#?}", self.elapsed);
         assert_eq!(self.code, Some(1), "expected a clean error exit: {self:#?}");
-        assert!(
-            !self.stderr.contains("panicked"),
-            "panicked: {}",
-            self.stderr
-        );
-        assert!(
-            self.stderr.contains("error:"),
-            "no error line: {}",
-            self.stderr
-        );
+        assert!(!self.stderr.contains("panicked"), "panicked: {}", self.stderr);
+        assert!(self.stderr.contains("error:"), "no error line: {}", self.stderr);
         for n in needles {
-            assert!(
-                self.stderr.contains(n),
-                "stderr lacks {n:?}: {}",
-                self.stderr
-            );
+            assert!(self.stderr.contains(n), "stderr lacks {n:?}: {}", self.stderr);
         }
     }
 
     /// Asserts the run succeeded within the deadline.
     #[track_caller]
     pub fn assert_success(&self) {
-        assert!(
-            !self.timed_out,
-            "timed out after {:?}: {self:#?}",
-            self.elapsed
-        );
+        assert!(!self.timed_out, "timed out after {:?}: {self:#?}", self.elapsed);
         assert_eq!(self.code, Some(0), "expected success: {self:#?}");
     }
 }
