@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use ommscope::micromap::bake::{LevelChoice, Mode};
 use ommscope::micromap::container;
@@ -11,7 +11,7 @@ use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
 use ommscope::output;
 use ommscope::scene::Scene;
-use ommscope::scene::bake::{Bake, BakeSettings, bake_scene};
+use ommscope::scene::bake::{Bake, BakeSettings, DEFAULT_MAX_WORK, bake_scene};
 use ommscope::scene::stats::Stats;
 
 /// How to bake (shared by `bake` and `stats`).
@@ -37,6 +37,12 @@ pub struct BakeOptions {
     mode: Mode,
     #[command(flatten)]
     load: super::load_options::LoadOptions,
+    /// Refuse a bake whose estimated work is past this many units (one unit: one texel square
+    /// visited; an upper bound, worked out before the bake starts; `stats --json` prints a
+    /// bake's estimate as `estimated_work`). 1..=2^64-1; the default is 2^36.
+    #[arg(long, default_value_t = DEFAULT_MAX_WORK,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    max_bake_work: u64,
 }
 
 fn parse_format(s: &str) -> Result<Format, String> {
@@ -59,6 +65,7 @@ impl BakeOptions {
             },
             format: self.format,
             mode: self.mode,
+            max_work: self.max_bake_work,
         }
     }
 }
@@ -107,6 +114,7 @@ fn load_and_bake(spec: &str, options: &BakeOptions) -> Result<(Scene, Bake)> {
         }
     });
     bar.finish_and_clear();
+    let bake = bake.with_context(|| format!("baking scene '{spec}'"))?;
     Ok((scene, bake))
 }
 

@@ -122,7 +122,8 @@ pub fn parse_method(name: &str, format: Option<u32>) -> Result<Method> {
 pub fn flatten(scene: &Scene, method: Method, level: Option<Level>) -> Result<TraceScene> {
     let maps = method
         .micromap_format()
-        .map(|format| bake(scene, format, level));
+        .map(|format| bake(scene, format, level))
+        .transpose()?;
     Ok(TraceScene::new(scene, method, maps.as_ref())?)
 }
 
@@ -130,13 +131,13 @@ fn bake(
     scene: &Scene,
     format: Format,
     level: Option<Level>,
-) -> ommscope::micromap::micromaps::Micromaps {
+) -> Result<ommscope::micromap::micromaps::Micromaps> {
     let settings = BakeSettings {
         level: level.map_or_else(LevelChoice::default, LevelChoice::Fixed),
         format,
         ..BakeSettings::default()
     };
-    let b = bake_scene(scene, &settings, &|_, _| {});
+    let b = bake_scene(scene, &settings, &|_, _| {})?;
     eprintln!(
         "baked {} masked triangles ({} maps, {} bytes, {}-state) in {:.2} s",
         b.micromaps.entries.len(),
@@ -145,7 +146,7 @@ fn bake(
         format.bits_per_state() * 2,
         b.seconds
     );
-    b.micromaps
+    Ok(b.micromaps)
 }
 
 /// Writes the frame as PNG or JPEG (by the extension), encoded in memory and then written

@@ -31,6 +31,7 @@ fn seeds() -> Vec<Vec<u8>> {
             level: LevelChoice::Fixed(Level::new(3).unwrap()),
             format: Format::FourState,
             mode: Mode::Exact,
+            ..BakeSettings::default()
         },
         BakeSettings {
             level: LevelChoice::Auto {
@@ -39,11 +40,12 @@ fn seeds() -> Vec<Vec<u8>> {
             },
             format: Format::TwoState,
             mode: Mode::Sampled,
+            ..BakeSettings::default()
         },
     ];
     settings
         .iter()
-        .map(|s| container::encode(&bake_scene(&scene, s, &|_, _| {}).micromaps))
+        .map(|s| container::encode(&bake_scene(&scene, s, &|_, _| {}).unwrap().micromaps))
         .collect()
 }
 

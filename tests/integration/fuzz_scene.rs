@@ -40,20 +40,16 @@ fn small_bake() -> BakeSettings {
         level: LevelChoice::Fixed(Level::new(2).unwrap()),
         format: Format::FourState,
         mode: Mode::Exact,
+        // Small: a mutated scene past it must be refused by the estimate, not baked slowly.
+        max_work: 1 << 26,
     }
 }
 
-/// Whether a bake stays cheap: at most 64 masked triangles, UVs within ±8 and textures of at
-/// most 2^20 texels. (The bake's cost grows with the UV span today, issue 14 item 1; that is
-/// tested where it is fixed, not here.)
+/// Whether a bake stays cheap to prepare: at most 64 masked triangles and textures of at most
+/// 2^20 texels. Any UV span is baked: the bake's cost is bounded by its output (and refused past
+/// `max_work` by its estimate), which the fuzz cases check through the per-case time limit.
 fn bake_is_cheap(scene: &Scene, masked: &[u32]) -> bool {
     masked.len() <= 64
-        && masked.iter().all(|&t| {
-            scene.triangles[t as usize]
-                .uvs
-                .iter()
-                .all(|uv| uv.abs().max_element() <= 8.0)
-        })
         && scene
             .textures
             .iter()
@@ -104,7 +100,11 @@ fn consistent(scene: &Scene) -> Verdict {
     let _ = scene.sun();
     let baked = bake_is_cheap(scene, &masked);
     if baked {
-        let bake = bake_scene(scene, &small_bake(), &|_, _| {});
+        let bake = match bake_scene(scene, &small_bake(), &|_, _| {}) {
+            Ok(bake) => bake,
+            // The estimate refused it (the one bake error): a clean error, named.
+            Err(e) => return Ok(format!("loaded, bake refused: {e}")),
+        };
         if bake.micromaps.entries.len() != masked.len() {
             return Err(format!(
                 "{} masked triangles baked into {} entries",

@@ -10,6 +10,12 @@
 //! A square is *surely opaque* when its lowest corner is `>= cutoff + margin`, *surely
 //! transparent* when its highest is `<= cutoff - margin`, *mixed* otherwise.
 //!
+//! The grid also knows its **period** (both axes repeat or mirror-repeat: `gw × gh` squares;
+//! none under clamp-to-edge on either axis), whether that period is uniform, and the period's
+//! **lean**: whether at least half of the image's texels pass the alpha test. A triangle that
+//! contains a whole period (see `TriangleBaker`) reaches every alpha value of the texture, so
+//! it is mixed unless the period is uniform, and that lean is the one fair guess for it.
+//!
 //! Memory: two `u32` prefix tables of `(gw + 1)·(gh + 1)` entries, where `gw × gh` is the
 //! texture's period (`W × H` for repeat, `2W × 2H` for mirrored repeat, `W + 1` for clamp
 //! with bilinear filtering): 8 MiB for a 1024² repeating texture.
@@ -68,7 +74,7 @@ impl Axis {
     fn column(self, i: i64) -> usize {
         match self {
             Axis::Periodic { period } if (0..period).contains(&i) => i as usize,
-            Axis::Periodic { period } => i.rem_euclid(period) as usize,
+            Axis::Periodic { period } => modulo(i, period) as usize,
             Axis::Clamped { lo, n } => (i.clamp(lo, lo + n - 1) - lo) as usize,
         }
     }
@@ -90,11 +96,15 @@ impl Axis {
             }
             Axis::Periodic { period } => {
                 let len = i1 - i0 + 1;
-                let full = len / period;
-                let rem = len % period;
+                let rem = modulo(len, period);
+                let full = if period & (period - 1) == 0 {
+                    len >> period.trailing_zeros()
+                } else {
+                    len / period
+                };
                 push(0, period as usize - 1, full as u64);
                 if rem > 0 {
-                    let a = i0.rem_euclid(period);
+                    let a = modulo(i0, period);
                     if a + rem <= period {
                         push(a as usize, (a + rem - 1) as usize, 1);
                     } else {
@@ -125,6 +135,17 @@ impl Axis {
     }
 }
 
+/// `i mod period` in `0..period` (Euclidean), by a mask when the period is a power of two (the
+/// usual case: counts run on every node of a bake, and a division costs tens of cycles).
+#[inline]
+fn modulo(i: i64, period: i64) -> i64 {
+    if period & (period - 1) == 0 {
+        i & (period - 1)
+    } else {
+        i.rem_euclid(period)
+    }
+}
+
 /// Counts of squares by class in a rectangle.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Counts {
@@ -147,6 +168,12 @@ pub struct SquareGrid {
     prefix_opaque: Vec<u32>,
     /// Prefix counts of transparent squares.
     prefix_transparent: Vec<u32>,
+    /// Whether at least half of the image's texels pass the alpha test (`alpha >= cutoff`).
+    leans_opaque: bool,
+    /// Whether every square is surely opaque, or every one surely transparent.
+    uniform: bool,
+    /// Whether every texel lies strictly within the margin of the cutoff.
+    undecidable: bool,
 }
 
 impl SquareGrid {
@@ -205,14 +232,59 @@ impl SquareGrid {
         };
         let prefix_opaque = prefix(SquareClass::Opaque);
         let prefix_transparent = prefix(SquareClass::Transparent);
+        let (lo, hi) = texture
+            .texels
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
+                (lo.min(a as f64), hi.max(a as f64))
+            });
+        let passing = texture
+            .texels
+            .iter()
+            .filter(|&&a| a as f64 >= cutoff)
+            .count();
         SquareGrid {
             axis_x,
             axis_y,
             gw,
-            classes,
             prefix_opaque,
             prefix_transparent,
+            leans_opaque: 2 * passing >= texture.texels.len(),
+            uniform: classes.iter().all(|&c| c == SquareClass::Opaque)
+                || classes.iter().all(|&c| c == SquareClass::Transparent),
+            undecidable: cutoff - margin < lo && hi < cutoff + margin,
+            classes,
         }
+    }
+
+    /// The period in squares `(along x, along y)` when both axes repeat (or mirror-repeat);
+    /// `None` under clamp-to-edge on either axis.
+    pub fn period(&self) -> Option<(i64, i64)> {
+        match (self.axis_x, self.axis_y) {
+            (Axis::Periodic { period: px }, Axis::Periodic { period: py }) => Some((px, py)),
+            _ => None,
+        }
+    }
+
+    /// Whether every square is surely opaque, or every one surely transparent (then every
+    /// rectangle's count says so, and nothing is ever mixed). A grid whose squares are all
+    /// mixed (at huge UV magnitudes the margins make them so) is not uniform.
+    pub fn is_uniform(&self) -> bool {
+        self.uniform
+    }
+
+    /// Whether no point of texel space can be decided: every texel (so every filtered alpha,
+    /// a blend of texels) lies strictly within the margin of the cutoff. This happens when UV
+    /// magnitudes are so large that the position margin, turned into an alpha margin for
+    /// bilinear filtering, covers the whole alpha range: every micro-triangle is then unknown.
+    pub fn is_undecidable(&self) -> bool {
+        self.undecidable
+    }
+
+    /// The period's lean: whether at least half of the image's texels pass the alpha test.
+    /// The state given to a micro-triangle that contains a whole period leans this way.
+    pub fn leans_opaque(&self) -> bool {
+        self.leans_opaque
     }
 
     /// The class of square `(i, j)`.
