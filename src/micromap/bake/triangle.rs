@@ -5,6 +5,7 @@
 use std::sync::OnceLock;
 
 use glam::DVec2;
+use rayon::prelude::*;
 
 use super::grid::{Counts, SquareClass, SquareGrid};
 use super::polygon::{Bilinear, Polygon};
@@ -16,6 +17,13 @@ use crate::micromap::state::{Format, OpacityState};
 /// Relative position error allowed for a hit's texel coordinate: `2^-19` of its magnitude
 /// (16 f32 ulps: barycentric interpolation of the UVs plus the scaling by the texture size).
 const POSITION_ULPS: f64 = 1.0 / (1u64 << 19) as f64;
+
+/// From this subdivision level on, one triangle's bake is split over threads (rayon), at
+/// [`PARALLEL_SPLIT_DEPTH`]: 4^3 = 64 subtrees of at least 4^6 micro-triangles each.
+const PARALLEL_MIN_LEVEL: u32 = 9;
+
+/// The depth at which a deep bake is split into subtrees walked in parallel.
+const PARALLEL_SPLIT_DEPTH: u32 = 3;
 
 /// Absolute error allowed for the f32 bilinear blend of values in `[0, 1]`: `2^-20`.
 const ALPHA_ERROR: f64 = 1.0 / (1u64 << 20) as f64;
@@ -223,8 +231,40 @@ impl<'a> TriangleBaker<'a> {
         }
         let samples = majority_samples();
         let l = level.get();
+        if l < PARALLEL_MIN_LEVEL {
+            self.walk(grid, &p, &uvs, level, format, &samples, (0, 0), out);
+            return;
+        }
+        // Deep bakes: the subtrees below depth PARALLEL_SPLIT_DEPTH are walked in parallel, each
+        // over its own contiguous run of micro-triangles (bird-curve order keeps a subtree's
+        // leaves together). The verdicts are the same as one walk from the root: a node's
+        // classification never depends on its ancestors; only the roots above the split are not
+        // tried as whole (64 extra box counts where a triangle is uniform).
+        let span = 1usize << (2 * (l - PARALLEL_SPLIT_DEPTH));
+        out.par_chunks_mut(span).enumerate().for_each(|(i, chunk)| {
+            let root = (PARALLEL_SPLIT_DEPTH, i as u32);
+            self.walk(grid, &p, &uvs, level, format, &samples, root, chunk);
+        });
+    }
+
+    /// Classifies the subtree under `root = (depth, index)` depth-first into `out`, which holds
+    /// exactly that subtree's micro-triangles at `level` (so `out[0]` is its first leaf).
+    #[allow(clippy::too_many_arguments)]
+    fn walk(
+        &self,
+        grid: &SquareGrid,
+        p: &[DVec2; 3],
+        uvs: &[[f32; 2]; 3],
+        level: Level,
+        format: Format,
+        samples: &[[f64; 2]; 16],
+        root: (u32, u32),
+        out: &mut [OpacityState],
+    ) {
+        let l = level.get();
+        let offset = root.1 as usize * (1usize << (2 * (l - root.0)));
         // Depth-first over (depth, index at that depth).
-        let mut stack: Vec<(u32, u32)> = vec![(0, 0)];
+        let mut stack: Vec<(u32, u32)> = vec![root];
         while let Some((depth, index)) = stack.pop() {
             let Ok(node_level) = Level::new(depth) else {
                 continue;
@@ -232,17 +272,17 @@ impl<'a> TriangleBaker<'a> {
             let Ok(tri) = MicroTriangle::from_index(index, node_level) else {
                 continue;
             };
-            let q = node_corners(&p, &tri);
+            let q = node_corners(p, &tri);
             let leaf = depth == l;
             let verdict = self.classify(grid, &q, leaf);
             let span = 1usize << (2 * (l - depth));
-            let start = index as usize * span;
+            let start = index as usize * span - offset;
             match verdict {
                 Some(Verdict::Opaque) => out[start..start + span].fill(OpacityState::Opaque),
                 Some(Verdict::Transparent) => {
                     out[start..start + span].fill(OpacityState::Transparent)
                 }
-                _ if leaf => out[start] = self.mixed_state(&uvs, &tri, &samples, format),
+                _ if leaf => out[start] = self.mixed_state(uvs, &tri, samples, format),
                 _ => {
                     for c in (0..4).rev() {
                         stack.push((depth + 1, 4 * index + c));
@@ -668,6 +708,50 @@ mod tests {
                 if ccw { d } else { -d }
             })
             .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn a_deep_bake_split_over_threads_equals_one_walk_from_the_root() {
+        use crate::micromap::alpha::{AlphaTexture, Wrap};
+        // A soft disc of alpha over 32² texels, on a triangle spanning 1.5 repeats.
+        let n = 32u32;
+        let texels: Vec<f32> = (0..n * n)
+            .map(|i| {
+                let (x, y) = ((i % n) as f32 - 15.5, (i / n) as f32 - 15.5);
+                (1.0 - (x * x + y * y).sqrt() / 16.0).clamp(0.0, 1.0)
+            })
+            .collect();
+        for (filter, format) in [
+            (Filter::Bilinear, Format::FourState),
+            (Filter::Nearest, Format::TwoState),
+        ] {
+            let test = AlphaTest {
+                texture: Some(AlphaTexture {
+                    width: n,
+                    height: n,
+                    texels: &texels,
+                    wrap_s: Wrap::Repeat,
+                    wrap_t: Wrap::MirroredRepeat,
+                    filter,
+                }),
+                constant: 1.0,
+                cutoff: 0.5,
+            };
+            let uvs = [[0.1, -0.2], [1.6, 0.05], [0.3, 1.3]];
+            let baker = TriangleBaker::new(test, 1.6);
+            let level = Level::new(PARALLEL_MIN_LEVEL).unwrap();
+            let split = baker.bake(uvs, level, format, Mode::Exact);
+            let grid = baker.grid().unwrap();
+            let p = uvs.map(|uv| baker.texel_space(uv));
+            let mut whole = vec![OpacityState::Transparent; split.len()];
+            let samples = majority_samples();
+            baker.walk(grid, &p, &uvs, level, format, &samples, (0, 0), &mut whole);
+            assert_eq!(split, whole, "{filter:?} {format:?}");
+            // Not a trivial map: both sides, and (4-state) unknown micro-triangles at the edge.
+            assert!(whole.contains(&OpacityState::Opaque));
+            assert!(whole.contains(&OpacityState::Transparent));
+            assert!(format == Format::TwoState || whole.iter().any(|s| !s.is_known()));
+        }
     }
 
     #[test]
