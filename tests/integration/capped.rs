@@ -76,17 +76,38 @@ pub fn run_capped_in(args: &[&str], deadline: Duration, dir: Option<&std::path::
     run_capped_with(args, deadline, dir, || Ok(()))
 }
 
-/// [`run_capped_in`] with `setup` run in the child after the cap is set, before exec (it must
-/// be async-signal-safe: e.g. more `setrlimit`s or `signal`s).
+/// [`run_capped`] with a working directory and `setup`, run in the child before exec (after
+/// the address cap), for extra limits such as RLIMIT_FSIZE.
 pub fn run_capped_with(
     args: &[&str],
     deadline: Duration,
     dir: Option<&std::path::Path>,
+    setup: impl FnMut() -> std::io::Result<()> + Send + Sync + 'static,
+) -> Capped {
+    run_capped_full(args, None, deadline, dir, setup)
+}
+
+/// [`run_capped`] with `stdin` as the standard input (written from another thread; a program
+/// that stops reading is not an error).
+pub fn run_capped_stdin(args: &[&str], stdin: &[u8], deadline: Duration) -> Capped {
+    run_capped_full(args, Some(stdin.to_vec()), deadline, None, || Ok(()))
+}
+
+fn run_capped_full(
+    args: &[&str],
+    stdin: Option<Vec<u8>>,
+    deadline: Duration,
+    dir: Option<&std::path::Path>,
     mut setup: impl FnMut() -> std::io::Result<()> + Send + Sync + 'static,
 ) -> Capped {
+    use std::io::Write;
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_ommscope"));
     cmd.args(args)
-        .stdin(Stdio::null())
+        .stdin(if stdin.is_some() {
+            Stdio::piped()
+        } else {
+            Stdio::null()
+        })
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     if let Some(dir) = dir {
@@ -111,6 +132,12 @@ pub fn run_capped_with(
     }
     let start = Instant::now();
     let mut child = cmd.spawn().expect("spawning ommscope");
+    let writer = stdin.map(|bytes| {
+        let mut input = child.stdin.take().expect("stdin");
+        std::thread::spawn(move || {
+            let _ = input.write_all(&bytes);
+        })
+    });
     let mut out = child.stdout.take().expect("stdout");
     let mut err = child.stderr.take().expect("stderr");
     let reader_out = std::thread::spawn(move || {
@@ -133,9 +160,12 @@ pub fn run_capped_with(
             timed_out = true;
             break child.wait().expect("waiting for the killed ommscope");
         }
-        std::thread::sleep(Duration::from_millis(10));
+        std::thread::sleep(Duration::from_millis(2));
     };
     let elapsed = start.elapsed();
+    if let Some(w) = writer {
+        let _ = w.join();
+    }
     let stdout = String::from_utf8_lossy(&reader_out.join().unwrap_or_default()).into_owned();
     let stderr = String::from_utf8_lossy(&reader_err.join().unwrap_or_default()).into_owned();
     Capped {

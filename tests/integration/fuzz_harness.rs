@@ -1166,75 +1166,16 @@ impl Run {
     }
 }
 
-/// Runs `ommscope args…` with `stdin` as its standard input, under a 3 GiB address-space
-/// cap (RLIMIT_AS: an unchecked allocation fails instead of swapping), killed after
-/// [`CASE_LIMIT`].
+/// Runs `ommscope args…` with `stdin` as its standard input, under the 3 GiB address-space
+/// cap of [`super::capped`] (RLIMIT_AS: an unchecked allocation fails instead of swapping),
+/// killed after [`CASE_LIMIT`].
 pub fn run_binary(args: &[&str], stdin: &[u8]) -> Run {
-    use std::io::{Read, Write};
-    use std::process::{Command, Stdio};
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_ommscope"));
-    cmd.args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    #[cfg(unix)]
-    {
-        use std::os::unix::process::CommandExt;
-        // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
-        unsafe {
-            cmd.pre_exec(|| {
-                let cap = (3u64 << 30) as libc::rlim_t;
-                let lim = libc::rlimit {
-                    rlim_cur: cap,
-                    rlim_max: cap,
-                };
-                if libc::setrlimit(libc::RLIMIT_AS, &lim) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                Ok(())
-            });
-        }
-    }
-    let start = Instant::now();
-    let mut child = cmd.spawn().expect("spawning ommscope");
-    let mut input = child.stdin.take().expect("stdin");
-    let stdin = stdin.to_vec();
-    let writer = std::thread::spawn(move || {
-        // A closed pipe (the program stopped reading) is not an error of ours.
-        let _ = input.write_all(&stdin);
-    });
-    let mut out = child.stdout.take().expect("stdout");
-    let mut err = child.stderr.take().expect("stderr");
-    let reader_out = std::thread::spawn(move || {
-        let mut s = Vec::new();
-        let _ = out.read_to_end(&mut s);
-        s
-    });
-    let reader_err = std::thread::spawn(move || {
-        let mut s = Vec::new();
-        let _ = err.read_to_end(&mut s);
-        s
-    });
-    let mut timed_out = false;
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("waiting for ommscope") {
-            break status;
-        }
-        if start.elapsed() > CASE_LIMIT {
-            let _ = child.kill();
-            timed_out = true;
-            break child.wait().expect("waiting for the killed ommscope");
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    };
-    let _ = writer.join();
-    let stdout = String::from_utf8_lossy(&reader_out.join().unwrap_or_default()).into_owned();
-    let stderr = String::from_utf8_lossy(&reader_err.join().unwrap_or_default()).into_owned();
+    let run = super::capped::run_capped_stdin(args, stdin, CASE_LIMIT);
     Run {
-        code: status.code(),
-        timed_out,
-        stdout,
-        stderr,
+        code: run.code,
+        timed_out: run.timed_out,
+        stdout: run.stdout,
+        stderr: run.stderr,
     }
 }
 
