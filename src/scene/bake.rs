@@ -58,6 +58,17 @@ impl Default for BakeSettings {
 /// Why a bake was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum BakeError {
+    /// A material's alpha texture is too large to prepare for an exact bake.
+    #[error(
+        "the alpha texture of material '{material}' cannot be prepared for an exact bake: {grid} \
+         (a smaller texture, --max-image-texels, or --mode sampled)"
+    )]
+    GridTooLarge {
+        /// The material's name.
+        material: String,
+        /// The grid asked for.
+        grid: crate::micromap::bake::grid::GridTooLarge,
+    },
     /// The estimated work is past [`BakeSettings::max_work`].
     #[error(
         "the bake of {inputs} distinct triangles is estimated at {total} units of work, past \
@@ -178,7 +189,14 @@ pub fn bake_scene(
         })
         .collect();
     if settings.mode == Mode::Exact {
-        bakers.iter().flatten().for_each(TriangleBaker::prepare);
+        for (m, baker) in bakers.iter().enumerate() {
+            if let Some(Err(grid)) = baker.as_ref().map(TriangleBaker::prepare) {
+                return Err(BakeError::GridTooLarge {
+                    material: scene.materials[m].name.clone(),
+                    grid,
+                });
+            }
+        }
     }
     let prepare_seconds = start.elapsed().as_secs_f64();
     let classify_start = Instant::now();

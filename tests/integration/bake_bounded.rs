@@ -323,7 +323,7 @@ fn known_states_hold_at_dense_points_and_equal_the_per_square_walk() {
                 // Spans of a few repeats, off the period grid, and one shifted far out.
                 for (offset, repeats) in [(0.0f32, 3.0f32), (-1.37, 4.6), (250.3, 2.2)] {
                     let baker = TriangleBaker::new(test, offset.abs() + repeats);
-                    let grid = SquareGrid::new(&tex, 0.5, baker.alpha_margin);
+                    let grid = SquareGrid::new(&tex, 0.5, baker.alpha_margin).unwrap();
                     for uvs in quad_uvs(repeats) {
                         let uvs = uvs.map(|[u, v]| [u + offset, v + offset]);
                         for l in 3..=5 {
@@ -432,7 +432,7 @@ fn micro_triangles_containing_a_whole_period_take_its_lean() {
                 };
                 // 64 repeats at level 2: micro-triangle legs of 16 periods.
                 let baker = TriangleBaker::new(test, 64.0);
-                let grid = SquareGrid::new(&tex, 0.5, baker.alpha_margin);
+                let grid = SquareGrid::new(&tex, 0.5, baker.alpha_margin).unwrap();
                 for uvs in quad_uvs(64.0) {
                     for (format, want) in [
                         (
@@ -491,7 +491,7 @@ fn huge_magnitudes_under_clamp_leave_nothing_decidable_and_take_the_texture_lean
     };
     let baker = TriangleBaker::new(test, 1e5);
     assert!(baker.alpha_margin > 0.5, "the margins cover [0, 1]");
-    let grid = SquareGrid::new(&tex, 0.5, baker.alpha_margin);
+    let grid = SquareGrid::new(&tex, 0.5, baker.alpha_margin).unwrap();
     for uvs in quad_uvs(1e5) {
         let states = baker.bake(uvs, level(3), Format::FourState, Mode::Exact);
         for (i, &s) in states.iter().enumerate() {
@@ -519,7 +519,10 @@ fn a_bake_past_the_work_limit_is_refused_naming_the_triangle() {
         limit,
         work,
         ..
-    } = &err;
+    } = &err
+    else {
+        panic!("expected TooMuchWork, got {err}");
+    };
     assert!(*triangle < 2);
     assert_eq!(*inputs, 2);
     assert_eq!((*span_u, *span_v, *l, *limit), (1000.0, 1000.0, 6, 1000));

@@ -755,3 +755,48 @@ fn the_test_documents_load() {
     let scene: Scene = load_slice(&doc.gltf(&one_mesh(json!([prim]))), None, "ok").unwrap();
     assert_eq!(scene.triangles.len(), 2);
 }
+
+/// A mirrored-repeat 6000² alpha texture: loading it takes well under 1 GiB, but its square grid
+/// (12 000² squares, two periods per axis: 1.3 GB of tables) cannot be had under a 1.5 GiB
+/// address-space cap. The bake must end in an error that names the material and the grid, not
+/// in an abort on allocation.
+#[test]
+fn a_texture_whose_square_grid_cannot_be_had_is_a_clear_bake_error() {
+    let dir = TempDir::new("grid-too-large");
+    let side = 6000u32;
+    let texels: Vec<u8> = (0..side * side)
+        .flat_map(|i| {
+            let (x, y) = (i % side, i / side);
+            [200, if (x / 64 + y / 64) % 2 == 0 { 255 } else { 0 }]
+        })
+        .collect();
+    let image = image::GrayAlphaImage::from_raw(side, side, texels).unwrap();
+    image.save(dir.path("big.png")).unwrap();
+    let mut doc: Value = serde_json::from_slice(&textured_by_uri("big.png")).unwrap();
+    doc["samplers"] = json!([{ "wrapS": 33648, "wrapT": 33648 }]);
+    doc["textures"] = json!([{ "source": 0, "sampler": 0 }]);
+    let path = dir.write("big.gltf", &serde_json::to_vec(&doc).unwrap());
+    let cap = 3u64 << 29; // 1.5 GiB
+    let run = super::capped::run_capped_with(
+        &["stats", text(&path), "--level", "2"],
+        DEADLINE,
+        None,
+        move || {
+            let lim = libc::rlimit {
+                rlim_cur: cap as libc::rlim_t,
+                rlim_max: cap as libc::rlim_t,
+            };
+            // SAFETY: plain setrlimit in the child before exec.
+            if unsafe { libc::setrlimit(libc::RLIMIT_AS, &lim) } != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        },
+    );
+    run.assert_error(&[
+        "material 'Leaf'",
+        "cannot be prepared for an exact bake",
+        "12000 × 12000 squares",
+        "--mode sampled",
+    ]);
+}

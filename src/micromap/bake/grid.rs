@@ -157,6 +157,30 @@ pub struct Counts {
     pub mixed: u64,
 }
 
+/// `n` copies of `value`, or `None` when the memory cannot be had.
+fn table<T: Clone>(value: T, n: usize) -> Option<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).ok()?;
+    v.resize(n, value);
+    Some(v)
+}
+
+/// A square grid that cannot be made: its `u32` prefix counts would overflow, or its tables
+/// could not be allocated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "its square grid of {width} × {height} squares (one texture period; twice the texture on \
+     each mirrored-repeat axis) needs {bytes} bytes, which could not be had"
+)]
+pub struct GridTooLarge {
+    /// Squares along u.
+    pub width: u64,
+    /// Squares along v.
+    pub height: u64,
+    /// Bytes of its class and prefix tables.
+    pub bytes: u64,
+}
+
 /// The classified square grid of one alpha texture and cutoff.
 #[derive(Clone, Debug)]
 pub struct SquareGrid {
@@ -179,7 +203,15 @@ pub struct SquareGrid {
 impl SquareGrid {
     /// Classifies every square of `texture`'s period against `cutoff ± margin`.
     /// O(period area), rows in parallel: about 10 ms for a 1024² texture on two cores.
-    pub fn new(texture: &AlphaTexture<'_>, cutoff: f64, margin: f64) -> SquareGrid {
+    ///
+    /// The memory is asked for first: an error when the grid has more squares than its `u32`
+    /// prefix counts can hold, or when its tables cannot be allocated (`try_reserve`), never an
+    /// abort.
+    pub fn new(
+        texture: &AlphaTexture<'_>,
+        cutoff: f64,
+        margin: f64,
+    ) -> Result<SquareGrid, GridTooLarge> {
         let axis_x = Axis::new(texture.wrap_s, texture.width, texture.filter);
         let axis_y = Axis::new(texture.wrap_t, texture.height, texture.filter);
         let (gw, gh) = (axis_x.len(), axis_y.len());
@@ -210,7 +242,19 @@ impl SquareGrid {
                 SquareClass::Mixed
             }
         };
-        let mut classes = vec![SquareClass::Mixed; gw * gh];
+        let squares = gw as u64 * gh as u64;
+        let corners = (gw as u64 + 1) * (gh as u64 + 1);
+        let too_large = GridTooLarge {
+            width: gw as u64,
+            height: gh as u64,
+            bytes: squares + 2 * 4 * corners,
+        };
+        if corners > u32::MAX as u64 {
+            return Err(too_large);
+        }
+        let mut classes = table(SquareClass::Mixed, gw * gh).ok_or(too_large)?;
+        let mut prefix_opaque = table(0u32, (gw + 1) * (gh + 1)).ok_or(too_large)?;
+        let mut prefix_transparent = table(0u32, (gw + 1) * (gh + 1)).ok_or(too_large)?;
         classes
             .par_chunks_mut(gw)
             .enumerate()
@@ -219,8 +263,7 @@ impl SquareGrid {
                     *c = classify(gx, gy);
                 }
             });
-        let prefix = |want: SquareClass| {
-            let mut p = vec![0u32; (gw + 1) * (gh + 1)];
+        let prefix = |want: SquareClass, p: &mut [u32]| {
             for gy in 0..gh {
                 let mut row = 0u32;
                 for gx in 0..gw {
@@ -228,10 +271,9 @@ impl SquareGrid {
                     p[(gy + 1) * (gw + 1) + gx + 1] = p[gy * (gw + 1) + gx + 1] + row;
                 }
             }
-            p
         };
-        let prefix_opaque = prefix(SquareClass::Opaque);
-        let prefix_transparent = prefix(SquareClass::Transparent);
+        prefix(SquareClass::Opaque, &mut prefix_opaque);
+        prefix(SquareClass::Transparent, &mut prefix_transparent);
         let (lo, hi) = texture
             .texels
             .iter()
@@ -243,7 +285,7 @@ impl SquareGrid {
             .iter()
             .filter(|&&a| a as f64 >= cutoff)
             .count();
-        SquareGrid {
+        Ok(SquareGrid {
             axis_x,
             axis_y,
             gw,
@@ -254,7 +296,7 @@ impl SquareGrid {
                 || classes.iter().all(|&c| c == SquareClass::Transparent),
             undecidable: cutoff - margin < lo && hi < cutoff + margin,
             classes,
-        }
+        })
     }
 
     /// The period in squares `(along x, along y)` when both axes repeat (or mirror-repeat);

@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::grid::{Counts, SquareClass, SquareGrid};
+use super::grid::{Counts, GridTooLarge, SquareClass, SquareGrid};
 use super::polygon::{Bilinear, Polygon};
 use super::{Mode, Verdict};
 use crate::micromap::alpha::{AlphaTest, Filter, floor_to_int_f64 as floor};
@@ -64,7 +64,8 @@ const SPLIT_SQUARES: u64 = 16;
 pub struct TriangleBaker<'a> {
     test: AlphaTest<'a>,
     /// Built on the first exact bake (sampled bakes never need it).
-    grid: OnceLock<Option<SquareGrid>>,
+    /// `None` without a texture; an error when the grid could not be allocated.
+    grid: OnceLock<Option<Result<SquareGrid, GridTooLarge>>>,
     cutoff: f64,
     /// Texel-space margin (texels) around every micro-triangle.
     pub position_margin: f64,
@@ -120,6 +121,10 @@ impl<'a> TriangleBaker<'a> {
 
     /// The square grid for exact classification, built once (O(texture period)).
     fn grid(&self) -> Option<&SquareGrid> {
+        self.grid_result()?.as_ref().ok()
+    }
+
+    fn grid_result(&self) -> Option<&Result<SquareGrid, GridTooLarge>> {
         self.grid
             .get_or_init(|| {
                 let t = self.test.texture.as_ref()?;
@@ -129,9 +134,15 @@ impl<'a> TriangleBaker<'a> {
     }
 
     /// Builds what exact classification needs now rather than on the first bake (so that
-    /// timings can tell preparation from classification).
-    pub fn prepare(&self) {
-        let _ = self.grid();
+    /// timings can tell preparation from classification). An error when the texture's square
+    /// grid cannot be allocated: a caller that bakes anyway gets the conservative answer
+    /// (every micro-triangle unknown in 4-state; centroid samples in 2-state, which has no
+    /// unknown state).
+    pub fn prepare(&self) -> Result<(), GridTooLarge> {
+        match self.grid_result() {
+            Some(Err(e)) => Err(*e),
+            _ => Ok(()),
+        }
     }
 
     /// The alpha test being baked.
@@ -182,9 +193,11 @@ impl<'a> TriangleBaker<'a> {
         let mut out = vec![OpacityState::Transparent; n];
         match mode {
             Mode::Sampled => self.bake_sampled(uvs, level, &mut out),
-            Mode::Exact => match self.grid() {
-                Some(grid) => self.bake_exact(grid, uvs, level, format, &mut out),
-                None => self.bake_sampled(uvs, level, &mut out),
+            Mode::Exact => match (self.grid(), format) {
+                (Some(grid), _) => self.bake_exact(grid, uvs, level, format, &mut out),
+                // No grid could be had (see `prepare`): nothing is proven, all unknown.
+                (None, Format::FourState) => out.fill(OpacityState::UnknownTransparent),
+                (None, Format::TwoState) => self.bake_sampled(uvs, level, &mut out),
             },
         }
         out
