@@ -63,6 +63,7 @@ impl BakeJob {
     pub fn spawn(
         source: SceneSource,
         settings: BakeSettings,
+        limits: load::LoadLimits,
         repaint: impl Fn() + Send + Sync + 'static,
     ) -> BakeJob {
         let done = Arc::new(AtomicUsize::new(0));
@@ -82,10 +83,12 @@ impl BakeJob {
                 .spawn(move || {
                     let scene = match source {
                         SceneSource::Loaded(scene) => Ok(scene),
-                        SceneSource::Named(name) => load::open(&name).map(Arc::new),
-                        SceneSource::Path(path) => load::load_path(&path).map(Arc::new),
+                        SceneSource::Named(name) => load::open_with(&name, &limits).map(Arc::new),
+                        SceneSource::Path(path) => {
+                            load::load_path_with(&path, &limits).map(Arc::new)
+                        }
                         SceneSource::Bytes { bytes, name } => {
-                            load::load_slice(&bytes, None, &name).map(Arc::new)
+                            load::load_slice_with(&bytes, None, &name, &limits).map(Arc::new)
                         }
                     };
                     loading.store(false, Ordering::Relaxed);

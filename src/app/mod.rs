@@ -147,6 +147,8 @@ pub struct StartOptions {
     pub view: Option<Tab>,
     /// Start the render in A/B mode over these methods (none: A/B off).
     pub ab: Vec<crate::trace::Method>,
+    /// The bounds every scene the app opens is loaded under (`--max-triangles`, …).
+    pub limits: crate::scene::load::LoadLimits,
 }
 
 /// The whole app's state.
@@ -178,6 +180,8 @@ pub struct OmmApp {
     pub frame_timer: FrameTimer,
     /// A pending `--screenshot`.
     pub screenshot: Option<Screenshot>,
+    /// The bounds scenes are loaded under (the command line's, or the defaults).
+    pub limits: crate::scene::load::LoadLimits,
     /// A context to wake the UI from the job's thread (set on the first frame).
     repaint: Option<egui::Context>,
 }
@@ -188,6 +192,7 @@ impl OmmApp {
         let mut app = OmmApp {
             screenshot: options.screenshot.map(Screenshot::new),
             tab: options.view.unwrap_or_default(),
+            limits: options.limits,
             ..OmmApp::default()
         };
         if !options.ab.is_empty() {
@@ -237,6 +242,7 @@ impl OmmApp {
         self.job = Some(BakeJob::spawn(
             source,
             self.scene_panel.settings,
+            self.limits,
             move || {
                 if let Some(ctx) = &repaint {
                     ctx.request_repaint();
@@ -335,6 +341,7 @@ impl OmmApp {
             tab,
             frame_timer,
             screenshot,
+            limits: _,
             repaint: _,
         } = self;
         render.tick(&ctx, scene.as_ref(), bake.as_ref(), *tab == Tab::Render);

@@ -35,6 +35,9 @@ struct Cli {
     /// each; with `--screenshot`, the frame times are printed at the end.
     #[arg(long, value_name = "METHODS", value_delimiter = ',')]
     ab: Vec<ommscope::trace::Method>,
+    /// The bounds the app loads scenes under (as for every command that loads a scene).
+    #[command(flatten)]
+    load: load_options::LoadOptions,
 }
 
 #[derive(Debug, Subcommand)]
@@ -85,6 +88,7 @@ pub fn main() -> ExitCode {
                 screenshot: cli.screenshot,
                 view: cli.view,
                 ab: cli.ab,
+                limits: cli.load.limits(),
             })
             .map(|()| ExitCode::SUCCESS)
         }),

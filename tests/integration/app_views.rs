@@ -716,3 +716,28 @@ fn rq_on_the_windows_device() {
             .is_some()
     );
 }
+
+#[test]
+fn the_app_loads_scenes_under_the_limits_it_was_started_with() {
+    // `ommscope --max-triangles 100`: the built-in scene's 790 triangles are refused, the error
+    // shown names the limit's flag, and nothing is loaded.
+    let mut app = OmmApp::default();
+    app.limits = ommscope::scene::load::LoadLimits {
+        max_triangles: 100,
+        ..Default::default()
+    };
+    app.run_command(AppCommand::Open(SceneSource::Named("builtin".to_owned())));
+    app.wait_for_job();
+    assert!(app.scene.is_none());
+    assert_eq!(app.errors.len(), 1, "{:?}", app.errors);
+    assert!(
+        app.errors[0].contains("790 triangles") && app.errors[0].contains("--max-triangles"),
+        "{:?}",
+        app.errors
+    );
+    // The defaults let it through.
+    app.limits = Default::default();
+    app.run_command(AppCommand::Open(SceneSource::Named("builtin".to_owned())));
+    app.wait_for_job();
+    assert!(app.scene.is_some());
+}
