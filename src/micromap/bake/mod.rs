@@ -43,12 +43,13 @@
 //!   filtering, spans the whole alpha range).
 //!
 //! So a quad whose UVs span 10⁴ to 10⁷ repeats of a 16² texture bakes at level 12 (2 × 16 M
-//! micro-triangles) in 0.03 s, where it took 16.7 s at 10⁴ before (`stats --level 12`, this
-//! crate at -O3 and its dependencies at -O2, two shared cores). At 10³ repeats the
-//! micro-triangles are about 4 texels across and each needs its own classification: 6–8 s
-//! (it was 8–24 s, by texture), within the work estimate of about 10⁹ units. Before a scene is
-//! baked, its cost is estimated ([`TriangleBaker::work_estimate`]) and checked against a limit
-//! (`scene::bake::BakeSettings::max_work`).
+//! micro-triangles) in 0.06 s of `stats`, where it took 33 s and more before (release build,
+//! two cores; `python3 docs/hostile/run.py`, table in `docs/robustness.md`). At 10³ repeats the
+//! micro-triangles are about 4 texels across and each needs its own classification: a 7.1 s
+//! bake on two threads (it was 17 s), within the work estimate of about 10⁹ units. A triangle
+//! baked at level 9 or deeper walks its 64 depth-3 subtrees in parallel (the same verdicts).
+//! Before a scene is baked, its cost is estimated ([`TriangleBaker::work_estimate`]) and checked
+//! against a limit (`scene::bake::BakeSettings::max_work`).
 //!
 //! ## The lean of unknown micro-triangles
 //!
