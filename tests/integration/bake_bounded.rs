@@ -11,7 +11,7 @@ use glam::{DVec2, Vec2, Vec3};
 use ommscope::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Wrap};
 use ommscope::micromap::bake::grid::{SquareClass, SquareGrid};
 use ommscope::micromap::bake::polygon::{Bilinear, Polygon};
-use ommscope::micromap::bake::{LevelChoice, Mode, TriangleBaker, Verdict};
+use ommscope::micromap::bake::{LevelChoice, Mode, TriangleBaker, Verdict, leaf_work_bound};
 use ommscope::micromap::index::{Level, MicroTriangle};
 use ommscope::micromap::state::{Format, OpacityState};
 use ommscope::scene::bake::{BakeError, BakeSettings, bake_scene};
@@ -301,7 +301,6 @@ fn dense_points(tri: &MicroTriangle) -> Vec<[f64; 2]> {
 
 #[test]
 fn known_states_hold_at_dense_points_and_equal_the_per_square_walk() {
-    let bound = ommscope::micromap::bake::MICRO_TRIANGLE_WORK_BOUND as u64;
     let (mut compared, mut within, mut beyond_known, mut beyond_unknown) = (0, 0, 0, 0);
     for noise in [true, false] {
         let texels = pattern(noise);
@@ -334,6 +333,7 @@ fn known_states_hold_at_dense_points_and_equal_the_per_square_walk() {
                                         MicroTriangle::from_index(i as u32, level(l)).unwrap();
                                     let q = texel_corners(&tex, &uvs, &tri);
                                     let (old, squares) = walk(&baker, &grid, &tex, &q);
+                                    let bound = leaf_work_bound(level(l)) as u64;
                                     if format == Format::FourState {
                                         let new = match s {
                                             OpacityState::Opaque => Verdict::Opaque,
@@ -341,15 +341,18 @@ fn known_states_hold_at_dense_points_and_equal_the_per_square_walk() {
                                             _ => Verdict::Mixed,
                                         };
                                         compared += 1;
+                                        // Within the bound the bake equals the walk; leaves past
+                                        // 64 squares take the split path (counted apart).
                                         if squares <= bound {
-                                            within += 1;
-                                            assert_eq!(new, old, "{wrap:?} {filter:?} l{l} #{i}");
-                                        } else if new != Verdict::Mixed {
-                                            beyond_known += 1;
                                             assert_eq!(new, old, "{wrap:?} {filter:?} l{l} #{i}");
                                         } else {
-                                            assert!(old == Verdict::Mixed || squares > bound);
-                                            beyond_unknown += (old != Verdict::Mixed) as usize;
+                                            assert!(new == old || new == Verdict::Mixed);
+                                            beyond_unknown += (new != old) as usize;
+                                        }
+                                        if squares <= 64 {
+                                            within += 1;
+                                        } else {
+                                            beyond_known += 1;
                                         }
                                         // Known states hold at dense points (the f32 test).
                                         if matches!(
@@ -385,19 +388,15 @@ fn known_states_hold_at_dense_points_and_equal_the_per_square_walk() {
         }
     }
     eprintln!(
-        "compared {compared} micro-triangles: {within} within the bound (all equal), \
-         {beyond_known} beyond it known (equal), {beyond_unknown} beyond it given up"
+        "compared {compared} micro-triangles: {within} walked square by square, \
+         {beyond_known} larger (split into sub-triangles), {beyond_unknown} given up at the bound"
     );
     assert!(
         within > 0 && beyond_known + beyond_unknown > 0,
         "both paths exercised"
     );
-    // Spans of a few repeats rarely reach the bound: it gives up on under 5% of the
-    // micro-triangles too large to walk square by square.
-    assert!(
-        20 * beyond_unknown < beyond_known + beyond_unknown,
-        "{beyond_unknown} given up"
-    );
+    // At these coarse levels the bound is 4096 squares or more: nothing is given up.
+    assert_eq!(beyond_unknown, 0, "{beyond_unknown} given up");
 }
 
 #[test]
@@ -689,4 +688,71 @@ fn stats_past_the_work_limit_names_the_triangle_and_the_flag_raises_it() {
         Duration::from_secs(60),
     );
     assert_eq!(zero.code, Some(2), "{zero:#?}");
+}
+
+/// On the shared scenes' real triangles (slivers included) at the automatic level, the bounded
+/// classification calls every micro-triangle what the unbounded per-square walk calls it: at
+/// coarse levels a triangle's micro-triangles share a larger budget
+/// (`TRIANGLE_WORK_BUDGET`), so no tightness is lost where the old walk was affordable.
+#[test]
+fn on_the_shared_scenes_the_bake_equals_the_unbounded_walk() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
+    let mut compared = 0u64;
+    for name in [
+        "GlassVaseFlowers/GlassVaseFlowers.gltf",
+        "AlphaBlendModeTest/AlphaBlendModeTest.gltf",
+    ] {
+        let path = dir.join(name);
+        if !path.exists() {
+            eprintln!("SKIPPED: {} is not here", path.display());
+            continue;
+        }
+        let scene = ommscope::scene::load::load_path(&path).unwrap();
+        let choice = LevelChoice::default();
+        for (m, mat) in scene.materials.iter().enumerate() {
+            if !matches!(mat.alpha_mode, AlphaMode::Mask { .. }) {
+                continue;
+            }
+            let AlphaMode::Mask { cutoff } = mat.alpha_mode else {
+                continue;
+            };
+            let Some(source) = scene.alpha_source(m) else {
+                continue;
+            };
+            let test = source.test(cutoff);
+            let Some(tex) = test.texture else { continue };
+            let triangles: Vec<_> = scene
+                .triangles
+                .iter()
+                .filter(|t| t.material as usize == m)
+                .collect();
+            let magnitude = triangles
+                .iter()
+                .flat_map(|t| t.uvs)
+                .map(|uv| uv.abs().max_element())
+                .fold(0.0f32, f32::max);
+            let baker = TriangleBaker::new(test, magnitude);
+            let grid = SquareGrid::new(&tex, cutoff as f64, baker.alpha_margin).unwrap();
+            for t in triangles.iter().take(3000) {
+                let uvs = t.uvs.map(|p| [p.x, p.y]);
+                let l = choice.level_for(uvs, tex.width, tex.height);
+                if l.get() > 6 {
+                    continue;
+                }
+                let states = baker.bake(uvs, l, Format::FourState, Mode::Exact);
+                for (i, &s) in states.iter().enumerate() {
+                    let tri = MicroTriangle::from_index(i as u32, l).unwrap();
+                    let (old, _) = walk(&baker, &grid, &tex, &texel_corners(&tex, &uvs, &tri));
+                    let new = match s {
+                        OpacityState::Opaque => Verdict::Opaque,
+                        OpacityState::Transparent => Verdict::Transparent,
+                        _ => Verdict::Mixed,
+                    };
+                    assert_eq!(new, old, "{name} material {m} level {} #{i}", l.get());
+                    compared += 1;
+                }
+            }
+        }
+    }
+    eprintln!("compared {compared} micro-triangles with the unbounded walk");
 }

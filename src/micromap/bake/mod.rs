@@ -26,11 +26,15 @@
 //! (O(1): mixed when the squares wholly inside it include a mixed one, or an opaque and a
 //! transparent one), then split into sub-triangles whose boxes are counted in O(1); only small
 //! non-uniform parts are walked, and the first proof of mixed ends it. All of this is bounded
-//! by [`MICRO_TRIANGLE_WORK_BOUND`] units (a square visited, a sub-triangle counted) per
-//! micro-triangle; past it the micro-triangle is called unknown. That is conservative, and the
-//! **one place where tightness is given up**: it can only happen to micro-triangles larger
-//! than 64 squares that neither count proves uniform nor the rectangle proves mixed (in
-//! practice: huge UV spans under clamp-to-edge, or levels far coarser than the texels).
+//! per micro-triangle by [`leaf_work_bound`] units (a square visited, a sub-triangle counted):
+//! [`MICRO_TRIANGLE_WORK_BOUND`] (64) at deep levels, more at coarse ones, where a triangle's
+//! few micro-triangles share a budget of [`TRIANGLE_WORK_BUDGET`] (2²² units: at level 0 one
+//! micro-triangle, a long sliver say, may visit 4 M squares, as the unbounded walk did). Past
+//! the bound the micro-triangle is called unknown. That is conservative, and the **one place
+//! where tightness is given up**: it can only happen to micro-triangles larger than the bound
+//! in squares that neither count proves uniform nor the rectangle proves mixed (in practice:
+//! huge UV spans under clamp-to-edge, or levels far coarser than the texels). On every shared
+//! scene and the built-in one the bake equals the unbounded walk's at the automatic level.
 //! Whole bakes are filled at once, in O(`4^level`), when
 //!
 //! - every micro-triangle **contains a whole texture period** (repeat or mirrored repeat on
@@ -43,9 +47,9 @@
 //!   filtering, spans the whole alpha range).
 //!
 //! So a quad whose UVs span 10⁴ to 10⁷ repeats of a 16² texture bakes at level 12 (2 × 16 M
-//! micro-triangles) in 0.06 s of `stats`, where it took 33 s and more before (release build,
+//! micro-triangles) in 0.04–0.06 s of `stats`, where it took 33 s and more before (release build,
 //! two cores; `python3 docs/hostile/run.py`, table in `docs/robustness.md`). At 10³ repeats the
-//! micro-triangles are about 4 texels across and each needs its own classification: a 7.1 s
+//! micro-triangles are about 4 texels across and each needs its own classification: a 5.6 s
 //! bake on two threads (it was 17 s), within the work estimate of about 10⁹ units. A triangle
 //! baked at level 9 or deeper walks its 64 depth-3 subtrees in parallel (the same verdicts).
 //! Before a scene is baked, its cost is estimated ([`TriangleBaker::work_estimate`]) and checked
@@ -64,7 +68,9 @@ pub mod grid;
 pub mod polygon;
 mod triangle;
 
-pub use triangle::{MICRO_TRIANGLE_WORK_BOUND, TriangleBaker};
+pub use triangle::{
+    MICRO_TRIANGLE_WORK_BOUND, TRIANGLE_WORK_BUDGET, TriangleBaker, leaf_work_bound,
+};
 
 use crate::micromap::index::Level;
 

@@ -39,6 +39,20 @@ const ALPHA_ERROR: f64 = 1.0 / (1u64 << 20) as f64;
 /// region, say): a huge UV span under clamp-to-edge, or a level far below the texel scale.
 pub const MICRO_TRIANGLE_WORK_BOUND: u32 = 64;
 
+/// The work a whole triangle may spend on its micro-triangles before the per-micro-triangle
+/// bound applies: a micro-triangle of a triangle baked at `level` may spend
+/// `max(MICRO_TRIANGLE_WORK_BOUND, TRIANGLE_WORK_BUDGET / 4^level)` units
+/// ([`leaf_work_bound`]). Coarse levels (few, possibly long and thin micro-triangles, such as a
+/// sliver at level 0) so stay tight, as the unbounded walk was; deep levels keep the bound of
+/// 64, and a triangle's exact classification costs at most
+/// `max(64 · 4^level, TRIANGLE_WORK_BUDGET)` units.
+pub const TRIANGLE_WORK_BUDGET: u32 = 1 << 22;
+
+/// The work bound of one micro-triangle at `level` (see [`TRIANGLE_WORK_BUDGET`]).
+pub fn leaf_work_bound(level: Level) -> u32 {
+    (TRIANGLE_WORK_BUDGET >> (2 * level.get())).max(MICRO_TRIANGLE_WORK_BOUND)
+}
+
 /// Leaves whose grown bounding box holds at most this many squares are walked square by
 /// square (the walk fits the work bound, and the result is the exact one).
 const DIRECT_WALK_SQUARES: u64 = MICRO_TRIANGLE_WORK_BOUND as u64;
@@ -275,6 +289,7 @@ impl<'a> TriangleBaker<'a> {
         out: &mut [OpacityState],
     ) {
         let l = level.get();
+        let bound = leaf_work_bound(level);
         let offset = root.1 as usize * (1usize << (2 * (l - root.0)));
         // Depth-first over (depth, index at that depth).
         let mut stack: Vec<(u32, u32)> = vec![root];
@@ -287,7 +302,7 @@ impl<'a> TriangleBaker<'a> {
             };
             let q = node_corners(p, &tri);
             let leaf = depth == l;
-            let verdict = self.classify(grid, &q, leaf);
+            let verdict = self.classify(grid, &q, leaf, bound);
             let span = 1usize << (2 * (l - depth));
             let start = index as usize * span - offset;
             match verdict {
@@ -370,7 +385,7 @@ impl<'a> TriangleBaker<'a> {
     ///
     /// - sampled mode, micro-triangles that each contain a whole period, or a texture whose
     ///   alpha range lies within the margins (nothing can be decided): `4^level`;
-    /// - otherwise `4^level × (8 + min(S, MICRO_TRIANGLE_WORK_BOUND))`, where `S` bounds the
+    /// - otherwise `4^level × (8 + min(S, leaf_work_bound(level)))`, where `S` bounds the
     ///   squares in one micro-triangle's grown bounding box (the 8 pays for its counts and its
     ///   share of the inner nodes, a third of a node per leaf, each walking at most 16 squares).
     ///
@@ -403,7 +418,7 @@ impl<'a> TriangleBaker<'a> {
         let (lo, hi) = bounds(&node_corners(&p, &first));
         let side = |d: f64| (d + 2.0 * self.position_margin).floor().max(0.0) as u64 + 2;
         let squares = side(hi.x - lo.x).saturating_mul(side(hi.y - lo.y));
-        n.saturating_mul(8 + squares.min(MICRO_TRIANGLE_WORK_BOUND as u64))
+        n.saturating_mul(8 + squares.min(leaf_work_bound(level) as u64))
     }
 
     /// The squares of triangle `q`'s bounding box grown by the position margin:
@@ -421,7 +436,13 @@ impl<'a> TriangleBaker<'a> {
     /// alpha test surely gives that answer on all of it, `Some(Mixed)` when it surely does not
     /// (or, for a leaf, when its work bound ran out), `None` when a large node should rather be
     /// split. `leaf` forces a decision.
-    fn classify(&self, grid: &SquareGrid, q: &[DVec2; 3], leaf: bool) -> Option<Verdict> {
+    fn classify(
+        &self,
+        grid: &SquareGrid,
+        q: &[DVec2; 3],
+        leaf: bool,
+        bound: u32,
+    ) -> Option<Verdict> {
         let (columns, rows) = self.grown_box(q);
         let counts = grid.count(columns, rows);
         if let Some(v) = uniform(&counts) {
@@ -432,7 +453,7 @@ impl<'a> TriangleBaker<'a> {
             if squares > SPLIT_SQUARES {
                 return None;
             }
-            let mut evidence = Evidence::default();
+            let mut evidence = Evidence::new(MICRO_TRIANGLE_WORK_BOUND);
             let mixed = self.walk_rows(grid, q, rows, &mut evidence);
             return Some(if mixed {
                 Verdict::Mixed
@@ -440,7 +461,7 @@ impl<'a> TriangleBaker<'a> {
                 evidence.verdict()
             });
         }
-        Some(self.classify_leaf(grid, q, rows, squares))
+        Some(self.classify_leaf(grid, q, rows, squares, bound))
     }
 
     /// Decides a micro-triangle whose bounding box is not uniform, within
@@ -455,8 +476,9 @@ impl<'a> TriangleBaker<'a> {
         q: &[DVec2; 3],
         rows: (i64, i64),
         squares: u64,
+        bound: u32,
     ) -> Verdict {
-        let mut evidence = Evidence::default();
+        let mut evidence = Evidence::new(bound);
         // The O(1) rectangle proof first, unless the walk is as cheap.
         if squares > SMALL_SQUARES && self.inscribed_mixed(grid, q) {
             return Verdict::Mixed;
@@ -471,7 +493,7 @@ impl<'a> TriangleBaker<'a> {
         let mut stack = vec![*q];
         while let Some(s) = stack.pop() {
             evidence.work += 1;
-            if evidence.work > MICRO_TRIANGLE_WORK_BOUND {
+            if evidence.work > evidence.bound {
                 return Verdict::Mixed;
             }
             let (columns, rows) = self.grown_box(&s);
@@ -546,7 +568,7 @@ impl<'a> TriangleBaker<'a> {
             };
             for i in floor(x0 - eps)..=floor(x1 + eps) {
                 evidence.work += 1;
-                if evidence.work > MICRO_TRIANGLE_WORK_BOUND {
+                if evidence.work > evidence.bound {
                     return true;
                 }
                 match grid.class(i, j) {
@@ -612,15 +634,25 @@ fn bounds(q: &[DVec2; 3]) -> (DVec2, DVec2) {
 }
 
 /// What a walk has seen so far of one micro-triangle.
-#[derive(Default)]
 struct Evidence {
     opaque: bool,
     transparent: bool,
     /// Units of work spent (see [`MICRO_TRIANGLE_WORK_BOUND`]).
     work: u32,
+    /// Units it may spend ([`leaf_work_bound`]).
+    bound: u32,
 }
 
 impl Evidence {
+    fn new(bound: u32) -> Evidence {
+        Evidence {
+            opaque: false,
+            transparent: false,
+            work: 0,
+            bound,
+        }
+    }
+
     /// The verdict once everything has been seen.
     fn verdict(&self) -> Verdict {
         match (self.opaque, self.transparent) {
