@@ -15,97 +15,13 @@ use ommscope::scene::load::{
 use serde_json::{Value, json};
 
 use super::capped::run_capped;
+use super::scene_load::{Doc, one_mesh};
 
 /// The deadline of a capped run: generous for a debug build on a loaded machine; every case
 /// here ends in well under a second when it works.
 const DEADLINE: Duration = Duration::from_secs(30);
 
-// ---------------------------------------------------------------------------------------------
-// Building documents (as tests/integration/scene_load.rs does)
-// ---------------------------------------------------------------------------------------------
-
-/// One binary buffer with its views and accessors; the rest of the JSON is passed to
-/// [`Doc::json`].
-#[derive(Default)]
-struct Doc {
-    bin: Vec<u8>,
-    views: Vec<Value>,
-    accessors: Vec<Value>,
-}
-
-impl Doc {
-    fn view(&mut self, bytes: &[u8]) -> usize {
-        while !self.bin.len().is_multiple_of(4) {
-            self.bin.push(0);
-        }
-        self.views.push(json!({
-            "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()
-        }));
-        self.bin.extend_from_slice(bytes);
-        self.views.len() - 1
-    }
-
-    fn floats(&mut self, data: &[f32], ty: &str, n: usize) -> usize {
-        let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
-        let view = self.view(&bytes);
-        self.accessors.push(json!({
-            "bufferView": view, "componentType": 5126, "count": data.len() / n, "type": ty
-        }));
-        self.accessors.len() - 1
-    }
-
-    fn indices(&mut self, data: &[u16]) -> usize {
-        let bytes: Vec<u8> = data.iter().flat_map(|i| i.to_le_bytes()).collect();
-        let view = self.view(&bytes);
-        self.accessors.push(json!({
-            "bufferView": view, "componentType": 5123, "count": data.len(), "type": "SCALAR"
-        }));
-        self.accessors.len() - 1
-    }
-
-    /// A unit quad in z = 0 with UVs equal to x, y: the primitive's JSON (no material).
-    fn quad(&mut self) -> Value {
-        self.quad_at(&[0., 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0.])
-    }
-
-    /// A quad with these four corner positions.
-    fn quad_at(&mut self, positions: &[f32; 12]) -> Value {
-        let p = self.floats(positions, "VEC3", 3);
-        let uv = self.floats(&[0., 0., 1., 0., 1., 1., 0., 1.], "VEC2", 2);
-        let i = self.indices(&[0, 1, 2, 0, 2, 3]);
-        json!({ "attributes": { "POSITION": p, "TEXCOORD_0": uv }, "indices": i })
-    }
-
-    /// The `.gltf` bytes: `rest` plus asset, buffer (a base64 data URI), views and accessors.
-    fn gltf(&self, rest: &Value) -> Vec<u8> {
-        let mut doc = json!({
-            "asset": { "version": "2.0" },
-            "buffers": [{
-                "byteLength": self.bin.len(),
-                "uri": format!(
-                    "data:application/octet-stream;base64,{}",
-                    base64::encode(&self.bin)
-                ),
-            }],
-            "bufferViews": self.views,
-            "accessors": self.accessors,
-        });
-        for (k, v) in rest.as_object().unwrap() {
-            doc[k] = v.clone();
-        }
-        serde_json::to_vec(&doc).unwrap()
-    }
-}
-
-/// One mesh named `Thing` with `primitives`, drawn by one node.
-fn one_mesh(primitives: Value) -> Value {
-    json!({
-        "meshes": [{ "name": "Thing", "primitives": primitives }],
-        "nodes": [{ "mesh": 0 }],
-        "scenes": [{ "nodes": [0] }],
-        "scene": 0,
-    })
-}
+// Documents are built with scene_load's `Doc` and `one_mesh`.
 
 /// A one-quad document whose MASK material is textured by an image with this `uri`.
 fn textured_by_uri(uri: &str) -> Vec<u8> {
@@ -189,9 +105,9 @@ fn allow_outside() -> LoadLimits {
 /// 196 608 times), drawn by `nodes` nodes. About 0.9 MB as `.gltf` for 10⁴ nodes.
 fn instancing_bomb(nodes: usize) -> Vec<u8> {
     let mut doc = Doc::default();
-    let p = doc.floats(&[0., 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0.], "VEC3", 3);
-    let indices: Vec<u16> = (0..65_536).flat_map(|_| [0u16, 1, 2]).collect();
-    let i = doc.indices(&indices);
+    let p = doc.floats(&[0., 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0.], "VEC3");
+    let indices: Vec<u32> = (0..65_536).flat_map(|_| [0, 1, 2]).collect();
+    let i = doc.indices(&indices, 5123);
     let rest = json!({
         "meshes": [{ "name": "Bomb", "primitives": [{ "attributes": { "POSITION": p }, "indices": i }] }],
         "nodes": (0..nodes).map(|n| json!({ "mesh": 0, "translation": [n as f32, 0, 0] })).collect::<Vec<_>>(),

@@ -22,7 +22,7 @@ use serde_json::{Value, json};
 /// A glTF document under construction: one binary buffer with its views and accessors. The
 /// rest of the JSON (meshes, nodes, materials, …) is passed to [`Doc::json`].
 #[derive(Default)]
-struct Doc {
+pub(super) struct Doc {
     bin: Vec<u8>,
     views: Vec<Value>,
     accessors: Vec<Value>,
@@ -30,7 +30,7 @@ struct Doc {
 
 impl Doc {
     /// Appends bytes as a new buffer view (4-byte aligned); returns its index.
-    fn view(&mut self, bytes: &[u8]) -> usize {
+    pub(super) fn view(&mut self, bytes: &[u8]) -> usize {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
@@ -42,7 +42,7 @@ impl Doc {
     }
 
     /// A float accessor (`ty` = "VEC2", "VEC3") over `data`; returns its index.
-    fn floats(&mut self, data: &[f32], ty: &str) -> usize {
+    pub(super) fn floats(&mut self, data: &[f32], ty: &str) -> usize {
         let n = match ty {
             "VEC2" => 2,
             "VEC3" => 3,
@@ -57,7 +57,7 @@ impl Doc {
     }
 
     /// An index accessor of component type 5121 (u8), 5123 (u16) or 5125 (u32).
-    fn indices(&mut self, data: &[u32], component: u32) -> usize {
+    pub(super) fn indices(&mut self, data: &[u32], component: u32) -> usize {
         let bytes: Vec<u8> = match component {
             5121 => data.iter().map(|&i| i as u8).collect(),
             5123 => data
@@ -75,7 +75,7 @@ impl Doc {
 
     /// The whole document: `rest`'s properties plus asset, buffer, views and accessors. With
     /// `glb`, the buffer has no URI (it is the BIN chunk); else it is a base64 data URI.
-    fn json(&self, rest: &Value, glb: bool) -> Value {
+    pub(super) fn json(&self, rest: &Value, glb: bool) -> Value {
         let mut buffer = json!({ "byteLength": self.bin.len() });
         if !glb {
             buffer["uri"] = json!(format!(
@@ -98,12 +98,12 @@ impl Doc {
     }
 
     /// A `.gltf` file's bytes.
-    fn gltf(&self, rest: &Value) -> Vec<u8> {
+    pub(super) fn gltf(&self, rest: &Value) -> Vec<u8> {
         serde_json::to_vec_pretty(&self.json(rest, false)).unwrap()
     }
 
     /// A `.glb` file's bytes.
-    fn glb(&self, rest: &Value) -> Vec<u8> {
+    pub(super) fn glb(&self, rest: &Value) -> Vec<u8> {
         glb_from_parts(
             &serde_json::to_vec(&self.json(rest, true)).unwrap(),
             b' ',
@@ -113,8 +113,13 @@ impl Doc {
 
     /// A unit quad in z = 0 (two triangles, CCW seen from +Z) with UVs equal to its x, y:
     /// the primitive's JSON (no material).
-    fn quad(&mut self) -> Value {
-        let p = self.floats(&[0., 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0.], "VEC3");
+    pub(super) fn quad(&mut self) -> Value {
+        self.quad_at(&[0., 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0.])
+    }
+
+    /// A quad with these four corner positions (UVs and indices as [`Doc::quad`]'s).
+    pub(super) fn quad_at(&mut self, positions: &[f32; 12]) -> Value {
+        let p = self.floats(positions, "VEC3");
         let uv = self.floats(&[0., 0., 1., 0., 1., 1., 0., 1.], "VEC2");
         let i = self.indices(&[0, 1, 2, 0, 2, 3], 5123);
         json!({ "attributes": { "POSITION": p, "TEXCOORD_0": uv }, "indices": i })
@@ -122,7 +127,7 @@ impl Doc {
 }
 
 /// The usual rest of a document: one mesh with `primitives`, drawn by one node.
-fn one_mesh(primitives: Value) -> Value {
+pub(super) fn one_mesh(primitives: Value) -> Value {
     json!({
         "meshes": [{ "name": "Thing", "primitives": primitives }],
         "nodes": [{ "mesh": 0 }],
