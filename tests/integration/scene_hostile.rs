@@ -716,3 +716,27 @@ fn a_texture_whose_square_grid_cannot_be_had_is_a_clear_bake_error() {
         "--mode sampled",
     ]);
 }
+
+/// An image's width × height is checked on its header before it is decoded: past
+/// `max_image_texels` the load is an error that names the image, its size and the flag; at the
+/// limit it loads.
+#[test]
+fn an_image_past_the_texel_limit_is_refused_on_its_header() {
+    let dir = TempDir::new("texel-limit");
+    dir.write("leaf.png", &png()); // 2 × 2 = 4 texels
+    let path = dir.write("leaf.gltf", &textured_by_uri("leaf.png"));
+    let limits = |max_image_texels| LoadLimits {
+        max_image_texels,
+        ..LoadLimits::DEFAULT
+    };
+    let err = load_path_with(&path, &limits(3)).unwrap_err().to_string();
+    for needle in [
+        "LeafAlpha",
+        "2×2 = 4 texels",
+        "limit of 3",
+        "--max-image-texels",
+    ] {
+        assert!(err.contains(needle), "{needle:?} not in {err}");
+    }
+    assert!(load_path_with(&path, &limits(4)).is_ok());
+}
