@@ -1,5 +1,5 @@
 //! Loading and baking off the UI thread: one job at a time loads a scene (when asked to),
-//! then bakes it with [`bake_scene`], counting finished triangles in an atomic the UI reads
+//! then bakes it with [`micromaps_for`] (or takes the maps the file carries), counting finished triangles in an atomic the UI reads
 //! every frame, and sends the results back over a channel. The window never waits on it.
 
 use std::path::PathBuf;
@@ -9,7 +9,7 @@ use std::sync::mpsc::{Receiver, TryRecvError, channel};
 use std::thread::JoinHandle;
 
 use crate::scene::Scene;
-use crate::scene::bake::{Bake, BakeSettings, bake_scene};
+use crate::scene::bake::{Bake, BakeSettings, micromaps_for};
 use crate::scene::load;
 
 /// Where a job's scene comes from.
@@ -102,7 +102,7 @@ impl BakeJob {
                     };
                     let _ = send.send(JobEvent::Loaded(scene.clone()));
                     repaint();
-                    let bake = bake_scene(&scene, &settings, &|n, t| {
+                    let bake = micromaps_for(&scene, &settings, &|n, t| {
                         done.store(n, Ordering::Relaxed);
                         total.store(t, Ordering::Relaxed);
                         if n % 16 == 0 || n == t {

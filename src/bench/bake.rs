@@ -103,6 +103,7 @@ pub fn binary_quad(size: u32, alpha: Option<&Texture>) -> Scene {
         textures: vec![texture],
         lights: vec![],
         warnings: vec![],
+        ..Scene::default()
     }
 }
 

@@ -11,8 +11,9 @@ use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
 use ommscope::output;
 use ommscope::scene::Scene;
-use ommscope::scene::bake::{Bake, BakeSettings, DEFAULT_MAX_WORK, bake_scene};
+use ommscope::scene::bake::{Bake, BakeSettings, DEFAULT_MAX_WORK, micromaps_for};
 use ommscope::scene::stats::Stats;
+use ommscope::scene::write::{self, GltfKind};
 
 /// How to bake (shared by `bake` and `stats`).
 #[derive(Debug, clap::Args)]
@@ -76,10 +77,14 @@ pub struct BakeArgs {
     scene: String,
     #[command(flatten)]
     options: BakeOptions,
-    /// Where to write the micromap container: FILE.omm. Checked before the bake (never the
-    /// input scene); written atomically (a failure leaves an old file as it was).
-    #[arg(long, value_name = "FILE.omm", value_parser = omm_out)]
+    /// Where to write: FILE.omm (the micromap container), or FILE.glb / FILE.gltf (the scene
+    /// itself, copied with its micromaps in EXT_mesh_opacity_micromap; self-contained).
+    /// Checked before the bake; written atomically (a failure leaves an old file as it was).
+    #[arg(long, value_name = "FILE.omm|FILE.glb|FILE.gltf", value_parser = bake_out)]
     out: PathBuf,
+    /// Allow --out FILE.glb/.gltf to be the input scene itself (it is replaced atomically).
+    #[arg(long)]
+    overwrite_input: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -93,10 +98,10 @@ pub struct StatsArgs {
     json: bool,
 }
 
-/// `bake --out` as a clap value parser: the container is the only format `bake` writes.
-fn omm_out(s: &str) -> Result<PathBuf, String> {
+/// `bake --out` as a clap value parser: the container or glTF.
+fn bake_out(s: &str) -> Result<PathBuf, String> {
     let path = PathBuf::from(s);
-    output::check_extension(&path, &["omm"]).map_err(|e| e.to_string())?;
+    output::check_extension(&path, &["omm", "glb", "gltf"]).map_err(|e| e.to_string())?;
     Ok(path)
 }
 
@@ -108,7 +113,10 @@ fn load_and_bake(spec: &str, options: &BakeOptions) -> Result<(Scene, Bake)> {
         ProgressStyle::with_template("baking {bar:40} {pos}/{len} triangles, {eta} left")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let bake = bake_scene(&scene, &options.settings(), &|done, _| {
+    if scene.file_micromaps.is_some() {
+        eprintln!("the scene carries micromaps (EXT_mesh_opacity_micromap): using them (--rebake bakes)");
+    }
+    let bake = micromaps_for(&scene, &options.settings(), &|done, _| {
         if done % 64 == 0 {
             bar.set_position(done as u64);
         }
@@ -119,16 +127,37 @@ fn load_and_bake(spec: &str, options: &BakeOptions) -> Result<(Scene, Bake)> {
 }
 
 pub fn run_bake(args: BakeArgs) -> Result<ExitCode> {
-    // Before any work: the output can be written and is not the scene (a container is not
-    // glTF, so no flag allows that).
+    let gltf = GltfKind::of_path(&args.out);
+    // Before any work: the output can be written and is not the scene (unless glTF with
+    // --overwrite-input).
     output::check_target(&args.out)?;
-    output::refuse_overwriting_input(&args.scene, &args.out, false, false)?;
+    output::refuse_overwriting_input(
+        &args.scene,
+        &args.out,
+        gltf.is_some(),
+        args.overwrite_input,
+    )?;
     let (scene, bake) = load_and_bake(&args.scene, &args.options)?;
-    let bytes = container::encode(&bake.micromaps);
-    output::write_bytes_atomic(&args.out, &bytes)?;
     let stats = Stats::new(&scene, &bake);
+    let (bytes, what) = match gltf {
+        None => (container::encode(&bake.micromaps), String::from("micromap container")),
+        Some(kind) => {
+            let limits = args.options.load.limits();
+            let written = write::with_micromaps(&args.scene, &limits, &scene, &bake.micromaps, kind)
+                .with_context(|| format!("writing {}", args.out.display()))?;
+            for w in &written.warnings {
+                eprintln!("warning: {w}");
+            }
+            let what = format!(
+                "glTF with EXT_mesh_opacity_micromap: {} micromap triangles on {} primitives",
+                written.records, written.primitives
+            );
+            (written.bytes, what)
+        }
+    };
+    output::write_bytes_atomic(&args.out, &bytes)?;
     eprintln!(
-        "wrote {} ({} bytes): {} masked triangles, {} unique micromaps, {} special, {:.3} s",
+        "wrote {} ({} bytes, {what}): {} masked triangles, {} unique micromaps, {} special, {:.3} s",
         args.out.display(),
         bytes.len(),
         stats.masked_triangles,

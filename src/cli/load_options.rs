@@ -30,6 +30,10 @@ pub struct LoadOptions {
     /// URIs, `..`, symlinks pointing out).
     #[arg(long)]
     pub allow_outside_files: bool,
+    /// Bake the scene even when the file carries micromaps (EXT_mesh_opacity_micromap): the
+    /// file's maps are not read at all.
+    #[arg(long)]
+    pub rebake: bool,
 }
 
 impl LoadOptions {
@@ -39,6 +43,7 @@ impl LoadOptions {
             max_triangles: self.max_triangles,
             max_image_texels: self.max_image_texels,
             allow_outside_files: self.allow_outside_files,
+            ignore_micromaps: self.rebake,
             ..LoadLimits::DEFAULT
         }
     }

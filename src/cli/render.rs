@@ -12,7 +12,7 @@ use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
 use ommscope::output::{self, ImageKind};
-use ommscope::scene::bake::{BakeSettings, bake_scene};
+use ommscope::scene::bake::{BakeSettings, micromaps_for};
 use ommscope::scene::{Scene, load};
 use ommscope::trace::layout::Counters;
 use ommscope::trace::{Camera, Method, TraceScene};
@@ -137,7 +137,7 @@ fn bake(
         format,
         ..BakeSettings::default()
     };
-    let b = bake_scene(scene, &settings, &|_, _| {})?;
+    let b = micromaps_for(scene, &settings, &|_, _| {})?;
     eprintln!(
         "baked {} masked triangles ({} maps, {} bytes, {}-state) in {:.2} s",
         b.micromaps.entries.len(),

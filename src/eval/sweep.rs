@@ -9,7 +9,7 @@ use crate::micromap::bake::Mode;
 use crate::micromap::micromaps::Micromaps;
 use crate::micromap::state::Format;
 use crate::scene::Scene;
-use crate::scene::bake::{BakeSettings, bake_scene};
+use crate::scene::bake::{BakeSettings, micromaps_for};
 use crate::trace::{Camera, Method, TraceScene};
 
 use super::accuracy::{Accuracy, compare};
@@ -220,7 +220,7 @@ pub fn run_with_stop(
                 mode,
                 ..BakeSettings::default()
             };
-            bake_scene(scene, &settings, &|_, _| {})
+            micromaps_for(scene, &settings, &|_, _| {})
         };
         let truth = bake(Format::FourState, Mode::Exact)?;
         bakes += 1;

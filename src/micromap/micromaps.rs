@@ -64,7 +64,14 @@ impl MicromapsBuilder {
     /// Adds triangle `triangle`'s states (one per micro-triangle of `level`, curve order).
     /// The map is copied only when it is new.
     pub fn add(&mut self, triangle: u32, level: Level, map: &RawMicromap) {
-        let index = match uniform_state(map) {
+        let index = self.intern(map);
+        self.push(triangle, level, index);
+    }
+
+    /// The index `map` gets: a special index when it is uniform, else the id of the stored
+    /// copy (stored now if it is new). Adds no entry.
+    pub fn intern(&mut self, map: &RawMicromap) -> OmmIndex {
+        match uniform_state(map) {
             Some(state) => OmmIndex::Special(SpecialIndex(state)),
             None => match self.ids.get(map) {
                 Some(&id) => OmmIndex::Map(id),
@@ -75,7 +82,11 @@ impl MicromapsBuilder {
                     OmmIndex::Map(id)
                 }
             },
-        };
+        }
+    }
+
+    /// Adds an entry for `triangle` with an index that [`intern`](Self::intern) gave.
+    pub fn push(&mut self, triangle: u32, level: Level, index: OmmIndex) {
         self.out.entries.push(Entry {
             triangle,
             level,

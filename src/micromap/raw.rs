@@ -154,4 +154,47 @@ impl RawMicromap {
     pub fn format(&self) -> Format {
         self.format
     }
+
+    /// The same map seen from the triangle with corners 1 and 2 swapped (barycentric
+    /// `(u, v)` read as `(v, u)`): what a mirroring instance transform makes of it, since the
+    /// loader swaps those corners to keep the winding. Its own inverse. O(4^level).
+    ///
+    /// Micro-triangle `i` goes to the index of its centroid with `u` and `v` exchanged; the
+    /// centroid lies `1 / (3 · 2^level)` inside every micro-edge, far beyond f32 rounding.
+    pub fn mirrored(&self) -> RawMicromap {
+        let level = self.level;
+        let b = self.format.bits_per_state() as usize;
+        let mut bytes = vec![0u8; self.bytes.len()];
+        for i in 0..level.micro_triangle_count() {
+            let Ok(tri) = super::index::MicroTriangle::from_index(i, level) else {
+                continue;
+            };
+            let [u, v] = tri.centroid();
+            let j = super::index::exact::uv2index(v as f32, u as f32, level) as usize;
+            let state = self.get(i).map_or(0, OpacityState::bits);
+            let bit = j * b;
+            bytes[bit / 8] |= state << (bit % 8);
+        }
+        RawMicromap {
+            level,
+            format: self.format,
+            bytes,
+        }
+    }
+
+    /// The same map in `format`: 2-state to 4-state keeps every state; 4-state to 2-state
+    /// keeps each state's lean (its low bit, as forcing 2-state does).
+    pub fn converted(&self, format: Format) -> RawMicromap {
+        if format == self.format {
+            return self.clone();
+        }
+        let states: Vec<OpacityState> = self
+            .states()
+            .into_iter()
+            .map(|s| if format.holds(s) { s } else { s.to_two_state() })
+            .collect();
+        // Cannot fail: 4^level states, each one the format holds.
+        RawMicromap::from_states(&states, self.level, format)
+            .unwrap_or_else(|_| RawMicromap::zeroed(self.level, format))
+    }
 }

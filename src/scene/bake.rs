@@ -120,6 +120,89 @@ pub struct Bake {
     /// The estimated work that was checked against [`BakeSettings::max_work`] (units of
     /// [`TriangleBaker::work_estimate`]).
     pub estimated_work: u64,
+    /// Whether the micromaps were baked or read from the scene file.
+    pub source: MicromapsSource,
+}
+
+/// Where a [`Bake`]'s micromaps came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MicromapsSource {
+    /// Baked from the scene's alpha textures ([`bake_scene`]).
+    Bake,
+    /// Read from the scene file's `EXT_mesh_opacity_micromap` ([`Scene::file_micromaps`]).
+    File,
+}
+
+impl MicromapsSource {
+    /// `"bake"` or `"file"`, as `stats --json` writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            MicromapsSource::Bake => "bake",
+            MicromapsSource::File => "file",
+        }
+    }
+}
+
+/// The scene's micromaps in `settings.format`: the file's own when it carries them
+/// ([`Scene::file_micromaps`]; the level settings then do not apply, and a format other than
+/// the file's is converted: 2-state widened losslessly, 4-state narrowed to each state's lean,
+/// as forcing 2-state does), else a bake ([`bake_scene`]). Every command and the app get their
+/// micromaps through here; load with
+/// [`LoadLimits::ignore_micromaps`](super::load::LoadLimits::ignore_micromaps) (`--rebake`) to
+/// bake a file that carries maps.
+pub fn micromaps_for(
+    scene: &Scene,
+    settings: &BakeSettings,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Bake, BakeError> {
+    match &scene.file_micromaps {
+        Some(file) => Ok(from_file(file, settings)),
+        None => bake_scene(scene, settings, progress),
+    }
+}
+
+/// A [`Bake`] of the file's maps in `settings.format`.
+fn from_file(file: &super::FileMicromaps, settings: &BakeSettings) -> Bake {
+    let start = Instant::now();
+    let maps = &file.micromaps;
+    let micromaps = if maps.format().is_none_or(|f| f == settings.format) {
+        maps.clone()
+    } else {
+        // Converting can make maps uniform or equal: intern them again, in entry order.
+        let mut builder = MicromapsBuilder::new();
+        let mut converted = vec![None; maps.maps.len()];
+        for e in &maps.entries {
+            let index = match e.index {
+                crate::micromap::micromaps::OmmIndex::Map(m) => *converted[m as usize]
+                    .get_or_insert_with(|| {
+                        builder.intern(&maps.maps[m as usize].converted(settings.format))
+                    }),
+                special => special,
+            };
+            builder.push(e.triangle, e.level, index);
+        }
+        builder.finish()
+    };
+    let level = match file.levels.as_slice() {
+        [one] => Level::new(*one).map_or(settings.level, LevelChoice::Fixed),
+        _ => settings.level,
+    };
+    Bake {
+        settings: BakeSettings {
+            level,
+            mode: Mode::Exact,
+            ..*settings
+        },
+        micromaps,
+        seconds: start.elapsed().as_secs_f64(),
+        prepare_seconds: 0.0,
+        classify_seconds: 0.0,
+        micro_triangles: 0,
+        distinct_inputs: 0,
+        estimated_work: 0,
+        source: MicromapsSource::File,
+    }
 }
 
 /// Per-material preparation: its alpha texels and the baker over them.
@@ -269,6 +352,7 @@ pub fn bake_scene(
         micro_triangles,
         distinct_inputs: jobs.len(),
         estimated_work,
+        source: MicromapsSource::Bake,
     })
 }
 

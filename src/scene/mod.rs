@@ -21,6 +21,7 @@ pub mod bake;
 pub mod generate;
 pub mod load;
 pub mod stats;
+pub mod write;
 
 use glam::{Vec2, Vec3};
 
@@ -43,6 +44,51 @@ pub struct Scene {
     /// Things that were handled rather than refused (skipped point/line primitives, …), to be
     /// shown to the user.
     pub warnings: Vec<String>,
+    /// Where the triangles came from: one draw per primitive of each drawn mesh instance, in
+    /// triangle order (empty for scenes not loaded from glTF).
+    pub draws: Vec<Draw>,
+    /// The micromaps the file carries (`EXT_mesh_opacity_micromap`), for the masked triangles;
+    /// `None` when it carries none, or when the load was asked to ignore them (`--rebake`).
+    pub file_micromaps: Option<FileMicromaps>,
+}
+
+/// One primitive of one mesh instance: a run of [`Scene::triangles`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Draw {
+    /// The node that draws the mesh.
+    pub node: u32,
+    /// The mesh's index in the file.
+    pub mesh: u32,
+    /// The primitive's index in its mesh.
+    pub primitive: u32,
+    /// The first of its triangles in [`Scene::triangles`].
+    pub first: u32,
+    /// How many triangles; triangle `first + t` is the primitive's triangle `t` in glTF's
+    /// order (`3t, 3t + 1, 3t + 2` of a list).
+    pub count: u32,
+    /// Whether the primitive draws a triangle list (`mode` 4), the only mode that
+    /// `EXT_mesh_opacity_micromap` can annotate.
+    pub triangle_list: bool,
+    /// Whether the node's world matrix mirrors (negative determinant): the loader then swaps
+    /// corners 1 and 2 of each triangle, so the triangle's barycentric `(u, v)` is the file's
+    /// `(v, u)`, and a micromap in the file's order is read through
+    /// [`mirror`](crate::micromap::raw::RawMicromap::mirrored).
+    pub mirrored: bool,
+}
+
+/// Micromaps read from the file rather than baked: [`Micromaps`] over the scene's masked
+/// triangles (entries in triangle order), with what the file said of them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FileMicromaps {
+    /// The maps, one entry per masked triangle. A special-index entry has level 0 (the
+    /// extension gives a special index no level).
+    pub micromaps: crate::micromap::micromaps::Micromaps,
+    /// The subdivision levels of the file's micromap triangles that are used.
+    pub levels: Vec<u32>,
+    /// The formats of the file's micromap triangles (1: 2-state, 2: 4-state), as stored.
+    pub formats: Vec<u32>,
+    /// How many micromap triangle records the file holds.
+    pub records: usize,
 }
 
 /// One world-space triangle.

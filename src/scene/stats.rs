@@ -51,6 +51,17 @@ pub struct MaterialStats {
     pub texture: Option<[u32; 2]>,
 }
 
+/// What the file's micromaps said of themselves.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FileMicromapStats {
+    /// Subdivision levels of the micromap triangles in use.
+    pub levels: Vec<u32>,
+    /// Formats of the records, as stored (1: 2-state, 2: 4-state).
+    pub formats: Vec<u32>,
+    /// Micromap triangle records in the file.
+    pub records: usize,
+}
+
 /// The scene's counts and the bake's sizes (the JSON object of `ommscope stats --json`).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Stats {
@@ -86,8 +97,14 @@ pub struct Stats {
     pub micro_triangles_per_second: f64,
     /// The bake's estimated work (an upper bound, checked against the settings' `max_work`).
     pub estimated_work: u64,
-    /// Masked triangles per chosen subdivision level.
+    /// Masked triangles that hold a micromap (not a special index), per subdivision level.
     pub levels: BTreeMap<u32, usize>,
+    /// `"bake"` when the micromaps were baked, `"file"` when they were read from the scene
+    /// file's `EXT_mesh_opacity_micromap`.
+    pub micromaps_source: &'static str,
+    /// For micromaps from the file: the levels and formats (1: 2-state, 2: 4-state) of its
+    /// micromap triangles, and how many records it holds.
+    pub micromaps_file: Option<FileMicromapStats>,
     /// The bake's settings.
     pub settings: super::bake::BakeSettings,
     /// Bytes per succinct-tree layout (and raw), with and without map reuse.
@@ -152,10 +169,10 @@ impl Stats {
         let mut seen = vec![false; mm.maps.len()];
         let mut reused = 0;
         for e in &mm.entries {
-            *levels.entry(e.level.get()).or_insert(0) += 1;
             match e.index {
                 OmmIndex::Special(s) => special.add(s.0, 1),
                 OmmIndex::Map(m) => {
+                    *levels.entry(e.level.get()).or_insert(0) += 1;
                     let c = per_map[m as usize];
                     micro.opaque += c.opaque;
                     micro.transparent += c.transparent;
@@ -211,6 +228,15 @@ impl Stats {
                 / bake.classify_seconds.max(1e-9),
             estimated_work: bake.estimated_work,
             levels,
+            micromaps_source: bake.source.name(),
+            micromaps_file: match (bake.source, &scene.file_micromaps) {
+                (super::bake::MicromapsSource::File, Some(f)) => Some(FileMicromapStats {
+                    levels: f.levels.clone(),
+                    formats: f.formats.clone(),
+                    records: f.records,
+                }),
+                _ => None,
+            },
             settings: bake.settings,
             // Encoding can only fail on a map of the wrong length, which a bake never makes.
             layouts: {
@@ -260,6 +286,15 @@ impl Stats {
             .map(|(l, n)| format!("{l}: {n}"))
             .collect();
         out += &format!("levels              {}\n", levels.join(", "));
+        match &self.micromaps_file {
+            Some(f) => {
+                out += &format!(
+                    "micromaps from      the file ({} records; levels {:?}, formats {:?})\n",
+                    f.records, f.levels, f.formats
+                )
+            }
+            None => out += "micromaps from      the bake\n",
+        }
         out += &format!(
             "bake                {:.3} s ({:.3} s preparing materials, {:.3} s classifying {} distinct inputs: {:.1} M micro-triangles/s)\n",
             self.bake_seconds,

@@ -103,6 +103,7 @@ fn quad_scene(repeats: f32, texels: &[f32], wrap: Wrap, filter: Filter) -> Scene
         textures: vec![texture],
         lights: vec![],
         warnings: vec![],
+        ..Scene::default()
     }
 }
 

@@ -93,6 +93,8 @@ pub struct Level(u8);
 impl Level {
     /// Level 12, the deepest.
     pub const MAX: Level = Level(MAX_LEVEL as u8);
+    /// Level 0: the triangle itself, one micro-triangle.
+    pub const MIN: Level = Level(0);
 
     /// Checks `level <= 12`.
     pub fn new(level: u32) -> Result<Level, IndexError> {

@@ -81,6 +81,53 @@ impl Ctx<'_> {
         self.elements(accessor, user, 0, |b| unsigned(b, ty))
     }
 
+    /// Reads an `EXT_mesh_opacity_micromap` `micromapIndices` accessor: `SCALAR` of
+    /// `UNSIGNED_BYTE`, `UNSIGNED_SHORT`, `UNSIGNED_INT` or `SHORT`, not normalized (the draft's
+    /// `INT`, 5124, is no glTF 2.0 component type, and the document parser refuses it). Each
+    /// element as its signed value: unsigned elements of the four highest bit patterns
+    /// (`2^n − 4 ..= 2^n − 1`) are the special indices −4 … −1 they stand for.
+    pub fn micromap_indices(
+        &self,
+        accessor: &gltf::Accessor,
+        user: &str,
+    ) -> Result<Vec<i64>, SceneError> {
+        let ty = accessor.data_type();
+        let dimensions = accessor.dimensions();
+        if dimensions != Dimensions::Scalar
+            || !matches!(
+                ty,
+                DataType::U8 | DataType::U16 | DataType::U32 | DataType::I16
+            )
+        {
+            return Err(self.error(
+                accessor,
+                user,
+                format!(
+                    "micromap indices must be scalars of UNSIGNED_BYTE, UNSIGNED_SHORT,                      UNSIGNED_INT or SHORT, but it holds {dimensions:?} of {ty:?}"
+                ),
+            ));
+        }
+        if accessor.normalized() {
+            return Err(self.error(
+                accessor,
+                user,
+                "micromap indices must not be normalized".to_owned(),
+            ));
+        }
+        self.elements(accessor, user, 0i64, |b| {
+            let bits = 8 * ty.size() as u32;
+            let raw = unsigned(b, ty) as i64;
+            match ty {
+                DataType::I16 => {
+                    // Sign-extend from the component's width.
+                    (raw << (64 - bits)) >> (64 - bits)
+                }
+                _ if raw >= (1i64 << bits) - 4 => raw - (1i64 << bits),
+                _ => raw,
+            }
+        })
+    }
+
     /// Reads every element of `accessor` with `read` (given a slice that starts at the element
     /// and holds at least one element), applying sparse substitution.
     fn elements<T: Copy>(

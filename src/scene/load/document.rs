@@ -41,6 +41,25 @@ pub(super) fn parse<'a>(
     bytes: &'a [u8],
     file: &str,
 ) -> Result<(gltf::Document, Option<&'a [u8]>), SceneError> {
+    let (json_bytes, blob) = json_and_blob(bytes, file)?;
+    let root: json::Root =
+        json::deserialize::from_slice(json_bytes).map_err(|error| SceneError::Json {
+            file: file.to_owned(),
+            error,
+        })?;
+    check_extensions(&root, file)?;
+    check_references(&root, file)?;
+    validate(&root, file)?;
+    Ok((gltf::Document::from_json_without_validation(root), blob))
+}
+
+/// The JSON text (a `.gltf`'s bytes, or a `.glb`'s JSON chunk, without a byte-order mark or
+/// trailing NUL padding) and the GLB `BIN` chunk, with no parsing: what [`parse`] parses, and
+/// what the glTF writer copies.
+pub(in crate::scene) fn json_and_blob<'a>(
+    bytes: &'a [u8],
+    file: &str,
+) -> Result<(&'a [u8], Option<&'a [u8]>), SceneError> {
     not_a_scene(bytes, file)?;
     let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
         split_glb(bytes, file)?
@@ -56,15 +75,7 @@ pub(super) fn parse<'a>(
         Some(last) => &json_bytes[..=last],
         None => &[],
     };
-    let root: json::Root =
-        json::deserialize::from_slice(json_bytes).map_err(|error| SceneError::Json {
-            file: file.to_owned(),
-            error,
-        })?;
-    check_extensions(&root, file)?;
-    check_references(&root, file)?;
-    validate(&root, file)?;
-    Ok((gltf::Document::from_json_without_validation(root), blob))
+    Ok((json_bytes, blob))
 }
 
 /// Recognises, by their magic bytes, files that ommscope knows and that are not scenes: its own

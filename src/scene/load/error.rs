@@ -181,6 +181,21 @@ pub enum SceneError {
         reason: String,
     },
 
+    /// The micromaps the file carries (`EXT_mesh_opacity_micromap`) do not fit the scene or
+    /// the extension's rules: a field out of range, a bufferView too short, a level above 12,
+    /// an unknown format, an index past the micromap's triangles, a wrong triangle count.
+    /// `--rebake` skips them.
+    #[error("{file}: EXT_mesh_opacity_micromap: {field}: {reason} (--rebake ignores the file's micromaps)")]
+    BadMicromap {
+        /// The file.
+        file: String,
+        /// The field at fault, as a path (`micromaps[0].usageCounts`,
+        /// `meshes[2].primitives[0].extensions.EXT_mesh_opacity_micromap.micromapIndices`).
+        field: String,
+        /// What is wrong, with the numbers.
+        reason: String,
+    },
+
     /// An image file that a material needs could not be read: missing, no permission, not a
     /// regular file, or larger than
     /// [`LoadLimits::max_image_bytes`](super::LoadLimits::max_image_bytes).

@@ -36,6 +36,10 @@ pub struct LoadLimits {
     /// `file:` URIs, `..`, symlinks pointing out); `--allow-outside-files`. The folder and the
     /// file are compared canonicalised, so neither `..` nor a symlink can escape it.
     pub allow_outside_files: bool,
+    /// Whether to skip the micromaps a file carries (`EXT_mesh_opacity_micromap`) without
+    /// reading them, so that the scene is baked afresh (`--rebake`). Not a bound, but a
+    /// choice of what the load reads.
+    pub ignore_micromaps: bool,
 }
 
 impl LoadLimits {
@@ -46,6 +50,7 @@ impl LoadLimits {
         max_image_texels: 1 << 26,
         max_scene_bytes: 2 << 30,
         allow_outside_files: false,
+        ignore_micromaps: false,
     };
 
     /// Bytes one world-space triangle takes in a [`Scene`](crate::scene::Scene).

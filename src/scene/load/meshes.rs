@@ -9,7 +9,7 @@ use super::buffers::Buffers;
 use super::materials::Materials;
 use super::nodes::Instance;
 use super::{LoadLimits, MAX_COORDINATE, SceneError, label};
-use crate::scene::{AlphaMode, Triangle};
+use crate::scene::{AlphaMode, Draw, Triangle};
 
 /// A triangle of a mesh in the mesh's own space, with where it came from (for messages).
 #[derive(Clone, Copy)]
@@ -128,8 +128,9 @@ fn with_capacity<T>(
     Ok(v)
 }
 
-/// Every triangle of every drawn mesh instance, in instance order, in world space; `total` is
-/// their number ([`count`]), allocated up front. Each mesh is decoded once however often it is
+/// Every triangle of every drawn mesh instance, in instance order, in world space, with one
+/// [`Draw`] per primitive of each instance; `total` is their number ([`count`]), allocated up
+/// front. Each mesh is decoded once however often it is
 /// drawn. A world matrix with a negative determinant (a mirroring transform) swaps corners 1
 /// and 2 so that the winding stays counter-clockwise as seen from the front.
 pub(super) fn triangles(
@@ -140,8 +141,9 @@ pub(super) fn triangles(
     materials: &mut Materials,
     warnings: &mut Vec<String>,
     file: &str,
-) -> Result<Vec<Triangle>, SceneError> {
+) -> Result<(Vec<Triangle>, Vec<Draw>), SceneError> {
     let ctx = Ctx { buffers, file };
+    let mut draws: Vec<Draw> = Vec::new();
     let meshes: Vec<gltf::Mesh> = document.meshes().collect();
     let nodes: Vec<gltf::Node> = document.nodes().collect();
     let mut decoded: Vec<Option<Vec<LocalTriangle>>> = vec![None; meshes.len()];
@@ -167,6 +169,28 @@ pub(super) fn triangles(
         };
         let flip = instance.world.determinant() < 0.0;
         for t in local.iter() {
+            let at = out.len() as u32;
+            match draws.last_mut() {
+                Some(d)
+                    if d.node == instance.node as u32
+                        && d.primitive == t.primitive as u32
+                        && d.first + d.count == at =>
+                {
+                    d.count += 1
+                }
+                _ => draws.push(Draw {
+                    node: instance.node as u32,
+                    mesh: mesh.index() as u32,
+                    primitive: t.primitive as u32,
+                    first: at,
+                    count: 1,
+                    triangle_list: mesh
+                        .primitives()
+                        .nth(t.primitive)
+                        .is_some_and(|p| p.mode() == Mode::Triangles),
+                    mirrored: flip,
+                }),
+            }
             let mut triangle = t.triangle;
             for (k, p) in triangle.positions.iter_mut().enumerate() {
                 *p = instance.world.transform_point3(*p);
@@ -207,7 +231,7 @@ pub(super) fn triangles(
             out.push(triangle);
         }
     }
-    Ok(out)
+    Ok((out, draws))
 }
 
 /// Decodes every primitive of a mesh into local-space triangles (room for all of them is

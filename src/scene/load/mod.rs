@@ -14,6 +14,9 @@
 //! 5. `nodes`: the node hierarchy of the default scene → world matrices.
 //! 6. `meshes`: every primitive of every mesh instance → world-space triangles.
 //! 7. `nodes::lights`: `KHR_lights_punctual` lights placed in world space.
+//! 8. `micromaps`: the micromaps the file carries in `EXT_mesh_opacity_micromap`, checked
+//!    field by field and turned into [`FileMicromaps`](super::FileMicromaps) over the masked
+//!    triangles (skipped with [`LoadLimits::ignore_micromaps`], `--rebake`).
 //!
 //! ## Conventions
 //!
@@ -58,13 +61,17 @@ mod images;
 mod limits;
 mod materials;
 mod meshes;
+mod micromaps;
 mod nodes;
+mod source;
 
 use std::path::Path;
 
 pub use error::SceneError;
 pub use files::{FileError, read_regular_file};
 pub use limits::LoadLimits;
+pub use micromaps::EXTENSION;
+pub(in crate::scene) use source::Source;
 
 /// The largest magnitude a vertex coordinate may have, as stored and in world space: 10¹²
 /// (metres: about seven times the Earth–Sun distance). The tracer's ray–triangle test
@@ -163,7 +170,7 @@ fn load(
     let instances = nodes::instances(&document, file)?;
     let total = meshes::count(&document, &instances, limits, file)?;
     let mut warnings = Vec::new();
-    let triangles = meshes::triangles(
+    let (triangles, draws) = meshes::triangles(
         &document,
         &buffers,
         &instances,
@@ -173,6 +180,19 @@ fn load(
         file,
     )?;
     let lights = nodes::lights(&document, &instances, &mut warnings);
+    let file_micromaps = if limits.ignore_micromaps {
+        None
+    } else {
+        micromaps::read(
+            &document,
+            &buffers,
+            &draws,
+            &triangles,
+            &materials.list,
+            &mut warnings,
+            file,
+        )?
+    };
     Ok(Scene {
         name,
         triangles,
@@ -180,6 +200,8 @@ fn load(
         textures: images.textures,
         lights,
         warnings,
+        draws,
+        file_micromaps,
     })
 }
 
