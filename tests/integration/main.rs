@@ -23,6 +23,9 @@ mod fuzz_omm;
 mod fuzz_png;
 mod fuzz_scene;
 mod fuzz_tree;
+mod gltf_micromaps;
+#[allow(dead_code)]
+mod gltf_validator;
 mod gpu_parity;
 mod gpu_ray_query;
 mod gpu_shaders;

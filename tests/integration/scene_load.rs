@@ -50,9 +50,21 @@ impl Doc {
         };
         let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
         let view = self.view(&bytes);
-        self.accessors.push(json!({
+        let mut accessor = json!({
             "bufferView": view, "componentType": 5126, "count": data.len() / n, "type": ty
-        }));
+        });
+        // POSITION accessors must give their bounds (the validator checks); finite ones only,
+        // so that documents with bad values stay what their tests make of them.
+        if n == 3 && !data.is_empty() && data.iter().all(|f| f.is_finite()) {
+            let bound = |pick: fn(f32, f32) -> f32| {
+                (0..3)
+                    .map(|c| data.chunks(3).map(|p| p[c]).reduce(pick).unwrap_or(0.0))
+                    .collect::<Vec<f32>>()
+            };
+            accessor["min"] = json!(bound(f32::min));
+            accessor["max"] = json!(bound(f32::max));
+        }
+        self.accessors.push(accessor);
         self.accessors.len() - 1
     }
 
@@ -137,7 +149,7 @@ pub(super) fn one_mesh(primitives: Value) -> Value {
 }
 
 /// Adds properties to a JSON object.
-fn with(mut base: Value, extra: Value) -> Value {
+pub(super) fn with(mut base: Value, extra: Value) -> Value {
     if let (Some(base), Some(extra)) = (base.as_object_mut(), extra.as_object()) {
         for (k, v) in extra {
             base.insert(k.clone(), v.clone());
@@ -152,7 +164,7 @@ fn load(bytes: &[u8]) -> Result<Scene, SceneError> {
 }
 
 /// Encodes an image buffer as PNG.
-fn png<P>(width: u32, height: u32, data: Vec<P::Subpixel>) -> Vec<u8>
+pub(super) fn png<P>(width: u32, height: u32, data: Vec<P::Subpixel>) -> Vec<u8>
 where
     P: Pixel + PixelWithColorType,
     [P::Subpixel]: image::EncodableLayout,
@@ -175,7 +187,7 @@ fn rgba_png() -> Vec<u8> {
 
 /// Material, texture and image JSON for one textured material with `alpha_mode`; the image is
 /// embedded in a buffer view of `doc`.
-fn textured(doc: &mut Doc, image: &[u8], alpha_mode: &str) -> Value {
+pub(super) fn textured(doc: &mut Doc, image: &[u8], alpha_mode: &str) -> Value {
     let view = doc.view(image);
     json!({
         "materials": [{
@@ -200,10 +212,10 @@ fn texture_of(image: &[u8]) -> ommscope::scene::Texture {
 }
 
 /// A fresh folder under the system's temporary folder, removed when dropped.
-struct TempDir(PathBuf);
+pub(super) struct TempDir(pub(super) PathBuf);
 
 impl TempDir {
-    fn new(tag: &str) -> TempDir {
+    pub(super) fn new(tag: &str) -> TempDir {
         static COUNTER: AtomicUsize = AtomicUsize::new(0);
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
         let dir = std::env::temp_dir().join(format!(
@@ -214,7 +226,7 @@ impl TempDir {
         TempDir(dir)
     }
 
-    fn write(&self, name: &str, bytes: &[u8]) -> PathBuf {
+    pub(super) fn write(&self, name: &str, bytes: &[u8]) -> PathBuf {
         let path = self.0.join(name);
         std::fs::write(&path, bytes).unwrap();
         path
