@@ -11,7 +11,7 @@ use crate::micromap::index::Level;
 use crate::micromap::micromaps::OmmIndex;
 use crate::micromap::state::Format;
 use crate::scene::AlphaMode;
-use crate::scene::bake::BakeSettings;
+use crate::scene::bake::{BakeSettings, MicromapsSource};
 
 /// The panel's state: the settings being edited and a file dialog that may be open.
 #[derive(Debug)]
@@ -199,14 +199,29 @@ impl ScenePanel {
                 .iter()
                 .filter(|e| matches!(e.index, OmmIndex::Special(_)))
                 .count();
+            let source = match (bake.source, ctx.scene.and_then(|s| s.file_micromaps.as_ref())) {
+                (MicromapsSource::File, Some(file)) => format!(
+                    "micromaps from file (EXT_mesh_opacity_micromap, {} records, levels {}, {}): ",
+                    file.records,
+                    list(&file.levels),
+                    file.formats
+                        .iter()
+                        .map(|&f| if f == 1 { "2-state" } else { "4-state" })
+                        .collect::<Vec<_>>()
+                        .join(" and ")
+                ),
+                _ => format!("baked in {:.0} ms: ", bake.seconds * 1e3),
+            };
             ui.label(format!(
-                "baked in {:.0} ms: {} entries ({} special), {} unique maps, {} raw bytes",
-                bake.seconds * 1e3,
+                "{source}{} entries ({} special), {} unique maps, {} raw bytes",
                 m.entries.len(),
                 special,
                 m.maps.len(),
                 m.raw_bytes()
             ));
+            if bake.source == MicromapsSource::File {
+                ui.label("level and format settings do not rebake: start with --rebake to bake");
+            }
 
             ui.separator();
             ui.heading("Triangle");
@@ -263,6 +278,11 @@ impl ScenePanel {
 }
 
 /// Runs the file dialog on its own thread (it blocks until the user answers).
+/// `1, 2, 5`.
+fn list(values: &[u32]) -> String {
+    values.iter().map(u32::to_string).collect::<Vec<_>>().join(", ")
+}
+
 fn open_dialog(ctx: egui::Context) -> Receiver<Option<PathBuf>> {
     let (send, recv) = channel();
     let spawned = std::thread::Builder::new()

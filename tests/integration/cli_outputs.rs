@@ -158,8 +158,8 @@ fn an_output_format_the_command_cannot_write_is_refused_before_any_work() {
                 "12".into(),
                 "--out".into(),
             ],
-            "new.glb",
-            ".omm",
+            "new.png",
+            ".omm, .glb or .gltf",
         ),
         (
             vec!["generate".into(), "builtin".into(), "--out".into()],
@@ -370,10 +370,11 @@ fn bake_never_writes_over_its_input_scene() {
     #[cfg(unix)]
     std::os::unix::fs::symlink("scene.omm", d.join("link.omm")).unwrap();
 
-    // A .glb output is not a container: refused as an argument, before anything is read.
+    // A glTF output may replace its input only with --overwrite-input, checked before the
+    // bake.
     let run = run_capped_in(&["bake", "X.glb", "--out", "X.glb"], DEADLINE, Some(&d));
-    assert_eq!(run.code, Some(2), "{run:#?}");
-    assert!(run.stderr.contains(".omm"), "{}", run.stderr);
+    run.assert_error(&["is the input scene", "--overwrite-input"]);
+    assert!(run.elapsed < UP_FRONT, "took {:?}", run.elapsed);
 
     // The same file under another spelling, or through a link: refused, and no flag allows
     // it, since a container is not glTF.
@@ -398,6 +399,15 @@ fn bake_never_writes_over_its_input_scene() {
         Some(&d),
     )
     .assert_success();
+    // And the scene itself when asked: replaced, now with its micromaps.
+    run_capped_in(
+        &["bake", "X.glb", "--level", "2", "--out", "X.glb", "--overwrite-input"],
+        DEADLINE,
+        Some(&d),
+    )
+    .assert_success();
+    let rewritten = ommscope::scene::load::load_path(&d.join("X.glb")).unwrap();
+    assert!(rewritten.file_micromaps.is_some());
     let _ = std::fs::remove_dir_all(&d);
 }
 
