@@ -6,7 +6,7 @@
 //!
 //! 1. **One buffer.** Every source buffer is copied into one (each at a 16-byte aligned
 //!    offset) and every bufferView moved onto it; images referenced by URI are copied in as
-//!    bufferViews with their `mimeType`. The output is self-contained wherever it is written:
+//!    bufferViews with their `mimeType` (and, when they had none, their URI as `name`). The output is self-contained wherever it is written:
 //!    a `.glb` holds the buffer as its `BIN` chunk, a `.gltf` as one base64 `data:` URI.
 //!    An image that cannot be read keeps its URI, with a warning.
 //! 2. **The micromaps.** One root micromap holds every distinct map once: `data` (the packed
@@ -25,7 +25,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use serde_json::{Value, json};
 
-use super::load::{EXTENSION, LoadLimits, SceneError, Source};
+use super::load::{EXTENSION, LoadLimits, SceneError, Source, short_uri};
 use super::{AlphaMode, Draw, Scene};
 use crate::micromap::micromaps::{Micromaps, OmmIndex};
 use crate::micromap::raw::RawMicromap;
@@ -240,6 +240,10 @@ fn embed_images(root: &mut Value, source: &Source, bin: &mut Bin, warnings: &mut
         let image = &mut root["images"][i];
         if let Some(obj) = image.as_object_mut() {
             obj.remove("uri");
+            // The name it was known by stays (the loader names a nameless image by its URI).
+            if !obj.contains_key("name") {
+                obj.insert("name".to_owned(), json!(short_uri(&uri)));
+            }
             obj.insert("bufferView".to_owned(), json!(view));
             obj.insert("mimeType".to_owned(), json!(mime));
         }

@@ -408,6 +408,7 @@ fn bake_never_writes_over_its_input_scene() {
     .assert_success();
     let rewritten = ommscope::scene::load::load_path(&d.join("X.glb")).unwrap();
     assert!(rewritten.file_micromaps.is_some());
+    super::gltf_validator::assert_valid(&[&d.join("X.glb")]);
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -73,6 +73,78 @@ fn assert_same_maps(what: &str, baked: &Micromaps, read: &Micromaps) {
     assert_eq!(baked.maps, read.maps, "{what}: the unique maps");
 }
 
+/// The JSON of a `.gltf`, or of a `.glb`'s JSON chunk.
+fn document_json(bytes: &[u8]) -> Value {
+    if bytes.starts_with(b"glTF") {
+        split_glb(bytes).0
+    } else {
+        serde_json::from_slice(bytes).unwrap()
+    }
+}
+
+/// Asserts that the written document is the source's with only what the writer documents
+/// changed: the buffers (one), bufferViews and accessors appended (the source's kept, moved
+/// onto the one buffer), images by URI now in bufferViews, the extension added.
+fn assert_document_kept(spec: &str, written: &[u8]) {
+    let source_bytes = if spec == "builtin" {
+        ommscope::scene::generate::builtin_glb_bytes().to_vec()
+    } else {
+        std::fs::read(spec).unwrap()
+    };
+    let (source, written) = (document_json(&source_bytes), document_json(written));
+    let ext = "EXT_mesh_opacity_micromap";
+    for (key, value) in source.as_object().unwrap() {
+        match key.as_str() {
+            "buffers" => assert_eq!(written["buffers"].as_array().unwrap().len(), 1),
+            "bufferViews" | "accessors" => {
+                let (a, b) = (value.as_array().unwrap(), written[key].as_array().unwrap());
+                assert!(b.len() >= a.len(), "{spec}: {key}");
+                for (x, y) in a.iter().zip(b) {
+                    for field in ["byteLength", "byteStride", "target", "count", "type",
+                        "componentType", "min", "max", "normalized", "sparse", "name"]
+                    {
+                        assert_eq!(x.get(field), y.get(field), "{spec}: {key} {field}");
+                    }
+                }
+            }
+            "images" => {
+                for (x, y) in value.as_array().unwrap().iter().zip(written[key].as_array().unwrap()) {
+                    let name = x.get("name").or_else(|| x.get("uri"));
+                    assert_eq!(name, y.get("name"), "{spec}: image");
+                    assert!(y.get("uri").is_none() && y.get("bufferView").is_some(), "{spec}");
+                }
+            }
+            "meshes" => {
+                let mut w = written[key].clone();
+                for m in w.as_array_mut().unwrap() {
+                    for p in m["primitives"].as_array_mut().unwrap() {
+                        if let Some(exts) = p.get_mut("extensions").and_then(Value::as_object_mut) {
+                            exts.remove(ext);
+                            if exts.is_empty() {
+                                p.as_object_mut().unwrap().remove("extensions");
+                            }
+                        }
+                    }
+                }
+                assert_eq!(value, &w, "{spec}: meshes");
+            }
+            "extensionsUsed" => {
+                let mut w = written[key].as_array().unwrap().clone();
+                w.retain(|e| e != ext);
+                assert_eq!(value.as_array().unwrap(), &w, "{spec}");
+            }
+            "extensions" => {
+                let mut w = written[key].clone();
+                w.as_object_mut().unwrap().remove(ext);
+                assert_eq!(value, &w, "{spec}: root extensions");
+            }
+            _ => assert_eq!(value, &written[key], "{spec}: {key}"),
+        }
+    }
+    assert!(written["extensionsUsed"].as_array().unwrap().contains(&json!(ext)));
+    assert!(written.get("extensionsRequired").is_none_or(|r| !r.as_array().unwrap().contains(&json!(ext))));
+}
+
 #[test]
 fn round_trip_is_bit_identical_on_every_scene() {
     let dir = TempDir::new("gltf-micromaps-round-trip");
@@ -87,6 +159,12 @@ fn round_trip_is_bit_identical_on_every_scene() {
             let path = write_to(&dir, &format!("{k}.{ext}"), spec, &scene, &bake.micromaps, kind);
             let read = load::load_path(&path).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(read.triangles, scene.triangles, "{spec}: the triangles");
+            assert_eq!(read.materials, scene.materials, "{spec}: the materials");
+            assert_eq!(read.textures, scene.textures, "{spec}: the textures");
+            assert_eq!(read.lights, scene.lights, "{spec}: the lights");
+            if kind == GltfKind::Gltf {
+                assert_document_kept(spec, &std::fs::read(&path).unwrap());
+            }
             let file = read.file_micromaps.as_ref().expect("the maps are read");
             assert_same_maps(&format!("{spec} as .{ext}"), &bake.micromaps, &file.micromaps);
             // Every command takes these maps instead of baking, and counts them the same.

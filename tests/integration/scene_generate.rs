@@ -362,6 +362,7 @@ fn cli_writes_a_loadable_forest() {
     assert!(bytes == forest_glb(50, 1));
     let s = summarise(&bytes);
     assert_eq!(s.masked, 100);
+    super::gltf_validator::assert_valid(&[&path]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -380,6 +381,7 @@ fn cli_writes_the_builtin_scene() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(std::fs::read(&path).unwrap() == builtin_glb());
+    super::gltf_validator::assert_valid(&[&path]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

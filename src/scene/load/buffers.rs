@@ -221,7 +221,7 @@ fn inside_folder(path: &Path, base_dir: Option<&Path>) -> Result<PathBuf, UriErr
 }
 
 /// A URI as messages show it: data URIs are cut after their header.
-pub(super) fn short_uri(uri: &str) -> String {
+pub(in crate::scene) fn short_uri(uri: &str) -> String {
     match scheme(uri) {
         Some(scheme) if scheme.eq_ignore_ascii_case("data") => {
             let header = uri.split(',').next().unwrap_or(uri);
