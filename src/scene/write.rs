@@ -143,7 +143,7 @@ pub fn with_micromaps(
     }
     let bytes = match kind {
         GltfKind::Gltf => serde_json::to_vec_pretty(&root).expect("a JSON value serialises"),
-        GltfKind::Glb => glb(&root, &bin.bytes)?,
+        GltfKind::Glb => glb_bytes(&root, &bin.bytes)?,
     };
     Ok(Written {
         bytes,
@@ -468,8 +468,8 @@ fn add_micromaps(
 }
 
 /// A GLB file: the 12-byte header, the JSON chunk (padded with spaces), the `BIN` chunk
-/// (padded with zeros; none when empty).
-fn glb(root: &Value, bin: &[u8]) -> Result<Vec<u8>, WriteError> {
+/// (padded with zeros; none when empty). The generated scenes are written through it too.
+pub(crate) fn glb_bytes(root: &Value, bin: &[u8]) -> Result<Vec<u8>, WriteError> {
     let mut json = serde_json::to_vec(root).expect("a JSON value serialises");
     json.resize(json.len().next_multiple_of(4), b' ');
     let bin_len = bin.len().next_multiple_of(4);

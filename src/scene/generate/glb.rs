@@ -197,30 +197,7 @@ impl Glb {
             root.insert("bufferViews".into(), Value::Array(self.views));
             root.insert("accessors".into(), Value::Array(self.accessors));
         }
-        let mut text = serde_json::to_vec(&Value::Object(root)).expect("JSON serialises");
-        while !text.len().is_multiple_of(4) {
-            text.push(b' ');
-        }
-        let bin_chunk = if self.bin.is_empty() {
-            0
-        } else {
-            8 + self.bin.len()
-        };
-        let total = 12 + 8 + text.len() + bin_chunk;
-        let total32 = u32::try_from(total).expect("a .glb file is under 4 GiB");
-        let mut out = Vec::with_capacity(total);
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&total32.to_le_bytes());
-        out.extend_from_slice(&(text.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"JSON");
-        out.extend_from_slice(&text);
-        drop(text);
-        if !self.bin.is_empty() {
-            out.extend_from_slice(&(self.bin.len() as u32).to_le_bytes());
-            out.extend_from_slice(b"BIN\0");
-            out.extend_from_slice(&self.bin);
-        }
-        out
+        crate::scene::write::glb_bytes(&Value::Object(root), &self.bin)
+            .expect("a generated .glb file is under 4 GiB")
     }
 }
