@@ -5,6 +5,7 @@
 mod app_eval;
 mod app_snapshots;
 mod app_views;
+mod bake_border;
 mod bake_bounded;
 mod bake_scenes;
 mod bake_triangle;
