@@ -1,5 +1,5 @@
 //! Loading and baking off the UI thread: one job at a time loads a scene (when asked to),
-//! then bakes it with [`micromaps_for`] (or takes the maps the file carries), counting finished triangles in an atomic the UI reads
+//! then bakes it with [`micromaps_for_prepared`] (or takes the maps the file carries), counting finished triangles in an atomic the UI reads
 //! every frame, and sends the results back over a channel. The window never waits on it.
 
 use std::path::PathBuf;
@@ -9,14 +9,15 @@ use std::sync::mpsc::{Receiver, TryRecvError, channel};
 use std::thread::JoinHandle;
 
 use crate::scene::Scene;
-use crate::scene::bake::{Bake, BakeSettings, micromaps_for};
+use crate::scene::bake::{Bake, BakeSettings, PreparedScene, micromaps_for_prepared};
 use crate::scene::load;
 
 /// Where a job's scene comes from.
 #[derive(Clone, Debug)]
 pub enum SceneSource {
-    /// Already loaded: bake it again (new settings).
-    Loaded(Arc<Scene>),
+    /// Already loaded: bake it again (new settings), reusing its preparation (the alpha
+    /// textures' square grids are not built again).
+    Loaded(Arc<Scene>, Arc<PreparedScene>),
     /// The built-in scene, or a path to a `.gltf` / `.glb`, as the CLI names scenes
     /// ([`load::open`]).
     Named(String),
@@ -34,8 +35,9 @@ pub enum SceneSource {
 /// What a job reports.
 #[derive(Debug)]
 pub enum JobEvent {
-    /// The scene was loaded (sent before the bake starts).
-    Loaded(Arc<Scene>),
+    /// The scene was loaded (sent before the bake starts), with the preparation its bakes
+    /// share (keep it for the next bake: [`SceneSource::Loaded`]).
+    Loaded(Arc<Scene>, Arc<PreparedScene>),
     /// The bake finished.
     Baked(Arc<Bake>),
     /// Loading failed; the message says why (the job ends).
@@ -71,7 +73,7 @@ impl BakeJob {
         let loading = Arc::new(AtomicBool::new(true));
         let (send, events) = channel();
         let label = match &source {
-            SceneSource::Loaded(scene) => scene.name.clone(),
+            SceneSource::Loaded(scene, _) => scene.name.clone(),
             SceneSource::Named(name) => name.clone(),
             SceneSource::Path(path) => path.display().to_string(),
             SceneSource::Bytes { name, .. } => name.clone(),
@@ -81,8 +83,12 @@ impl BakeJob {
             std::thread::Builder::new()
                 .name("ommscope-bake".to_owned())
                 .spawn(move || {
+                    let mut kept = None;
                     let scene = match source {
-                        SceneSource::Loaded(scene) => Ok(scene),
+                        SceneSource::Loaded(scene, prepared) => {
+                            kept = Some(prepared);
+                            Ok(scene)
+                        }
                         SceneSource::Named(name) => load::open_with(&name, &limits).map(Arc::new),
                         SceneSource::Path(path) => {
                             load::load_path_with(&path, &limits).map(Arc::new)
@@ -100,9 +106,11 @@ impl BakeJob {
                             return;
                         }
                     };
-                    let _ = send.send(JobEvent::Loaded(scene.clone()));
+                    let prepared =
+                        kept.unwrap_or_else(|| Arc::new(PreparedScene::new(&scene)));
+                    let _ = send.send(JobEvent::Loaded(scene.clone(), prepared.clone()));
                     repaint();
-                    let bake = micromaps_for(&scene, &settings, &|n, t| {
+                    let bake = micromaps_for_prepared(&scene, &prepared, &settings, &|n, t| {
                         done.store(n, Ordering::Relaxed);
                         total.store(t, Ordering::Relaxed);
                         if n % 16 == 0 || n == t {

@@ -156,6 +156,8 @@ pub struct StartOptions {
 pub struct OmmApp {
     /// The loaded scene.
     pub scene: Option<Arc<Scene>>,
+    /// What its bakes share (its alpha textures' square grids): kept across rebakes.
+    pub prepared: Option<Arc<crate::scene::bake::PreparedScene>>,
     /// Its latest finished bake.
     pub bake: Option<Arc<Bake>>,
     /// The running load or bake.
@@ -226,15 +228,17 @@ impl OmmApp {
     pub fn run_command(&mut self, command: AppCommand) {
         let source = match command {
             AppCommand::Open(source) => source,
-            AppCommand::Bake => match &self.scene {
-                Some(scene) => SceneSource::Loaded(scene.clone()),
-                None => return,
+            AppCommand::Bake => match (&self.scene, &self.prepared) {
+                (Some(scene), Some(prepared)) => SceneSource::Loaded(scene.clone(), prepared.clone()),
+                _ => return,
             },
             AppCommand::BakeWith(settings) => {
                 self.scene_panel.settings = settings;
-                match &self.scene {
-                    Some(scene) => SceneSource::Loaded(scene.clone()),
-                    None => return,
+                match (&self.scene, &self.prepared) {
+                    (Some(scene), Some(prepared)) => {
+                        SceneSource::Loaded(scene.clone(), prepared.clone())
+                    }
+                    _ => return,
                 }
             }
         };
@@ -253,8 +257,9 @@ impl OmmApp {
 
     fn apply(&mut self, event: JobEvent) {
         match event {
-            JobEvent::Loaded(scene) => {
+            JobEvent::Loaded(scene, prepared) => {
                 self.scene = Some(scene);
+                self.prepared = Some(prepared);
                 self.bake = None;
                 self.selection.entry = None;
                 self.selection.point = None;
@@ -342,6 +347,7 @@ impl OmmApp {
             frame_timer,
             screenshot,
             limits: _,
+            prepared: _,
             repaint: _,
         } = self;
         render.tick(&ctx, scene.as_ref(), bake.as_ref(), *tab == Tab::Render);

@@ -17,7 +17,7 @@ use rayon::prelude::*;
 
 use super::{AlphaMode, AlphaSource, Scene};
 use crate::micromap::alpha::AlphaTest;
-use crate::micromap::bake::{LevelChoice, Mode, TriangleBaker};
+use crate::micromap::bake::{GridCache, LevelChoice, Mode, TriangleBaker};
 use crate::micromap::index::Level;
 use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
@@ -162,6 +162,19 @@ pub fn micromaps_for(
     }
 }
 
+/// [`micromaps_for`] with a kept preparation ([`bake_prepared`]).
+pub fn micromaps_for_prepared(
+    scene: &Scene,
+    prepared: &PreparedScene,
+    settings: &BakeSettings,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Bake, BakeError> {
+    match &scene.file_micromaps {
+        Some(file) => Ok(from_file(file, settings)),
+        None => bake_prepared(scene, prepared, settings, progress),
+    }
+}
+
 /// A [`Bake`] of the file's maps in `settings.format`.
 fn from_file(file: &super::FileMicromaps, settings: &BakeSettings) -> Bake {
     let start = Instant::now();
@@ -206,6 +219,7 @@ fn from_file(file: &super::FileMicromaps, settings: &BakeSettings) -> Bake {
 }
 
 /// Per-material preparation: its alpha texels and the baker over them.
+#[derive(Debug)]
 struct MaterialBake {
     source: Option<AlphaSource>,
     cutoff: f32,
@@ -226,8 +240,61 @@ impl MaterialBake {
     }
 }
 
+/// What a scene's bakes share: per MASK material its premultiplied alpha texels and the square
+/// grid of its texture ([`GridCache`], built by the first exact bake that needs it). Made once
+/// per scene and kept, it makes every later bake (another level, format or mode) skip the
+/// preparation: the app keeps one beside its scene. Built from a scene, it must only bake that
+/// scene. Cost: O(texels of the MASK materials) to make; each grid O(its texture's period).
+#[derive(Debug)]
+pub struct PreparedScene {
+    materials: Vec<Option<MaterialBake>>,
+    grids: Vec<GridCache>,
+}
+
+impl PreparedScene {
+    /// The premultiplied texels of every MASK material of `scene`, and an empty grid cache for
+    /// each.
+    pub fn new(scene: &Scene) -> PreparedScene {
+        // Per material, the largest UV magnitude among its masked triangles (it sets the
+        // position margin of the classification).
+        let mut uv_magnitude = vec![0f32; scene.materials.len()];
+        for tri in &scene.triangles {
+            let m = tri.material as usize;
+            if !matches!(scene.materials[m].alpha_mode, AlphaMode::Mask { .. }) {
+                continue;
+            }
+            for uv in tri.uvs {
+                uv_magnitude[m] = uv_magnitude[m].max(uv.x.abs()).max(uv.y.abs());
+            }
+        }
+        let materials = scene
+            .materials
+            .par_iter()
+            .enumerate()
+            .map(|(m, mat)| match mat.alpha_mode {
+                AlphaMode::Mask { cutoff } => Some(MaterialBake {
+                    source: scene.alpha_source(m),
+                    cutoff,
+                    constant: mat.base_color_factor[3],
+                    uv_magnitude: uv_magnitude[m],
+                }),
+                _ => None,
+            })
+            .collect();
+        let grids = scene.materials.iter().map(|_| GridCache::new()).collect();
+        PreparedScene { materials, grids }
+    }
+
+    /// How many square grids have been built so far (at most one per MASK material, however
+    /// many bakes ran).
+    pub fn grids_built(&self) -> usize {
+        self.grids.iter().filter(|g| g.is_built()).count()
+    }
+}
+
 /// Bakes every masked triangle of `scene`. `progress(done, total)` is called from worker
-/// threads as triangles finish (often; keep it cheap).
+/// threads as triangles finish (often; keep it cheap). Prepares the materials first
+/// ([`PreparedScene`]); [`bake_prepared`] reuses a preparation instead.
 ///
 /// # Errors
 ///
@@ -239,46 +306,57 @@ pub fn bake_scene(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Bake, BakeError> {
     let start = Instant::now();
+    let prepared = PreparedScene::new(scene);
+    bake_from(scene, &prepared, settings, progress, start)
+}
+
+/// [`bake_scene`] with the preparation `prepared` (made from `scene`), which keeps what this
+/// bake prepares for the next one. `Bake::prepare_seconds` is then the time spent preparing in
+/// this bake: none once every grid it needs is built.
+pub fn bake_prepared(
+    scene: &Scene,
+    prepared: &PreparedScene,
+    settings: &BakeSettings,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Bake, BakeError> {
+    bake_from(scene, prepared, settings, progress, Instant::now())
+}
+
+/// The bake, its preparation timed from `start`.
+fn bake_from(
+    scene: &Scene,
+    prepared: &PreparedScene,
+    settings: &BakeSettings,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    start: Instant,
+) -> Result<Bake, BakeError> {
     let masked = scene.masked_triangles();
-    // Per material: premultiplied texels and the largest UV magnitude among its triangles
-    // (it sets the position margin of the classification).
-    let mut uv_magnitude = vec![0f32; scene.materials.len()];
-    for &t in &masked {
-        let tri = &scene.triangles[t as usize];
-        let m = tri.material as usize;
-        for uv in tri.uvs {
-            uv_magnitude[m] = uv_magnitude[m].max(uv.x.abs()).max(uv.y.abs());
-        }
-    }
-    let materials: Vec<Option<MaterialBake>> = scene
+    let bakers: Vec<Option<TriangleBaker<'_>>> = prepared
         .materials
         .iter()
-        .enumerate()
-        .map(|(m, mat)| match mat.alpha_mode {
-            AlphaMode::Mask { cutoff } => Some(MaterialBake {
-                source: scene.alpha_source(m),
-                cutoff,
-                constant: mat.base_color_factor[3],
-                uv_magnitude: uv_magnitude[m],
-            }),
-            _ => None,
-        })
-        .collect();
-    let bakers: Vec<Option<TriangleBaker<'_>>> = materials
-        .par_iter()
-        .map(|m| {
+        .zip(&prepared.grids)
+        .map(|(m, grid)| {
             m.as_ref()
-                .map(|m| TriangleBaker::new(m.test(), m.uv_magnitude))
+                .map(|m| TriangleBaker::with_grid_cache(m.test(), m.uv_magnitude, grid))
         })
         .collect();
     if settings.mode == Mode::Exact {
-        for (m, baker) in bakers.iter().enumerate() {
-            if let Some(Err(grid)) = baker.as_ref().map(TriangleBaker::prepare) {
-                return Err(BakeError::GridTooLarge {
-                    material: scene.materials[m].name.clone(),
-                    grid,
-                });
-            }
+        // The grids not yet built, in parallel (one per material).
+        let errors: Vec<Option<usize>> = bakers
+            .par_iter()
+            .enumerate()
+            .map(|(m, baker)| match baker.as_ref().map(TriangleBaker::prepare) {
+                Some(Err(_)) => Some(m),
+                _ => None,
+            })
+            .collect();
+        if let Some(m) = errors.into_iter().flatten().next()
+            && let Some(Err(grid)) = bakers[m].as_ref().map(TriangleBaker::prepare)
+        {
+            return Err(BakeError::GridTooLarge {
+                material: scene.materials[m].name.clone(),
+                grid,
+            });
         }
     }
     let prepare_seconds = start.elapsed().as_secs_f64();

@@ -10,6 +10,8 @@
 //! driver's traversal is disabled with the reason; with it (Mesa 25 lavapipe, `.ci/mesa25.sh`,
 //! which sets `OMMSCOPE_REQUIRE_RAY_QUERY=1`) the render thread draws through it.
 
+use std::sync::Arc;
+
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 use ommscope::app::bake_job::SceneSource;
@@ -740,4 +742,27 @@ fn the_app_loads_scenes_under_the_limits_it_was_started_with() {
     app.run_command(AppCommand::Open(SceneSource::Named("builtin".to_owned())));
     app.wait_for_job();
     assert!(app.scene.is_some());
+}
+
+#[test]
+fn changing_level_or_format_does_not_prepare_the_textures_again() {
+    // The first bake builds each masked material's square grid; rebakes at another level and
+    // format reuse them (the same preparation, no grid built again), and give what a fresh
+    // bake gives.
+    let mut app = baked_app(3);
+    let prepared = app.prepared.clone().expect("kept after the load");
+    let built = prepared.grids_built();
+    assert!(built >= 1, "the builtin's masked textures got grids");
+    let mut settings = app.scene_panel.settings;
+    settings.level = LevelChoice::Fixed(Level::new(5).unwrap());
+    settings.format = ommscope::micromap::state::Format::TwoState;
+    app.run_command(AppCommand::BakeWith(settings));
+    app.wait_for_job();
+    let again = app.prepared.clone().unwrap();
+    assert!(Arc::ptr_eq(&prepared, &again), "the same preparation");
+    assert_eq!(again.grids_built(), built, "no grid built again");
+    let bake = app.bake.clone().unwrap();
+    let scene = app.scene.clone().unwrap();
+    let fresh = ommscope::scene::bake::bake_scene(&scene, &settings, &|_, _| {}).unwrap();
+    assert_eq!(bake.micromaps, fresh.micromaps);
 }

@@ -195,3 +195,36 @@ fn two_state_takes_a_side_and_stats_count_every_triangle() {
     assert_eq!(stats.micro_triangles.total(), non_special * 4096);
     assert_eq!(stats.levels.get(&6), Some(&6));
 }
+
+#[test]
+fn a_kept_preparation_is_reused_across_levels_formats_and_modes() {
+    use ommscope::scene::bake::{PreparedScene, bake_prepared};
+    let scene = ommscope::scene::load::open("builtin").unwrap();
+    let prepared = PreparedScene::new(&scene);
+    assert_eq!(prepared.grids_built(), 0, "grids are built by the first exact bake");
+    let settings = |level: u32, format, mode| BakeSettings {
+        level: LevelChoice::Fixed(Level::new(level).unwrap()),
+        format,
+        mode,
+        ..BakeSettings::default()
+    };
+    // A sampled bake needs no grid.
+    let sampled = settings(3, Format::FourState, Mode::Sampled);
+    let b = bake_prepared(&scene, &prepared, &sampled, &|_, _| {}).unwrap();
+    assert_eq!(prepared.grids_built(), 0);
+    assert_eq!(b.micromaps, bake_scene(&scene, &sampled, &|_, _| {}).unwrap().micromaps);
+    let mut built = None;
+    for s in [
+        settings(2, Format::FourState, Mode::Exact),
+        settings(5, Format::FourState, Mode::Exact),
+        settings(4, Format::TwoState, Mode::Exact),
+    ] {
+        let kept = bake_prepared(&scene, &prepared, &s, &|_, _| {}).unwrap();
+        let fresh = bake_scene(&scene, &s, &|_, _| {}).unwrap();
+        assert_eq!(kept.micromaps, fresh.micromaps, "{s:?}");
+        let now = prepared.grids_built();
+        assert!(now >= 1);
+        // Built once, by the first exact bake, never again.
+        assert_eq!(*built.get_or_insert(now), now);
+    }
+}

@@ -69,7 +69,7 @@ pub mod polygon;
 mod triangle;
 
 pub use triangle::{
-    MICRO_TRIANGLE_WORK_BOUND, TRIANGLE_WORK_BUDGET, TriangleBaker, leaf_work_bound,
+    GridCache, MICRO_TRIANGLE_WORK_BOUND, TRIANGLE_WORK_BUDGET, TriangleBaker, leaf_work_bound,
 };
 
 use crate::micromap::index::Level;

@@ -77,14 +77,56 @@ const SPLIT_SQUARES: u64 = 16;
 #[derive(Clone, Debug)]
 pub struct TriangleBaker<'a> {
     test: AlphaTest<'a>,
-    /// Built on the first exact bake (sampled bakes never need it).
-    /// `None` without a texture; an error when the grid could not be allocated.
-    grid: OnceLock<Option<Result<SquareGrid, GridTooLarge>>>,
+    /// Built on the first exact bake (sampled bakes never need it), here or in a
+    /// [`GridCache`] that outlives this baker.
+    grid: GridSlot<'a>,
     cutoff: f64,
     /// Texel-space margin (texels) around every micro-triangle.
     pub position_margin: f64,
     /// Alpha margin around the cutoff.
     pub alpha_margin: f64,
+}
+
+/// What a square grid build gives: `None` without a texture; an error when the grid could not
+/// be allocated.
+type GridState = Option<Result<SquareGrid, GridTooLarge>>;
+
+/// A square grid built once and kept across bakers: the preparation of one material's alpha
+/// texture, reused across triangles, levels, formats and rebakes
+/// ([`TriangleBaker::with_grid_cache`]). Empty until the first exact bake needs it.
+#[derive(Debug, Default)]
+pub struct GridCache {
+    grid: OnceLock<GridState>,
+}
+
+impl GridCache {
+    /// An empty cache.
+    pub fn new() -> GridCache {
+        GridCache::default()
+    }
+
+    /// Whether the grid has been built (or its build attempted).
+    pub fn is_built(&self) -> bool {
+        self.grid.get().is_some()
+    }
+}
+
+/// Where a baker's grid lives.
+#[derive(Clone, Debug)]
+enum GridSlot<'a> {
+    /// In the baker.
+    Own(OnceLock<GridState>),
+    /// In a cache that outlives it.
+    Shared(&'a GridCache),
+}
+
+impl GridSlot<'_> {
+    fn cell(&self) -> &OnceLock<GridState> {
+        match self {
+            GridSlot::Own(cell) => cell,
+            GridSlot::Shared(cache) => &cache.grid,
+        }
+    }
 }
 
 /// Barycentric `(u, v)` of the 16 sample points used to pick the side of a mixed
@@ -109,6 +151,22 @@ impl<'a> TriangleBaker<'a> {
     /// Prepares `test` for triangles whose UV coordinates are at most `uv_magnitude` in
     /// absolute value (it sets the position margin). O(texture period) for the square grid.
     pub fn new(test: AlphaTest<'a>, uv_magnitude: f32) -> TriangleBaker<'a> {
+        Self::with_slot(test, uv_magnitude, GridSlot::Own(OnceLock::new()))
+    }
+
+    /// [`new`](Self::new), with the square grid kept in `cache`: built by the first exact bake
+    /// of any baker over the cache, then shared. Every baker over one cache must be made with
+    /// the same `test` and `uv_magnitude` (the grid depends on the texels, the cutoff and the
+    /// margins); `scene::bake::PreparedScene` keeps one per material.
+    pub fn with_grid_cache(
+        test: AlphaTest<'a>,
+        uv_magnitude: f32,
+        cache: &'a GridCache,
+    ) -> TriangleBaker<'a> {
+        Self::with_slot(test, uv_magnitude, GridSlot::Shared(cache))
+    }
+
+    fn with_slot(test: AlphaTest<'a>, uv_magnitude: f32, grid: GridSlot<'a>) -> TriangleBaker<'a> {
         let cutoff = test.cutoff as f64;
         let (position_margin, alpha_margin) = match &test.texture {
             Some(t) => {
@@ -126,7 +184,7 @@ impl<'a> TriangleBaker<'a> {
         };
         TriangleBaker {
             test,
-            grid: OnceLock::new(),
+            grid,
             cutoff,
             position_margin,
             alpha_margin,
@@ -140,6 +198,7 @@ impl<'a> TriangleBaker<'a> {
 
     fn grid_result(&self) -> Option<&Result<SquareGrid, GridTooLarge>> {
         self.grid
+            .cell()
             .get_or_init(|| {
                 let t = self.test.texture.as_ref()?;
                 Some(SquareGrid::new(t, self.cutoff, self.alpha_margin))
@@ -395,9 +454,13 @@ impl<'a> TriangleBaker<'a> {
         if self.test.texture.is_none() {
             return 1;
         }
-        let grid = match (mode, self.grid()) {
-            (Mode::Exact, Some(grid)) => grid,
-            _ => return n,
+        // A sampled bake never builds the grid (not even to estimate its work).
+        let grid = match mode {
+            Mode::Exact => match self.grid() {
+                Some(grid) => grid,
+                None => return n,
+            },
+            Mode::Sampled => return n,
         };
         if grid.is_uniform() {
             return 1;
