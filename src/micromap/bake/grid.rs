@@ -202,7 +202,7 @@ pub struct SquareGrid {
 
 impl SquareGrid {
     /// Classifies every square of `texture`'s period against `cutoff ± margin`.
-    /// O(period area), rows in parallel: about 10 ms for a 1024² texture on two cores.
+    /// O(texels + period area), rows in parallel.
     ///
     /// The memory is asked for first: an error when the grid has more squares than its `u32`
     /// prefix counts can hold, or when its tables cannot be allocated (`try_reserve`), never an
@@ -215,85 +215,108 @@ impl SquareGrid {
         let axis_x = Axis::new(texture.wrap_s, texture.width, texture.filter);
         let axis_y = Axis::new(texture.wrap_t, texture.height, texture.filter);
         let (gw, gh) = (axis_x.len(), axis_y.len());
-        let classify = |gx: usize, gy: usize| {
-            let (i, j) = (axis_x.coordinate(gx), axis_y.coordinate(gy));
-            let (lo, hi) = match texture.filter {
-                Filter::Nearest => {
-                    let a = texture.texel(i, j) as f64;
-                    (a, a)
-                }
-                Filter::Bilinear => {
-                    let c = [
-                        texture.texel(i, j),
-                        texture.texel(i + 1, j),
-                        texture.texel(i, j + 1),
-                        texture.texel(i + 1, j + 1),
-                    ];
-                    let lo = c.iter().copied().fold(f32::INFINITY, f32::min) as f64;
-                    let hi = c.iter().copied().fold(f32::NEG_INFINITY, f32::max) as f64;
-                    (lo, hi)
-                }
-            };
-            if lo >= cutoff + margin {
-                SquareClass::Opaque
-            } else if hi <= cutoff - margin {
-                SquareClass::Transparent
-            } else {
-                SquareClass::Mixed
-            }
-        };
         let squares = gw as u64 * gh as u64;
         let corners = (gw as u64 + 1) * (gh as u64 + 1);
         let too_large = GridTooLarge {
             width: gw as u64,
             height: gh as u64,
-            bytes: squares + 2 * 4 * corners,
+            bytes: squares + 2 * 4 * corners + texture.texels.len() as u64,
         };
         if corners > u32::MAX as u64 {
             return Err(too_large);
         }
+        let (w, h) = (texture.width as usize, texture.height as usize);
+        // 1. Every texel's side, once: bit 0 surely opaque (`>= cutoff + margin`), bit 1 surely
+        //    transparent (`<= cutoff - margin`). A square is surely opaque when its corners all
+        //    are (the bilinear patch lies between its corners' minimum and maximum), so its class
+        //    is the AND of its corners' bits. With the texels' range and the passing count.
+        let mut sides = table(0u8, w * h).ok_or(too_large)?;
+        let (lo, hi, passing) = sides
+            .par_chunks_mut(w.max(1))
+            .zip(texture.texels.par_chunks(w.max(1)))
+            .map(|(out, row)| {
+                let (mut lo, mut hi, mut passing) = (f32::INFINITY, f32::NEG_INFINITY, 0usize);
+                for (o, &a) in out.iter_mut().zip(row) {
+                    let x = a as f64;
+                    *o = (x >= cutoff + margin) as u8 | (((x <= cutoff - margin) as u8) << 1);
+                    lo = lo.min(a);
+                    hi = hi.max(a);
+                    passing += (x >= cutoff) as usize;
+                }
+                (lo, hi, passing)
+            })
+            .reduce(
+                || (f32::INFINITY, f32::NEG_INFINITY, 0),
+                |a, b| (a.0.min(b.0), a.1.max(b.1), a.2 + b.2),
+            );
+        // 2. Per grid column (row), the texels its square's corners read, wrapped once here.
+        let corner_texels = |axis: Axis, wrap: Wrap, n: u32, len: usize| -> (Vec<u32>, Vec<u32>) {
+            let next = match texture.filter {
+                Filter::Bilinear => 1,
+                Filter::Nearest => 0,
+            };
+            (0..len)
+                .map(|g| {
+                    let i = axis.coordinate(g);
+                    (wrap.texel(i, n), wrap.texel(i + next, n))
+                })
+                .unzip()
+        };
+        let (x0, x1) = corner_texels(axis_x, texture.wrap_s, texture.width, gw);
+        let (y0, y1) = corner_texels(axis_y, texture.wrap_t, texture.height, gh);
         let mut classes = table(SquareClass::Mixed, gw * gh).ok_or(too_large)?;
         let mut prefix_opaque = table(0u32, (gw + 1) * (gh + 1)).ok_or(too_large)?;
         let mut prefix_transparent = table(0u32, (gw + 1) * (gh + 1)).ok_or(too_large)?;
+        // 3. Classes and each row's running counts (row gy into prefix row gy + 1), rows in
+        //    parallel.
         classes
             .par_chunks_mut(gw)
+            .zip(prefix_opaque.par_chunks_mut(gw + 1).skip(1))
+            .zip(prefix_transparent.par_chunks_mut(gw + 1).skip(1))
             .enumerate()
-            .for_each(|(gy, row)| {
-                for (gx, c) in row.iter_mut().enumerate() {
-                    *c = classify(gx, gy);
+            .for_each(|(gy, ((row, po), pt))| {
+                let top = &sides[y0[gy] as usize * w..][..w];
+                let bottom = &sides[y1[gy] as usize * w..][..w];
+                let (mut o, mut t) = (0u32, 0u32);
+                for gx in 0..gw {
+                    let (a, b) = (x0[gx] as usize, x1[gx] as usize);
+                    let bits = top[a] & top[b] & bottom[a] & bottom[b];
+                    row[gx] = match bits {
+                        b if b & 1 != 0 => SquareClass::Opaque,
+                        b if b & 2 != 0 => SquareClass::Transparent,
+                        _ => SquareClass::Mixed,
+                    };
+                    o += (bits & 1) as u32;
+                    t += (bits >> 1) as u32;
+                    po[gx + 1] = o;
+                    pt[gx + 1] = t;
                 }
             });
-        let prefix = |want: SquareClass, p: &mut [u32]| {
-            for gy in 0..gh {
-                let mut row = 0u32;
-                for gx in 0..gw {
-                    row += (classes[gy * gw + gx] == want) as u32;
-                    p[(gy + 1) * (gw + 1) + gx + 1] = p[gy * (gw + 1) + gx + 1] + row;
+        drop(sides);
+        // 4. Down the columns: each prefix row adds the one above it.
+        let accumulate = |p: &mut [u32]| {
+            for gy in 1..gh {
+                let (above, here) = p.split_at_mut((gy + 1) * (gw + 1));
+                let above = &above[gy * (gw + 1)..];
+                for (x, a) in here[..gw + 1].iter_mut().zip(above) {
+                    *x += a;
                 }
             }
         };
-        prefix(SquareClass::Opaque, &mut prefix_opaque);
-        prefix(SquareClass::Transparent, &mut prefix_transparent);
-        let (lo, hi) = texture
-            .texels
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
-                (lo.min(a as f64), hi.max(a as f64))
-            });
-        let passing = texture
-            .texels
-            .iter()
-            .filter(|&&a| a as f64 >= cutoff)
-            .count();
+        rayon::join(
+            || accumulate(&mut prefix_opaque),
+            || accumulate(&mut prefix_transparent),
+        );
+        let (lo, hi) = (lo as f64, hi as f64);
+        let all = |class: SquareClass| classes.iter().all(|&c| c == class);
         Ok(SquareGrid {
             axis_x,
             axis_y,
             gw,
+            uniform: all(SquareClass::Opaque) || all(SquareClass::Transparent),
             prefix_opaque,
             prefix_transparent,
             leans_opaque: 2 * passing >= texture.texels.len(),
-            uniform: classes.iter().all(|&c| c == SquareClass::Opaque)
-                || classes.iter().all(|&c| c == SquareClass::Transparent),
             undecidable: cutoff - margin < lo && hi < cutoff + margin,
             classes,
         })
