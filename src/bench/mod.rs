@@ -3,5 +3,8 @@
 //! its accuracy against an oracle.
 
 pub mod bake;
+/// Needs meshoptimizer (the default feature `peer-meshopt`).
+#[cfg(feature = "peer-meshopt")]
+pub mod bake_peer;
 pub mod index;
 pub mod points;

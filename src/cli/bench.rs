@@ -44,6 +44,23 @@ pub struct BenchArgs {
     /// `both` (each method with each, and the rq/bvh ratio).
     #[arg(long, default_value = "bvh")]
     traversal: String,
+    /// `bench bake`: bake the same triangles with a peer baker too and compare times and
+    /// states: `meshopt` (meshoptimizer's opacity-map rasterizer; in builds with the default
+    /// feature `peer-meshopt`). With --json, one array of rows.
+    #[arg(long)]
+    peer: Option<String>,
+    /// `bench bake --peer`: also every distinct masked triangle of SCENE (a .gltf/.glb file
+    /// or `builtin`) that meshoptimizer's rules cover (cutoff 0.5, bilinear, UVs inside
+    /// [0, 1]); what is left out is listed on stderr.
+    #[arg(long)]
+    scene: Option<String>,
+    /// `bench bake --peer`: subdivision levels, comma-separated, each 0..=12 (default
+    /// 4,6,8,10,12).
+    #[arg(long, value_delimiter = ',')]
+    levels: Vec<ommscope::micromap::index::Level>,
+    /// `bench bake --peer`: threads of both bakers, 1..=1024 (default 1).
+    #[arg(long, value_parser = count(1, 1024))]
+    threads: Option<usize>,
 }
 
 /// The most points per set: 2^28. Memory is about 20 bytes a point (two sets of `[f32; 2]`
@@ -59,6 +76,16 @@ pub fn count(min: u64, max: u64) -> clap::builder::RangedU64ValueParser<usize> {
 }
 
 pub fn run(args: BenchArgs) -> Result<ExitCode> {
+    match (&args.peer, args.target.as_str()) {
+        (Some(_), "bake") => return peer::run(&args),
+        (Some(_), target) => {
+            anyhow::bail!("--peer compares bakers: it goes with `bench bake`, not `bench {target}`")
+        }
+        (None, _) if args.scene.is_some() || !args.levels.is_empty() || args.threads.is_some() => {
+            anyhow::bail!("--scene, --levels and --threads belong to `bench bake --peer meshopt`")
+        }
+        (None, _) => {}
+    }
     match args.target.as_str() {
         "index" => {
             let config = index::Config {
@@ -125,6 +152,87 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
                 one => vec![one.parse::<Traversal>()?],
             },
         }),
+    }
+}
+
+/// `bench bake --peer NAME`.
+#[cfg(feature = "peer-meshopt")]
+mod peer {
+    use std::process::ExitCode;
+
+    use anyhow::{Context, Result};
+    use ommscope::bench::bake_peer;
+    use ommscope::micromap::index::Level;
+    use ommscope::scene::load;
+
+    use super::{BenchArgs, machine_description};
+
+    pub fn run(args: &BenchArgs) -> Result<ExitCode> {
+        match args.peer.as_deref() {
+            Some("meshopt") => {}
+            other => anyhow::bail!(
+                "unknown peer baker '{}': the one peer is meshopt",
+                other.unwrap_or_default()
+            ),
+        }
+        let mut levels: Vec<Level> = Vec::new();
+        let given = if args.levels.is_empty() {
+            bake_peer::DEFAULT_LEVELS
+                .iter()
+                .map(|&l| Level::new(l))
+                .collect::<Result<Vec<_>, _>>()?
+        } else {
+            args.levels.clone()
+        };
+        for l in given {
+            if !levels.contains(&l) {
+                levels.push(l);
+            }
+        }
+        let mut cases = bake_peer::quad_cases(&levels);
+        if let Some(spec) = &args.scene {
+            let scene = load::open(spec).with_context(|| format!("loading scene '{spec}'"))?;
+            let (scene_cases, left_out) = bake_peer::scene_cases(&scene, &levels);
+            if scene_cases.is_empty() {
+                eprintln!("scene '{spec}': no masked triangle is covered by meshoptimizer's rules");
+            }
+            for l in &left_out {
+                eprintln!(
+                    "left out: {} ({} triangles): {}",
+                    l.what, l.triangles, l.reason
+                );
+            }
+            cases.extend(scene_cases);
+        }
+        let threads = args.threads.unwrap_or(1);
+        let rows = bake_peer::run(&cases, threads, args.repetitions.clamp(1, 3), |label| {
+            eprintln!("measuring {label}")
+        })?;
+        if args.json {
+            eprintln!("machine: {}", machine_description());
+            println!("{}", serde_json::to_string_pretty(&rows)?);
+        } else {
+            println!("machine: {}", machine_description());
+            print!("{}", bake_peer::table(&rows));
+        }
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// `bench bake --peer`, in a build without meshoptimizer.
+#[cfg(not(feature = "peer-meshopt"))]
+mod peer {
+    use std::process::ExitCode;
+
+    use anyhow::Result;
+
+    use super::BenchArgs;
+
+    pub fn run(_: &BenchArgs) -> Result<ExitCode> {
+        anyhow::bail!(
+            "this build has no peer baker: meshoptimizer comes with the cargo feature \
+             `peer-meshopt` (on by default; it needs a C++ toolchain)"
+        )
     }
 }
 
