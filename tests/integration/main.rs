@@ -6,6 +6,9 @@ mod app_eval;
 mod app_snapshots;
 mod app_views;
 mod bake_bounded;
+// meshoptimizer as the peer baker: only with the default feature `peer-meshopt`.
+#[cfg(feature = "peer-meshopt")]
+mod bake_peer;
 mod bake_scenes;
 mod bake_triangle;
 #[allow(dead_code)]
