@@ -603,7 +603,8 @@ fn shared(name: &str) -> String {
 #[test]
 fn shared_scene_disagreements_are_explained_too() {
     // The shared scenes' materials that meshoptimizer's rules cover (`scene_cases`), with their
-    // real alpha (the lamp's grill is mostly partial alpha), at levels 4 and 6.
+    // real alpha (the lamp's grill is mostly partial alpha), at levels 4 and 6, and 10 where a
+    // case has two triangles.
     for name in [
         "AlphaBlendModeTest",
         "GlassVaseFlowers",
@@ -620,7 +621,13 @@ fn shared_scene_disagreements_are_explained_too() {
         }
         assert!(!cases.is_empty(), "{name}: nothing covered");
         for case in &cases {
-            for &l in &case.levels {
+            // Deeper on the two-triangle cases (the window, the cutoff test's quad).
+            let deep = if case.triangles.len() <= 2 {
+                &[level(10)][..]
+            } else {
+                &[]
+            };
+            for &l in case.levels.iter().chain(deep) {
                 let f = compare(case, l);
                 eprintln!("{}", summary_line(&case.name, l.get(), &f));
             }
