@@ -18,9 +18,9 @@
 //!
 //! ## How each classifies a micro-triangle
 //!
-//! - **meshoptimizer** samples its 3 corners and its centroid, and when micro-triangles are
-//!   larger than about 2.7 texels across (`edgeres = min(7, ⌊0.75 · edge in texels⌋)`), as many
-//!   points evenly along each edge. *Known opaque* when corners and centroid are `> 0.5` and
+//! - **meshoptimizer** samples its 3 corners and its centroid, and `edgeres =
+//!   min(7, ⌊0.75 · √(micro-triangle area in texels)⌋)` points evenly along each edge (none
+//!   below an area of 16/9 texels). *Known opaque* when corners and centroid are `> 0.5` and
 //!   every edge sample `>= 0.5`; *known transparent* when all are `< 0.5`; otherwise unknown,
 //!   leaning by its coverage estimator (`0.12·Σcorners + 0.64·centre`, or with edge samples
 //!   `0.22·centre + 0.23·Σ(edge fraction opaque) + 0.03·Σcorners`, opaque when `>= 0.5`). A
@@ -47,8 +47,10 @@
 //!   same pool (so a two-triangle quad uses at most two).
 //!
 //! Costs: ours follows the length of the alpha boundary (plus the O(texels) preparation);
-//! meshoptimizer's is `4^level × (4 + edge samples)` texel reads per triangle, whatever the
-//! texture. Memory: one byte per micro-triangle for ours' states, a quarter byte for the peer's.
+//! meshoptimizer's is `O(4^level · (1 + edgeres))` samples of 4 texels per triangle, whatever
+//! the texture (about 23 ns per micro-triangle at levels 10–12 on one core of the development
+//! machine, `docs/bake-peer.md`). Memory: one byte per micro-triangle for our states, a
+//! quarter of a byte for the peer's.
 
 use std::collections::HashSet;
 use std::time::Instant;

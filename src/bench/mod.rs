@@ -3,7 +3,7 @@
 //! its accuracy against an oracle.
 
 pub mod bake;
-/// Needs meshoptimizer (the default feature `peer-meshopt`).
+// Needs meshoptimizer (the default feature `peer-meshopt`).
 #[cfg(feature = "peer-meshopt")]
 pub mod bake_peer;
 pub mod index;
