@@ -7,6 +7,9 @@ mod app_snapshots;
 mod app_views;
 mod bake_border;
 mod bake_bounded;
+// meshoptimizer as the peer baker: only with the default feature `peer-meshopt`.
+#[cfg(feature = "peer-meshopt")]
+mod bake_peer;
 mod bake_scenes;
 mod bake_triangle;
 #[allow(dead_code)]
