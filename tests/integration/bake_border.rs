@@ -12,10 +12,14 @@
 //! piecewise-linear function of that texel coordinate alone (linear between texel centres,
 //! the texels wrapped as the sampler wraps), so its range over a micro-triangle is its range
 //! over the micro-triangle's extent on that axis, reached at the extent's ends or at a texel
-//! centre inside. With the baker's stated margins (`alpha_margin` around the cutoff,
-//! `position_margin` texels around the micro-triangle):
-//! - if the range is below `cutoff − alpha_margin`, the micro-triangle is transparent and a
-//!   tight bake must say so (likewise opaque): this is where a 1/255 step matters;
+//! centre inside. With the baker's stated margins (`position_margin` texels around the
+//! micro-triangle; around the cutoff, its `margin` for the steepest square of the gradient,
+//! `error + per_spread · L` with `L` the largest step between neighbouring texels, at least the
+//! margin of every square the micro-triangle reads):
+//! - if the range is below `cutoff − margin`, the micro-triangle is transparent and a tight bake
+//!   must say so (likewise opaque): this is where a 1/255 step matters, and where a margin that
+//!   ignored the gradient (2⁻²⁰ + 2·position, about 0.0039 on a 1024² texture, wider than half an
+//!   8-bit step) called the micro-triangles unknown;
 //! - if it holds values on both sides of the cutoff, a conservative bake must call it unknown
 //!   (in 2-state, whichever side it leans to).
 
@@ -172,11 +176,19 @@ fn micro_triangles_at_the_border_are_as_tight_as_the_oracle_allows() {
     let cutoff = 0.5f64;
     let mut checked = [0usize; 4];
     let mut failures = Vec::new();
-    for size in [16u32, 17] {
-        let edges: &[u8] = if size == 16 { &[127, 128] } else { &[126, 129] };
+    for size in [16u32, 17, 1024] {
+        let edges: &[u8] = if size == 17 { &[126, 129] } else { &[127, 128] };
+        let levels: &[u32] = if size == 1024 { &[4] } else { &[2, 4, 6] };
         for &edge in edges {
             for (name, texture, axis, line) in gradients(size, edge) {
+                // Under repeat the seam (last texel to first) is a step too.
+                let seam = (line[0] - line[line.len() - 1]).abs() as f64;
+                let steepest = line
+                    .windows(2)
+                    .map(|p| (p[1] - p[0]).abs() as f64)
+                    .fold(0.0, f64::max);
                 for wrap in [Wrap::ClampToEdge, Wrap::Repeat, Wrap::MirroredRepeat] {
+                    let steepest = if wrap == Wrap::Repeat { steepest.max(seam) } else { steepest };
                     let test = AlphaTest {
                         texture: Some(AlphaTexture {
                             width: texture.width,
@@ -192,14 +204,14 @@ fn micro_triangles_at_the_border_are_as_tight_as_the_oracle_allows() {
                     let baker = TriangleBaker::new(test, 1.5);
                     for rect in RECTS {
                         for uvs in rect_triangles(rect) {
-                            for level in [2u32, 4, 6] {
+                            for &level in levels {
                                 let level = Level::new(level).unwrap();
                                 for format in [Format::FourState, Format::TwoState] {
                                     let states = baker.bake(uvs, level, format, Mode::Exact);
                                     for (i, &state) in states.iter().enumerate() {
                                         let tri = MicroTriangle::from_index(i as u32, level).unwrap();
                                         let margins =
-                                            (cutoff, baker.alpha_margin, baker.position_margin);
+                                            (cutoff, baker.margin.at(steepest), baker.position_margin);
                                         let truth =
                                             truth(&line, axis, wrap, &uvs, &tri, margins);
                                         let ok = match (&truth, format) {

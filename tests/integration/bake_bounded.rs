@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use glam::{DVec2, Vec2, Vec3};
 use ommscope::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Wrap};
-use ommscope::micromap::bake::grid::{SquareClass, SquareGrid};
+use ommscope::micromap::bake::grid::{AlphaMargin, SquareClass, SquareGrid};
 use ommscope::micromap::bake::polygon::{Bilinear, Polygon};
 use ommscope::micromap::bake::{LevelChoice, Mode, TriangleBaker, Verdict, leaf_work_bound};
 use ommscope::micromap::index::{Level, MicroTriangle};
@@ -214,6 +214,17 @@ fn walk(
     tex: &AlphaTexture,
     q: &[DVec2; 3],
 ) -> (Verdict, u64) {
+    walk_with(baker, grid, tex, q, baker.margin)
+}
+
+/// [`walk`] with the alpha margin `margin` (the grid built with the same).
+fn walk_with(
+    baker: &TriangleBaker,
+    grid: &SquareGrid,
+    tex: &AlphaTexture,
+    q: &[DVec2; 3],
+    margin: AlphaMargin,
+) -> (Verdict, u64) {
     let eps = baker.position_margin;
     let cutoff = baker.test().cutoff as f64;
     let lo = q[0].min(q[1]).min(q[2]);
@@ -249,9 +260,12 @@ fn walk(
                         tex.texel(i + 1, j + 1) as f64,
                     ];
                     let (a, b) = Bilinear::new(i as f64, j as f64, c).range(&part);
-                    if a >= cutoff + baker.alpha_margin {
+                    let spread = c.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                        - c.iter().copied().fold(f64::INFINITY, f64::min);
+                    let m = margin.at(spread);
+                    if a >= cutoff + m {
                         opaque = true;
-                    } else if b <= cutoff - baker.alpha_margin {
+                    } else if b <= cutoff - m {
                         transparent = true;
                     } else {
                         return (Verdict::Mixed, squares);
@@ -323,7 +337,7 @@ fn known_states_hold_at_dense_points_and_equal_the_per_square_walk() {
                 // Spans of a few repeats, off the period grid, and one shifted far out.
                 for (offset, repeats) in [(0.0f32, 3.0f32), (-1.37, 4.6), (250.3, 2.2)] {
                     let baker = TriangleBaker::new(test, offset.abs() + repeats);
-                    let grid = SquareGrid::new(&tex, 0.5, baker.alpha_margin).unwrap();
+                    let grid = SquareGrid::new(&tex, 0.5, baker.margin).unwrap();
                     for uvs in quad_uvs(repeats) {
                         let uvs = uvs.map(|[u, v]| [u + offset, v + offset]);
                         for l in 3..=5 {
@@ -432,7 +446,7 @@ fn micro_triangles_containing_a_whole_period_take_its_lean() {
                 };
                 // 64 repeats at level 2: micro-triangle legs of 16 periods.
                 let baker = TriangleBaker::new(test, 64.0);
-                let grid = SquareGrid::new(&tex, 0.5, baker.alpha_margin).unwrap();
+                let grid = SquareGrid::new(&tex, 0.5, baker.margin).unwrap();
                 for uvs in quad_uvs(64.0) {
                     for (format, want) in [
                         (
@@ -468,20 +482,14 @@ fn micro_triangles_containing_a_whole_period_take_its_lean() {
     }
 }
 
-#[test]
-fn huge_magnitudes_under_clamp_leave_nothing_decidable_and_take_the_texture_lean() {
-    let texels = pattern(false);
-    let want = if share_opaque(&texels) >= 0.5 {
-        OpacityState::UnknownOpaque
-    } else {
-        OpacityState::UnknownTransparent
-    };
+/// The baker over `texels` under `wrap`, for UVs up to 10⁵.
+fn huge_magnitude_baker(texels: &[f32], wrap: Wrap) -> (TriangleBaker<'_>, AlphaTexture<'_>) {
     let tex = AlphaTexture {
         width: SIZE,
         height: SIZE,
-        texels: &texels,
-        wrap_s: Wrap::ClampToEdge,
-        wrap_t: Wrap::ClampToEdge,
+        texels,
+        wrap_s: wrap,
+        wrap_t: wrap,
         filter: Filter::Bilinear,
     };
     let test = AlphaTest {
@@ -490,15 +498,61 @@ fn huge_magnitudes_under_clamp_leave_nothing_decidable_and_take_the_texture_lean
         cutoff: 0.5,
     };
     let baker = TriangleBaker::new(test, 1e5);
-    assert!(baker.alpha_margin > 0.5, "the margins cover [0, 1]");
-    let grid = SquareGrid::new(&tex, 0.5, baker.alpha_margin).unwrap();
+    assert!(baker.alpha_margin > 0.5, "the widest margin covers [0, 1]");
+    assert!(baker.margin.at(0.0) < 1e-5, "a flat square keeps the blend's margin");
+    (baker, tex)
+}
+
+#[test]
+fn huge_magnitudes_under_clamp_leave_nothing_decidable_and_take_the_texture_lean() {
+    // Every texel lies within the widest margin of the cutoff: the bake gives up at once and
+    // takes the texture's lean; the per-square walk with that widest margin cannot decide
+    // anything either.
+    let texels = pattern(false);
+    let want = if share_opaque(&texels) >= 0.5 {
+        OpacityState::UnknownOpaque
+    } else {
+        OpacityState::UnknownTransparent
+    };
+    let (baker, tex) = huge_magnitude_baker(&texels, Wrap::ClampToEdge);
+    let grid = SquareGrid::new(&tex, 0.5, baker.margin).unwrap();
+    assert!(grid.is_undecidable());
+    let widest = SquareGrid::new(&tex, 0.5, baker.alpha_margin).unwrap();
     for uvs in quad_uvs(1e5) {
         let states = baker.bake(uvs, level(3), Format::FourState, Mode::Exact);
         for (i, &s) in states.iter().enumerate() {
             assert_eq!(s, want, "#{i}");
             let tri = MicroTriangle::from_index(i as u32, level(3)).unwrap();
-            let (old, _) = walk(&baker, &grid, &tex, &texel_corners(&tex, &uvs, &tri));
-            assert_eq!(old, Verdict::Mixed, "the walk cannot decide it either");
+            let q = texel_corners(&tex, &uvs, &tri);
+            let (walked, _) = walk_with(&baker, &widest, &tex, &q, baker.alpha_margin.into());
+            assert_eq!(walked, Verdict::Mixed, "the walk cannot decide it either");
+        }
+    }
+}
+
+#[test]
+fn huge_magnitudes_with_no_flat_square_leave_nothing_decidable_and_take_the_texture_lean() {
+    // A 0.4 / 0.6 checkerboard under repeat: every square's corners spread 0.2 (under clamp
+    // the four outside corners would be flat), so at 10⁵ repeats every square's margin covers
+    // its range and the whole bake takes the texture's lean at once.
+    let texels: Vec<f32> = (0..SIZE * SIZE)
+        .map(|k| if (k % SIZE + k / SIZE) % 2 == 0 { 0.4 } else { 0.6 })
+        .collect();
+    let want = if share_opaque(&texels) >= 0.5 {
+        OpacityState::UnknownOpaque
+    } else {
+        OpacityState::UnknownTransparent
+    };
+    let (baker, tex) = huge_magnitude_baker(&texels, Wrap::Repeat);
+    let grid = SquareGrid::new(&tex, 0.5, baker.margin).unwrap();
+    assert!(grid.is_undecidable());
+    for uvs in quad_uvs(1e5) {
+        let states = baker.bake(uvs, level(3), Format::FourState, Mode::Exact);
+        for (i, &s) in states.iter().enumerate() {
+            assert_eq!(s, want, "#{i}");
+            let tri = MicroTriangle::from_index(i as u32, level(3)).unwrap();
+            let (walked, _) = walk(&baker, &grid, &tex, &texel_corners(&tex, &uvs, &tri));
+            assert_eq!(walked, Verdict::Mixed, "the walk cannot decide it either");
         }
     }
 }
@@ -733,7 +787,7 @@ fn on_the_shared_scenes_the_bake_equals_the_unbounded_walk() {
                 .map(|uv| uv.abs().max_element())
                 .fold(0.0f32, f32::max);
             let baker = TriangleBaker::new(test, magnitude);
-            let grid = SquareGrid::new(&tex, cutoff as f64, baker.alpha_margin).unwrap();
+            let grid = SquareGrid::new(&tex, cutoff as f64, baker.margin).unwrap();
             for t in triangles.iter().take(3000) {
                 let uvs = t.uvs.map(|p| [p.x, p.y]);
                 let l = choice.level_for(uvs, tex.width, tex.height);

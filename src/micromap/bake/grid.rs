@@ -8,7 +8,9 @@
 //! minimum and maximum. For **nearest** filtering a square is one texel.
 //!
 //! A square is *surely opaque* when its lowest corner is `>= cutoff + margin`, *surely
-//! transparent* when its highest is `<= cutoff - margin`, *mixed* otherwise.
+//! transparent* when its highest is `<= cutoff - margin`, *mixed* otherwise, where the margin
+//! grows with the spread of the square's corners ([`AlphaMargin`]): a flat square, say 127/255
+//! everywhere against a cutoff of 0.5, is decided however large the texture.
 //!
 //! The grid also knows its **period** (both axes repeat or mirror-repeat: `gw × gh` squares;
 //! none under clamp-to-edge on either axis), whether that period is uniform, and the period's
@@ -23,6 +25,42 @@
 use rayon::prelude::*;
 
 use crate::micromap::alpha::{AlphaTexture, Filter, Wrap};
+
+/// The alpha margin around the cutoff: `error` for the f32 blend, plus `per_spread` times the
+/// spread (highest minus lowest corner) of the texel square the alpha is read on, for the f32
+/// error of the texel coordinate: a bilinear patch whose corners spread `s` moves by at most
+/// `s · (|dx| + |dy|)` when its point moves by `(dx, dy)`, so a flat square (all corners
+/// equal) needs no position term at all. An `f64` is a margin that does not grow
+/// (`per_spread` 0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AlphaMargin {
+    /// The margin of a flat square.
+    pub error: f64,
+    /// What each unit of corner spread adds.
+    pub per_spread: f64,
+}
+
+impl AlphaMargin {
+    /// The margin of a square whose corners spread `spread`.
+    #[inline]
+    pub fn at(self, spread: f64) -> f64 {
+        self.error + self.per_spread * spread
+    }
+
+    /// The widest margin (corners spread over all of `[0, 1]`).
+    pub fn widest(self) -> f64 {
+        self.at(1.0)
+    }
+}
+
+impl From<f64> for AlphaMargin {
+    fn from(margin: f64) -> AlphaMargin {
+        AlphaMargin {
+            error: margin,
+            per_spread: 0.0,
+        }
+    }
+}
 
 /// Class of a square.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -196,12 +234,13 @@ pub struct SquareGrid {
     leans_opaque: bool,
     /// Whether every square is surely opaque, or every one surely transparent.
     uniform: bool,
-    /// Whether every texel lies strictly within the margin of the cutoff.
+    /// Whether every texel lies strictly within the widest margin of the cutoff.
     undecidable: bool,
 }
 
 impl SquareGrid {
-    /// Classifies every square of `texture`'s period against `cutoff ± margin`.
+    /// Classifies every square of `texture`'s period against `cutoff ± margin` (each square's
+    /// margin for the spread of its corners).
     /// O(texels + period area), rows in parallel.
     ///
     /// The memory is asked for first: an error when the grid has more squares than its `u32`
@@ -210,8 +249,9 @@ impl SquareGrid {
     pub fn new(
         texture: &AlphaTexture<'_>,
         cutoff: f64,
-        margin: f64,
+        margin: impl Into<AlphaMargin>,
     ) -> Result<SquareGrid, GridTooLarge> {
+        let margin = margin.into();
         let axis_x = Axis::new(texture.wrap_s, texture.width, texture.filter);
         let axis_y = Axis::new(texture.wrap_t, texture.height, texture.filter);
         let (gw, gh) = (axis_x.len(), axis_y.len());
@@ -220,28 +260,22 @@ impl SquareGrid {
         let too_large = GridTooLarge {
             width: gw as u64,
             height: gh as u64,
-            bytes: squares + 2 * 4 * corners + texture.texels.len() as u64,
+            bytes: squares + 2 * 4 * corners,
         };
         if corners > u32::MAX as u64 {
             return Err(too_large);
         }
-        let (w, h) = (texture.width as usize, texture.height as usize);
-        // 1. Every texel's side, once: bit 0 surely opaque (`>= cutoff + margin`), bit 1 surely
-        //    transparent (`<= cutoff - margin`). A square is surely opaque when its corners all
-        //    are (the bilinear patch lies between its corners' minimum and maximum), so its class
-        //    is the AND of its corners' bits. With the texels' range and the passing count.
-        let mut sides = table(0u8, w * h).ok_or(too_large)?;
-        let (lo, hi, passing) = sides
-            .par_chunks_mut(w.max(1))
-            .zip(texture.texels.par_chunks(w.max(1)))
-            .map(|(out, row)| {
+        let w = texture.width as usize;
+        // 1. The texels' range and how many pass the alpha test (the period's lean).
+        let (lo, hi, passing) = texture
+            .texels
+            .par_chunks(w.max(1))
+            .map(|row| {
                 let (mut lo, mut hi, mut passing) = (f32::INFINITY, f32::NEG_INFINITY, 0usize);
-                for (o, &a) in out.iter_mut().zip(row) {
-                    let x = a as f64;
-                    *o = (x >= cutoff + margin) as u8 | (((x <= cutoff - margin) as u8) << 1);
+                for &a in row {
                     lo = lo.min(a);
                     hi = hi.max(a);
-                    passing += (x >= cutoff) as usize;
+                    passing += (a as f64 >= cutoff) as usize;
                 }
                 (lo, hi, passing)
             })
@@ -268,31 +302,37 @@ impl SquareGrid {
         let mut prefix_opaque = table(0u32, (gw + 1) * (gh + 1)).ok_or(too_large)?;
         let mut prefix_transparent = table(0u32, (gw + 1) * (gh + 1)).ok_or(too_large)?;
         // 3. Classes and each row's running counts (row gy into prefix row gy + 1), rows in
-        //    parallel.
+        //    parallel. A square's corners bound its bilinear patch; its margin grows with
+        //    their spread (`AlphaMargin`).
+        let texels = texture.texels;
         classes
             .par_chunks_mut(gw)
             .zip(prefix_opaque.par_chunks_mut(gw + 1).skip(1))
             .zip(prefix_transparent.par_chunks_mut(gw + 1).skip(1))
             .enumerate()
             .for_each(|(gy, ((row, po), pt))| {
-                let top = &sides[y0[gy] as usize * w..][..w];
-                let bottom = &sides[y1[gy] as usize * w..][..w];
+                let top = &texels[y0[gy] as usize * w..][..w];
+                let bottom = &texels[y1[gy] as usize * w..][..w];
                 let (mut o, mut t) = (0u32, 0u32);
                 for gx in 0..gw {
                     let (a, b) = (x0[gx] as usize, x1[gx] as usize);
-                    let bits = top[a] & top[b] & bottom[a] & bottom[b];
-                    row[gx] = match bits {
-                        b if b & 1 != 0 => SquareClass::Opaque,
-                        b if b & 2 != 0 => SquareClass::Transparent,
-                        _ => SquareClass::Mixed,
+                    let (c0, c1, c2, c3) = (top[a], top[b], bottom[a], bottom[b]);
+                    let lo = c0.min(c1).min(c2.min(c3)) as f64;
+                    let hi = c0.max(c1).max(c2.max(c3)) as f64;
+                    let m = margin.at(hi - lo);
+                    row[gx] = if lo >= cutoff + m {
+                        o += 1;
+                        SquareClass::Opaque
+                    } else if hi <= cutoff - m {
+                        t += 1;
+                        SquareClass::Transparent
+                    } else {
+                        SquareClass::Mixed
                     };
-                    o += (bits & 1) as u32;
-                    t += (bits >> 1) as u32;
                     po[gx + 1] = o;
                     pt[gx + 1] = t;
                 }
             });
-        drop(sides);
         // 4. Down the columns: each prefix row adds the one above it.
         let accumulate = |p: &mut [u32]| {
             for gy in 1..gh {
@@ -307,7 +347,7 @@ impl SquareGrid {
             || accumulate(&mut prefix_opaque),
             || accumulate(&mut prefix_transparent),
         );
-        let (lo, hi) = (lo as f64, hi as f64);
+        let widest = margin.widest();
         let all = |class: SquareClass| classes.iter().all(|&c| c == class);
         Ok(SquareGrid {
             axis_x,
@@ -317,7 +357,7 @@ impl SquareGrid {
             prefix_opaque,
             prefix_transparent,
             leans_opaque: 2 * passing >= texture.texels.len(),
-            undecidable: cutoff - margin < lo && hi < cutoff + margin,
+            undecidable: cutoff - widest < lo as f64 && (hi as f64) < cutoff + widest,
             classes,
         })
     }
@@ -338,10 +378,12 @@ impl SquareGrid {
         self.uniform
     }
 
-    /// Whether no point of texel space can be decided: every texel (so every filtered alpha,
-    /// a blend of texels) lies strictly within the margin of the cutoff. This happens when UV
-    /// magnitudes are so large that the position margin, turned into an alpha margin for
-    /// bilinear filtering, covers the whole alpha range: every micro-triangle is then unknown.
+    /// Whether the bake gives up at once: every texel lies strictly within the *widest* margin
+    /// of the cutoff (the margin of a square whose corners spread over `[0, 1]`). This happens
+    /// when UV magnitudes are so large that the position margin, turned into an alpha margin,
+    /// covers the whole alpha range: every micro-triangle is then unknown, without a walk.
+    /// (Flat squares could still be decided there, their margin being the blend's alone; the
+    /// bake does not try, which bounds its cost on such inputs.)
     pub fn is_undecidable(&self) -> bool {
         self.undecidable
     }

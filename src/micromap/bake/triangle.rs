@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::grid::{Counts, GridTooLarge, SquareClass, SquareGrid};
+use super::grid::{AlphaMargin, Counts, GridTooLarge, SquareClass, SquareGrid};
 use super::polygon::{Bilinear, Polygon};
 use super::{Mode, Verdict};
 use crate::micromap::alpha::{AlphaTest, Filter, floor_to_int_f64 as floor};
@@ -68,10 +68,12 @@ const SPLIT_SQUARES: u64 = 16;
 ///
 /// Classification is conservative against the f32 alpha test that a hit shader runs
 /// ([`AlphaTest::passes`] at the f32-interpolated UV): a micro-triangle is opaque only if every
-/// point within `position_margin` texels of it has an exact alpha `>= cutoff + alpha_margin`
-/// (transparent: `<= cutoff - alpha_margin`), where the margins bound the f32 errors. It is
-/// tight up to those margins: a micro-triangle is marked unknown only if the exact alpha
-/// reaches within `alpha_margin` of the cutoff on it (or within `position_margin` texels of
+/// point within `position_margin` texels of it has an exact alpha `>= cutoff + m`
+/// (transparent: `<= cutoff - m`), where `m` is the alpha margin of the texel square the point
+/// lies on (`margin`: 2⁻²⁰ for the f32 blend, plus `2·position_margin` times the spread of the
+/// square's corners, so a flat square has the blend's margin alone), and the margins bound the
+/// f32 errors. It is tight up to those margins: a micro-triangle is marked unknown only if the
+/// exact alpha reaches within its square's margin of the cutoff on it (or within `position_margin` texels of
 /// it, for nearest filtering), which includes alpha exactly at the cutoff: such a
 /// micro-triangle is unknown, so the GPU's f32 evaluation can never contradict the bake.
 #[derive(Clone, Debug)]
@@ -83,8 +85,11 @@ pub struct TriangleBaker<'a> {
     cutoff: f64,
     /// Texel-space margin (texels) around every micro-triangle.
     pub position_margin: f64,
-    /// Alpha margin around the cutoff.
+    /// The widest alpha margin around the cutoff (`margin` on a square whose corners span
+    /// `[0, 1]`).
     pub alpha_margin: f64,
+    /// The alpha margin, by the spread of the texel square read ([`AlphaMargin`]).
+    pub margin: AlphaMargin,
 }
 
 /// What a square grid build gives: `None` without a texture; an error when the grid could not
@@ -168,26 +173,35 @@ impl<'a> TriangleBaker<'a> {
 
     fn with_slot(test: AlphaTest<'a>, uv_magnitude: f32, grid: GridSlot<'a>) -> TriangleBaker<'a> {
         let cutoff = test.cutoff as f64;
-        let (position_margin, alpha_margin) = match &test.texture {
+        let (position_margin, margin) = match &test.texture {
             Some(t) => {
                 let size = t.width.max(t.height) as f64;
                 let position = POSITION_ULPS * (uv_magnitude.abs() as f64 * size).max(1.0);
-                let alpha = match t.filter {
-                    // Bilinear alpha is √2-Lipschitz per texel, so a √2·position shift moves
-                    // it by at most 2·position.
-                    Filter::Bilinear => ALPHA_ERROR + 2.0 * position,
-                    Filter::Nearest => ALPHA_ERROR,
+                let per_spread = match t.filter {
+                    // A bilinear patch whose corners spread `s` is `s`-Lipschitz per texel along
+                    // each axis, so a shift of `position` on both axes moves it by at most
+                    // `2·position·s`: nothing on a flat square.
+                    Filter::Bilinear => 2.0 * position,
+                    Filter::Nearest => 0.0,
                 };
-                (position, alpha)
+                (
+                    position,
+                    AlphaMargin {
+                        error: ALPHA_ERROR,
+                        per_spread,
+                    },
+                )
             }
-            None => (0.0, 0.0),
+            None => (0.0, AlphaMargin::from(0.0)),
         };
+        let alpha_margin = margin.widest();
         TriangleBaker {
             test,
             grid,
             cutoff,
             position_margin,
             alpha_margin,
+            margin,
         }
     }
 
@@ -201,7 +215,7 @@ impl<'a> TriangleBaker<'a> {
             .cell()
             .get_or_init(|| {
                 let t = self.test.texture.as_ref()?;
-                Some(SquareGrid::new(t, self.cutoff, self.alpha_margin))
+                Some(SquareGrid::new(t, self.cutoff, self.margin))
             })
             .as_ref()
     }
@@ -672,9 +686,12 @@ impl<'a> TriangleBaker<'a> {
             texture.texel(i + 1, j + 1) as f64,
         ];
         let (lo, hi) = Bilinear::new(i as f64, j as f64, corners).range(&part);
-        Some(if lo >= self.cutoff + self.alpha_margin {
+        let spread = corners.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - corners.iter().copied().fold(f64::INFINITY, f64::min);
+        let m = self.margin.at(spread);
+        Some(if lo >= self.cutoff + m {
             Verdict::Opaque
-        } else if hi <= self.cutoff - self.alpha_margin {
+        } else if hi <= self.cutoff - m {
             Verdict::Transparent
         } else {
             Verdict::Mixed
