@@ -106,8 +106,7 @@ impl BakeJob {
                             return;
                         }
                     };
-                    let prepared =
-                        kept.unwrap_or_else(|| Arc::new(PreparedScene::new(&scene)));
+                    let prepared = kept.unwrap_or_else(|| Arc::new(PreparedScene::new(&scene)));
                     let _ = send.send(JobEvent::Loaded(scene.clone(), prepared.clone()));
                     repaint();
                     let bake = micromaps_for_prepared(&scene, &prepared, &settings, &|n, t| {

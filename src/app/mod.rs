@@ -229,7 +229,9 @@ impl OmmApp {
         let source = match command {
             AppCommand::Open(source) => source,
             AppCommand::Bake => match (&self.scene, &self.prepared) {
-                (Some(scene), Some(prepared)) => SceneSource::Loaded(scene.clone(), prepared.clone()),
+                (Some(scene), Some(prepared)) => {
+                    SceneSource::Loaded(scene.clone(), prepared.clone())
+                }
                 _ => return,
             },
             AppCommand::BakeWith(settings) => {

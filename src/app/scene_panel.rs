@@ -199,7 +199,10 @@ impl ScenePanel {
                 .iter()
                 .filter(|e| matches!(e.index, OmmIndex::Special(_)))
                 .count();
-            let source = match (bake.source, ctx.scene.and_then(|s| s.file_micromaps.as_ref())) {
+            let source = match (
+                bake.source,
+                ctx.scene.and_then(|s| s.file_micromaps.as_ref()),
+            ) {
                 (MicromapsSource::File, Some(file)) => format!(
                     "micromaps from file (EXT_mesh_opacity_micromap, {} records, levels {}, {}): ",
                     file.records,
@@ -280,7 +283,11 @@ impl ScenePanel {
 /// Runs the file dialog on its own thread (it blocks until the user answers).
 /// `1, 2, 5`.
 fn list(values: &[u32]) -> String {
-    values.iter().map(u32::to_string).collect::<Vec<_>>().join(", ")
+    values
+        .iter()
+        .map(u32::to_string)
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn open_dialog(ctx: egui::Context) -> Receiver<Option<PathBuf>> {

@@ -114,7 +114,9 @@ fn load_and_bake(spec: &str, options: &BakeOptions) -> Result<(Scene, Bake)> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     if scene.file_micromaps.is_some() {
-        eprintln!("the scene carries micromaps (EXT_mesh_opacity_micromap): using them (--rebake bakes)");
+        eprintln!(
+            "the scene carries micromaps (EXT_mesh_opacity_micromap): using them (--rebake bakes)"
+        );
     }
     let bake = micromaps_for(&scene, &options.settings(), &|done, _| {
         if done % 64 == 0 {
@@ -131,20 +133,19 @@ pub fn run_bake(args: BakeArgs) -> Result<ExitCode> {
     // Before any work: the output can be written and is not the scene (unless glTF with
     // --overwrite-input).
     output::check_target(&args.out)?;
-    output::refuse_overwriting_input(
-        &args.scene,
-        &args.out,
-        gltf.is_some(),
-        args.overwrite_input,
-    )?;
+    output::refuse_overwriting_input(&args.scene, &args.out, gltf.is_some(), args.overwrite_input)?;
     let (scene, bake) = load_and_bake(&args.scene, &args.options)?;
     let stats = Stats::new(&scene, &bake);
     let (bytes, what) = match gltf {
-        None => (container::encode(&bake.micromaps), String::from("micromap container")),
+        None => (
+            container::encode(&bake.micromaps),
+            String::from("micromap container"),
+        ),
         Some(kind) => {
             let limits = args.options.load.limits();
-            let written = write::with_micromaps(&args.scene, &limits, &scene, &bake.micromaps, kind)
-                .with_context(|| format!("writing {}", args.out.display()))?;
+            let written =
+                write::with_micromaps(&args.scene, &limits, &scene, &bake.micromaps, kind)
+                    .with_context(|| format!("writing {}", args.out.display()))?;
             for w in &written.warnings {
                 eprintln!("warning: {w}");
             }

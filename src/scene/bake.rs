@@ -345,10 +345,12 @@ fn bake_from(
         let errors: Vec<Option<usize>> = bakers
             .par_iter()
             .enumerate()
-            .map(|(m, baker)| match baker.as_ref().map(TriangleBaker::prepare) {
-                Some(Err(_)) => Some(m),
-                _ => None,
-            })
+            .map(
+                |(m, baker)| match baker.as_ref().map(TriangleBaker::prepare) {
+                    Some(Err(_)) => Some(m),
+                    _ => None,
+                },
+            )
             .collect();
         if let Some(m) = errors.into_iter().flatten().next()
             && let Some(Err(grid)) = bakers[m].as_ref().map(TriangleBaker::prepare)

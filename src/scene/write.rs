@@ -106,11 +106,7 @@ pub fn with_micromaps(
     let mut bin = Bin::default();
 
     // 1. One buffer: the source buffers, then the images.
-    let bases: Vec<u64> = source
-        .buffers
-        .iter()
-        .map(|b| bin.append(b, 16))
-        .collect();
+    let bases: Vec<u64> = source.buffers.iter().map(|b| bin.append(b, 16)).collect();
     for view in array_mut(&mut root, "bufferViews") {
         remap_buffer(view, &bases);
         if let Some(exts) = view.get_mut("extensions").and_then(Value::as_object_mut) {
@@ -473,7 +469,14 @@ pub(crate) fn glb_bytes(root: &Value, bin: &[u8]) -> Result<Vec<u8>, WriteError>
     let mut json = serde_json::to_vec(root).expect("a JSON value serialises");
     json.resize(json.len().next_multiple_of(4), b' ');
     let bin_len = bin.len().next_multiple_of(4);
-    let total = 12 + 8 + json.len() as u64 + if bin.is_empty() { 0 } else { 8 + bin_len as u64 };
+    let total = 12
+        + 8
+        + json.len() as u64
+        + if bin.is_empty() {
+            0
+        } else {
+            8 + bin_len as u64
+        };
     let total = u32::try_from(total).map_err(|_| WriteError::TooLarge {
         what: "GLB file",
         bytes: total,

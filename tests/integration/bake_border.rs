@@ -78,18 +78,32 @@ fn line_range(line: &[f32], wrap: Wrap, x0: f64, x1: f64) -> (f64, f64) {
 fn gradients(size: u32, edge: u8) -> Vec<(String, Texture, usize, Vec<f32>)> {
     let n = size as f32 - 1.0;
     let e = edge as f32;
-    let rising: Vec<f32> = (0..size).map(|i| (e * i as f32 / n).round() / 255.0).collect();
+    let rising: Vec<f32> = (0..size)
+        .map(|i| (e * i as f32 / n).round() / 255.0)
+        .collect();
     let falling: Vec<f32> = (0..size)
         .map(|i| (255.0 - (255.0 - e) * i as f32 / n).round() / 255.0)
         .collect();
     let mut out = Vec::new();
-    for (name, line) in [("rising to the far edge", rising), ("falling to the far edge", falling)] {
+    for (name, line) in [
+        ("rising to the far edge", rising),
+        ("falling to the far edge", falling),
+    ] {
         for axis in [0, 1] {
             let alpha = (0..size * size)
                 .map(|k| line[if axis == 0 { k % size } else { k / size } as usize])
                 .collect();
             let label = format!("{} {name}", ["x", "y"][axis]);
-            out.push((label, Texture { width: size, height: size, alpha }, axis, line.clone()));
+            out.push((
+                label,
+                Texture {
+                    width: size,
+                    height: size,
+                    alpha,
+                },
+                axis,
+                line.clone(),
+            ));
         }
     }
     // The same lines reversed: the edge value at the near edge (x = 0 or y = 0).
@@ -101,7 +115,16 @@ fn gradients(size: u32, edge: u8) -> Vec<(String, Texture, usize, Vec<f32>)> {
                 .map(|k| line[if *axis == 0 { k % size } else { k / size } as usize])
                 .collect();
             let _ = t;
-            (format!("{name}, reversed"), Texture { width: size, height: size, alpha }, *axis, line)
+            (
+                format!("{name}, reversed"),
+                Texture {
+                    width: size,
+                    height: size,
+                    alpha,
+                },
+                *axis,
+                line,
+            )
         })
         .collect();
     out.extend(reversed);
@@ -153,7 +176,8 @@ fn truth(
         let [bu, bv] = tri.corner_uv(k);
         let (bu, bv) = (bu as f64, bv as f64);
         let w = 1.0 - bu - bv;
-        let uv = (uvs[0][axis] as f64) * w + (uvs[1][axis] as f64) * bu + (uvs[2][axis] as f64) * bv;
+        let uv =
+            (uvs[0][axis] as f64) * w + (uvs[1][axis] as f64) * bu + (uvs[2][axis] as f64) * bv;
         uv * n - 0.5
     };
     let xs = [coordinate(0), coordinate(1), coordinate(2)];
@@ -188,7 +212,11 @@ fn micro_triangles_at_the_border_are_as_tight_as_the_oracle_allows() {
                     .map(|p| (p[1] - p[0]).abs() as f64)
                     .fold(0.0, f64::max);
                 for wrap in [Wrap::ClampToEdge, Wrap::Repeat, Wrap::MirroredRepeat] {
-                    let steepest = if wrap == Wrap::Repeat { steepest.max(seam) } else { steepest };
+                    let steepest = if wrap == Wrap::Repeat {
+                        steepest.max(seam)
+                    } else {
+                        steepest
+                    };
                     let test = AlphaTest {
                         texture: Some(AlphaTexture {
                             width: texture.width,
@@ -209,13 +237,18 @@ fn micro_triangles_at_the_border_are_as_tight_as_the_oracle_allows() {
                                 for format in [Format::FourState, Format::TwoState] {
                                     let states = baker.bake(uvs, level, format, Mode::Exact);
                                     for (i, &state) in states.iter().enumerate() {
-                                        let tri = MicroTriangle::from_index(i as u32, level).unwrap();
-                                        let margins =
-                                            (cutoff, baker.margin.at(steepest), baker.position_margin);
-                                        let truth =
-                                            truth(&line, axis, wrap, &uvs, &tri, margins);
+                                        let tri =
+                                            MicroTriangle::from_index(i as u32, level).unwrap();
+                                        let margins = (
+                                            cutoff,
+                                            baker.margin.at(steepest),
+                                            baker.position_margin,
+                                        );
+                                        let truth = truth(&line, axis, wrap, &uvs, &tri, margins);
                                         let ok = match (&truth, format) {
-                                            (Truth::Transparent, _) => state == OpacityState::Transparent,
+                                            (Truth::Transparent, _) => {
+                                                state == OpacityState::Transparent
+                                            }
                                             (Truth::Opaque, _) => state == OpacityState::Opaque,
                                             (Truth::Mixed, Format::FourState) => !state.is_known(),
                                             _ => true,
@@ -248,7 +281,10 @@ fn micro_triangles_at_the_border_are_as_tight_as_the_oracle_allows() {
         "checked {} transparent, {} opaque, {} mixed, {} too near to call",
         checked[0], checked[1], checked[2], checked[3]
     );
-    assert!(checked[0] > 500 && checked[1] > 500 && checked[2] > 500, "{checked:?}");
+    assert!(
+        checked[0] > 500 && checked[1] > 500 && checked[2] > 500,
+        "{checked:?}"
+    );
     assert!(
         failures.is_empty(),
         "{} micro-triangles off the oracle, first ones:\n{}",

@@ -499,7 +499,10 @@ fn huge_magnitude_baker(texels: &[f32], wrap: Wrap) -> (TriangleBaker<'_>, Alpha
     };
     let baker = TriangleBaker::new(test, 1e5);
     assert!(baker.alpha_margin > 0.5, "the widest margin covers [0, 1]");
-    assert!(baker.margin.at(0.0) < 1e-5, "a flat square keeps the blend's margin");
+    assert!(
+        baker.margin.at(0.0) < 1e-5,
+        "a flat square keeps the blend's margin"
+    );
     (baker, tex)
 }
 
@@ -536,7 +539,13 @@ fn huge_magnitudes_with_no_flat_square_leave_nothing_decidable_and_take_the_text
     // the four outside corners would be flat), so at 10⁵ repeats every square's margin covers
     // its range and the whole bake takes the texture's lean at once.
     let texels: Vec<f32> = (0..SIZE * SIZE)
-        .map(|k| if (k % SIZE + k / SIZE) % 2 == 0 { 0.4 } else { 0.6 })
+        .map(|k| {
+            if (k % SIZE + k / SIZE) % 2 == 0 {
+                0.4
+            } else {
+                0.6
+            }
+        })
         .collect();
     let want = if share_opaque(&texels) >= 0.5 {
         OpacityState::UnknownOpaque

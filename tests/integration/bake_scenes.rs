@@ -201,7 +201,11 @@ fn a_kept_preparation_is_reused_across_levels_formats_and_modes() {
     use ommscope::scene::bake::{PreparedScene, bake_prepared};
     let scene = ommscope::scene::load::open("builtin").unwrap();
     let prepared = PreparedScene::new(&scene);
-    assert_eq!(prepared.grids_built(), 0, "grids are built by the first exact bake");
+    assert_eq!(
+        prepared.grids_built(),
+        0,
+        "grids are built by the first exact bake"
+    );
     let settings = |level: u32, format, mode| BakeSettings {
         level: LevelChoice::Fixed(Level::new(level).unwrap()),
         format,
@@ -212,7 +216,10 @@ fn a_kept_preparation_is_reused_across_levels_formats_and_modes() {
     let sampled = settings(3, Format::FourState, Mode::Sampled);
     let b = bake_prepared(&scene, &prepared, &sampled, &|_, _| {}).unwrap();
     assert_eq!(prepared.grids_built(), 0);
-    assert_eq!(b.micromaps, bake_scene(&scene, &sampled, &|_, _| {}).unwrap().micromaps);
+    assert_eq!(
+        b.micromaps,
+        bake_scene(&scene, &sampled, &|_, _| {}).unwrap().micromaps
+    );
     let mut built = None;
     for s in [
         settings(2, Format::FourState, Mode::Exact),

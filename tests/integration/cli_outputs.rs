@@ -401,7 +401,15 @@ fn bake_never_writes_over_its_input_scene() {
     .assert_success();
     // And the scene itself when asked: replaced, now with its micromaps.
     run_capped_in(
-        &["bake", "X.glb", "--level", "2", "--out", "X.glb", "--overwrite-input"],
+        &[
+            "bake",
+            "X.glb",
+            "--level",
+            "2",
+            "--out",
+            "X.glb",
+            "--overwrite-input",
+        ],
         DEADLINE,
         Some(&d),
     )

@@ -62,7 +62,11 @@ fn write_to(
 /// the level where the entry has a map, since a special index carries none in the file) and
 /// the same unique maps, byte for byte, in the same order.
 fn assert_same_maps(what: &str, baked: &Micromaps, read: &Micromaps) {
-    assert_eq!(baked.entries.len(), read.entries.len(), "{what}: entry count");
+    assert_eq!(
+        baked.entries.len(),
+        read.entries.len(),
+        "{what}: entry count"
+    );
     for (b, r) in baked.entries.iter().zip(&read.entries) {
         assert_eq!(b.triangle, r.triangle, "{what}");
         assert_eq!(b.index, r.index, "{what}: triangle {}", b.triangle);
@@ -100,18 +104,36 @@ fn assert_document_kept(spec: &str, written: &[u8]) {
                 let (a, b) = (value.as_array().unwrap(), written[key].as_array().unwrap());
                 assert!(b.len() >= a.len(), "{spec}: {key}");
                 for (x, y) in a.iter().zip(b) {
-                    for field in ["byteLength", "byteStride", "target", "count", "type",
-                        "componentType", "min", "max", "normalized", "sparse", "name"]
-                    {
+                    for field in [
+                        "byteLength",
+                        "byteStride",
+                        "target",
+                        "count",
+                        "type",
+                        "componentType",
+                        "min",
+                        "max",
+                        "normalized",
+                        "sparse",
+                        "name",
+                    ] {
                         assert_eq!(x.get(field), y.get(field), "{spec}: {key} {field}");
                     }
                 }
             }
             "images" => {
-                for (x, y) in value.as_array().unwrap().iter().zip(written[key].as_array().unwrap()) {
+                for (x, y) in value
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .zip(written[key].as_array().unwrap())
+                {
                     let name = x.get("name").or_else(|| x.get("uri"));
                     assert_eq!(name, y.get("name"), "{spec}: image");
-                    assert!(y.get("uri").is_none() && y.get("bufferView").is_some(), "{spec}");
+                    assert!(
+                        y.get("uri").is_none() && y.get("bufferView").is_some(),
+                        "{spec}"
+                    );
                 }
             }
             "meshes" => {
@@ -141,8 +163,17 @@ fn assert_document_kept(spec: &str, written: &[u8]) {
             _ => assert_eq!(value, &written[key], "{spec}: {key}"),
         }
     }
-    assert!(written["extensionsUsed"].as_array().unwrap().contains(&json!(ext)));
-    assert!(written.get("extensionsRequired").is_none_or(|r| !r.as_array().unwrap().contains(&json!(ext))));
+    assert!(
+        written["extensionsUsed"]
+            .as_array()
+            .unwrap()
+            .contains(&json!(ext))
+    );
+    assert!(
+        written
+            .get("extensionsRequired")
+            .is_none_or(|r| !r.as_array().unwrap().contains(&json!(ext)))
+    );
 }
 
 #[test]
@@ -151,12 +182,25 @@ fn round_trip_is_bit_identical_on_every_scene() {
     let mut written = Vec::new();
     for (k, spec) in all_scenes().iter().enumerate() {
         let scene = load::open(spec).unwrap_or_else(|e| panic!("{e}"));
-        assert!(scene.file_micromaps.is_none(), "{spec} carries no micromaps");
+        assert!(
+            scene.file_micromaps.is_none(),
+            "{spec} carries no micromaps"
+        );
         let bake = bake_scene(&scene, &BakeSettings::default(), &|_, _| {}).unwrap();
-        assert!(!bake.micromaps.entries.is_empty(), "{spec} has masked triangles");
+        assert!(
+            !bake.micromaps.entries.is_empty(),
+            "{spec} has masked triangles"
+        );
         for kind in [GltfKind::Glb, GltfKind::Gltf] {
             let ext = if kind == GltfKind::Glb { "glb" } else { "gltf" };
-            let path = write_to(&dir, &format!("{k}.{ext}"), spec, &scene, &bake.micromaps, kind);
+            let path = write_to(
+                &dir,
+                &format!("{k}.{ext}"),
+                spec,
+                &scene,
+                &bake.micromaps,
+                kind,
+            );
             let read = load::load_path(&path).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(read.triangles, scene.triangles, "{spec}: the triangles");
             assert_eq!(read.materials, scene.materials, "{spec}: the materials");
@@ -166,7 +210,11 @@ fn round_trip_is_bit_identical_on_every_scene() {
                 assert_document_kept(spec, &std::fs::read(&path).unwrap());
             }
             let file = read.file_micromaps.as_ref().expect("the maps are read");
-            assert_same_maps(&format!("{spec} as .{ext}"), &bake.micromaps, &file.micromaps);
+            assert_same_maps(
+                &format!("{spec} as .{ext}"),
+                &bake.micromaps,
+                &file.micromaps,
+            );
             // Every command takes these maps instead of baking, and counts them the same.
             let from_file = micromaps_for(&read, &BakeSettings::default(), &|_, _| {}).unwrap();
             assert_eq!(from_file.source, MicromapsSource::File);
@@ -212,7 +260,12 @@ fn a_mirrored_map_is_the_map_with_u_and_v_swapped() {
             .collect();
         let map = RawMicromap::from_states(&states, level, Format::FourState).unwrap();
         let mirrored = map.mirrored();
-        assert_eq!(mirrored.mirrored(), map, "an involution at level {}", level.get());
+        assert_eq!(
+            mirrored.mirrored(),
+            map,
+            "an involution at level {}",
+            level.get()
+        );
         for i in 0..level.micro_triangle_count() {
             // A point a third of the way from the centroid to each corner stays inside.
             let tri = MicroTriangle::from_index(i, level).unwrap();
@@ -249,8 +302,14 @@ fn masked_doc(nodes: &[Value]) -> Vec<u8> {
     let mut doc = Doc::default();
     let mut prim = doc.quad();
     prim["material"] = json!(0);
-    let mut rest = with(one_mesh(json!([prim])), textured(&mut doc, &lopsided_png(), "MASK"));
-    let nodes: Vec<Value> = nodes.iter().map(|n| with(n.clone(), json!({ "mesh": 0 }))).collect();
+    let mut rest = with(
+        one_mesh(json!([prim])),
+        textured(&mut doc, &lopsided_png(), "MASK"),
+    );
+    let nodes: Vec<Value> = nodes
+        .iter()
+        .map(|n| with(n.clone(), json!({ "mesh": 0 })))
+        .collect();
     rest["scenes"] = json!([{ "nodes": (0..nodes.len()).collect::<Vec<_>>() }]);
     rest["nodes"] = json!(nodes);
     doc.glb(&rest)
@@ -287,11 +346,10 @@ fn records_of_mesh0(bytes: &[u8]) -> Vec<Option<RawMicromap>> {
                 let r = &records[8 * index as usize..8 * index as usize + 8];
                 let offset = u32::from_le_bytes(r[..4].try_into().unwrap()) as usize;
                 let level = Level::new(u16::from_le_bytes([r[4], r[5]]) as u32).unwrap();
-                let format = Format::from_bits_per_state(u16::from_le_bytes([r[6], r[7]]) as u32)
-                    .unwrap();
+                let format =
+                    Format::from_bits_per_state(u16::from_le_bytes([r[6], r[7]]) as u32).unwrap();
                 let len = RawMicromap::byte_len(level, format);
-                RawMicromap::from_bytes(data[offset..offset + len].to_vec(), level, format)
-                    .unwrap()
+                RawMicromap::from_bytes(data[offset..offset + len].to_vec(), level, format).unwrap()
             })
         })
         .collect()
@@ -319,7 +377,10 @@ fn mirrored_instances_store_their_maps_in_the_files_corner_order() {
             OmmIndex::Special(_) => None,
         })
         .collect();
-    assert!(expected.iter().all(Option::is_some), "the staircase leaves no triangle uniform");
+    assert!(
+        expected.iter().all(Option::is_some),
+        "the staircase leaves no triangle uniform"
+    );
 
     for (name, nodes) in [
         ("mirror-only", vec![mirror.clone()]),
@@ -330,9 +391,20 @@ fn mirrored_instances_store_their_maps_in_the_files_corner_order() {
         assert!(scene.draws[0].mirrored, "{name}");
         let bake = bake_scene(&scene, &settings, &|_, _| {}).unwrap();
         let spec = source.to_str().unwrap();
-        let out = write_to(&dir, &format!("{name}-out.glb"), spec, &scene, &bake.micromaps, GltfKind::Glb);
+        let out = write_to(
+            &dir,
+            &format!("{name}-out.glb"),
+            spec,
+            &scene,
+            &bake.micromaps,
+            GltfKind::Glb,
+        );
         let bytes = std::fs::read(&out).unwrap();
-        assert_eq!(records_of_mesh0(&bytes), expected, "{name}: the file's maps are upright");
+        assert_eq!(
+            records_of_mesh0(&bytes),
+            expected,
+            "{name}: the file's maps are upright"
+        );
         // Read back, each instance sees the maps its own bake made.
         let read = load::load_path(&out).unwrap();
         let file = read.file_micromaps.as_ref().unwrap();
@@ -413,7 +485,10 @@ fn states(map: &RawMicromap) -> Vec<u8> {
 #[test]
 fn foreign_files_read_as_the_draft_says() {
     let dir = TempDir::new("gltf-micromaps-foreign");
-    let path = dir.write("foreign.gltf", &foreign_doc(&good_records(), good_usage(), |_| {}));
+    let path = dir.write(
+        "foreign.gltf",
+        &foreign_doc(&good_records(), good_usage(), |_| {}),
+    );
     let scene = load::load_path(&path).unwrap_or_else(|e| panic!("{e}"));
     let file = scene.file_micromaps.as_ref().expect("the maps are read");
     assert_eq!(file.formats, vec![1, 2]);
@@ -438,7 +513,10 @@ fn foreign_files_read_as_the_draft_says() {
     }
     let warnings = scene.warnings.join("\n");
     assert!(warnings.contains("mixes 2-state and 4-state"), "{warnings}");
-    assert!(warnings.contains("2 masked triangles have no micromap"), "{warnings}");
+    assert!(
+        warnings.contains("2 masked triangles have no micromap"),
+        "{warnings}"
+    );
     assert!(warnings.contains("its material is not MASK"), "{warnings}");
     // Asked for 2-state, the maps keep each state's lean.
     let settings = BakeSettings {
@@ -480,52 +558,135 @@ fn broken_micromaps_are_errors_that_name_the_field() {
     let usage = good_usage;
     type Edit = Box<dyn Fn(&mut Value)>;
     let cases: Vec<(&str, Vec<u8>, Value, Edit, String, &str)> = vec![
-        ("level above 12", [record(0, 13, 1), record(1, 1, 2)].concat(), usage(),
-            Box::new(|_| {}), format!("{root}.triangles record 0"), "subdivisionLevel 13"),
-        ("unknown format", [record(0, 1, 3), record(1, 1, 2)].concat(), usage(),
-            Box::new(|_| {}), format!("{root}.triangles record 0"), "format 3 is unknown"),
-        ("states past data", [record(0, 1, 1), record(1, 3, 2)].concat(),
+        (
+            "level above 12",
+            [record(0, 13, 1), record(1, 1, 2)].concat(),
+            usage(),
+            Box::new(|_| {}),
+            format!("{root}.triangles record 0"),
+            "subdivisionLevel 13",
+        ),
+        (
+            "unknown format",
+            [record(0, 1, 3), record(1, 1, 2)].concat(),
+            usage(),
+            Box::new(|_| {}),
+            format!("{root}.triangles record 0"),
+            "format 3 is unknown",
+        ),
+        (
+            "states past data",
+            [record(0, 1, 1), record(1, 3, 2)].concat(),
             json!({ "counts": [1, 1], "levels": [1, 3], "formats": [1, 2] }),
-            Box::new(|_| {}), format!("{root}.triangles record 1"), "run past the data"),
-        ("records not a multiple of 8", records[..12].to_vec(), usage(),
-            Box::new(|_| {}), format!("{root}.triangles"), "not a multiple of the 8-byte"),
-        ("usage does not add up", records.clone(),
+            Box::new(|_| {}),
+            format!("{root}.triangles record 1"),
+            "run past the data",
+        ),
+        (
+            "records not a multiple of 8",
+            records[..12].to_vec(),
+            usage(),
+            Box::new(|_| {}),
+            format!("{root}.triangles"),
+            "not a multiple of the 8-byte",
+        ),
+        (
+            "usage does not add up",
+            records.clone(),
             json!({ "counts": [2], "levels": [1], "formats": [2] }),
-            Box::new(|_| {}), format!("{root}.usageCounts"), "but the triangles bufferView has 1"),
-        ("usage lengths differ", records.clone(),
+            Box::new(|_| {}),
+            format!("{root}.usageCounts"),
+            "but the triangles bufferView has 1",
+        ),
+        (
+            "usage lengths differ",
+            records.clone(),
             json!({ "counts": [1, 1], "levels": [1], "formats": [1, 2] }),
-            Box::new(|_| {}), format!("{root}.usageCounts"), "the same number"),
-        ("usage level above 12", records.clone(),
+            Box::new(|_| {}),
+            format!("{root}.usageCounts"),
+            "the same number",
+        ),
+        (
+            "usage level above 12",
+            records.clone(),
             json!({ "counts": [1, 1], "levels": [1, 14], "formats": [1, 2] }),
-            Box::new(|_| {}), format!("{root}.usageLevels[1]"), "level 14"),
-        ("bufferView out of range", records.clone(), usage(),
+            Box::new(|_| {}),
+            format!("{root}.usageLevels[1]"),
+            "level 14",
+        ),
+        (
+            "bufferView out of range",
+            records.clone(),
+            usage(),
             Box::new(move |j| j["extensions"][ext]["micromaps"][0]["data"] = json!(40)),
-            format!("{root}.data"), "bufferView 40 does not exist"),
-        ("byteStride on triangles", records.clone(), usage(),
+            format!("{root}.data"),
+            "bufferView 40 does not exist",
+        ),
+        (
+            "byteStride on triangles",
+            records.clone(),
+            usage(),
             Box::new(move |j| {
-                let v = j["extensions"][ext]["micromaps"][0]["triangles"].as_u64().unwrap();
+                let v = j["extensions"][ext]["micromaps"][0]["triangles"]
+                    .as_u64()
+                    .unwrap();
                 j["bufferViews"][v as usize]["byteStride"] = json!(8);
             }),
-            format!("{root}.triangles"), "byteStride 8"),
-        ("micromap out of range", records.clone(), usage(),
-            Box::new(move |j| j["meshes"][0]["primitives"][1]["extensions"][ext]["micromap"] = json!(3)),
-            "meshes[0].primitives[1].extensions.EXT_mesh_opacity_micromap.micromap".to_owned(),
-            "micromap 3 does not exist"),
-        ("index past the records", records.clone(), usage(),
-            Box::new(move |j| j["meshes"][0]["primitives"][0]["extensions"][ext]["micromapBaseTriangle"] = json!(2)),
-            format!("{prim}.micromapIndices"), "names micromap triangle 2"),
-        ("wrong index count", records.clone(), usage(),
+            format!("{root}.triangles"),
+            "byteStride 8",
+        ),
+        (
+            "micromap out of range",
+            records.clone(),
+            usage(),
             Box::new(move |j| {
-                let a = j["meshes"][0]["primitives"][0]["extensions"][ext]["micromapIndices"].as_u64().unwrap();
+                j["meshes"][0]["primitives"][1]["extensions"][ext]["micromap"] = json!(3)
+            }),
+            "meshes[0].primitives[1].extensions.EXT_mesh_opacity_micromap.micromap".to_owned(),
+            "micromap 3 does not exist",
+        ),
+        (
+            "index past the records",
+            records.clone(),
+            usage(),
+            Box::new(move |j| {
+                j["meshes"][0]["primitives"][0]["extensions"][ext]["micromapBaseTriangle"] =
+                    json!(2)
+            }),
+            format!("{prim}.micromapIndices"),
+            "names micromap triangle 2",
+        ),
+        (
+            "wrong index count",
+            records.clone(),
+            usage(),
+            Box::new(move |j| {
+                let a = j["meshes"][0]["primitives"][0]["extensions"][ext]["micromapIndices"]
+                    .as_u64()
+                    .unwrap();
                 j["accessors"][a as usize]["count"] = json!(1);
             }),
-            format!("{prim}.micromapIndices"), "holds 1 indices, but the primitive has 2"),
-        ("not a triangle list", records.clone(), usage(),
+            format!("{prim}.micromapIndices"),
+            "holds 1 indices, but the primitive has 2",
+        ),
+        (
+            "not a triangle list",
+            records.clone(),
+            usage(),
             Box::new(|j| j["meshes"][0]["primitives"][0]["mode"] = json!(5)),
-            prim.to_owned(), "mode 4 (TRIANGLES)"),
-        ("no root micromaps", records.clone(), usage(),
-            Box::new(|j| { j.as_object_mut().unwrap().remove("extensions"); }),
-            "extensions.EXT_mesh_opacity_micromap".to_owned(), "the root has no micromaps"),
+            prim.to_owned(),
+            "mode 4 (TRIANGLES)",
+        ),
+        (
+            "no root micromaps",
+            records.clone(),
+            usage(),
+            Box::new(|j| {
+                j.as_object_mut().unwrap().remove("extensions");
+            }),
+            "extensions.EXT_mesh_opacity_micromap".to_owned(),
+            "the root has no micromaps",
+        ),
     ];
     for (what, records, usage, edit, field, needle) in cases {
         let (got, message) = broken(&records, usage, edit);
@@ -544,7 +705,11 @@ fn ommscope(args: &[&str]) -> Output {
 
 fn stats_json(args: &[&str]) -> Value {
     let out = ommscope(&[&["stats", "--json"], args].concat());
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -554,7 +719,11 @@ fn bake_writes_glb_that_stats_reads_from_file() {
     let out = dir.0.join("builtin-omm.glb");
     let out_s = out.to_str().unwrap();
     let bake = ommscope(&["bake", "builtin", "--out", out_s]);
-    assert!(bake.status.success(), "{}", String::from_utf8_lossy(&bake.stderr));
+    assert!(
+        bake.status.success(),
+        "{}",
+        String::from_utf8_lossy(&bake.stderr)
+    );
     let source = stats_json(&["builtin"]);
     let from_file = stats_json(&[out_s]);
     assert_eq!(source["micromaps_source"], "bake");
@@ -580,17 +749,46 @@ fn bake_writes_glb_that_stats_reads_from_file() {
     let again = ommscope(&["bake", out_s, "--out", out_s]);
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("--overwrite-input"));
-    let again = ommscope(&["bake", out_s, "--out", out_s, "--overwrite-input", "--rebake"]);
-    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    let again = ommscope(&[
+        "bake",
+        out_s,
+        "--out",
+        out_s,
+        "--overwrite-input",
+        "--rebake",
+    ]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
     assert_eq!(stats_json(&[out_s])["raw_bytes"], source["raw_bytes"]);
     // .gltf too, and nothing else.
     let gltf = dir.0.join("builtin-omm.gltf");
-    let bake = ommscope(&["bake", "builtin", "--level", "3", "--format", "2", "--out", gltf.to_str().unwrap()]);
-    assert!(bake.status.success(), "{}", String::from_utf8_lossy(&bake.stderr));
+    let bake = ommscope(&[
+        "bake",
+        "builtin",
+        "--level",
+        "3",
+        "--format",
+        "2",
+        "--out",
+        gltf.to_str().unwrap(),
+    ]);
+    assert!(
+        bake.status.success(),
+        "{}",
+        String::from_utf8_lossy(&bake.stderr)
+    );
     let two = stats_json(&[gltf.to_str().unwrap()]);
     assert_eq!(two["micromaps_file"]["formats"], json!([1]));
     assert_eq!(two["micromaps_file"]["levels"], json!([3]));
-    let txt = ommscope(&["bake", "builtin", "--out", dir.0.join("x.txt").to_str().unwrap()]);
+    let txt = ommscope(&[
+        "bake",
+        "builtin",
+        "--out",
+        dir.0.join("x.txt").to_str().unwrap(),
+    ]);
     assert!(!txt.status.success());
     assert!(String::from_utf8_lossy(&txt.stderr).contains(".omm, .glb or .gltf"));
     assert_valid(&[&out, &gltf]);

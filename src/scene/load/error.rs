@@ -185,7 +185,9 @@ pub enum SceneError {
     /// the extension's rules: a field out of range, a bufferView too short, a level above 12,
     /// an unknown format, an index past the micromap's triangles, a wrong triangle count.
     /// `--rebake` skips them.
-    #[error("{file}: EXT_mesh_opacity_micromap: {field}: {reason} (--rebake ignores the file's micromaps)")]
+    #[error(
+        "{file}: EXT_mesh_opacity_micromap: {field}: {reason} (--rebake ignores the file's micromaps)"
+    )]
     BadMicromap {
         /// The file.
         file: String,

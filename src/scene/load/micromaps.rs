@@ -117,10 +117,7 @@ pub(super) fn read(
         let material = triangles
             .get(draw.first as usize)
             .and_then(|t| materials.get(t.material as usize));
-        let masked = matches!(
-            material.map(|m| m.alpha_mode),
-            Some(AlphaMode::Mask { .. })
-        );
+        let masked = matches!(material.map(|m| m.alpha_mode), Some(AlphaMode::Mask { .. }));
         let key = (draw.mesh, draw.primitive);
         if !lookups.contains_key(&key) {
             let primitive = meshes
@@ -247,7 +244,10 @@ fn read_root<'b>(
             let Some(view) = views.get(v) else {
                 return Err(fail(
                     field,
-                    format!("bufferView {v} does not exist ({} in the file)", views.len()),
+                    format!(
+                        "bufferView {v} does not exist ({} in the file)",
+                        views.len()
+                    ),
                 ));
             };
             if let Some(stride) = view.stride() {
@@ -335,8 +335,12 @@ fn check_usage(
         list.iter()
             .enumerate()
             .map(|(i, v)| {
-                v.as_u64()
-                    .ok_or_else(|| fail(format!("{field}[{i}]"), format!("{v} is not an integer ≥ 0")))
+                v.as_u64().ok_or_else(|| {
+                    fail(
+                        format!("{field}[{i}]"),
+                        format!("{v} is not an integer ≥ 0"),
+                    )
+                })
             })
             .collect()
     };
@@ -360,7 +364,10 @@ fn check_usage(
     let mut sums: HashMap<(u32, u32), u64> = HashMap::new();
     for i in 0..counts.len() {
         if counts[i] == 0 {
-            return Err(fail(format!("{at}.usageCounts[{i}]"), "is 0 (at least 1)".to_owned()));
+            return Err(fail(
+                format!("{at}.usageCounts[{i}]"),
+                "is 0 (at least 1)".to_owned(),
+            ));
         }
         if levels[i] > 12 {
             return Err(fail(
@@ -428,7 +435,10 @@ fn read_primitive(
     let Some(micromap) = micromaps.get(m) else {
         return Err(fail(
             format!("{at}.micromap"),
-            format!("micromap {m} does not exist ({} in the file)", micromaps.len()),
+            format!(
+                "micromap {m} does not exist ({} in the file)",
+                micromaps.len()
+            ),
         ));
     };
     let base = match ext.get("micromapBaseTriangle") {

@@ -67,11 +67,11 @@ mod source;
 
 use std::path::Path;
 
+pub(in crate::scene) use buffers::short_uri;
 pub use error::SceneError;
 pub use files::{FileError, read_regular_file};
 pub use limits::LoadLimits;
 pub use micromaps::EXTENSION;
-pub(in crate::scene) use buffers::short_uri;
 pub(in crate::scene) use source::Source;
 
 /// The largest magnitude a vertex coordinate may have, as stored and in world space: 10¹²
