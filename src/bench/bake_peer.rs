@@ -264,29 +264,7 @@ pub enum PeerError {
     },
 }
 
-/// Micro-triangles per state.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-pub struct StateCounts {
-    /// Known opaque.
-    pub opaque: u64,
-    /// Known transparent.
-    pub transparent: u64,
-    /// Unknown, leaning opaque.
-    pub unknown_opaque: u64,
-    /// Unknown, leaning transparent.
-    pub unknown_transparent: u64,
-}
-
-impl StateCounts {
-    fn add(&mut self, s: OpacityState) {
-        match s {
-            OpacityState::Opaque => self.opaque += 1,
-            OpacityState::Transparent => self.transparent += 1,
-            OpacityState::UnknownOpaque => self.unknown_opaque += 1,
-            OpacityState::UnknownTransparent => self.unknown_transparent += 1,
-        }
-    }
-}
+pub use crate::scene::stats::StateCounts;
 
 /// A micro-triangle's class for the agreement: known opaque, known transparent, or unknown
 /// (either lean: the leans come from different estimators and are not compared).
@@ -446,8 +424,8 @@ pub fn run(
             let mut disagreements = 0u64;
             for (o, p) in ours.states.iter().zip(&peer_maps) {
                 for (&a, b) in o.iter().zip(unpack_states(p, level)) {
-                    ours_states.add(a);
-                    peer_states.add(b);
+                    ours_states.add(a, 1);
+                    peer_states.add(b, 1);
                     disagreements += (class(a) != class(b)) as u64;
                 }
             }

@@ -21,7 +21,8 @@ pub struct StateCounts {
 }
 
 impl StateCounts {
-    fn add(&mut self, state: OpacityState, n: u64) {
+    /// Counts `n` micro-triangles (or triangles) in `state`.
+    pub fn add(&mut self, state: OpacityState, n: u64) {
         match state {
             OpacityState::Opaque => self.opaque += n,
             OpacityState::Transparent => self.transparent += n,
