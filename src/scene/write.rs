@@ -438,10 +438,20 @@ fn add_micromaps(
             "type": "SCALAR",
         }));
         let accessor = accessors.len() - 1;
-        let p = &mut root["meshes"][mesh as usize]["primitives"][primitive as usize];
-        if !p.is_object() {
+        // Looked up without indexing: a source that changed since it was loaded must not
+        // panic here (serde_json's `IndexMut` does past an array's end).
+        let Some(p) = root
+            .get_mut("meshes")
+            .and_then(|m| m.get_mut(mesh as usize))
+            .and_then(|m| m.get_mut("primitives"))
+            .and_then(|p| p.get_mut(primitive as usize))
+            .filter(|p| p.is_object())
+        else {
+            warnings.push(format!(
+                "primitive {primitive} of mesh {mesh} is not in the source file any more;                  written without its micromaps"
+            ));
             continue;
-        }
+        };
         if !p.get("extensions").is_some_and(Value::is_object) {
             p["extensions"] = json!({});
         }
