@@ -1,4 +1,4 @@
-//! The per-frame machinery both traversals share: group 1 (frame uniform, image, counters),
+//! The per-frame machinery both traversals share: group 1 (frame parameters, image, counters),
 //! the timestamp queries and the readback. [`super::Renderer`] and
 //! [`super::ray_query::RqRenderer`] each own one [`FrameTargets`] plus their pipeline and
 //! scene bind groups; shade.wgsl declares group 1 for both.
@@ -7,7 +7,7 @@
 //!
 //! | binding | resource | size |
 //! | ---: | --- | --- |
-//! | 0 ([`BINDING_FRAME`]) | `frame` uniform ([`GpuFrame`]) | 128 B |
+//! | 0 ([`BINDING_FRAME`]) | `frame`, read-only storage ([`GpuFrame`]; not a uniform buffer: lavapipe recompiles the shader for each new uniform value, docs/bimodal-frames.md) | 128 B |
 //! | 1 ([`BINDING_IMAGE`]) | `image`, packed RGBA8 (red lowest), row 0 at the top, read-write | `4 · width · height` B |
 //! | 2 ([`BINDING_COUNTERS`]) | `counters`, `array<atomic<u32>, 4>` ([`Counters`]) | 16 B |
 //!
@@ -15,7 +15,7 @@
 //! buffer for the counters (bytes 0..16) and the two u64 pass timestamps (16..32), and, with
 //! `TIMESTAMP_QUERY`, a two-entry query set and its 16-byte resolve buffer.
 //!
-//! Cost per frame ([`FrameTargets::run`]): one 128-byte uniform write, one clear of the
+//! Cost per frame ([`FrameTargets::run`]): one 128-byte write of the frame parameters, one clear of the
 //! counters, one compute pass of `ceil(width / 8) · ceil(height / 8)` workgroups, a 32-byte
 //! readback and, when asked, the image's.
 
@@ -23,11 +23,11 @@ use std::time::Instant;
 
 use super::GpuError;
 use super::device::{GpuContext, map_read};
-use super::scene_buffers::{storage_buffer, storage_entry, uniform_entry};
+use super::scene_buffers::{storage_buffer, storage_entry};
 use super::shaders::TRACE_WORKGROUP;
 use crate::trace::layout::{Counters, GpuFrame};
 
-/// Binding of the frame uniform in group 1.
+/// Binding of the frame parameters in group 1.
 pub const BINDING_FRAME: u32 = 0;
 /// Binding of the image.
 pub const BINDING_IMAGE: u32 = 1;
@@ -59,7 +59,7 @@ pub fn frame_layout(ctx: &GpuContext, label: &str) -> wgpu::BindGroupLayout {
         .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some(label),
             entries: &[
-                uniform_entry(BINDING_FRAME),
+                storage_entry(BINDING_FRAME, true),
                 storage_entry(BINDING_IMAGE, false),
                 storage_entry(BINDING_COUNTERS, false),
             ],
@@ -122,9 +122,9 @@ impl FrameTargets {
         let (frame_buffer, frame_group, image_staging, small_staging, timestamps) =
             ctx.scoped("frame buffers", || {
                 let frame_buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("frame uniform"),
+                    label: Some("frame parameters"),
                     size: std::mem::size_of::<GpuFrame>() as u64,
-                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 });
                 let frame_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {

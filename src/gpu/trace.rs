@@ -6,7 +6,7 @@
 //! and bind group ([`FrameTargets`]). One pipeline per method: the method's any-hit code is chosen when the
 //! pipeline is created, and the other methods' branches are constant-false.
 //!
-//! Group 1 (frame uniform, image, counters) and the per-frame readback are
+//! Group 1 (frame parameters, image, counters) and the per-frame readback are
 //! [`super::frame`]'s, shared with the ray-query renderer.
 
 use super::GpuError;
@@ -140,7 +140,7 @@ impl Renderer {
     }
 
     /// Picks what the next frames show: the shaded image (the default) or the any-hit debug
-    /// overlay. Costs nothing: it is a field of the frame uniform, the pipeline stays.
+    /// overlay. Costs nothing: it is a field of the frame parameters, the pipeline stays.
     pub fn set_view(&mut self, view: View) {
         self.view = view;
     }

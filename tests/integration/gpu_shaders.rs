@@ -227,3 +227,35 @@ fn method_constants_match_the_rust_codes() {
         .expect("behind the tree methods' test");
     assert!(!anyhit[guard..talk].contains('}'), "directly behind it");
 }
+
+/// No trace module reads a uniform buffer. Mesa 22.3's lavapipe inlines uniform values that
+/// feed control flow and compiles a new shader variant for each new set of values; the frame
+/// parameters change every frame (the camera), so a uniform `frame` cost a ~0.8 s compile inside
+/// every frame's dispatch (docs/bimodal-frames.md). Per-frame data goes in read-only storage.
+#[test]
+fn no_trace_module_reads_a_uniform_buffer() {
+    use ommscope::gpu::ray_query::trace_rq_module;
+    let (trace, _) = validate("trace", &shaders::trace_module());
+    let rq = naga::front::wgsl::parse_str(&trace_rq_module()).expect("the ray-query module parses");
+    for (name, module) in [("trace", &trace), ("trace (ray query)", &rq)] {
+        for (_, var) in module.global_variables.iter() {
+            assert_ne!(
+                var.space,
+                naga::AddressSpace::Uniform,
+                "{name}: global {:?} is a uniform buffer",
+                var.name
+            );
+        }
+        let frame = module
+            .global_variables
+            .iter()
+            .map(|(_, v)| v)
+            .find(|v| v.name.as_deref() == Some("frame"))
+            .expect("a frame global");
+        assert!(
+            matches!(frame.space, naga::AddressSpace::Storage { access } if !access.contains(naga::StorageAccess::STORE)),
+            "{name}: frame is {:?}, not read-only storage",
+            frame.space
+        );
+    }
+}

@@ -1,6 +1,6 @@
 // The ray tracer's shading: one invocation per pixel, a primary ray and a shadow ray toward
 // the sun, Lambert shading. The twin of `trace::cpu` (same functions, same names, same f32
-// operations in the same order). Everything but the traversal: the frame uniform and group 1,
+// operations in the same order). Everything but the traversal: the frame parameters and group 1,
 // camera rays, the ray-triangle test `intersect`, shading, the overlay and the entry point.
 //
 // It calls `fn trace(ray: Ray, tmax: f32, shadow: bool) -> Hit`, which a traversal file
@@ -21,7 +21,7 @@ struct Frame {
     map_table: u32, overlay: u32, pad1: u32, pad2: u32,
 }
 
-@group(1) @binding(0) var<uniform> frame: Frame;
+@group(1) @binding(0) var<storage, read> frame: Frame;
 // Packed RGBA8 (red in the low byte), row 0 at the top.
 @group(1) @binding(1) var<storage, read_write> image: array<u32>;
 // rays, any-hits, fallbacks, texture tests (`trace::layout::Counters`).
