@@ -11,6 +11,7 @@
 //! | [`scene`] | glTF/glb loading, materials, textures, lights, the project's generated scenes | GPUs, windows |
 //! | [`trace`] | BVH, the flattened arrays the GPU reads, the CPU reference tracer with the GPU's semantics | GPUs, windows |
 //! | [`gpu`] | wgpu device, buffers, the trace pipeline (one per alpha-test method), parity probes, timestamps | windows, egui |
+//! | [`tracer`] | [`tracer::Tracer`]: the one frame loop and measurement over every traversal (GPU BVH, ray queries, CPU), with the crate's quantile code | windows |
 //! | [`eval`] | the accuracy/time sweep behind `ommscope eval`: points, CSV/JSON, PNG plots | windows |
 //! | [`bench`] | measurement harnesses behind `ommscope bench` (point sets, timings, error rates) | GPUs, windows |
 //! | [`app`] | the desktop app: eframe views over one shared selection | — |
@@ -27,3 +28,4 @@ pub mod micromap;
 pub mod output;
 pub mod scene;
 pub mod trace;
+pub mod tracer;

@@ -61,6 +61,11 @@ pub struct BenchArgs {
     /// `bench bake --peer`: threads of both bakers, 1..=1024 (default 1).
     #[arg(long, value_parser = count(1, 1024))]
     threads: Option<usize>,
+    /// Frame benchmark: the tracers, comma-separated: `gpu` (the wgpu compute tracer,
+    /// default), `cpu` (the CPU reference, bit-identical images), or `gpu,cpu` (both in one
+    /// run, with the cpu/gpu ratio).
+    #[arg(long, value_delimiter = ',', default_value = "gpu")]
+    tracer: Vec<ommscope::tracer::Backend>,
 }
 
 /// The most points per set: 2^28. Memory is about 20 bytes a point (two sets of `[f32; 2]`
@@ -150,6 +155,11 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
             traversals: match args.traversal.as_str() {
                 "both" => vec![Traversal::Bvh, Traversal::Rq],
                 one => vec![one.parse::<Traversal>()?],
+            },
+            backends: {
+                let mut b = args.tracer.clone();
+                b.dedup();
+                b
             },
         }),
     }

@@ -3,11 +3,11 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
+use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use ommscope::gpu::ray_query::{AnyRenderer, Traversal};
-use ommscope::gpu::{GpuContext, View};
+use ommscope::gpu::View;
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
@@ -15,7 +15,10 @@ use ommscope::output::{self, ImageKind};
 use ommscope::scene::bake::{BakeSettings, micromaps_for};
 use ommscope::scene::{Scene, load};
 use ommscope::trace::layout::Counters;
-use ommscope::trace::{Camera, Method, TraceScene};
+use ommscope::trace::{Camera, Method, TraceGeometry, TraceScene};
+use ommscope::tracer::{
+    Backend, CameraPath, Clock, Device, FramePlan, FrameStats, MeanCounters, Tracer,
+};
 
 #[derive(Debug, clap::Args)]
 pub struct RenderArgs {
@@ -181,50 +184,53 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     } else {
         View::Shaded
     };
-    let frame = view.apply(&flat.frame(&camera, width, height)?);
     println!(
         "scene: {} ({} triangles), method {method}, {width}×{height}",
         scene.name,
         scene.triangles.len()
     );
-    let pixels = if args.cpu {
-        let start = Instant::now();
-        let (pixels, counters) = flat.render_cpu(&frame);
-        println!(
-            "device: CPU reference tracer, {:.1} ms wall",
-            start.elapsed().as_secs_f64() * 1e3
-        );
-        print_counters(&counters);
-        pixels
+    let backend = if args.cpu { Backend::Cpu } else { Backend::Gpu };
+    let device = Device::open(backend)?;
+    let traversal = if args.cpu {
+        Traversal::Bvh
     } else {
-        let ctx = GpuContext::new()?;
-        let mut renderer = AnyRenderer::new(&ctx, &flat, width, height, args.traversal)?;
-        renderer.set_view(view);
-        let result = renderer.render(&frame, true)?;
-        println!("adapter: {}", ctx.adapter_description());
-        match &renderer {
-            AnyRenderer::Rq(r) => println!(
-                "traversal: rq (the driver's BVH: {} opaque + {} MASK triangles, built in {:.1} ms)",
-                r.structures.opaque,
-                r.structures.masked,
-                r.structures.build_seconds * 1e3
-            ),
-            AnyRenderer::Bvh(_) => println!("traversal: bvh (ours)"),
-        }
-        match result.gpu_seconds {
-            Some(s) => println!(
-                "time: {:.2} ms GPU (timestamp queries), {:.2} ms wall",
-                s * 1e3,
-                result.wall_seconds * 1e3
-            ),
-            None => println!(
-                "time: {:.2} ms wall (no TIMESTAMP_QUERY on this adapter)",
-                result.wall_seconds * 1e3
-            ),
-        }
-        print_counters(&result.counters);
-        result.pixels.context("the renderer returned no pixels")?
+        args.traversal
     };
+    let flat = Arc::new(flat);
+    let mut tracer = Tracer::new(&device, flat.clone(), traversal, (width, height))?;
+    let result = tracer.frame(&camera, view, true)?;
+    match backend {
+        Backend::Cpu => println!(
+            "device: {}, {:.1} ms wall",
+            device.description(),
+            result.wall_seconds * 1e3
+        ),
+        Backend::Gpu => {
+            println!("adapter: {}", device.description());
+            match tracer.renderer() {
+                Some(AnyRenderer::Rq(r)) => println!(
+                    "traversal: rq (the driver's BVH: {} opaque + {} MASK triangles, built in {:.1} ms)",
+                    r.structures.opaque,
+                    r.structures.masked,
+                    r.structures.build_seconds * 1e3
+                ),
+                _ => println!("traversal: bvh (ours)"),
+            }
+            match result.gpu_seconds {
+                Some(s) => println!(
+                    "time: {:.2} ms GPU (timestamp queries), {:.2} ms wall",
+                    s * 1e3,
+                    result.wall_seconds * 1e3
+                ),
+                None => println!(
+                    "time: {:.2} ms wall (no TIMESTAMP_QUERY on this adapter)",
+                    result.wall_seconds * 1e3
+                ),
+            }
+        }
+    }
+    print_counters(&result.counters);
+    let pixels = result.pixels.context("the tracer returned no pixels")?;
     println!(
         "memory the method reads: {} bytes (alpha texels {}, bitmask {}, micromaps {}, indices {})",
         flat.memory.total(),
@@ -257,53 +263,97 @@ pub struct FrameBench {
     pub json: bool,
     /// The traversals to measure each method with (`--traversal bvh|rq|both`).
     pub traversals: Vec<Traversal>,
+    /// The tracers (`--tracer gpu,cpu`).
+    pub backends: Vec<Backend>,
 }
 
-/// The camera of frame `k` of `n` on the fixed path: a quarter orbit about the scene's
-/// centre at the default framing distance and height.
-pub fn path_camera(flat: &TraceScene, k: usize, n: usize) -> Camera {
-    let base = flat.default_camera();
-    let offset = base.eye - base.target;
-    let angle = std::f32::consts::FRAC_PI_2 * k as f32 / n.max(1) as f32;
-    let (s, c) = angle.sin_cos();
-    let eye = glam::Vec3::new(
-        offset.x * c - offset.z * s,
-        offset.y,
-        offset.x * s + offset.z * c,
-    );
-    Camera {
-        eye: base.target + eye,
-        ..base
-    }
-}
-
-/// Counters averaged over the timed frames.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
-struct MeanCounters {
-    rays: f64,
-    any_hits: f64,
-    fallbacks: f64,
-    texture_tests: f64,
-}
-
+/// One row of the frame benchmark: a method on a tracer and traversal.
 #[derive(Debug, serde::Serialize)]
 struct Row {
     method: Method,
+    tracer: Backend,
     traversal: Traversal,
     available: bool,
     reason: Option<String>,
+    clock: Option<Clock>,
     median_ms: Option<f64>,
+    p95_ms: Option<f64>,
     min_ms: Option<f64>,
     max_ms: Option<f64>,
+    iqr_ms: Option<f64>,
+    /// Frames beyond 3× the median.
+    outliers: Option<usize>,
     /// (p75 - p25) / median.
     spread: Option<f64>,
     ratio_to_texture: Option<f64>,
-    /// This row's median over the same method's `bvh` row (for `rq` rows).
+    /// This row's median over the same method's `bvh` row on the same tracer (`rq` rows).
     ratio_to_bvh: Option<f64>,
+    /// This row's median over the same method's `gpu` row (`cpu` rows).
+    ratio_to_gpu: Option<f64>,
     /// Mean per frame.
     counters: Option<MeanCounters>,
     memory_bytes: Option<u64>,
     memory: Option<ommscope::trace::flat::MethodMemory>,
+    /// Every timed frame, ms, in order.
+    series_ms: Option<Vec<f64>>,
+    /// Building the tracer (uploads; a pipeline compile the first time a method runs), ms.
+    setup_ms: Option<f64>,
+}
+
+impl Row {
+    fn unavailable(method: Method, tracer: Backend, traversal: Traversal, reason: String) -> Row {
+        Row {
+            method,
+            tracer,
+            traversal,
+            available: false,
+            reason: Some(reason),
+            clock: None,
+            median_ms: None,
+            p95_ms: None,
+            min_ms: None,
+            max_ms: None,
+            iqr_ms: None,
+            outliers: None,
+            spread: None,
+            ratio_to_texture: None,
+            ratio_to_bvh: None,
+            ratio_to_gpu: None,
+            counters: None,
+            memory_bytes: None,
+            memory: None,
+            series_ms: None,
+            setup_ms: None,
+        }
+    }
+
+    fn measured(tracer: &Tracer, stats: FrameStats, backend: Backend) -> Row {
+        let s = stats.summary;
+        let flat = tracer.scene();
+        Row {
+            method: flat.method,
+            tracer: backend,
+            traversal: tracer.traversal(),
+            available: true,
+            reason: None,
+            clock: Some(stats.clock),
+            median_ms: Some(s.median_ms),
+            p95_ms: Some(s.p95_ms),
+            min_ms: Some(s.min_ms),
+            max_ms: Some(s.max_ms),
+            iqr_ms: Some(s.iqr_ms),
+            outliers: Some(s.outliers),
+            spread: Some(s.iqr_ms / s.median_ms.max(1e-12)),
+            ratio_to_texture: None,
+            ratio_to_bvh: None,
+            ratio_to_gpu: None,
+            counters: Some(stats.counters),
+            memory_bytes: Some(flat.memory.total()),
+            memory: Some(flat.memory),
+            series_ms: Some(stats.series_ms),
+            setup_ms: Some(tracer.setup_seconds * 1e3),
+        }
+    }
 }
 
 pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
@@ -320,180 +370,151 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
     }
     let scene = load::open(&b.scene)
         .context("loading the scene (a benchmark target other than `index` and `bake` is one)")?;
-    let ctx = GpuContext::new()?;
-    let timing = if ctx.timestamps {
-        "GPU timestamp queries"
-    } else {
-        "wall clock (no TIMESTAMP_QUERY)"
-    };
-    let (width, height) = b.size;
-    let mut rows = Vec::new();
-    let mut flat_cache: Option<(Method, TraceScene)> = None;
-    for (method, traversal) in methods
+    let devices: Vec<(Backend, Device)> = b
+        .backends
         .iter()
-        .flat_map(|&m| b.traversals.iter().map(move |&t| (m, t)))
-    {
-        // Our BVH's errors end the benchmark; the ray-query traversal's (an adapter without
-        // ray queries) make an unavailable row. Both traversals of a method share its bake.
-        let prepared = match method.check() {
-            Err(e) => Err(e.to_string()),
-            Ok(()) => {
-                let flat = match &flat_cache {
-                    Some((m, f)) if *m == method => f.clone(),
-                    _ => {
-                        let f = flatten(&scene, method, b.level)?;
-                        flat_cache = Some((method, f.clone()));
-                        f
-                    }
-                };
-                match AnyRenderer::new(&ctx, &flat, width, height, traversal) {
-                    Ok(r) => Ok((flat, r)),
-                    Err(e) if traversal == Traversal::Rq => Err(e.to_string()),
-                    Err(e) => return Err(e.into()),
+        .map(|&backend| Ok((backend, Device::open(backend)?)))
+        .collect::<Result<_>>()?;
+    let (width, height) = b.size;
+    // The scene's BVH once; each method's payload once (a bake per format), shared by every
+    // tracer and traversal.
+    let geometry = TraceGeometry::new(&scene)?;
+    let mut bakes: Vec<(Format, ommscope::micromap::micromaps::Micromaps)> = Vec::new();
+    let plan = FramePlan {
+        warmup: b.warmup,
+        frames: b.frames,
+        path: CameraPath::QuarterOrbit,
+        view: View::Shaded,
+        keep_first_image: false,
+    };
+    let mut rows = Vec::new();
+    for &method in &methods {
+        if let Err(e) = method.check() {
+            for &(backend, _) in &devices {
+                for &traversal in &b.traversals {
+                    rows.push(Row::unavailable(method, backend, traversal, e.to_string()));
                 }
             }
-        };
-        let (flat, renderer) = match prepared {
-            Ok(r) => r,
-            Err(reason) => {
-                rows.push(Row {
-                    method,
-                    traversal,
-                    available: false,
-                    reason: Some(reason),
-                    median_ms: None,
-                    min_ms: None,
-                    max_ms: None,
-                    spread: None,
-                    ratio_to_texture: None,
-                    ratio_to_bvh: None,
-                    counters: None,
-                    memory_bytes: None,
-                    memory: None,
-                });
-                continue;
+            continue;
+        }
+        let maps = match method.micromap_format() {
+            None => None,
+            Some(format) => {
+                if !bakes.iter().any(|(f, _)| *f == format) {
+                    bakes.push((format, bake(&scene, format, b.level)?));
+                }
+                bakes.iter().find(|(f, _)| *f == format).map(|(_, m)| m)
             }
         };
-        eprintln!("measuring {method} ({traversal})");
-        let total = b.warmup + b.frames;
-        let mut times = Vec::with_capacity(b.frames);
-        let mut sums = [0f64; 4];
-        for k in 0..total {
-            // Warm-up frames walk the same path as the timed ones.
-            let camera = path_camera(&flat, k.saturating_sub(b.warmup), b.frames);
-            let frame = flat.frame(&camera, width, height)?;
-            let r = renderer.render(&frame, false)?;
-            if k >= b.warmup {
-                times.push(r.gpu_seconds.unwrap_or(r.wall_seconds) * 1e3);
-                let c = r.counters;
-                for (s, v) in
-                    sums.iter_mut()
-                        .zip([c.rays, c.any_hits, c.fallbacks, c.texture_tests])
-                {
-                    *s += v as f64;
-                }
+        let flat = Arc::new(TraceScene::with_geometry(
+            geometry.clone(),
+            &scene,
+            method,
+            maps,
+        )?);
+        for (backend, device) in &devices {
+            for &traversal in &b.traversals {
+                // Our BVH's errors end the benchmark; a traversal the tracer lacks (ray
+                // queries on an adapter without them, or on the CPU) makes an unavailable row.
+                let mut tracer =
+                    match Tracer::new(device, flat.clone(), traversal, (width, height)) {
+                        Ok(t) => t,
+                        Err(e) if traversal == Traversal::Rq => {
+                            rows.push(Row::unavailable(method, *backend, traversal, e.to_string()));
+                            continue;
+                        }
+                        Err(e) => return Err(e.into()),
+                    };
+                eprintln!("measuring {method} ({backend}, {traversal})");
+                let stats = tracer.measure(&plan)?;
+                rows.push(Row::measured(&tracer, stats, *backend));
             }
         }
-        times.sort_by(f64::total_cmp);
-        let q = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
-        let median = q(0.5);
-        rows.push(Row {
-            method,
-            traversal,
-            available: true,
-            reason: None,
-            median_ms: Some(median),
-            min_ms: Some(times[0]),
-            max_ms: Some(times[times.len() - 1]),
-            spread: Some((q(0.75) - q(0.25)) / median.max(1e-12)),
-            ratio_to_texture: None,
-            ratio_to_bvh: None,
-            counters: {
-                let [rays, any_hits, fallbacks, texture_tests] = sums.map(|s| s / b.frames as f64);
-                Some(MeanCounters {
-                    rays,
-                    any_hits,
-                    fallbacks,
-                    texture_tests,
-                })
-            },
-            memory_bytes: Some(flat.memory.total()),
-            memory: Some(flat.memory),
-        });
     }
-    let median_of = |rows: &[Row], method: Method, traversal: Traversal| {
+    let median_of = |rows: &[Row], method: Method, backend: Backend, traversal: Traversal| {
         rows.iter()
-            .find(|r| r.method == method && r.traversal == traversal)
+            .find(|r| r.method == method && r.tracer == backend && r.traversal == traversal)
             .and_then(|r| r.median_ms)
     };
     for i in 0..rows.len() {
-        let (method, traversal) = (rows[i].method, rows[i].traversal);
-        let texture = median_of(&rows, Method::Texture, traversal);
-        let bvh = median_of(&rows, method, Traversal::Bvh).filter(|_| traversal != Traversal::Bvh);
+        let (method, backend, traversal) = (rows[i].method, rows[i].tracer, rows[i].traversal);
+        let texture = median_of(&rows, Method::Texture, backend, traversal);
+        let bvh = median_of(&rows, method, backend, Traversal::Bvh)
+            .filter(|_| traversal != Traversal::Bvh);
+        let gpu = median_of(&rows, method, Backend::Gpu, traversal)
+            .filter(|_| backend != Backend::Gpu);
         let r = &mut rows[i];
         r.ratio_to_texture = r.median_ms.zip(texture).map(|(m, t)| m / t);
         r.ratio_to_bvh = r.median_ms.zip(bvh).map(|(m, t)| m / t);
+        r.ratio_to_gpu = r.median_ms.zip(gpu).map(|(m, t)| m / t);
     }
-    // One column more when a traversal other than our BVH is measured.
-    let rq_columns = b.traversals.iter().any(|&t| t != Traversal::Bvh);
+    let adapters: Vec<String> = devices
+        .iter()
+        .map(|(backend, d)| format!("{backend}: {} ({})", d.description(), d.clock().label()))
+        .collect();
     if b.json {
         let doc = serde_json::json!({
             "benchmark": "frames",
             "scene": scene.name,
-            "adapter": ctx.adapter_description(),
-            "timing": timing,
+            "tracers": adapters,
             "size": [width, height],
             "frames": b.frames,
             "warmup": b.warmup,
+            "path": "quarter orbit",
             "traversals": b.traversals,
             "rows": rows,
         });
         println!("{}", serde_json::to_string_pretty(&doc)?);
-    } else {
-        println!("adapter: {}", ctx.adapter_description());
-        println!(
-            "scene: {}, {width}×{height}, {} timed frames after {} warm-up, timing: {timing}",
-            scene.name, b.frames, b.warmup
-        );
-        let (rq_head, rq_rule) = if rq_columns {
-            (" traversal | × bvh |", " --- | ---: |")
-        } else {
-            ("", "")
-        };
-        println!(
-            "| method |{rq_head} median ms | min–max ms | spread (IQR/median) | × texture | rays/frame | any-hits/frame | fallbacks/frame | bytes read |"
-        );
-        println!("| --- |{rq_rule} ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
-        for r in &rows {
-            let rq_cells = if rq_columns {
-                format!(
-                    " {} | {} |",
-                    r.traversal,
-                    r.ratio_to_bvh.map_or("—".to_owned(), |x| format!("{x:.3}"))
-                )
-            } else {
-                String::new()
-            };
-            match (r.median_ms, r.counters) {
-                (Some(m), Some(c)) => println!(
-                    "| {} |{rq_cells} {m:.2} | {:.2}–{:.2} | {:.1}% | {} | {:.0} | {:.0} | {:.0} | {} |",
-                    r.method,
-                    r.min_ms.unwrap_or(m),
-                    r.max_ms.unwrap_or(m),
-                    100.0 * r.spread.unwrap_or(0.0),
-                    r.ratio_to_texture
-                        .map_or("—".to_owned(), |x| format!("{x:.3}")),
-                    c.rays,
-                    c.any_hits,
-                    c.fallbacks,
-                    r.memory_bytes.unwrap_or(0)
-                ),
-                _ => println!(
-                    "| {} |{rq_cells} unavailable: {} | | | | | | | |",
-                    r.method,
-                    r.reason.as_deref().unwrap_or("")
-                ),
-            }
+        return Ok(ExitCode::SUCCESS);
+    }
+    for a in &adapters {
+        println!("tracer {a}");
+    }
+    println!(
+        "scene: {}, {width}×{height}, {} timed frames after {} warm-up on a quarter orbit",
+        scene.name, b.frames, b.warmup
+    );
+    let rq_columns = b.traversals.iter().any(|&t| t != Traversal::Bvh);
+    let cpu_columns = b.backends.len() > 1;
+    let mut head = String::from("| method |");
+    let mut rule = String::from("| --- |");
+    if cpu_columns {
+        head.push_str(" tracer | × gpu |");
+        rule.push_str(" --- | ---: |");
+    }
+    if rq_columns {
+        head.push_str(" traversal | × bvh |");
+        rule.push_str(" --- | ---: |");
+    }
+    head.push_str(" median ms | p95 ms | min–max ms | outliers | × texture | rays/frame | any-hits/frame | fallbacks/frame | bytes read |");
+    rule.push_str(" ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    println!("{head}\n{rule}");
+    let ratio = |x: Option<f64>| x.map_or("—".to_owned(), |x| format!("{x:.3}"));
+    for r in &rows {
+        let mut cells = format!("| {} |", r.method);
+        if cpu_columns {
+            cells.push_str(&format!(" {} | {} |", r.tracer, ratio(r.ratio_to_gpu)));
+        }
+        if rq_columns {
+            cells.push_str(&format!(" {} | {} |", r.traversal, ratio(r.ratio_to_bvh)));
+        }
+        match (r.median_ms, r.counters) {
+            (Some(m), Some(c)) => println!(
+                "{cells} {m:.2} | {:.2} | {:.2}–{:.2} | {} | {} | {:.0} | {:.0} | {:.0} | {} |",
+                r.p95_ms.unwrap_or(m),
+                r.min_ms.unwrap_or(m),
+                r.max_ms.unwrap_or(m),
+                r.outliers.unwrap_or(0),
+                ratio(r.ratio_to_texture),
+                c.rays,
+                c.any_hits,
+                c.fallbacks,
+                r.memory_bytes.unwrap_or(0)
+            ),
+            _ => println!(
+                "{cells} unavailable: {} | | | | | | | | |",
+                r.reason.as_deref().unwrap_or("")
+            ),
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -157,6 +157,7 @@ impl BlasInput {
     /// Splits `scene`'s triangles into the opaque and the MASK geometry.
     /// Cost: one pass, 40 bytes per triangle.
     pub fn new(scene: &TraceScene) -> BlasInput {
+        let scene = &*scene.geometry;
         let (masked, opaque): (Vec<u32>, Vec<u32>) = (0..scene.triangles.len() as u32)
             .partition(|&k| scene.triangles[k as usize].flags & TRIANGLE_MASKED != 0);
         let mut corners = Vec::with_capacity(3 * scene.triangles.len());

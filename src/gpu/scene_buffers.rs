@@ -94,12 +94,48 @@ pub fn storage_buffer(
     })
 }
 
+/// Group 0's bindings, in the order of [`SceneBuffers::buffers`].
+const SCENE_BINDINGS: [u32; 5] = [
+    BINDING_NODES,
+    BINDING_TRIANGLES,
+    BINDING_SHADES,
+    BINDING_MATERIALS,
+    BINDING_BLOB,
+];
+
+/// Group 0's layout: five read-only storage buffers. One layout serves every scene and
+/// method, so a pipeline compiled once runs any [`SceneBuffers`] made with it.
+pub fn scene_layout(ctx: &GpuContext) -> Result<wgpu::BindGroupLayout, GpuError> {
+    ctx.scoped("scene layout", || {
+        let entries: Vec<_> = SCENE_BINDINGS
+            .iter()
+            .map(|&b| storage_entry(b, true))
+            .collect();
+        ctx.device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("scene layout"),
+                entries: &entries,
+            })
+    })
+}
+
 impl SceneBuffers {
     /// Uploads `scene`. Cost: one copy of every array (the geometry plus the method's texels).
     pub fn new(ctx: &GpuContext, scene: &TraceScene) -> Result<SceneBuffers, GpuError> {
+        let layout = scene_layout(ctx)?;
+        SceneBuffers::with_layout(ctx, scene, &layout)
+    }
+
+    /// Uploads `scene` into a bind group of `layout` ([`scene_layout`]), so that pipelines
+    /// compiled against that layout run it. Cost: as [`SceneBuffers::new`].
+    pub fn with_layout(
+        ctx: &GpuContext,
+        scene: &TraceScene,
+        layout: &wgpu::BindGroupLayout,
+    ) -> Result<SceneBuffers, GpuError> {
         let arrays: [(&str, &[u8]); 5] = [
-            ("nodes", bytemuck::cast_slice(&scene.nodes)),
-            ("triangles", bytemuck::cast_slice(&scene.triangles)),
+            ("nodes", bytemuck::cast_slice(&scene.geometry.nodes)),
+            ("triangles", bytemuck::cast_slice(&scene.geometry.triangles)),
             ("shades", bytemuck::cast_slice(&scene.shades)),
             ("materials", bytemuck::cast_slice(&scene.materials)),
             ("blob", bytemuck::cast_slice(&scene.blob)),
@@ -115,22 +151,8 @@ impl SceneBuffers {
             )?);
             bytes += data.len() as u64;
         }
-        let bindings = [
-            BINDING_NODES,
-            BINDING_TRIANGLES,
-            BINDING_SHADES,
-            BINDING_MATERIALS,
-            BINDING_BLOB,
-        ];
-        let (layout, bind_group) = ctx.scoped("scene bind group", || {
-            let entries: Vec<_> = bindings.iter().map(|&b| storage_entry(b, true)).collect();
-            let layout = ctx
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("scene layout"),
-                    entries: &entries,
-                });
-            let entries: Vec<_> = bindings
+        let bind_group = ctx.scoped("scene bind group", || {
+            let entries: Vec<_> = SCENE_BINDINGS
                 .iter()
                 .zip(&buffers)
                 .map(|(&binding, buffer)| wgpu::BindGroupEntry {
@@ -138,13 +160,13 @@ impl SceneBuffers {
                     resource: buffer.as_entire_binding(),
                 })
                 .collect();
-            let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("scene bind group"),
-                layout: &layout,
+                layout,
                 entries: &entries,
-            });
-            (layout, bind_group)
+            })
         })?;
+        let layout = layout.clone();
         Ok(SceneBuffers {
             layout,
             bind_group,

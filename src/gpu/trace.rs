@@ -13,7 +13,9 @@ use super::GpuError;
 use super::device::GpuContext;
 pub use super::frame::{BINDING_COUNTERS, BINDING_FRAME, BINDING_IMAGE, FrameResult};
 use super::frame::{FrameTargets, frame_layout};
-use super::scene_buffers::SceneBuffers;
+use std::sync::Arc;
+
+use super::scene_buffers::{SceneBuffers, scene_layout};
 use super::shaders::trace_module;
 use crate::trace::layout::{GpuFrame, OVERLAY_OFF, OVERLAY_STATES};
 use crate::trace::{Method, TraceScene, check_size};
@@ -113,8 +115,9 @@ pub struct Renderer {
     view: View,
     /// The scene's buffers (group 0).
     pub scene: SceneBuffers,
-    /// The pipeline.
-    pub pipeline: TracePipeline,
+    /// The pipeline (shared between renderers of the same method, see
+    /// [`Renderer::with_pipeline`]).
+    pub pipeline: Arc<TracePipeline>,
     targets: FrameTargets,
 }
 
@@ -128,8 +131,33 @@ impl Renderer {
         height: u32,
     ) -> Result<Renderer, GpuError> {
         check_size(width, height)?;
-        let scene_buffers = SceneBuffers::new(ctx, scene)?;
-        let pipeline = TracePipeline::new(ctx, &scene_buffers.layout, scene.method)?;
+        let layout = scene_layout(ctx)?;
+        let pipeline = Arc::new(TracePipeline::new(ctx, &layout, scene.method)?);
+        Renderer::with_pipeline(ctx, scene, &layout, pipeline, width, height)
+    }
+
+    /// Uploads `scene` into a bind group of `layout` and makes `width × height` frame
+    /// buffers for `pipeline`, which must be compiled against `layout` for the scene's method.
+    /// Compiles nothing: this is how a sweep runs many bakes of one method on one pipeline.
+    pub fn with_pipeline(
+        ctx: &GpuContext,
+        scene: &TraceScene,
+        layout: &wgpu::BindGroupLayout,
+        pipeline: Arc<TracePipeline>,
+        width: u32,
+        height: u32,
+    ) -> Result<Renderer, GpuError> {
+        check_size(width, height)?;
+        if pipeline.method != scene.method {
+            return Err(GpuError::Validation {
+                what: "renderer".to_owned(),
+                message: format!(
+                    "the pipeline is compiled for {}, the scene flattened for {}",
+                    pipeline.method, scene.method
+                ),
+            });
+        }
+        let scene_buffers = SceneBuffers::with_layout(ctx, scene, layout)?;
         let targets = FrameTargets::new(ctx, &pipeline.frame_layout, width, height, "trace")?;
         Ok(Renderer {
             view: View::Shaded,

@@ -77,10 +77,22 @@ impl Aabb {
     }
 }
 
+thread_local! {
+    static BUILDS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// How many BVHs [`Bvh::build`] has built on this thread. Tests read it to check that a
+/// sweep or a method switch builds no BVH again (per thread, so tests running beside each
+/// other do not disturb the count).
+pub fn builds_on_this_thread() -> u64 {
+    BUILDS.with(|b| b.get())
+}
+
 impl Bvh {
     /// Builds the BVH of `triangles` (corner positions). An empty input gives one empty
-    /// leaf whose bounds no ray enters.
+    /// leaf whose bounds no ray enters. Counted by [`builds_on_this_thread`].
     pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
+        BUILDS.with(|b| b.set(b.get() + 1));
         let boxes: Vec<Aabb> = triangles
             .iter()
             .map(|t| Aabb {

@@ -198,6 +198,19 @@ fn wrap_texel(i: i32, n: u32, mode: u32) -> u32 {
     }
 }
 
+/// A primary ray's closest accepted hit ([`TraceScene::primary_hit`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PrimaryHit {
+    /// The scene triangle (`Scene::triangles` index).
+    pub scene_triangle: u32,
+    /// Barycentric `u` (weight of corner 1), clamped into the triangle.
+    pub u: f32,
+    /// Barycentric `v` (weight of corner 2), clamped.
+    pub v: f32,
+    /// Distance along the ray.
+    pub t: f32,
+}
+
 impl TraceScene {
     fn word(&self, at: u32) -> u32 {
         self.blob.get(at as usize).copied().unwrap_or(0)
@@ -539,7 +552,7 @@ impl TraceScene {
         c.counters.rays += 1;
         let mut best: Option<(f32, f32, f32, usize)> = None;
         let mut t_best = tmax;
-        if box_entry(&self.nodes[0], ray, t_best) == MISS {
+        if box_entry(&self.geometry.nodes[0], ray, t_best) == MISS {
             return None;
         }
         let mut stack = [0u32; STACK_SIZE];
@@ -547,10 +560,10 @@ impl TraceScene {
         let mut sp = 0usize;
         let mut node = 0usize;
         loop {
-            let n = &self.nodes[node];
+            let n = &self.geometry.nodes[node];
             if n.count > 0 {
                 for k in n.first as usize..(n.first + n.count) as usize {
-                    let tri = &self.triangles[k];
+                    let tri = &self.geometry.triangles[k];
                     if let Some((t, u, v)) = intersect(tri, ray, t_best) {
                         let accept =
                             if tri.flags & TRIANGLE_MASKED != 0 && self.method != Method::Opaque {
@@ -569,8 +582,8 @@ impl TraceScene {
                 }
             } else {
                 let l = n.first as usize;
-                let tl = box_entry(&self.nodes[l], ray, t_best);
-                let tr = box_entry(&self.nodes[l + 1], ray, t_best);
+                let tl = box_entry(&self.geometry.nodes[l], ray, t_best);
+                let tr = box_entry(&self.geometry.nodes[l + 1], ray, t_best);
                 if tl != MISS && tr != MISS {
                     let (near, far, t_far) = if tr < tl {
                         (l + 1, l, tl)
@@ -638,7 +651,7 @@ impl TraceScene {
         let mut c = OVERLAY_MISS;
         if let Some((_, u, v, k)) = hit {
             c = OVERLAY_GEOMETRY;
-            if self.triangles[k].flags & TRIANGLE_MASKED != 0 && self.method != Method::Opaque {
+            if self.geometry.triangles[k].flags & TRIANGLE_MASKED != 0 && self.method != Method::Opaque {
                 let (u, v) = clamp_barycentrics(u, v);
                 if self.reads_two_state() || self.reads_four_state() {
                     let state = self.omm_state(self.shades[k].omm, u, v);
@@ -682,14 +695,40 @@ impl TraceScene {
         rgba
     }
 
-    fn pixel_tally(&self, frame: &GpuFrame, x: u32, y: u32, c: &mut Tally) -> u32 {
+    /// The direction of pixel `(x, y)`'s primary ray (through the pixel centre).
+    fn primary_direction(frame: &GpuFrame, x: u32, y: u32) -> V3 {
         let fx = x as f32 + 0.5;
         let fy = y as f32 + 0.5;
-        let d = [
+        [
             frame.corner[0] + frame.du[0] * fx + frame.dv[0] * fy,
             frame.corner[1] + frame.du[1] * fx + frame.dv[1] * fy,
             frame.corner[2] + frame.du[2] * fx + frame.dv[2] * fy,
-        ];
+        ]
+    }
+
+    /// What pixel `(x, y)`'s primary ray hits, with this scene's method deciding every
+    /// `MASK` candidate: the same traversal and any-hit as [`TraceScene::pixel`], so the
+    /// triangle is the one the image shows there (the shaded image and the overlay trace the
+    /// same primary ray). Barycentrics are clamped as the shading clamps them.
+    pub fn primary_hit(&self, frame: &GpuFrame, x: u32, y: u32) -> Option<PrimaryHit> {
+        let ray = make_ray(frame.origin, Self::primary_direction(frame, x, y));
+        let mut tally = Tally {
+            counters: Counters::default(),
+            skipped: 0,
+        };
+        self.trace(&ray, MISS, false, &mut tally).map(|(t, u, v, k)| {
+            let (u, v) = clamp_barycentrics(u, v);
+            PrimaryHit {
+                scene_triangle: self.geometry.triangles[k].scene_triangle,
+                u,
+                v,
+                t,
+            }
+        })
+    }
+
+    fn pixel_tally(&self, frame: &GpuFrame, x: u32, y: u32, c: &mut Tally) -> u32 {
+        let d = Self::primary_direction(frame, x, y);
         let ray = make_ray(frame.origin, d);
         c.skipped = 0;
         let hit = self.trace(&ray, MISS, false, c);

@@ -17,6 +17,8 @@
 //! succinct tree in sections ([`super::trees`]).
 
 use std::collections::HashMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::Vec3;
 
@@ -51,16 +53,38 @@ impl MethodMemory {
     }
 }
 
-/// The flattened scene for one method. Immutable once built.
+/// What belongs to the scene and not to a method: the BVH, the triangles in its leaf order,
+/// their shading data, the bounds and the sun. Built once per scene
+/// ([`TraceGeometry::new`]) and shared (`Arc`) by every method's [`TraceScene`], so
+/// switching method or rebaking never builds the BVH again.
+#[derive(Clone, Debug)]
+pub struct TraceGeometry {
+    /// Distinguishes geometries for caches (a counter, never reused in a process).
+    pub id: u64,
+    /// BVH nodes, root first.
+    pub nodes: Vec<GpuNode>,
+    /// Triangles in BVH leaf order (`TRIANGLE_MASKED` set on `MASK` materials).
+    pub triangles: Vec<GpuTriangle>,
+    /// Shading data, same order, with `omm` = [`OMM_NONE`] (each method sets its own).
+    pub shades: Vec<GpuShade>,
+    /// World bounds of the scene.
+    pub bounds: (Vec3, Vec3),
+    /// Unit vector toward the sun.
+    pub to_sun: Vec3,
+    /// The BVH's statistics.
+    pub bvh: BvhStats,
+}
+
+/// The flattened scene for one method: the shared [`TraceGeometry`] plus what the method
+/// reads (materials with their offsets, the blob, each triangle's micromap index). Immutable
+/// once built.
 #[derive(Clone, Debug)]
 pub struct TraceScene {
     /// The method the arrays were built for.
     pub method: Method,
-    /// BVH nodes, root first.
-    pub nodes: Vec<GpuNode>,
-    /// Triangles in BVH leaf order.
-    pub triangles: Vec<GpuTriangle>,
-    /// Shading data, same order.
+    /// The scene's BVH and triangles, shared between methods.
+    pub geometry: Arc<TraceGeometry>,
+    /// Shading data in BVH leaf order: the geometry's, with this method's micromap indices.
     pub shades: Vec<GpuShade>,
     /// Materials.
     pub materials: Vec<GpuMaterial>,
@@ -72,14 +96,8 @@ pub struct TraceScene {
     pub srgb_to_linear: u32,
     /// Word offset of the linear → sRGB table.
     pub linear_to_srgb: u32,
-    /// World bounds of the scene.
-    pub bounds: (Vec3, Vec3),
-    /// Unit vector toward the sun.
-    pub to_sun: Vec3,
     /// What the method reads.
     pub memory: MethodMemory,
-    /// The BVH's statistics.
-    pub bvh: BvhStats,
 }
 
 /// Wrap mode → its 2-bit code in [`GpuMaterial::flags`].
@@ -113,23 +131,119 @@ fn offset(blob: &[u32]) -> Result<u32, TraceError> {
     u32::try_from(blob.len()).map_err(|_| TraceError::TooLarge("texels and maps"))
 }
 
+impl TraceGeometry {
+    /// The BVH and triangles of `scene`. Cost: the BVH build (O(n log n), binned SAH) and
+    /// 176 bytes per triangle; [`super::bvh::builds_on_this_thread`] counts the builds.
+    pub fn new(scene: &Scene) -> Result<Arc<TraceGeometry>, TraceError> {
+        static NEXT_ID: AtomicU64 = AtomicU64::new(1);
+        let bounds = scene
+            .bounds()
+            .ok_or_else(|| TraceError::EmptyScene(scene.name.clone()))?;
+        if u32::try_from(scene.triangles.len()).is_err() {
+            return Err(TraceError::TooLarge("triangles"));
+        }
+        let masked_material: Vec<bool> = scene
+            .materials
+            .iter()
+            .map(|m| matches!(m.alpha_mode, AlphaMode::Mask { .. }))
+            .collect();
+        let corners: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
+        let bvh = Bvh::build(&corners);
+        let stats = bvh
+            .validate(&corners)
+            .map_err(|_| TraceError::TooDeep(bvh.depth))?;
+        if bvh.depth >= STACK_SIZE {
+            return Err(TraceError::TooDeep(bvh.depth));
+        }
+        let mut triangles = Vec::with_capacity(bvh.order.len());
+        let mut shades = Vec::with_capacity(bvh.order.len());
+        for &t in &bvh.order {
+            let tri = &scene.triangles[t as usize];
+            let [p0, p1, p2] = tri.positions;
+            let (e1, e2) = (p1 - p0, p2 - p0);
+            let masked = masked_material
+                .get(tri.material as usize)
+                .copied()
+                .unwrap_or(false);
+            triangles.push(GpuTriangle {
+                p0: p0.to_array(),
+                flags: if masked { TRIANGLE_MASKED } else { 0 },
+                e1: e1.to_array(),
+                scene_triangle: t,
+                e2: e2.to_array(),
+                pad: 0,
+            });
+            let n = e1.as_dvec3().cross(e2.as_dvec3());
+            let normal = if n.length() > 0.0 {
+                n.normalize().as_vec3()
+            } else {
+                Vec3::Y
+            };
+            shades.push(GpuShade {
+                uv0: tri.uvs[0].to_array(),
+                uv1: tri.uvs[1].to_array(),
+                uv2: tri.uvs[2].to_array(),
+                material: tri.material,
+                omm: OMM_NONE,
+                normal: normal.to_array(),
+                pad: 0,
+            });
+        }
+        let to_sun = -scene
+            .sun()
+            .filter(|d| d.is_finite() && d.length() > 0.0)
+            .unwrap_or(DEFAULT_SUN_DIRECTION)
+            .normalize();
+        Ok(Arc::new(TraceGeometry {
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
+            nodes: bvh.nodes,
+            triangles,
+            shades,
+            bounds,
+            to_sun,
+            bvh: stats,
+        }))
+    }
+
+    /// Bytes of the geometry (nodes, triangles, shading data).
+    pub fn bytes(&self) -> u64 {
+        (32 * self.nodes.len() + 48 * (self.triangles.len() + self.shades.len())) as u64
+    }
+}
+
 impl TraceScene {
     /// Flattens `scene` for `method`. `micromaps` must be a bake of this scene in the
     /// method's format when the method reads micromaps (`raw2`, `raw4`), and is ignored
     /// otherwise.
     ///
-    /// Cost: the BVH build (O(n log n)) plus a copy of the texels the method reads.
+    /// Cost: the BVH build ([`TraceGeometry::new`]) plus [`TraceScene::with_geometry`]. To
+    /// flatten several methods or bakes of one scene, build the geometry once and call that.
     pub fn new(
         scene: &Scene,
         method: Method,
         micromaps: Option<&Micromaps>,
     ) -> Result<TraceScene, TraceError> {
         method.check()?;
-        let bounds = scene
-            .bounds()
-            .ok_or_else(|| TraceError::EmptyScene(scene.name.clone()))?;
-        if u32::try_from(scene.triangles.len()).is_err() {
-            return Err(TraceError::TooLarge("triangles"));
+        TraceScene::with_geometry(TraceGeometry::new(scene)?, scene, method, micromaps)
+    }
+
+    /// Flattens what `method` reads of `scene` over `geometry` (which must be
+    /// [`TraceGeometry::new`] of this scene). Cost: a copy of the texels the method reads, of
+    /// its maps and of the shading data (48 bytes a triangle); no BVH build.
+    pub fn with_geometry(
+        geometry: Arc<TraceGeometry>,
+        scene: &Scene,
+        method: Method,
+        micromaps: Option<&Micromaps>,
+    ) -> Result<TraceScene, TraceError> {
+        method.check()?;
+        if geometry.triangles.len() != scene.triangles.len() {
+            return Err(TraceError::Geometry(format!(
+                "the geometry has {} triangles, the scene '{}' {}",
+                geometry.triangles.len(),
+                scene.name,
+                scene.triangles.len()
+            )));
         }
         let mut memory = MethodMemory::default();
 
@@ -254,76 +368,35 @@ impl TraceScene {
             memory.micromap_indices = 4 * maps.entries.len() as u64;
         }
 
-        let corners: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
-        let bvh = Bvh::build(&corners);
-        let stats = bvh
-            .validate(&corners)
-            .map_err(|_| TraceError::TooDeep(bvh.depth))?;
-        if bvh.depth >= STACK_SIZE {
-            return Err(TraceError::TooDeep(bvh.depth));
-        }
-        let mut triangles = Vec::with_capacity(bvh.order.len());
-        let mut shades = Vec::with_capacity(bvh.order.len());
-        for &t in &bvh.order {
-            let tri = &scene.triangles[t as usize];
-            let [p0, p1, p2] = tri.positions;
-            let (e1, e2) = (p1 - p0, p2 - p0);
-            let masked = materials
-                .get(tri.material as usize)
-                .is_some_and(|m| m.flags & MATERIAL_MASK != 0);
-            triangles.push(GpuTriangle {
-                p0: p0.to_array(),
-                flags: if masked { TRIANGLE_MASKED } else { 0 },
-                e1: e1.to_array(),
-                scene_triangle: t,
-                e2: e2.to_array(),
-                pad: 0,
-            });
-            let n = e1.as_dvec3().cross(e2.as_dvec3());
-            let normal = if n.length() > 0.0 {
-                n.normalize().as_vec3()
-            } else {
-                Vec3::Y
-            };
-            shades.push(GpuShade {
-                uv0: tri.uvs[0].to_array(),
-                uv1: tri.uvs[1].to_array(),
-                uv2: tri.uvs[2].to_array(),
-                material: tri.material,
-                omm: if masked {
-                    omm_of_triangle[t as usize]
+        let shades = geometry
+            .shades
+            .iter()
+            .zip(&geometry.triangles)
+            .map(|(shade, tri)| GpuShade {
+                omm: if tri.flags & TRIANGLE_MASKED != 0 {
+                    omm_of_triangle[tri.scene_triangle as usize]
                 } else {
                     OMM_NONE
                 },
-                normal: normal.to_array(),
-                pad: 0,
-            });
-        }
-        let to_sun = -scene
-            .sun()
-            .filter(|d| d.is_finite() && d.length() > 0.0)
-            .unwrap_or(DEFAULT_SUN_DIRECTION)
-            .normalize();
+                ..*shade
+            })
+            .collect();
         Ok(TraceScene {
             method,
-            nodes: bvh.nodes,
-            triangles,
+            geometry,
             shades,
             materials,
             blob,
             map_table,
             srgb_to_linear: srgb_to_linear_at,
             linear_to_srgb: linear_to_srgb_at,
-            bounds,
-            to_sun,
             memory,
-            bvh: stats,
         })
     }
 
     /// The camera that frames the scene (see [`Camera::framing`]).
     pub fn default_camera(&self) -> Camera {
-        Camera::framing(self.bounds.0, self.bounds.1)
+        Camera::framing(self.geometry.bounds.0, self.geometry.bounds.1)
     }
 
     /// The frame uniform for `camera` at `width × height` pixels.
@@ -331,7 +404,8 @@ impl TraceScene {
         check_size(width, height)?;
         camera.check()?;
         let [origin, corner, du, dv] = camera.basis(width, height);
-        let diagonal = (self.bounds.1 - self.bounds.0).length();
+        let (lo, hi) = self.geometry.bounds;
+        let diagonal = (hi - lo).length();
         Ok(GpuFrame {
             origin,
             width,
@@ -341,7 +415,7 @@ impl TraceScene {
             srgb_to_linear: self.srgb_to_linear,
             dv,
             linear_to_srgb: self.linear_to_srgb,
-            to_sun: self.to_sun.to_array(),
+            to_sun: self.geometry.to_sun.to_array(),
             ray_offset: (diagonal * 1e-4).max(1e-5),
             sky: [0.45, 0.62, 0.9],
             sun_strength: 0.85,
@@ -355,7 +429,6 @@ impl TraceScene {
 
     /// Bytes of the geometry (nodes, triangles, shading data, materials).
     pub fn geometry_bytes(&self) -> u64 {
-        (32 * self.nodes.len()
-            + 48 * (self.triangles.len() + self.shades.len() + self.materials.len())) as u64
+        self.geometry.bytes() + 48 * self.materials.len() as u64
     }
 }

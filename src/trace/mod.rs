@@ -37,7 +37,7 @@ pub mod method;
 pub mod trees;
 
 pub use camera::Camera;
-pub use flat::TraceScene;
+pub use flat::{TraceGeometry, TraceScene};
 pub use method::{Method, MethodError};
 
 /// Why a scene could not be prepared or traced.
@@ -79,6 +79,9 @@ pub enum TraceError {
     /// An array does not fit the 32-bit indices the GPU uses.
     #[error("the scene's {0} do not fit 32-bit indices")]
     TooLarge(&'static str),
+    /// A geometry flattened with a scene it was not built from.
+    #[error("geometry mismatch: {0}")]
+    Geometry(String),
 }
 
 /// Checks an image size: both sides in `1..=16384`.
