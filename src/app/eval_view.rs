@@ -51,7 +51,8 @@ use super::ViewerContext;
 use super::render_view::RenderView;
 pub use crate::eval::plots::Panel;
 use crate::eval::plots::sweep_series;
-use crate::eval::{self, Options, Progress, Report, Tracer};
+use crate::eval::{self, Options, Progress, Report};
+use crate::tracer::Backend;
 use crate::scene::Scene;
 
 /// The label of the button that starts a sweep.
@@ -91,7 +92,7 @@ pub struct EvalJob {
     /// The scene it runs on.
     pub scene: SceneKey,
     /// The tracer it runs with.
-    pub tracer: Tracer,
+    pub tracer: Backend,
 }
 
 impl EvalJob {
@@ -232,7 +233,7 @@ impl EvalView {
     /// The options a click would run with.
     pub fn options_for(&self, has_gpu: bool) -> Options {
         self.options.clone().unwrap_or_else(|| Options {
-            tracer: if has_gpu { Tracer::Gpu } else { Tracer::Cpu },
+            tracer: if has_gpu { Backend::Gpu } else { Backend::Cpu },
             ..Options::quick()
         })
     }

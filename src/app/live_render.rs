@@ -3,32 +3,28 @@
 //!
 //! ```text
 //! UI thread                         worker thread ("ommscope-render")
-//! FrameRequest ── channel ──────▶  renderer for (bake, method, traversal, size)? build it
-//!                                   render: wgpu AnyRenderer::render(frame, read_image = true)
-//!                                           (our BVH or the driver's, ray queries)
-//!                                           or TraceScene::render_cpu
+//! FrameRequest ── channel ──────▶  tracer for (bake id, method, backend, traversal, size)? build it
+//!                                   tracer::Tracer::frame(camera, view, read_image = true)
 //! FrameDone   ◀── channel ───────   pixels + counters + GPU/wall time; wakes the UI
 //! ```
 //!
-//! The GPU tracer runs on the app's own device when eframe lends one
-//! ([`crate::gpu::GpuContext::from_shared`]), else on a device the worker opens
-//! ([`GpuContext::new`]). The pixels come back to the CPU (`4 · w · h` bytes: 256 KB at the
-//! default 320 × 200) and go to an egui texture; at these sizes that copy is far below the
-//! trace itself (tens of ms on lavapipe).
+//! Every frame goes through [`crate::tracer::Tracer`], the same type `bench` and `eval`
+//! measure with. The GPU tracer runs on the app's own device when eframe lends one
+//! ([`crate::gpu::GpuContext::from_shared`]), else on a device the worker opens. The pixels
+//! come back to the CPU (`4 · w · h` bytes: 256 KB at the default 320 × 200) and go to an
+//! egui texture; at these sizes that copy is far below the trace itself.
 //!
-//! Caches: one [`AnyRenderer`] (GPU: scene buffers, the method's pipeline, frame buffers, and
-//! for [`Traversal::Rq`] the BLAS/TLAS) per `(method, traversal, size)`, or one [`TraceScene`]
-//! (CPU) per method, for the current bake, dropped when the bake changes. Building one costs
-//! the BVH build plus, on the GPU, one shader compile (~0.2 s on lavapipe) and for ray queries
-//! the acceleration-structure build (~2 ms for the built-in scene on Mesa 25 lavapipe),
-//! reported as [`FrameSample::setup_seconds`]; A/B mode keeps every renderer it cycles
-//! through, so alternating costs no rebuilds.
+//! Caches, all dropped when the bake changes ([`Bake::id`], a counter, never an address): the
+//! scene's [`TraceGeometry`] (BVH, triangles; kept across bakes of the same scene, so
+//! switching method or rebaking builds no BVH), one [`TraceScene`] per method, one
+//! [`Tracer`] per (method, backend, traversal, size). A new tracer costs an upload and, the
+//! first time the device sees a method, one shader compile (0.2–1.5 s on lavapipe), reported
+//! as [`FrameSample::setup_seconds`]; A/B mode keeps every tracer it cycles through.
 //!
 //! The driver's traversal needs a device with `EXPERIMENTAL_RAY_QUERY`
-//! ([`GpuContext::ray_query`]); asked for elsewhere, the frame is an error that says so
-//! ([`crate::gpu::ray_query::require_ray_query`]), and every GPU answer carries
-//! [`FrameDone::ray_query`] so the UI can disable the option. The CPU reference tracer walks
-//! our BVH's twin only: it answers [`Traversal::Bvh`] whatever was asked.
+//! ([`GpuContext::ray_query`]); asked for elsewhere, the frame is an error that says so, and
+//! every GPU answer carries [`FrameDone::ray_query`] so the UI can disable the option. The CPU
+//! reference tracer walks our BVH's twin only: it answers [`Traversal::Bvh`] whatever was asked.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -38,33 +34,13 @@ use std::time::Instant;
 use egui::ColorImage;
 
 use crate::gpu::GpuContext;
-use crate::gpu::ray_query::{AnyRenderer, Traversal};
 use crate::gpu::trace::View;
 use crate::scene::Scene;
 use crate::scene::bake::Bake;
 use crate::trace::flat::MethodMemory;
 use crate::trace::layout::Counters;
-use crate::trace::{Camera, Method, TraceScene};
-
-/// Which tracer renders.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum Tracer {
-    /// The wgpu compute tracer (`gpu::trace::Renderer`).
-    #[default]
-    Gpu,
-    /// The CPU reference tracer (`trace::cpu`), bit-identical to the GPU one.
-    Cpu,
-}
-
-impl Tracer {
-    /// The tracer's name in the UI.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Tracer::Gpu => "wgpu",
-            Tracer::Cpu => "CPU reference",
-        }
-    }
-}
+use crate::trace::{Camera, Method, TraceError, TraceGeometry, TraceScene};
+use crate::tracer::{Backend, Device, Tracer, Traversal};
 
 /// One frame to render.
 #[derive(Clone)]
@@ -82,7 +58,7 @@ pub struct FrameRequest {
     /// Image size, pixels, both in `1..=16384`.
     pub size: [u32; 2],
     /// The tracer asked for.
-    pub tracer: Tracer,
+    pub tracer: Backend,
     /// The GPU tracer's traversal (the CPU tracer has only `Bvh`).
     pub traversal: Traversal,
     /// The shaded image or the any-hit overlay (both tracers draw both).
@@ -119,7 +95,7 @@ pub struct FrameDone {
     /// pipeline that ran (`TracePipeline::method`); on the CPU, the flattened scene's.
     pub method: Method,
     /// The tracer that ran (the GPU one may have been asked for and be missing).
-    pub tracer: Tracer,
+    pub tracer: Backend,
     /// The traversal: on the GPU, that of the renderer that ran (or, on an error, the one
     /// asked for); `Bvh` on the CPU.
     pub traversal: Traversal,
@@ -173,10 +149,12 @@ impl RenderWorker {
             .name("ommscope-render".to_owned())
             .spawn(move || {
                 let mut state = WorkerState {
-                    gpu: shared.map(Ok),
-                    bake: None,
-                    renderers: HashMap::new(),
-                    cpu_scenes: HashMap::new(),
+                    gpu: shared.map(|ctx| Device::gpu(ctx).map_err(|e| e.to_string())),
+                    cpu: Device::cpu(),
+                    geometry: None,
+                    bake_id: None,
+                    flats: HashMap::new(),
+                    tracers: HashMap::new(),
                 };
                 for request in requests {
                     let done = state.render(&request);
@@ -215,179 +193,119 @@ impl RenderWorker {
     }
 }
 
-/// A GPU renderer (either traversal) with the flattened scene it was built from (for the frame uniform and the
-/// memory figures).
-struct GpuEntry {
-    flat: TraceScene,
-    renderer: AnyRenderer,
-}
-
 struct WorkerState {
-    /// The device: the app's, or one opened on first use (or why none could be).
-    gpu: Option<Result<GpuContext, String>>,
-    /// The bake the caches belong to (held, so its address cannot be reused).
-    bake: Option<Arc<Bake>>,
-    renderers: HashMap<(Method, Traversal, [u32; 2]), GpuEntry>,
-    cpu_scenes: HashMap<Method, TraceScene>,
+    /// The GPU device: the app's, or one opened on first use (or why none could be).
+    gpu: Option<Result<Device, String>>,
+    /// The CPU reference tracer.
+    cpu: Device,
+    /// The scene's BVH and triangles, built once per scene (the `Arc<Scene>` is held, so
+    /// `ptr_eq` cannot be fooled by a reused address).
+    geometry: Option<(Arc<Scene>, Arc<TraceGeometry>)>,
+    /// The bake the caches below belong to ([`Bake::id`]).
+    bake_id: Option<u64>,
+    /// Per method, the flattened scene of the current bake (shared by both tracers).
+    flats: HashMap<Method, Arc<TraceScene>>,
+    /// Per (method, tracer, traversal, size), a tracer over the current bake.
+    tracers: HashMap<(Method, Backend, Traversal, [u32; 2]), Tracer>,
 }
 
 impl WorkerState {
     fn render(&mut self, request: &FrameRequest) -> FrameDone {
-        if !self
-            .bake
-            .as_ref()
-            .is_some_and(|b| Arc::ptr_eq(b, &request.bake))
-        {
-            self.renderers.clear();
-            self.cpu_scenes.clear();
-            self.bake = Some(request.bake.clone());
+        if self.bake_id != Some(request.bake.id) {
+            self.tracers.clear();
+            self.flats.clear();
+            self.bake_id = Some(request.bake.id);
         }
-        match request.tracer {
-            Tracer::Gpu => self.render_gpu(request),
-            Tracer::Cpu => self.render_cpu(request),
-        }
-    }
-
-    fn render_gpu(&mut self, request: &FrameRequest) -> FrameDone {
-        let ctx = match self
-            .gpu
-            .get_or_insert_with(|| GpuContext::new().map_err(|e| e.to_string()))
-        {
-            Ok(ctx) => ctx.clone(),
-            Err(e) => {
-                return FrameDone {
-                    serial: request.serial,
-                    method: request.method,
-                    tracer: Tracer::Gpu,
-                    traversal: request.traversal,
-                    view: request.view,
-                    adapter: None,
-                    timestamps: false,
-                    ray_query: false,
-                    result: Err(e.clone()),
-                };
-            }
+        // The CPU reference tracer walks our BVH only.
+        let traversal = match request.tracer {
+            Backend::Gpu => request.traversal,
+            Backend::Cpu => Traversal::Bvh,
         };
-        let key = (request.method, request.traversal, request.size);
-        let mut setup_seconds = None;
-        let built = match self.renderers.entry(key) {
-            std::collections::hash_map::Entry::Occupied(e) => Ok(e.into_mut()),
-            std::collections::hash_map::Entry::Vacant(slot) => {
-                let start = Instant::now();
-                let made = TraceScene::new(
-                    &request.scene,
-                    request.method,
-                    Some(&request.bake.micromaps),
-                )
-                .map_err(|e| e.to_string())
-                .and_then(|flat| {
-                    AnyRenderer::new(
-                        &ctx,
-                        &flat,
-                        request.size[0],
-                        request.size[1],
-                        request.traversal,
-                    )
-                    .map(|renderer| GpuEntry { flat, renderer })
-                    .map_err(|e| e.to_string())
-                });
-                setup_seconds = Some(start.elapsed().as_secs_f64());
-                made.map(|entry| slot.insert(entry))
-            }
-        };
-        let (method, traversal, result) = match built {
-            Ok(entry) => {
-                let method = match &entry.renderer {
-                    AnyRenderer::Bvh(r) => r.pipeline.method,
-                    AnyRenderer::Rq(r) => r.pipeline.method,
-                };
-                let traversal = entry.renderer.traversal();
-                entry.renderer.set_view(request.view);
-                let result = entry
-                    .flat
-                    .frame(&request.camera, request.size[0], request.size[1])
-                    .map_err(|e| e.to_string())
-                    .and_then(|frame| {
-                        entry
-                            .renderer
-                            .render(&frame, true)
-                            .map_err(|e| e.to_string())
-                    })
-                    .map(|r| FrameSample {
-                        image: to_image(request.size, r.pixels.as_deref().unwrap_or(&[])),
-                        counters: r.counters,
-                        gpu_seconds: r.gpu_seconds,
-                        wall_seconds: r.wall_seconds,
-                        setup_seconds,
-                        memory: entry.flat.memory,
-                        geometry_bytes: entry.flat.geometry_bytes(),
-                    });
-                (method, traversal, result)
-            }
-            Err(e) => (request.method, request.traversal, Err(e)),
-        };
-        FrameDone {
+        let mut done = FrameDone {
             serial: request.serial,
-            method,
-            tracer: Tracer::Gpu,
+            method: request.method,
+            tracer: request.tracer,
             traversal,
-            view: request.view,
-            adapter: Some(ctx.adapter_description()),
-            timestamps: ctx.timestamps,
-            ray_query: ctx.ray_query(),
-            result,
-        }
-    }
-
-    fn render_cpu(&mut self, request: &FrameRequest) -> FrameDone {
-        let mut setup_seconds = None;
-        let flat = match self.cpu_scenes.entry(request.method) {
-            std::collections::hash_map::Entry::Occupied(e) => Ok(e.into_mut()),
-            std::collections::hash_map::Entry::Vacant(slot) => {
-                let start = Instant::now();
-                let made = TraceScene::new(
-                    &request.scene,
-                    request.method,
-                    Some(&request.bake.micromaps),
-                );
-                setup_seconds = Some(start.elapsed().as_secs_f64());
-                made.map(|flat| slot.insert(flat))
-                    .map_err(|e| e.to_string())
-            }
-        };
-        let (method, result) = match flat {
-            Ok(flat) => {
-                let start = Instant::now();
-                let result = flat
-                    .frame(&request.camera, request.size[0], request.size[1])
-                    .map_err(|e| e.to_string())
-                    .map(|frame| {
-                        let (pixels, counters) = flat.render_cpu(&request.view.apply(&frame));
-                        FrameSample {
-                            image: to_image(request.size, &pixels),
-                            counters,
-                            gpu_seconds: None,
-                            wall_seconds: start.elapsed().as_secs_f64(),
-                            setup_seconds,
-                            memory: flat.memory,
-                            geometry_bytes: flat.geometry_bytes(),
-                        }
-                    });
-                (flat.method, result)
-            }
-            Err(e) => (request.method, Err(e)),
-        };
-        FrameDone {
-            serial: request.serial,
-            method,
-            tracer: Tracer::Cpu,
-            traversal: Traversal::Bvh,
             view: request.view,
             adapter: None,
             timestamps: false,
             ray_query: false,
-            result,
+            result: Err(String::new()),
+        };
+        let device = match request.tracer {
+            Backend::Cpu => self.cpu.clone(),
+            Backend::Gpu => match self.gpu.get_or_insert_with(|| {
+                Device::open(Backend::Gpu).map_err(|e| e.to_string())
+            }) {
+                Ok(d) => d.clone(),
+                Err(e) => {
+                    done.result = Err(e.clone());
+                    return done;
+                }
+            },
+        };
+        if let Some(ctx) = device.context() {
+            done.adapter = Some(ctx.adapter_description());
+            done.timestamps = ctx.timestamps;
+            done.ray_query = ctx.ray_query();
         }
+        done.result = self.frame(request, &device, traversal);
+        done
+    }
+
+    fn frame(
+        &mut self,
+        request: &FrameRequest,
+        device: &Device,
+        traversal: Traversal,
+    ) -> Result<FrameSample, String> {
+        let key = (request.method, request.tracer, traversal, request.size);
+        let mut setup_seconds = None;
+        if !self.tracers.contains_key(&key) {
+            let start = Instant::now();
+            let flat = self.flat(request).map_err(|e| e.to_string())?;
+            let size = (request.size[0], request.size[1]);
+            let tracer = Tracer::new(device, flat, traversal, size).map_err(|e| e.to_string())?;
+            setup_seconds = Some(start.elapsed().as_secs_f64());
+            self.tracers.insert(key, tracer);
+        }
+        let tracer = self.tracers.get_mut(&key).expect("inserted above");
+        let r = tracer
+            .frame(&request.camera, request.view, true)
+            .map_err(|e| e.to_string())?;
+        let flat = tracer.scene();
+        Ok(FrameSample {
+            image: to_image(request.size, r.pixels.as_deref().unwrap_or(&[])),
+            counters: r.counters,
+            gpu_seconds: r.gpu_seconds,
+            wall_seconds: r.wall_seconds,
+            setup_seconds,
+            memory: flat.memory,
+            geometry_bytes: flat.geometry_bytes(),
+        })
+    }
+
+    /// The request's method flattened over the current bake, over the scene's one geometry.
+    fn flat(&mut self, request: &FrameRequest) -> Result<Arc<TraceScene>, TraceError> {
+        if let Some(flat) = self.flats.get(&request.method) {
+            return Ok(flat.clone());
+        }
+        let geometry = match &self.geometry {
+            Some((scene, g)) if Arc::ptr_eq(scene, &request.scene) => g.clone(),
+            _ => {
+                let g = TraceGeometry::new(&request.scene)?;
+                self.geometry = Some((request.scene.clone(), g.clone()));
+                g
+            }
+        };
+        let flat = Arc::new(TraceScene::with_geometry(
+            geometry,
+            &request.scene,
+            request.method,
+            Some(&request.bake.micromaps),
+        )?);
+        self.flats.insert(request.method, flat.clone());
+        Ok(flat)
     }
 }
 

@@ -29,7 +29,8 @@ use egui::{Sense, TextureOptions, vec2};
 use glam::Vec3;
 
 use super::camera_rig::{CameraMode, CameraRig};
-use super::live_render::{FrameDone, FrameRequest, RenderWorker, Tracer};
+use super::live_render::{FrameDone, FrameRequest, RenderWorker};
+use crate::tracer::Backend;
 use super::selection::Item;
 use super::timings::{Sample, Series, TimeSource, TimingLog};
 use super::{AppCommand, ViewerContext};
@@ -70,7 +71,7 @@ pub struct RenderKey {
     eye: [f32; 3],
     target: [f32; 3],
     size: [u32; 2],
-    tracer: Tracer,
+    tracer: Backend,
     view: View,
 }
 
@@ -136,7 +137,7 @@ pub struct RenderView {
     /// The method traced (and shown).
     pub method: Method,
     /// The tracer asked for (the GPU one falls back to the CPU one when no adapter opens).
-    pub tracer: Tracer,
+    pub tracer: Backend,
     /// The GPU tracer's traversal: our BVH or the driver's (ray queries).
     pub traversal: Traversal,
     /// The camera.
@@ -154,7 +155,7 @@ pub struct RenderView {
     /// The method of the image shown: on the GPU, the method of the pipeline that ran.
     pub shown_method: Option<Method>,
     /// The tracer of the image shown.
-    pub shown_tracer: Option<Tracer>,
+    pub shown_tracer: Option<Backend>,
     /// The traversal of the renderer that drew the image shown.
     pub shown_traversal: Option<Traversal>,
     /// What the image shown shows (shaded, or the overlay).
@@ -195,7 +196,7 @@ impl Default for RenderView {
     fn default() -> RenderView {
         RenderView {
             method: Method::Raw4,
-            tracer: Tracer::Gpu,
+            tracer: Backend::Gpu,
             traversal: Traversal::Bvh,
             camera: CameraRig::default(),
             size: [320, 200],
@@ -281,7 +282,7 @@ impl RenderView {
         if traversal == Traversal::Bvh {
             return None;
         }
-        if self.tracer == Tracer::Cpu {
+        if self.tracer == Backend::Cpu {
             return Some(
                 "the CPU reference tracer walks our BVH only; pick the wgpu tracer for the \
                  driver's"
@@ -439,12 +440,12 @@ impl RenderView {
             Ok(sample) => sample,
             Err(e) => {
                 self.shown = Some(key);
-                if done.tracer == Tracer::Gpu && done.adapter.is_none() {
+                if done.tracer == Backend::Gpu && done.adapter.is_none() {
                     // No device: the CPU reference tracer takes over.
                     self.gpu_error = Some(e);
-                    self.tracer = Tracer::Cpu;
+                    self.tracer = Backend::Cpu;
                 } else {
-                    self.error = Some(format!("{} on {}: {e}", series.label(), done.tracer.name()));
+                    self.error = Some(format!("{} on {}: {e}", series.label(), done.tracer.label()));
                     // Ray queries asked for before the device was known: from now on the
                     // option is disabled and A/B skips it, so A/B and continuous go on.
                     let rq_missing = done.traversal == Traversal::Rq && !done.ray_query;
@@ -459,9 +460,9 @@ impl RenderView {
         self.frames += 1;
         let timed = done.view == View::Shaded;
         let (ms, source) = match (done.tracer, sample.gpu_seconds) {
-            (Tracer::Gpu, Some(s)) => (s * 1e3, TimeSource::GpuTimestamps),
-            (Tracer::Gpu, None) => (sample.wall_seconds * 1e3, TimeSource::GpuWall),
-            (Tracer::Cpu, _) => (sample.wall_seconds * 1e3, TimeSource::CpuWall),
+            (Backend::Gpu, Some(s)) => (s * 1e3, TimeSource::GpuTimestamps),
+            (Backend::Gpu, None) => (sample.wall_seconds * 1e3, TimeSource::GpuWall),
+            (Backend::Cpu, _) => (sample.wall_seconds * 1e3, TimeSource::CpuWall),
         };
         // The first frame of a new renderer includes no build time (it is timed apart), but a
         // cold pipeline's first dispatch is slower: it is still recorded, it is a real frame.
@@ -507,15 +508,15 @@ impl RenderView {
     fn status(&self) -> String {
         let tracer = match self.shown_tracer.unwrap_or(self.tracer) {
             // `wgpu · rq`: the compute tracer and its traversal, as the Timings rows say.
-            Tracer::Gpu => format!(
+            Backend::Gpu => format!(
                 "wgpu · {} on {}",
                 self.shown_traversal.unwrap_or(self.traversal).name(),
                 self.adapter.as_deref().unwrap_or("the default adapter")
             ),
-            Tracer::Cpu => "CPU reference tracer".to_owned(),
+            Backend::Cpu => "CPU reference tracer".to_owned(),
         };
         let time = match (self.last_ms, self.shown_tracer) {
-            (Some(ms), Some(Tracer::Gpu)) if self.timestamps => {
+            (Some(ms), Some(Backend::Gpu)) if self.timestamps => {
                 format!(", last frame {ms:.1} ms (GPU timestamps)")
             }
             (Some(ms), _) => format!(", last frame {ms:.1} ms (wall)"),
@@ -680,8 +681,8 @@ impl RenderView {
     fn controls_row(&mut self, ui: &mut egui::Ui, scene: &Scene) {
         ui.horizontal_wrapped(|ui| {
             ui.label("tracer");
-            for t in [Tracer::Gpu, Tracer::Cpu] {
-                ui.selectable_value(&mut self.tracer, t, t.name());
+            for t in [Backend::Gpu, Backend::Cpu] {
+                ui.selectable_value(&mut self.tracer, t, t.label());
             }
             let r = ui
                 .add_enabled(

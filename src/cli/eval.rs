@@ -6,7 +6,8 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use ommscope::eval::{self, Options, Progress, Tracer, scale};
+use ommscope::eval::{self, Options, Progress, scale};
+use ommscope::tracer::Backend;
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
 
@@ -100,7 +101,7 @@ fn bar() -> ProgressBar {
 }
 
 pub fn run(args: EvalArgs) -> Result<ExitCode> {
-    let tracer = if args.cpu { Tracer::Cpu } else { Tracer::Gpu };
+    let tracer = if args.cpu { Backend::Cpu } else { Backend::Gpu };
     let size = args.size;
     let bar = bar();
     let progress = |p: &Progress| {

@@ -114,3 +114,12 @@ pub fn compare(truth: &Micromaps, eval: &Micromaps) -> Result<Accuracy, EvalErro
     }
     Ok(acc)
 }
+
+/// Fraction of pixels of `image` that differ from `reference` (both packed RGBA8, same size).
+pub fn pixel_error(image: &[u32], reference: &[u32]) -> f64 {
+    if reference.is_empty() || image.len() != reference.len() {
+        return 1.0;
+    }
+    let differ = image.iter().zip(reference).filter(|(a, b)| a != b).count();
+    differ as f64 / reference.len() as f64
+}

@@ -28,9 +28,11 @@
 //! (the default framing). The exact 4-state points are exact by construction: the sweep's
 //! tests check that their pixel and micro-triangle errors are zero.
 //!
-//! Cost: renders = plain methods + levels × Σ over (format, mode) of state sets × the
-//! format's micromap methods, each one pipeline compile (~0.2 s on lavapipe) plus
-//! `warmup + frames` frames. With `raw`, `tree` and `tree-lo` per format: the full sweep
+//! Cost: one BVH build for the scene ([`crate::trace::TraceGeometry`], shared by every
+//! flattening; [`Report::bvh_builds`] counts it), one pipeline compile per method (~0.2–1.5 s
+//! on lavapipe; [`crate::tracer::Device`] keeps them), then renders = plain methods + levels ×
+//! Σ over (format, mode) of state sets × the format's micromap methods, each an upload plus
+//! `warmup + frames` frames ([`crate::tracer::Tracer::measure`]). With `raw`, `tree` and `tree-lo` per format: the full sweep
 //! (12 level choices, 2 budgets) makes 48 bakes and 3 + 12 · 48 = 579 renders; `--quick`
 //! (5 level choices, 1 budget, 200×150) 20 bakes and 153 renders, under 3 minutes for the
 //! built-in scene on the 2-core machine's lavapipe.
@@ -45,15 +47,13 @@
 //! `warmup + frames` frames. [`run`] is `run_with_stop` with a flag nobody sets.
 
 mod accuracy;
-mod frames;
 mod layouts;
 pub mod plots;
 mod records;
 pub mod scale;
 mod sweep;
 
-pub use accuracy::{Accuracy, compare};
-pub use frames::{FrameStats, Tracer, pixel_error};
+pub use accuracy::{Accuracy, compare, pixel_error};
 pub use layouts::EvalLayout;
 pub use records::{CSV_COLUMNS, Point, Report, Unavailable, csv, write_outputs};
 pub use sweep::{run, run_with_stop};
@@ -69,6 +69,9 @@ pub enum EvalError {
     /// The GPU (no adapter, or a wgpu error).
     #[error(transparent)]
     Gpu(#[from] crate::gpu::GpuError),
+    /// Tracing frames.
+    #[error(transparent)]
+    Tracer(#[from] crate::tracer::TracerError),
     /// Flattening or framing the scene.
     #[error(transparent)]
     Trace(#[from] crate::trace::TraceError),
@@ -141,7 +144,7 @@ pub struct Options {
     /// Seed of the look-up points.
     pub seed: u64,
     /// GPU or CPU reference tracer.
-    pub tracer: Tracer,
+    pub tracer: crate::tracer::Backend,
 }
 
 impl Options {
@@ -167,7 +170,7 @@ impl Options {
             lookups: 1 << 16,
             lookup_budget_ms: 30.0,
             seed: 1,
-            tracer: Tracer::Gpu,
+            tracer: crate::tracer::Backend::Gpu,
         }
     }
 

@@ -112,6 +112,11 @@ pub struct Report {
     pub renders: usize,
     /// Bakes done.
     pub bakes: usize,
+    /// BVHs built by the sweep (one per scene: every flattening shares the scene's
+    /// `TraceGeometry`).
+    pub bvh_builds: u64,
+    /// Trace pipelines compiled (at most one per method: the `tracer::Device` keeps them).
+    pub pipelines_compiled: usize,
     /// Wall time of the sweep, seconds.
     pub seconds: f64,
 }

@@ -9,17 +9,16 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::gpu::GpuContext;
 use crate::micromap::bake::Mode;
 use crate::micromap::state::Format;
 use crate::scene::bake::{BakeSettings, bake_scene};
 use crate::scene::generate::{MAX_FOREST_CARDS, forest_glb};
 use crate::scene::load::load_slice;
-use crate::trace::{Method, TraceScene};
+use crate::trace::{Method, TraceGeometry, TraceScene};
+use crate::tracer::{Backend, Device};
 
-use super::frames::{Tracer, measure};
 use super::records::{Unavailable, write_file};
-use super::sweep::{device_lines, methods};
+use super::sweep::{device_lines, frames_of, methods};
 use super::{EvalError, Progress};
 
 /// What to scale over.
@@ -36,7 +35,7 @@ pub struct ScaleOptions {
     /// Untimed frames first.
     pub warmup: usize,
     /// GPU or CPU tracer.
-    pub tracer: Tracer,
+    pub tracer: Backend,
 }
 
 impl ScaleOptions {
@@ -52,7 +51,7 @@ impl ScaleOptions {
             size: (320, 240),
             frames: 3,
             warmup: 1,
-            tracer: Tracer::Gpu,
+            tracer: Backend::Gpu,
         }
     }
 }
@@ -98,7 +97,7 @@ pub struct ScaleReport {
 }
 
 /// Runs the scaling measurement. Errors: a card count past the generator's maximum, no GPU
-/// with [`Tracer::Gpu`], a GPU failure.
+/// with the GPU tracer, a GPU failure.
 pub fn run_scale(
     options: &ScaleOptions,
     progress: &(dyn Fn(&Progress) + Sync),
@@ -114,11 +113,8 @@ pub fn run_scale(
     }
     crate::trace::check_size(options.size.0, options.size.1)?;
     let start = Instant::now();
-    let gpu = match options.tracer {
-        Tracer::Gpu => Some(GpuContext::new()?),
-        Tracer::Cpu => None,
-    };
-    let (device, timing) = device_lines(gpu.as_ref());
+    let tracer_device = Device::open(options.tracer)?;
+    let (device, timing) = device_lines(&tracer_device);
     let (available, unavailable) = methods();
     let total = options.cards.len() * (1 + available.len());
     let mut done = 0;
@@ -146,15 +142,22 @@ pub fn run_scale(
             })
             .collect::<Result<_, EvalError>>()?;
         step(format!("{cards} cards: generate and bake"));
+        let geometry = TraceGeometry::new(&scene)?;
         for &method in &available {
             let bake = method
                 .micromap_format()
                 .and_then(|f| bakes.iter().find(|b| b.0 == f).map(|b| &b.1));
-            let flat = TraceScene::new(&scene, method, bake.map(|b| &b.micromaps))?;
+            let flat = TraceScene::with_geometry(
+                geometry.clone(),
+                &scene,
+                method,
+                bake.map(|b| &b.micromaps),
+            )?;
             let camera = flat.default_camera();
-            let f = measure(
-                gpu.as_ref(),
-                &flat,
+            let (memory_bytes, geometry_bytes) = (flat.memory.total(), flat.geometry_bytes());
+            let f = frames_of(
+                &tracer_device,
+                flat,
                 &camera,
                 options.size,
                 options.warmup,
@@ -165,11 +168,11 @@ pub fn run_scale(
                 triangles: scene.triangles.len(),
                 method,
                 bake_ms: bake.map(|b| b.seconds * 1e3),
-                memory_bytes: flat.memory.total(),
-                geometry_bytes: flat.geometry_bytes(),
-                frame_ms: f.frame_ms,
-                anyhit_per_frame: f.anyhit_per_frame,
-                fallbacks_per_frame: f.fallbacks_per_frame,
+                memory_bytes,
+                geometry_bytes,
+                frame_ms: f.summary.median_ms,
+                anyhit_per_frame: f.counters.any_hits,
+                fallbacks_per_frame: f.counters.fallbacks,
             });
             step(format!("{cards} cards: {method} frames"));
         }

@@ -4,16 +4,17 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use crate::gpu::GpuContext;
 use crate::micromap::bake::Mode;
 use crate::micromap::micromaps::Micromaps;
 use crate::micromap::state::Format;
 use crate::scene::Scene;
 use crate::scene::bake::{BakeSettings, micromaps_for};
-use crate::trace::{Camera, Method, TraceScene};
+use std::sync::Arc;
 
-use super::accuracy::{Accuracy, compare};
-use super::frames::{FrameStats, Tracer, measure, pixel_error};
+use crate::trace::{Camera, Method, TraceGeometry, TraceScene};
+use crate::tracer::{Device, FramePlan, FrameStats, Traversal, Tracer};
+
+use super::accuracy::{Accuracy, compare, pixel_error};
 use super::layouts;
 use super::records::{Point, Report, Unavailable};
 use super::{EvalError, Options, Progress, format_states, level_label};
@@ -55,6 +56,7 @@ impl Steps<'_> {
 struct Measured {
     frame: FrameStats,
     pixel_error: f64,
+    method_bytes: u64,
 }
 
 /// The methods that run here and the ones that do not, with their reasons.
@@ -73,28 +75,34 @@ pub(super) fn methods() -> (Vec<Method>, Vec<Unavailable>) {
 }
 
 /// The device line and timing line of a report.
-pub(super) fn device_lines(gpu: Option<&GpuContext>) -> (String, String) {
-    match gpu {
-        Some(ctx) => (
-            ctx.adapter_description(),
-            if ctx.timestamps {
-                "GPU timestamp queries around the trace pass".to_owned()
-            } else {
-                "wall clock from submit to readback (no TIMESTAMP_QUERY)".to_owned()
-            },
-        ),
-        None => (
-            "CPU reference tracer (trace::cpu), all cores".to_owned(),
-            "wall clock of the CPU frame".to_owned(),
-        ),
-    }
+pub(super) fn device_lines(device: &Device) -> (String, String) {
+    let timing = match (device.backend(), device.clock()) {
+        (_, crate::tracer::Clock::GpuTimestamps) => "GPU timestamp queries around the trace pass",
+        (crate::tracer::Backend::Gpu, _) => "wall clock from submit to readback (no TIMESTAMP_QUERY)",
+        (crate::tracer::Backend::Cpu, _) => "wall clock of the CPU frame",
+    };
+    (device.description(), timing.to_owned())
+}
+
+/// `warmup + frames` frames of `flat` at `camera` through the one [`Tracer`], the first
+/// image kept (the pixel error's input).
+pub(super) fn frames_of(
+    device: &Device,
+    flat: TraceScene,
+    camera: &Camera,
+    options_size: (u32, u32),
+    warmup: usize,
+    frames: usize,
+) -> Result<FrameStats, EvalError> {
+    let mut tracer = Tracer::new(device, Arc::new(flat), Traversal::Bvh, options_size)?;
+    Ok(tracer.measure(&FramePlan::fixed(*camera, warmup, frames))?)
 }
 
 /// Runs the sweep of `options` over `scene`; `progress` is called after each step (a bake,
 /// a bake's layouts, a render), from the calling thread. Blocking; the report is `Send`, so
 /// an app can run this on a worker thread.
 ///
-/// Errors: bad options, no GPU adapter with [`Tracer::Gpu`], a GPU or flattening failure.
+/// Errors: bad options, no GPU adapter with the GPU tracer, a GPU or flattening failure.
 pub fn run(
     scene: &Scene,
     options: &Options,
@@ -115,12 +123,11 @@ pub fn run_with_stop(
 ) -> Result<Report, EvalError> {
     options.check()?;
     let start = Instant::now();
-    let gpu = match options.tracer {
-        Tracer::Gpu => Some(GpuContext::new()?),
-        Tracer::Cpu => None,
-    };
-    let gpu = gpu.as_ref();
-    let (device, timing) = device_lines(gpu);
+    let builds_before = crate::trace::bvh::builds_on_this_thread();
+    let tracer_device = Device::open(options.tracer)?;
+    let (device, timing) = device_lines(&tracer_device);
+    // The scene's BVH, once: every flattening below shares it.
+    let geometry = TraceGeometry::new(scene)?;
     let (methods, unavailable) = methods();
     // The texture method first: its image is the pixel reference.
     let mut plain: Vec<Method> = methods
@@ -170,20 +177,22 @@ pub fn run_with_stop(
     let mut reference: Vec<u32> = Vec::new();
     let mut alpha_texels = 0u64;
     for &method in &plain {
-        let flat = TraceScene::new(scene, method, None)?;
+        let flat = TraceScene::with_geometry(geometry.clone(), scene, method, None)?;
         let cam = *camera.get_or_insert_with(|| flat.default_camera());
-        let frame = measure(
-            gpu,
-            &flat,
+        let memory = flat.memory;
+        let frame = frames_of(
+            &tracer_device,
+            flat,
             &cam,
             options.size,
             options.warmup,
             options.frames,
         )?;
         renders += 1;
+        let pixels = frame.first_image.as_deref().unwrap_or(&[]);
         if method == Method::Texture {
-            reference = frame.pixels.clone();
-            alpha_texels = flat.memory.alpha_texels;
+            reference = pixels.to_vec();
+            alpha_texels = memory.alpha_texels;
         }
         points.push(Point {
             level: None,
@@ -191,19 +200,19 @@ pub fn run_with_stop(
             mode: None,
             layout: None,
             method,
-            memory_bytes: flat.memory.total(),
+            memory_bytes: memory.total(),
             bake_ms: None,
             lookup_ns: None,
-            anyhit_per_frame: Some(frame.anyhit_per_frame),
-            frame_ms: Some(frame.frame_ms),
-            pixel_error: Some(pixel_error(&frame.pixels, &reference)),
+            anyhit_per_frame: Some(frame.counters.any_hits),
+            frame_ms: Some(frame.summary.median_ms),
+            pixel_error: Some(pixel_error(pixels, &reference)),
             microtri_error: None,
-            fallbacks_per_frame: Some(frame.fallbacks_per_frame),
+            fallbacks_per_frame: Some(frame.counters.fallbacks),
             microtri_made_unknown: None,
             microtri_forced: None,
             lossy_changed: None,
             micromap_bytes: None,
-            method_bytes: flat.memory.total(),
+            method_bytes: memory.total(),
             mean_level: None,
         });
         steps.step(format!("{method} frames"))?;
@@ -269,18 +278,32 @@ pub fn run_with_stop(
                     let acc = compare(&truth.micromaps, set)?;
                     let mut measured = Vec::new();
                     for method in of_format(format) {
-                        let flat = TraceScene::new(scene, method, Some(set))?;
-                        let frame = measure(
-                            gpu,
-                            &flat,
+                        let flat = TraceScene::with_geometry(
+                            geometry.clone(),
+                            scene,
+                            method,
+                            Some(set),
+                        )?;
+                        let method_bytes = flat.memory.total();
+                        let frame = frames_of(
+                            &tracer_device,
+                            flat,
                             &camera,
                             options.size,
                             options.warmup,
                             options.frames,
                         )?;
                         renders += 1;
-                        let pixel_error = pixel_error(&frame.pixels, &reference);
-                        measured.push((method, Measured { frame, pixel_error }));
+                        let pixel_error =
+                            pixel_error(frame.first_image.as_deref().unwrap_or(&[]), &reference);
+                        measured.push((
+                            method,
+                            Measured {
+                                frame,
+                                pixel_error,
+                                method_bytes,
+                            },
+                        ));
                         steps.step(format!("{here}: {method} frames, state set {k}"))?;
                     }
                     sets.push((set, acc, measured));
@@ -311,16 +334,16 @@ pub fn run_with_stop(
                             memory_bytes: r.micromap_bytes + 4 * masked + fallback,
                             bake_ms: Some(b.seconds * 1e3),
                             lookup_ns: r.lookup_ns,
-                            anyhit_per_frame: Some(m.frame.anyhit_per_frame),
-                            frame_ms: Some(m.frame.frame_ms),
+                            anyhit_per_frame: Some(m.frame.counters.any_hits),
+                            frame_ms: Some(m.frame.summary.median_ms),
                             pixel_error: Some(m.pixel_error),
                             microtri_error: Some(acc.error_fraction()),
-                            fallbacks_per_frame: Some(m.frame.fallbacks_per_frame),
+                            fallbacks_per_frame: Some(m.frame.counters.fallbacks),
                             microtri_made_unknown: Some(acc.made_unknown_fraction()),
                             microtri_forced: Some(acc.forced_fraction()),
                             lossy_changed: r.lossy.as_ref().map(|l| l.1 as f64 / total_micro),
                             micromap_bytes: Some(r.micromap_bytes),
-                            method_bytes: m.frame.method_bytes,
+                            method_bytes: m.method_bytes,
                             mean_level,
                         });
                     }
@@ -340,6 +363,8 @@ pub fn run_with_stop(
         points,
         renders,
         bakes,
+        bvh_builds: crate::trace::bvh::builds_on_this_thread() - builds_before,
+        pipelines_compiled: tracer_device.pipelines_compiled(),
         seconds: start.elapsed().as_secs_f64(),
     })
 }

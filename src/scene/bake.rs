@@ -102,6 +102,10 @@ pub enum BakeError {
 /// A finished bake.
 #[derive(Clone, Debug)]
 pub struct Bake {
+    /// Distinguishes bakes for caches: a process-wide counter ([`next_bake_id`]), never
+    /// reused, so a cache keyed on it cannot mistake a new bake for an old one (an `Arc`'s
+    /// address can be reused once the old bake is dropped).
+    pub id: u64,
     /// The settings it was made with.
     pub settings: BakeSettings,
     /// The micromaps, one entry per masked triangle.
@@ -122,6 +126,12 @@ pub struct Bake {
     pub estimated_work: u64,
     /// Whether the micromaps were baked or read from the scene file.
     pub source: MicromapsSource,
+}
+
+/// A fresh [`Bake::id`].
+pub fn next_bake_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// Where a [`Bake`]'s micromaps came from.
@@ -202,6 +212,7 @@ fn from_file(file: &super::FileMicromaps, settings: &BakeSettings) -> Bake {
         _ => settings.level,
     };
     Bake {
+        id: next_bake_id(),
         settings: BakeSettings {
             level,
             mode: Mode::Exact,
@@ -424,6 +435,7 @@ fn bake_from(
         }
     }
     Ok(Bake {
+        id: next_bake_id(),
         settings: *settings,
         micromaps: builder.finish(),
         seconds: start.elapsed().as_secs_f64(),

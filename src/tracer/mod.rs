@@ -33,9 +33,10 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
+pub use crate::gpu::ray_query::Traversal;
 pub use stats::{CameraPath, Clock, FramePlan, FrameStats, MeanCounters, OUTLIER_FACTOR, Summary};
 
-use crate::gpu::ray_query::{AnyRenderer, RqRenderer, Traversal};
+use crate::gpu::ray_query::{AnyRenderer, RqRenderer};
 use crate::gpu::scene_buffers::scene_layout;
 use crate::gpu::trace::{Renderer, TracePipeline, View};
 use crate::gpu::{FrameResult, GpuContext, GpuError};
@@ -67,6 +68,14 @@ pub enum Backend {
 }
 
 impl Backend {
+    /// Its name in the UI.
+    pub const fn label(self) -> &'static str {
+        match self {
+            Backend::Gpu => "wgpu",
+            Backend::Cpu => "CPU reference",
+        }
+    }
+
     /// Its name on the command line and in JSON: `gpu`, `cpu`.
     pub const fn name(self) -> &'static str {
         match self {

@@ -15,7 +15,7 @@ use std::sync::Arc;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 use ommscope::app::bake_job::SceneSource;
-use ommscope::app::live_render::Tracer;
+use ommscope::tracer::Backend as Tracer;
 use ommscope::app::render_view::traversal_label;
 use ommscope::app::timings::Series;
 use ommscope::app::timings_view::bytes;
