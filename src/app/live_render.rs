@@ -84,6 +84,11 @@ pub struct FrameSample {
     pub memory: MethodMemory,
     /// Bytes of the geometry (BVH nodes, triangles, shading data, materials).
     pub geometry_bytes: u64,
+    /// The flattened scene the frame was traced from, with the camera: a click on the image
+    /// replays its pixel's ray on the CPU twin with this same method ([`TraceScene::primary_hit`]).
+    pub flat: Arc<TraceScene>,
+    /// The frame's camera.
+    pub camera: Camera,
 }
 
 /// The worker's answer to one request.
@@ -282,6 +287,8 @@ impl WorkerState {
             setup_seconds,
             memory: flat.memory,
             geometry_bytes: flat.geometry_bytes(),
+            flat: tracer.shared_scene(),
+            camera: request.camera,
         })
     }
 

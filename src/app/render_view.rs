@@ -26,11 +26,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use egui::{Sense, TextureOptions, vec2};
-use glam::Vec3;
 
 use super::camera_rig::{CameraMode, CameraRig};
 use super::live_render::{FrameDone, FrameRequest, RenderWorker};
-use crate::tracer::Backend;
 use super::selection::Item;
 use super::timings::{Sample, Series, TimeSource, TimingLog};
 use super::{AppCommand, ViewerContext};
@@ -38,15 +36,16 @@ use crate::gpu::GpuContext;
 use crate::gpu::ray_query::Traversal;
 use crate::gpu::trace::View;
 use crate::micromap::bake::LevelChoice;
-use crate::micromap::index::{Level, Variant, uv2index};
-use crate::micromap::state::{Format, OpacityState};
+use crate::micromap::index::Level;
+use crate::micromap::state::Format;
 use crate::scene::Scene;
 use crate::scene::bake::Bake;
 use crate::trace::layout::{
     OVERLAY_FALLBACK, OVERLAY_GEOMETRY, OVERLAY_KNOWN_OPAQUE, OVERLAY_MISS, OVERLAY_SKIPPED_TESTED,
     OVERLAY_SKIPPED_TRANSPARENT, OVERLAY_TESTED,
 };
-use crate::trace::{Camera, Method};
+use crate::trace::{Camera, Method, TraceScene};
+use crate::tracer::Backend;
 
 /// Image sizes offered.
 pub const SIZES: [[u32; 2]; 4] = [[160, 100], [320, 200], [640, 400], [1280, 800]];
@@ -160,6 +159,9 @@ pub struct RenderView {
     pub shown_traversal: Option<Traversal>,
     /// What the image shown shows (shaded, or the overlay).
     pub shown_view: Option<View>,
+    /// The image shown's flattened scene (its method, its bake) and camera: what a click
+    /// replays ([`pick`]).
+    pub shown_frame: Option<(Arc<TraceScene>, Camera)>,
     /// Milliseconds the last frame shown took (GPU timestamps when there are, else wall).
     pub last_ms: Option<f64>,
     /// The adapter the GPU tracer runs on, once it has run.
@@ -206,6 +208,7 @@ impl Default for RenderView {
             timings: TimingLog::default(),
             shown_method: None,
             shown_tracer: None,
+            shown_frame: None,
             shown_traversal: None,
             shown_view: None,
             last_ms: None,
@@ -500,6 +503,7 @@ impl RenderView {
             self.shown_tracer = Some(done.tracer);
             self.shown_traversal = Some(done.traversal);
             self.shown_view = Some(done.view);
+            self.shown_frame = Some((sample.flat.clone(), sample.camera));
             self.last_ms = Some(ms);
         }
     }
@@ -553,10 +557,10 @@ impl RenderView {
                 format!("{}: {why}", traversal_label(self.traversal)),
             );
         }
-        let Some(cam) = self.camera.camera(scene) else {
+        if self.camera.camera(scene).is_none() {
             ui.label("The scene is empty.");
             return;
-        };
+        }
         ui.label(self.status());
         if let Some(e) = &self.gpu_error {
             ui.colored_label(
@@ -610,7 +614,8 @@ impl RenderView {
             && let Some(p) = response.interact_pointer_pos()
         {
             let (x, y) = to_pixel(p);
-            if let Some((tri, u, v)) = pick(scene, bake, &cam, self.size, x, y)
+            if let Some((flat, shown_camera)) = &self.shown_frame
+                && let Some((tri, u, v)) = pick(flat, shown_camera, size, x, y)
                 && let Some(e) = bake
                     .micromaps
                     .entries
@@ -799,50 +804,18 @@ fn bake_row(ui: &mut egui::Ui, bake: &Bake, busy: bool, commands: &mut Vec<AppCo
     });
 }
 
-/// The masked triangle and barycentric point under pixel `(x, y)`: the nearest hit whose
-/// micromap state (at the entry's level) is not transparent. Brute force over the triangles
-/// (Möller–Trumbore), which is instant for the scenes the app opens.
+/// The triangle and barycentric point that pixel `(x, y)` of a `size` image of `flat` at `cam`
+/// shows: its primary ray replayed on the CPU twin with `flat`'s own method (the GPU's
+/// traversal and any-hit bit for bit, [`TraceScene::primary_hit`]), so a click never selects
+/// a triangle the image does not show. `None` for a miss.
 pub fn pick(
-    scene: &Scene,
-    bake: &Bake,
+    flat: &TraceScene,
     cam: &Camera,
     size: [u32; 2],
     x: u32,
     y: u32,
 ) -> Option<(u32, f32, f32)> {
-    let [origin, corner, du, dv] = cam.basis(size[0], size[1]);
-    let o = Vec3::from(origin);
-    let d =
-        Vec3::from(corner) + Vec3::from(du) * (x as f32 + 0.5) + Vec3::from(dv) * (y as f32 + 0.5);
-    let mut best: Option<(f32, u32, f32, f32)> = None;
-    for (k, tri) in scene.triangles.iter().enumerate() {
-        let [p0, p1, p2] = tri.positions;
-        let (e1, e2) = (p1 - p0, p2 - p0);
-        let pv = d.cross(e2);
-        let det = e1.dot(pv);
-        if det.abs() < 1e-12 {
-            continue;
-        }
-        let tv = o - p0;
-        let u = tv.dot(pv) / det;
-        let qv = tv.cross(e1);
-        let v = d.dot(qv) / det;
-        let t = e2.dot(qv) / det;
-        if u < 0.0 || v < 0.0 || u + v > 1.0 || t <= 0.0 || best.is_some_and(|b| t >= b.0) {
-            continue;
-        }
-        if let Some(entry) = bake
-            .micromaps
-            .entries
-            .iter()
-            .find(|e| e.triangle == k as u32)
-        {
-            let micro = uv2index(Variant::Exact, u, v, entry.level).unwrap_or(0);
-            if bake.micromaps.state(entry, micro) == Some(OpacityState::Transparent) {
-                continue;
-            }
-        }
-        best = Some((t, k as u32, u, v));
-    }
-    best.map(|(_, k, u, v)| (k, u, v))
+    let frame = flat.frame(cam, size[0], size[1]).ok()?;
+    flat.primary_hit(&frame, x, y)
+        .map(|h| (h.scene_triangle, h.u, h.v))
 }

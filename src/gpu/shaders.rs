@@ -85,7 +85,8 @@ pub fn constants() -> String {
          const TREE_RAW: u32 = {TREE_RAW}u;\n\
          const TREE_UNIFORM: u32 = {TREE_UNIFORM}u;\n\
          const TREE_STATE_SHIFT: u32 = {TREE_STATE_SHIFT}u;\n\
-         const OVERLAY_STATES: u32 = {OVERLAY_STATES}u;\n{}{}",
+         const OVERLAY_STATES: u32 = {OVERLAY_STATES}u;\n\
+         const OVERLAY_TRIANGLES: u32 = {OVERLAY_TRIANGLES}u;\n{}{}",
         OMM_NONE + 1,
         method_constants(),
         overlay_constants()

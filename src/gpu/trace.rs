@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use super::scene_buffers::{SceneBuffers, scene_layout};
 use super::shaders::trace_module;
-use crate::trace::layout::{GpuFrame, OVERLAY_OFF, OVERLAY_STATES};
+use crate::trace::layout::{GpuFrame, OVERLAY_OFF, OVERLAY_STATES, OVERLAY_TRIANGLES};
 use crate::trace::{Method, TraceScene, check_size};
 
 /// The compiled trace pipeline of one method.
@@ -89,6 +89,9 @@ pub enum View {
     /// tinted where the ray skipped transparent or rejected candidates
     /// ([`OVERLAY_STATES`] has the palette). No shadow rays.
     OmmStates,
+    /// Per pixel, `scene_triangle + 1` of the primary ray's closest accepted hit, `0` on a
+    /// miss: raw `u32`s, not colours ([`OVERLAY_TRIANGLES`]). What picking is tested against.
+    TriangleIds,
 }
 
 impl View {
@@ -97,6 +100,7 @@ impl View {
         match self {
             View::Shaded => OVERLAY_OFF,
             View::OmmStates => OVERLAY_STATES,
+            View::TriangleIds => OVERLAY_TRIANGLES,
         }
     }
 

@@ -732,6 +732,9 @@ impl TraceScene {
         let ray = make_ray(frame.origin, d);
         c.skipped = 0;
         let hit = self.trace(&ray, MISS, false, c);
+        if frame.overlay == OVERLAY_TRIANGLES {
+            return hit.map_or(0, |(_, _, _, k)| self.geometry.triangles[k].scene_triangle + 1);
+        }
         let color = match hit {
             _ if frame.overlay == OVERLAY_STATES => self.overlay_color(hit, c.skipped),
             None => {

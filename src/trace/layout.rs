@@ -251,6 +251,11 @@ pub const OVERLAY_OFF: u32 = 0;
 /// when a texture test (the fallback, or the `texture`/`bitmask` method) rejected one. The
 /// counters then count primary rays only.
 pub const OVERLAY_STATES: u32 = 1;
+/// [`GpuFrame::overlay`]: each pixel holds `scene_triangle + 1` of its primary ray's closest
+/// accepted hit (the method's any-hit decides, as in the shaded image), `0` on a miss; a raw
+/// `u32`, not a colour. No shading and no shadow rays. Picking tests read it against
+/// [`crate::trace::TraceScene::primary_hit`].
+pub const OVERLAY_TRIANGLES: u32 = 2;
 /// Overlay colour: the primary ray hit nothing.
 pub const OVERLAY_MISS: [f32; 3] = [0.0625, 0.0625, 0.0625];
 /// Overlay colour: opaque geometry (no alpha test ran).

@@ -279,6 +279,11 @@ impl Tracer {
         &self.scene
     }
 
+    /// The flattened scene, shared.
+    pub fn shared_scene(&self) -> Arc<TraceScene> {
+        self.scene.clone()
+    }
+
     /// The device.
     pub fn device(&self) -> &Device {
         &self.device

@@ -15,7 +15,7 @@ use std::sync::Arc;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 use ommscope::app::bake_job::SceneSource;
-use ommscope::tracer::Backend as Tracer;
+use ommscope::tracer::Backend;
 use ommscope::app::render_view::traversal_label;
 use ommscope::app::timings::Series;
 use ommscope::app::timings_view::bytes;
@@ -241,18 +241,18 @@ fn step_until(harness: &mut Harness<'_, OmmApp>, what: &str, done: impl Fn(&OmmA
 
 /// After a frame: the GPU tracer ran, or (no adapter, and CI did not require one) the CPU one
 /// took over with the reason shown.
-fn check_tracer(app: &OmmApp) -> Tracer {
+fn check_tracer(app: &OmmApp) -> Backend {
     let require = std::env::var("OMMSCOPE_REQUIRE_GPU").as_deref() == Ok("1");
     match &app.render.gpu_error {
         Some(e) if require => panic!("OMMSCOPE_REQUIRE_GPU=1 but the GPU tracer failed: {e}"),
         Some(e) => {
             eprintln!("no GPU tracer ({e}): the CPU reference tracer rendered instead");
-            assert_eq!(app.render.shown_tracer, Some(Tracer::Cpu));
-            Tracer::Cpu
+            assert_eq!(app.render.shown_tracer, Some(Backend::Cpu));
+            Backend::Cpu
         }
         None => {
-            assert_eq!(app.render.shown_tracer, Some(Tracer::Gpu));
-            Tracer::Gpu
+            assert_eq!(app.render.shown_tracer, Some(Backend::Gpu));
+            Backend::Gpu
         }
     }
 }
@@ -302,7 +302,7 @@ fn switching_the_method_changes_the_renderer() {
     step_until(&mut harness, "the CPU bitmask frame", |a| {
         a.render.shown_method == Some(Method::Bitmask)
     });
-    assert_eq!(harness.state().render.shown_tracer, Some(Tracer::Cpu));
+    assert_eq!(harness.state().render.shown_tracer, Some(Backend::Cpu));
 }
 
 /// The counters the CPU reference tracer gives for `method` at the render view's camera and
@@ -439,16 +439,18 @@ fn clicking_a_pixel_selects_the_triangle_and_point_hit() {
     harness.run();
     let app = harness.state();
     let rect = app.render.image_rect.expect("the image was drawn");
-    let (scene, bake) = (app.scene.clone().unwrap(), app.bake.clone().unwrap());
-    let camera = app.render.camera.camera(&scene).unwrap();
-    // A pixel whose nearest non-transparent hit is a masked triangle other than the selected one.
+    let bake = app.bake.clone().unwrap();
+    // What the image shown was traced from: a click replays its pixel with the same method.
+    let (flat, camera) = app.render.shown_frame.clone().expect("a frame is shown");
+    assert_eq!(Some(flat.method), app.render.shown_method);
+    // A pixel whose hit (with the drawn method) is a masked triangle other than the selected one.
     let selected = app.selection.entry;
     let [w, h] = app.render.size;
     let (x, y, tri, u, v) = (0..h)
         .step_by(3)
         .flat_map(|y| (0..w).step_by(3).map(move |x| (x, y)))
         .find_map(|(x, y)| {
-            let (tri, u, v) = pick(&scene, &bake, &camera, [w, h], x, y)?;
+            let (tri, u, v) = pick(&flat, &camera, [w, h], x, y)?;
             let e = bake
                 .micromaps
                 .entries
@@ -519,7 +521,7 @@ fn rq_option_is_disabled_without_ray_query() {
                 !std::env::var("OMMSCOPE_REQUIRE_GPU").is_ok_and(|v| v == "1"),
                 "OMMSCOPE_REQUIRE_GPU=1 but the GPU tracer failed: {e}"
             );
-            assert_eq!(app.render.tracer, Tracer::Cpu);
+            assert_eq!(app.render.tracer, Backend::Cpu);
             let why = app.render.traversal_unavailable(Traversal::Rq).unwrap();
             assert!(why.contains("CPU reference tracer"), "{why}");
         }
@@ -601,7 +603,7 @@ fn rq_traversal_draws_through_the_driver() {
     });
     let app = harness.state();
     assert!(app.render.error().is_none(), "{:?}", app.render.error());
-    assert_eq!(app.render.shown_tracer, Some(Tracer::Gpu));
+    assert_eq!(app.render.shown_tracer, Some(Backend::Gpu));
     let rq_raw4 = Series::new(Method::Raw4, Traversal::Rq);
     let s = app.render.timings.stats(rq_raw4).expect("an rq sample");
     eprintln!(

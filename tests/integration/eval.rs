@@ -8,7 +8,8 @@ use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use ommscope::eval::plots;
-use ommscope::eval::{self, CSV_COLUMNS, EvalError, Options, Point, Progress, Report, Tracer};
+use ommscope::eval::{self, CSV_COLUMNS, EvalError, Options, Point, Progress, Report};
+use ommscope::tracer::Backend;
 use ommscope::gpu::GpuContext;
 use ommscope::micromap::bake::{LevelChoice, Mode};
 use ommscope::micromap::index::Level;
@@ -30,7 +31,7 @@ pub(crate) fn tiny() -> Options {
         warmup: 0,
         lookups: 256,
         lookup_budget_ms: 1.0,
-        tracer: Tracer::Cpu,
+        tracer: Backend::Cpu,
         ..Options::full()
     }
 }
@@ -60,6 +61,15 @@ fn micromap_points(r: &Report) -> impl Iterator<Item = &Point> {
 fn budget_of(layout: &str) -> Option<f64> {
     let (_, pct) = layout.split_once(':')?;
     Some(pct.trim_end_matches('%').parse::<f64>().ok()? / 100.0)
+}
+
+/// Every flattening of the sweep shares the scene's one BVH (the sweep runs on the thread
+/// that first asks for it, where the build counter is read).
+#[test]
+fn the_sweep_builds_one_bvh_for_all_its_renders() {
+    let r = report();
+    assert_eq!(r.bvh_builds, 1, "{} renders", r.renders);
+    assert!(r.renders > 10, "the sweep renders many times: {}", r.renders);
 }
 
 #[test]
@@ -261,8 +271,12 @@ fn gpu_sweep_matches_the_cpu_counters() {
     };
     drop(ctx);
     let scene = load::open("builtin").unwrap();
+    // Two levels: every micromap method renders twice, on the pipeline compiled once.
     let options = Options {
-        levels: vec![LevelChoice::Fixed(Level::new(2).unwrap())],
+        levels: vec![
+            LevelChoice::Fixed(Level::new(2).unwrap()),
+            LevelChoice::Fixed(Level::new(3).unwrap()),
+        ],
         formats: vec![Format::FourState],
         modes: vec![Mode::Exact],
         layouts: vec![],
@@ -272,13 +286,19 @@ fn gpu_sweep_matches_the_cpu_counters() {
     let gpu = eval::run(
         &scene,
         &Options {
-            tracer: Tracer::Gpu,
+            tracer: Backend::Gpu,
             ..options.clone()
         },
         &|_| {},
     )
     .expect("the GPU sweep runs");
     let cpu = eval::run(&scene, &options, &|_| {}).expect("the CPU sweep runs");
+    // One pipeline per method, whatever the renders: the device keeps them.
+    let methods: std::collections::HashSet<_> = gpu.points.iter().map(|p| p.method).collect();
+    assert_eq!(gpu.pipelines_compiled, methods.len());
+    assert!(gpu.renders > methods.len(), "{} renders", gpu.renders);
+    assert_eq!(cpu.pipelines_compiled, 0);
+    assert_eq!((gpu.bvh_builds, cpu.bvh_builds), (1, 1));
     assert_eq!(gpu.points.len(), cpu.points.len());
     for (g, c) in gpu.points.iter().zip(&cpu.points) {
         assert_eq!((g.method, &g.layout), (c.method, &c.layout));

@@ -165,8 +165,9 @@ fn differences(a: &[u32], b: &[u32], width: u32) -> String {
 fn blas_input_splits_opaque_and_mask_geometry() {
     let flat = TraceScene::new(&builtin(), Method::Texture, None).expect("flattens");
     let input = BlasInput::new(&flat);
-    let n = flat.triangles.len();
+    let n = flat.geometry.triangles.len();
     let masked = flat
+        .geometry
         .triangles
         .iter()
         .filter(|t| t.flags & TRIANGLE_MASKED != 0)
@@ -188,7 +189,7 @@ fn blas_input_splits_opaque_and_mask_geometry() {
         let k = k as usize;
         assert!(!seen[k], "triangle {k} twice");
         seen[k] = true;
-        let t = &flat.triangles[k];
+        let t = &flat.geometry.triangles[k];
         let in_mask_geometry = slot >= n - masked;
         assert_eq!(
             t.flags & TRIANGLE_MASKED != 0,

@@ -50,6 +50,7 @@ mod succinct_scene;
 mod succinct_sizes;
 mod succinct_talk;
 mod trace_cpu;
+mod tracer;
 
 /// Plain `System`, with a live-memory cap inside fuzz cases (`fuzz_harness`).
 #[global_allocator]

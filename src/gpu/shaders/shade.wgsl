@@ -136,6 +136,9 @@ fn pixel(x: u32, y: u32) -> u32 {
     let ray = make_ray(frame.origin, d);
     c_skipped = 0u;
     let hit = trace(ray, MISS, false);
+    if (frame.overlay == OVERLAY_TRIANGLES) {
+        return select(0u, triangles[hit.k].scene_triangle + 1u, hit.found);
+    }
     var color: vec3<f32>;
     if (frame.overlay == OVERLAY_STATES) {
         color = overlay_color(hit, c_skipped);
