@@ -53,7 +53,20 @@ impl FrameTimer {
         mean(&self.ui_times)
     }
 
-    /// The status bar's text.
+    /// The status bar's text. The interval between frames (and its fps) only while
+    /// `rendering` (the live render is producing frames): in egui's reactive mode an idle
+    /// window repaints only on input, and a rate over those repaints is noise.
+    pub fn status(&self, rendering: bool) -> String {
+        if self.hide_numbers || rendering {
+            return self.text();
+        }
+        match self.mean_ui_time() {
+            Some(s) => format!("frame: ui {:.2} ms (idle: repaints on input)", s * 1e3),
+            None => "frame: idle".to_owned(),
+        }
+    }
+
+    /// The full text: the `ui` time and the interval between frames with its fps.
     pub fn text(&self) -> String {
         if self.hide_numbers {
             return "frame time: (hidden)".to_owned();
@@ -69,9 +82,9 @@ impl FrameTimer {
         format!("frame: ui {ui}, {interval}")
     }
 
-    /// Draws the status bar's frame-time label.
-    pub fn ui(&self, ui: &mut egui::Ui) {
-        ui.label(self.text()).on_hover_text(format!(
+    /// Draws the status bar's frame-time label ([`FrameTimer::status`]).
+    pub fn ui(&self, ui: &mut egui::Ui, rendering: bool) {
+        ui.label(self.status(rendering)).on_hover_text(format!(
             "mean of the last {WINDOW} frames: CPU time of the app's ui function, and the wall \
              time between frame starts (egui repaints on input, so that is the frame time only \
              while something animates)"

@@ -363,7 +363,7 @@ impl OmmApp {
 
         egui::Panel::bottom("status_bar").show(ui, |ui| {
             ui.horizontal(|ui| {
-                frame_timer.ui(ui);
+                frame_timer.ui(ui, render.rendering());
                 ui.separator();
                 match (view_ctx.scene, view_ctx.bake) {
                     (Some(s), Some(b)) => ui.label(format!(

@@ -64,7 +64,8 @@ pub const OVERLAY_LEGEND: [(&str, [f32; 3]); 7] = [
 /// What an image depends on; a new one is rendered when it changes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderKey {
-    bake: usize,
+    /// [`Bake::id`]: a counter, not an address.
+    bake: u64,
     method: Method,
     traversal: Traversal,
     eye: [f32; 3],
@@ -263,6 +264,12 @@ impl RenderView {
         self.pending.is_some()
     }
 
+    /// Whether the live render is producing frames (one in flight, or continuous / A/B
+    /// mode): the status bar shows a frame rate only then.
+    pub fn rendering(&self) -> bool {
+        self.pending.is_some() || self.continuous || self.ab.enabled
+    }
+
     /// The error shown under the controls (the last frame's, or the render thread's), if any.
     pub fn error(&self) -> Option<&str> {
         self.error.as_deref()
@@ -327,7 +334,7 @@ impl RenderView {
         };
         let animate = self.ab.enabled || self.continuous;
         let key_for = |series: Series, view: &RenderView| RenderKey {
-            bake: Arc::as_ptr(bake) as usize,
+            bake: bake.id,
             method: series.method,
             traversal: series.traversal,
             eye: camera.eye.to_array(),

@@ -58,8 +58,8 @@ impl CanvasTransform {
     }
 }
 
-/// Which triangle the cached pyramid belongs to: the bake (by address) and the entry.
-type PyramidKey = (usize, usize);
+/// Which triangle the cached pyramid belongs to: the bake ([`crate::scene::bake::Bake::id`]) and the entry.
+type PyramidKey = (u64, usize);
 
 /// Counts of the last frame's drawing.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -118,7 +118,7 @@ impl SubdivisionView {
             ui.label(format!("Entry {entry_index} is not in this bake."));
             return;
         };
-        let key = (Arc::as_ptr(bake) as usize, entry_index);
+        let key = (bake.id, entry_index);
         let pyramid = match &self.pyramid {
             Some((k, p)) if *k == key => p.clone(),
             _ => match StatePyramid::build(&bake.micromaps, &entry) {

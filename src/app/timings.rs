@@ -12,6 +12,7 @@
 use std::collections::VecDeque;
 
 use crate::gpu::ray_query::Traversal;
+use crate::tracer::Summary;
 use crate::trace::Method;
 use crate::trace::flat::MethodMemory;
 use crate::trace::layout::Counters;
@@ -110,8 +111,12 @@ pub struct MethodStats {
     pub traversal: Traversal,
     /// Frames in the window.
     pub frames: usize,
-    /// Median frame time, ms.
+    /// Median frame time, ms (nearest rank, [`Summary`]).
     pub median_ms: f64,
+    /// 95th-percentile frame time, ms.
+    pub p95_ms: f64,
+    /// Frames beyond [`crate::tracer::OUTLIER_FACTOR`] × the median (the plot marks them).
+    pub outliers: usize,
     /// Mean frame time, ms.
     pub mean_ms: f64,
     /// Fastest frame, ms.
@@ -207,20 +212,22 @@ impl TimingLog {
             .collect();
         let newest = of.last()?;
         let n = of.len() as f64;
-        let mut times: Vec<f64> = of.iter().map(|s| s.ms).collect();
-        times.sort_by(f64::total_cmp);
-        let mut walls: Vec<f64> = of.iter().map(|s| s.wall_ms).collect();
-        walls.sort_by(f64::total_cmp);
+        let times: Vec<f64> = of.iter().map(|s| s.ms).collect();
+        let walls: Vec<f64> = of.iter().map(|s| s.wall_ms).collect();
+        let time = Summary::of(&times)?;
+        let wall = Summary::of(&walls)?;
         let mean = |f: &dyn Fn(&Sample) -> f64| of.iter().map(|s| f(s)).sum::<f64>() / n;
         let memory = self.memory.iter().find(|m| m.0 == method);
         Some(MethodStats {
             method,
             traversal: series.traversal,
             frames: of.len(),
-            median_ms: median(&times),
-            median_wall_ms: median(&walls),
-            mean_ms: mean(&|s| s.ms),
-            min_ms: times[0],
+            median_ms: time.median_ms,
+            p95_ms: time.p95_ms,
+            outliers: time.outliers,
+            median_wall_ms: wall.median_ms,
+            mean_ms: time.mean_ms,
+            min_ms: time.min_ms,
             source: newest.source,
             rays: mean(&|s| s.counters.rays as f64),
             any_hits: mean(&|s| s.counters.any_hits as f64),
@@ -254,15 +261,6 @@ impl MethodStats {
     }
 }
 
-/// The median of sorted, non-empty `xs`.
-fn median(xs: &[f64]) -> f64 {
-    let mid = xs.len() / 2;
-    if xs.len() % 2 == 1 {
-        xs[mid]
-    } else {
-        0.5 * (xs[mid - 1] + xs[mid])
-    }
-}
 
 #[cfg(test)]
 mod tests {

@@ -1,8 +1,8 @@
 //! The Timings view: the render's frame time per method and traversal (a [`Series`]:
 //! `raw4 · bvh`, `raw4 · rq`) over the last seconds (egui_plot; the driver's traversal dashed),
-//! a table per series (frames, median / mean / fastest time, rays, any-hits, fallbacks and
-//! texture tests per frame, the bytes the method reads), the A/B controls, and the app's own
-//! frame time.
+//! a table per series (frames, median / p95 / mean / fastest time, outliers beyond 3× the
+//! median, which the plot marks with red crosses, rays, any-hits, fallbacks and texture tests
+//! per frame, the bytes the method reads), the A/B controls, and the app's own frame time.
 //!
 //! The frames come from [`RenderView`]: turn on **A/B** to alternate the chosen methods on the
 //! chosen traversals one frame each (same camera, same load, interleaved in time; one method on
@@ -10,7 +10,7 @@
 //! method. The times are GPU timestamps of the trace pass where the adapter has
 //! `TIMESTAMP_QUERY`, else wall time; the view says which.
 
-use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints};
+use egui_plot::{Legend, Line, LineStyle, MarkerShape, Plot, PlotPoints, Points};
 
 use super::ViewerContext;
 use super::frame_timer::FrameTimer;
@@ -18,6 +18,7 @@ use super::render_view::{RenderView, traversal_label, unavailable};
 use super::timings::{MethodStats, Series};
 use crate::gpu::ray_query::Traversal;
 use crate::trace::Method;
+use crate::tracer::OUTLIER_FACTOR;
 
 /// The view's own state (the data is the render view's).
 #[derive(Debug, Default)]
@@ -100,6 +101,22 @@ impl TimingsView {
                             .color(method_color(series.method))
                             .style(style),
                     );
+                    // Outliers (beyond 3× the series' median) marked, so a slow frame is seen
+                    // as one and not read as the method's cost.
+                    if let Some(s) = stats.iter().find(|s| s.series() == series) {
+                        let outliers: PlotPoints = log
+                            .samples
+                            .iter()
+                            .filter(|x| x.series() == series && x.ms > OUTLIER_FACTOR * s.median_ms)
+                            .map(|x| [x.at - now, x.ms])
+                            .collect();
+                        plot.points(
+                            Points::new(format!("{} outliers", series.label()), outliers)
+                                .shape(MarkerShape::Cross)
+                                .radius(5.0)
+                                .color(egui::Color32::RED),
+                        );
+                    }
                 }
             });
 
@@ -181,12 +198,14 @@ fn controls(ui: &mut egui::Ui, ctx: &mut ViewerContext<'_>, render: &mut RenderV
 fn table(ui: &mut egui::Ui, stats: &[MethodStats]) {
     egui::Grid::new("timings_table")
         .striped(true)
-        .num_columns(12)
+        .num_columns(14)
         .show(ui, |ui| {
             for h in [
                 "method · traversal",
                 "frames",
                 "median ms",
+                "p95 ms",
+                "outliers (> 3× median)",
                 "mean ms",
                 "fastest ms",
                 "wall median ms",
@@ -204,6 +223,8 @@ fn table(ui: &mut egui::Ui, stats: &[MethodStats]) {
                 ui.colored_label(method_color(s.method), s.series().label());
                 ui.label(s.frames.to_string());
                 ui.label(format!("{:.2}", s.median_ms));
+                ui.label(format!("{:.2}", s.p95_ms));
+                ui.label(s.outliers.to_string());
                 ui.label(format!("{:.2}", s.mean_ms));
                 ui.label(format!("{:.2}", s.min_ms));
                 ui.label(format!("{:.2}", s.median_wall_ms));

@@ -99,8 +99,8 @@ pub fn list_nodes(talk: &Talk) -> Vec<TreeNode> {
     nodes
 }
 
-/// Which tree the cache holds: the bake (by address) and the entry.
-type TreeKey = (usize, usize);
+/// Which tree the cache holds: the bake ([`crate::scene::bake::Bake::id`]) and the entry.
+type TreeKey = (u64, usize);
 
 /// The view's state: the tree of the selected triangle and where the stepping stands.
 #[derive(Debug, Default)]
@@ -148,7 +148,7 @@ impl TreeView {
                 None => return,
             },
         };
-        let key = (Arc::as_ptr(bake) as usize, entry_index);
+        let key = (bake.id, entry_index);
         if tree.as_ref().is_none_or(|(k, _)| *k != key) {
             let built = TreeModel::build(&map.states(), map.level(), map.format()).map(Arc::new);
             *tree = Some((key, built));
