@@ -8,6 +8,7 @@
 //! | [`scene_panel`] | the left panel: scene, bake settings, Bake button, triangle choice |
 //! | [`subdivision_view`] | the selected triangle's micro-triangles, bird curve, picked point |
 //! | [`render_view`] | the live render: method, level and format, orbit/fly camera, picking, A/B |
+//! | [`ab_diff`] | the difference of two A/B methods' images: differing pixels marked, counted |
 //! | [`live_render`] | the render thread: wgpu `Renderer`s (or the CPU tracer) per method, frames on request |
 //! | [`camera_rig`] | the render's orbit and fly cameras |
 //! | [`timings`] | the per-frame samples and per-method figures the Timings view shows |
@@ -24,6 +25,7 @@
 //! holds only its camera and caches keyed by what they were built from). Views ask for
 //! actions with [`AppCommand`]s, which the app runs after the frame's views.
 
+pub mod ab_diff;
 pub mod bake_job;
 pub mod camera_rig;
 pub mod eval_view;

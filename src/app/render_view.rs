@@ -22,11 +22,13 @@
 //! traces no shadow rays, so its frames are shown but not timed, and A/B frames are always
 //! shaded.
 
+use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Instant;
 
 use egui::{Sense, TextureOptions, vec2};
 
+use super::ab_diff::{self, AbDiff};
 use super::camera_rig::{CameraMode, CameraRig};
 use super::live_render::{FrameDone, FrameRequest, RenderWorker};
 use super::selection::Item;
@@ -61,6 +63,15 @@ pub const OVERLAY_LEGEND: [(&str, [f32; 3]); 7] = [
     ("+ rejected by a test", OVERLAY_SKIPPED_TESTED),
 ];
 
+/// An A/B series' newest image and what it was traced from.
+#[derive(Clone)]
+struct AbImage {
+    key: RenderKey,
+    image: egui::ColorImage,
+    flat: Arc<TraceScene>,
+    camera: Camera,
+}
+
 /// What an image depends on; a new one is rendered when it changes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderKey {
@@ -87,6 +98,9 @@ pub struct AbMode {
     pub traversals: Vec<Traversal>,
     /// Frames started since A/B mode went on.
     pub turn: usize,
+    /// Show the difference of the first two series' images instead of one image
+    /// ([`super::ab_diff`]).
+    pub show_difference: bool,
 }
 
 impl Default for AbMode {
@@ -96,6 +110,7 @@ impl Default for AbMode {
             methods: vec![Method::Texture, Method::Raw4],
             traversals: vec![Traversal::Bvh],
             turn: 0,
+            show_difference: false,
         }
     }
 }
@@ -163,6 +178,11 @@ pub struct RenderView {
     /// The image shown's flattened scene (its method, its bake) and camera: what a click
     /// replays ([`pick`]).
     pub shown_frame: Option<(Arc<TraceScene>, Camera)>,
+    /// In A/B mode, each series' newest image with what it was traced from.
+    ab_images: HashMap<Series, AbImage>,
+    /// The difference of the first two A/B series' images of the same frame, when there is one.
+    pub ab_difference: Option<(Series, Series, AbDiff)>,
+    diff_texture: Option<egui::TextureHandle>,
     /// Milliseconds the last frame shown took (GPU timestamps when there are, else wall).
     pub last_ms: Option<f64>,
     /// The adapter the GPU tracer runs on, once it has run.
@@ -210,6 +230,9 @@ impl Default for RenderView {
             shown_method: None,
             shown_tracer: None,
             shown_frame: None,
+            ab_images: HashMap::new(),
+            ab_difference: None,
+            diff_texture: None,
             shown_traversal: None,
             shown_view: None,
             last_ms: None,
@@ -420,6 +443,40 @@ impl RenderView {
         self.ab.enabled = false;
     }
 
+    /// The difference of the first two A/B series (methods × traversals, in order) whose
+    /// newest images are of the frame `key` describes (same bake, camera, size, tracer, view).
+    fn update_difference(&mut self, ctx: &egui::Context, key: RenderKey) {
+        let same_frame = |k: &RenderKey| RenderKey {
+            method: key.method,
+            traversal: key.traversal,
+            ..*k
+        } == key;
+        let mut of_frame = self.ab.methods.iter().flat_map(|m| {
+            self.ab
+                .traversals
+                .iter()
+                .map(move |t| Series::new(*m, *t))
+        });
+        let mut pair = of_frame
+            .by_ref()
+            .filter(|s| self.ab_images.get(s).is_some_and(|i| same_frame(&i.key)));
+        let (Some(a), Some(b)) = (pair.next(), pair.next()) else {
+            self.ab_difference = None;
+            return;
+        };
+        let diff = ab_diff::difference(&self.ab_images[&a].image, &self.ab_images[&b].image);
+        self.ab_difference = diff.map(|d| {
+            match &mut self.diff_texture {
+                Some(t) => t.set(d.image.clone(), TextureOptions::NEAREST),
+                None => {
+                    self.diff_texture =
+                        Some(ctx.load_texture("A/B difference", d.image.clone(), TextureOptions::NEAREST))
+                }
+            }
+            (a, b, d)
+        });
+    }
+
     fn poll(&mut self, ctx: &egui::Context) {
         let Some(worker) = &self.worker else { return };
         match worker.poll() {
@@ -497,6 +554,18 @@ impl RenderView {
             || series == selected
             || !(self.ab.methods.contains(&self.method)
                 && self.ab.traversals.contains(&self.traversal));
+        if self.ab.enabled {
+            self.ab_images.insert(
+                series,
+                AbImage {
+                    key,
+                    image: sample.image.clone(),
+                    flat: sample.flat.clone(),
+                    camera: sample.camera,
+                },
+            );
+            self.update_difference(ctx, key);
+        }
         if show {
             match &mut self.texture {
                 Some(t) => t.set(sample.image, TextureOptions::NEAREST),
@@ -578,7 +647,22 @@ impl RenderView {
         if let Some(e) = &self.error {
             ui.colored_label(ui.visuals().error_fg_color, e);
         }
-        let Some(texture) = &self.texture else {
+        let difference = self
+            .ab_difference
+            .as_ref()
+            .filter(|_| self.ab.enabled && self.ab.show_difference);
+        if let Some((a, b, d)) = difference {
+            ui.label(format!("{} against {}: {}", b.label(), a.label(), d.label()))
+                .on_hover_text("magenta: pixels that differ; elsewhere A's image, dimmed. Click one to select its triangle and point (as A hit it)");
+        }
+        let (texture, click_frame) = match (difference, &self.diff_texture) {
+            (Some((a, _, _)), Some(t)) => (
+                Some(t),
+                self.ab_images.get(a).map(|i| (i.flat.clone(), i.camera)),
+            ),
+            _ => (self.texture.as_ref(), self.shown_frame.clone()),
+        };
+        let Some(texture) = texture else {
             // A spinner only while a frame is on its way (one that failed says why above).
             if self.pending.is_some() {
                 ui.spinner();
@@ -621,7 +705,7 @@ impl RenderView {
             && let Some(p) = response.interact_pointer_pos()
         {
             let (x, y) = to_pixel(p);
-            if let Some((flat, shown_camera)) = &self.shown_frame
+            if let Some((flat, shown_camera)) = &click_frame
                 && let Some((tri, u, v)) = pick(flat, shown_camera, size, x, y)
                 && let Some(e) = bake
                     .micromaps
@@ -736,6 +820,13 @@ impl RenderView {
                 .on_hover_text("trace every frame, for a steady frame-time graph");
             ui.checkbox(&mut self.ab.enabled, "A/B")
                 .on_hover_text("alternate the Timings view's A/B methods, one frame each");
+            ui.add_enabled(
+                self.ab.enabled,
+                egui::Checkbox::new(&mut self.ab.show_difference, "A/B difference"),
+            )
+            .on_hover_text(
+                "show where the first two A/B methods' images differ (magenta), with the count",
+            );
             ui.checkbox(&mut self.overlay, "OMM overlay").on_hover_text(
                 "colour each primary hit by what the any-hit code decided (no shading, no \
                  shadow rays; A/B frames stay shaded)",

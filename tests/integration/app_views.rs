@@ -768,3 +768,68 @@ fn changing_level_or_format_does_not_prepare_the_textures_again() {
     let fresh = ommscope::scene::bake::bake_scene(&scene, &settings, &|_, _| {}).unwrap();
     assert_eq!(bake.micromaps, fresh.micromaps);
 }
+
+/// A/B images: with the difference on, the Render view shows where two methods' images of the
+/// same frame differ, with the count; the count is the CPU reference's; clicking a differing
+/// pixel selects the triangle A hit there.
+#[test]
+fn ab_difference_counts_the_pixels_that_differ_and_clicks_select() {
+    use ommscope::app::render_view::pick;
+    let mut app = baked_app(3);
+    app.tab = Tab::Render;
+    app.render.size = [120, 80];
+    app.render.ab.methods = vec![Method::Texture, Method::Opaque];
+    app.render.ab.enabled = true;
+    app.render.ab.show_difference = true;
+    let mut harness = harness(app);
+    step_until(&mut harness, "both A/B images of one frame", |a| {
+        a.render.ab_difference.is_some()
+    });
+    harness.state_mut().render.continuous = false;
+    harness.state_mut().render.ab.enabled = false;
+    step_until(&mut harness, "the last A/B frame", |a| !a.render.busy());
+    harness.state_mut().render.ab.enabled = true;
+    harness.run();
+    let app = harness.state();
+    let (a, b, diff) = app.render.ab_difference.clone().unwrap();
+    assert_eq!(
+        (a, b),
+        (Series::from(Method::Texture), Series::from(Method::Opaque))
+    );
+    let (scene, bake) = (app.scene.clone().unwrap(), app.bake.clone().unwrap());
+    let camera = app.render.camera.camera(&scene).unwrap();
+    let [w, h] = app.render.size;
+    let image = |m: Method| {
+        let flat = TraceScene::new(&scene, m, Some(&bake.micromaps)).unwrap();
+        let frame = flat.frame(&camera, w, h).unwrap();
+        (flat.render_cpu(&frame).0, flat)
+    };
+    let ((ta, texture), (tb, _)) = (image(Method::Texture), image(Method::Opaque));
+    let differing: Vec<usize> = (0..ta.len()).filter(|&k| ta[k] != tb[k]).collect();
+    assert!(!differing.is_empty(), "the alpha test changes the image");
+    assert_eq!((diff.differing, diff.total), (differing.len(), ta.len()));
+    let shown = format!("{} against {}: {}", b.label(), a.label(), diff.label());
+    assert!(has_text(&harness, &shown), "the count is shown: {shown}");
+    // Click a differing pixel whose texture hit is a masked triangle with a map.
+    let rect = app.render.image_rect.expect("the image was drawn");
+    let (x, y, tri) = differing
+        .iter()
+        .map(|&k| (k as u32 % w, k as u32 / w))
+        .find_map(|(x, y)| {
+            let (tri, _, _) = pick(&texture, &camera, [w, h], x, y)?;
+            bake.micromaps
+                .entries
+                .iter()
+                .any(|e| e.triangle == tri)
+                .then_some((x, y, tri))
+        })
+        .expect("a differing pixel shows a masked triangle under texture");
+    let at = egui::pos2(
+        rect.left() + (x as f32 + 0.5) / w as f32 * rect.width(),
+        rect.top() + (y as f32 + 0.5) / h as f32 * rect.height(),
+    );
+    click(&mut harness, at);
+    let app = harness.state();
+    let entry = app.selection.entry.expect("an entry is selected");
+    assert_eq!(bake.micromaps.entries[entry].triangle, tri);
+}
