@@ -261,7 +261,6 @@ impl MethodStats {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -293,7 +292,12 @@ mod tests {
         log.record(sample(0.5, Method::Raw4, 7.0, 1));
         let t = log.stats(Method::Texture).unwrap();
         assert_eq!(t.frames, 4);
-        assert_eq!(t.median_ms, 2.5);
+        // Nearest rank (tracer::Summary, the crate's one quantile code): sorted 1, 2, 3, 10,
+        // rank round(3 · 0.5) = 2 is 3 ms, and p95 rank round(2.85) = 3 is 10 ms.
+        assert_eq!(t.median_ms, 3.0);
+        assert_eq!(t.p95_ms, 10.0);
+        // 10 ms is beyond 3 × the 3 ms median.
+        assert_eq!(t.outliers, 1);
         assert_eq!(t.mean_ms, 4.0);
         assert_eq!(t.min_ms, 1.0);
         assert_eq!(t.any_hits, 3.0);
@@ -316,16 +320,16 @@ mod tests {
         }
         let rq = Series::new(Method::Raw4, Traversal::Rq);
         assert_eq!(log.series(), vec![Method::Raw4.into(), rq]);
-        // bvh: 1 and 3 ms; rq: 2 and 4 ms.
+        // bvh: 1 and 3 ms; rq: 2 and 4 ms (nearest rank: round(0.5) = 1, the slower one).
         let b = log.stats(Method::Raw4).unwrap();
         let r = log.stats(rq).unwrap();
         assert_eq!(
             (b.frames, b.median_ms, b.traversal),
-            (2, 2.0, Traversal::Bvh)
+            (2, 3.0, Traversal::Bvh)
         );
         assert_eq!(
             (r.frames, r.median_ms, r.traversal),
-            (2, 3.0, Traversal::Rq)
+            (2, 4.0, Traversal::Rq)
         );
         assert_eq!(r.series().label(), "raw4 · rq");
         assert_eq!(log.all_stats().len(), 2);
