@@ -1,6 +1,6 @@
 //! The Timings view: the render's frame time per method and traversal (a [`Series`]:
 //! `raw4 · bvh`, `raw4 · rq`) over the last seconds (egui_plot; the driver's traversal dashed),
-//! a table per series (frames, median / p95 / mean / fastest time, outliers beyond 3× the
+//! a table per series (frames, median / p95 / fastest time, outliers beyond 3× the
 //! median, which the plot marks with red crosses, rays, any-hits, fallbacks and texture tests
 //! per frame, the bytes the method reads), the A/B controls, and the app's own frame time.
 //!
@@ -120,7 +120,10 @@ impl TimingsView {
                 }
             });
 
-        table(ui, &stats);
+        // Wider than the view on small windows: scroll sideways to the byte columns.
+        egui::ScrollArea::horizontal()
+            .id_salt("timings_table_scroll")
+            .show(ui, |ui| table(ui, &stats));
         ab_ratios(ui, render, &stats);
         ui.separator();
         ui.label(format!("app: {}", frame_timer.text()));
@@ -198,15 +201,14 @@ fn controls(ui: &mut egui::Ui, ctx: &mut ViewerContext<'_>, render: &mut RenderV
 fn table(ui: &mut egui::Ui, stats: &[MethodStats]) {
     egui::Grid::new("timings_table")
         .striped(true)
-        .num_columns(14)
+        .num_columns(13)
         .show(ui, |ui| {
             for h in [
                 "method · traversal",
                 "frames",
                 "median ms",
                 "p95 ms",
-                "outliers (> 3× median)",
-                "mean ms",
+                "outliers",
                 "fastest ms",
                 "wall median ms",
                 "rays / frame",
@@ -224,8 +226,8 @@ fn table(ui: &mut egui::Ui, stats: &[MethodStats]) {
                 ui.label(s.frames.to_string());
                 ui.label(format!("{:.2}", s.median_ms));
                 ui.label(format!("{:.2}", s.p95_ms));
-                ui.label(s.outliers.to_string());
-                ui.label(format!("{:.2}", s.mean_ms));
+                ui.label(s.outliers.to_string())
+                    .on_hover_text("frames beyond 3× the median (red crosses in the plot)");
                 ui.label(format!("{:.2}", s.min_ms));
                 ui.label(format!("{:.2}", s.median_wall_ms));
                 for count in [s.rays, s.any_hits, s.fallbacks, s.texture_tests] {

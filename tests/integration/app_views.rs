@@ -387,12 +387,12 @@ fn the_timings_view_shows_per_method_rows_with_counts() {
         .chain([bytes(memory)])
         .flat_map(|v| [v.clone(), v])
         .collect();
-        // method · traversal, frames, median, p95, outliers, mean, fastest, wall median,
-        // then the counts and bytes.
+        // method · traversal, frames, median, p95, outliers, fastest, wall median, then the
+        // counts and bytes.
         let label = Series::from(method).label();
         let row = values
-            .windows(26)
-            .find(|w| w[0] == label && w[1] == label && w[16..26] == want[..]);
+            .windows(24)
+            .find(|w| w[0] == label && w[1] == label && w[14..24] == want[..]);
         assert!(
             row.is_some(),
             "no row '{method}' with counts {want:?} in {values:?}"
