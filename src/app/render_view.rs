@@ -107,7 +107,7 @@ impl Default for AbMode {
     fn default() -> AbMode {
         AbMode {
             enabled: false,
-            methods: vec![Method::Texture, Method::Raw4],
+            methods: vec![Method::Texture, Method::RAW4],
             traversals: vec![Traversal::Bvh],
             turn: 0,
             show_difference: false,
@@ -218,7 +218,7 @@ pub struct RenderView {
 impl Default for RenderView {
     fn default() -> RenderView {
         RenderView {
-            method: Method::Raw4,
+            method: Method::RAW4,
             tracer: Backend::Gpu,
             traversal: Traversal::Bvh,
             camera: CameraRig::default(),

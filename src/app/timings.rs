@@ -289,7 +289,7 @@ mod tests {
         for (k, ms) in [3.0, 1.0, 2.0, 10.0].into_iter().enumerate() {
             log.record(sample(k as f64 * 0.1, Method::Texture, ms, 2 * k as u32));
         }
-        log.record(sample(0.5, Method::Raw4, 7.0, 1));
+        log.record(sample(0.5, Method::RAW4, 7.0, 1));
         let t = log.stats(Method::Texture).unwrap();
         assert_eq!(t.frames, 4);
         // Nearest rank (tracer::Summary, the crate's one quantile code): sorted 1, 2, 3, 10,
@@ -303,7 +303,7 @@ mod tests {
         assert_eq!(t.any_hits, 3.0);
         assert_eq!(
             log.series(),
-            vec![Method::Texture.into(), Method::Raw4.into()]
+            vec![Method::Texture.into(), Method::RAW4.into()]
         );
         assert!(log.stats(Method::Opaque).is_none());
     }
@@ -312,16 +312,16 @@ mod tests {
     fn the_same_method_on_two_traversals_is_two_series() {
         let mut log = TimingLog::default();
         for k in 0..4 {
-            let mut s = sample(k as f64 * 0.1, Method::Raw4, 1.0 + k as f64, 0);
+            let mut s = sample(k as f64 * 0.1, Method::RAW4, 1.0 + k as f64, 0);
             if k % 2 == 1 {
                 s.traversal = Traversal::Rq;
             }
             log.record(s);
         }
-        let rq = Series::new(Method::Raw4, Traversal::Rq);
-        assert_eq!(log.series(), vec![Method::Raw4.into(), rq]);
+        let rq = Series::new(Method::RAW4, Traversal::Rq);
+        assert_eq!(log.series(), vec![Method::RAW4.into(), rq]);
         // bvh: 1 and 3 ms; rq: 2 and 4 ms (nearest rank: round(0.5) = 1, the slower one).
-        let b = log.stats(Method::Raw4).unwrap();
+        let b = log.stats(Method::RAW4).unwrap();
         let r = log.stats(rq).unwrap();
         assert_eq!(
             (b.frames, b.median_ms, b.traversal),

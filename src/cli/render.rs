@@ -98,14 +98,14 @@ pub fn image_out(s: &str) -> Result<PathBuf, String> {
 /// The method a name and an optional `--format` give.
 pub fn parse_method(name: &str, format: Option<u32>) -> Result<Method> {
     let method = match (name, format) {
-        ("raw", None | Some(4)) => Method::Raw4,
-        ("raw", Some(2)) => Method::Raw2,
-        ("tree", None | Some(4)) => Method::Tree4,
-        ("tree", Some(2)) => Method::Tree2,
-        ("tree-lo", None | Some(4)) => Method::Tree4Lo,
-        ("tree-lo", Some(2)) => Method::Tree2Lo,
-        ("tree-cr", None | Some(4)) => Method::Tree4Cr,
-        ("tree-cr", Some(2)) => Method::Tree2Cr,
+        ("raw", None | Some(4)) => Method::RAW4,
+        ("raw", Some(2)) => Method::RAW2,
+        ("tree", None | Some(4)) => Method::TREE4,
+        ("tree", Some(2)) => Method::TREE2,
+        ("tree-lo", None | Some(4)) => Method::TREE4_LO,
+        ("tree-lo", Some(2)) => Method::TREE2_LO,
+        ("tree-cr", None | Some(4)) => Method::TREE4_CR,
+        ("tree-cr", Some(2)) => Method::TREE2_CR,
         (_, Some(f)) if f != 2 && f != 4 => bail!("--format {f}: expected 2 or 4"),
         (name, format) => {
             let method: Method = name.parse()?;

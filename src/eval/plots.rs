@@ -252,7 +252,7 @@ fn mode_name(p: &Point) -> &'static str {
 fn is_raw_method(p: &Point) -> bool {
     matches!(
         p.method,
-        crate::trace::Method::Raw2 | crate::trace::Method::Raw4
+        crate::trace::Method::RAW2 | crate::trace::Method::RAW4
     )
 }
 

@@ -21,7 +21,11 @@
 //! Every module starts with [`constants`]: the flag bits and sizes the Rust side defines,
 //! written as WGSL `const`s, so they are defined once.
 
+use crate::micromap::index::MAX_LEVEL;
+use crate::micromap::state::Format;
+use crate::micromap::succinct::{RankDirectory, child_rank};
 use crate::trace::Method;
+use crate::trace::method::ENCODINGS;
 use crate::trace::bvh::STACK_SIZE;
 use crate::trace::layout::*;
 
@@ -86,25 +90,50 @@ pub fn constants() -> String {
          const TREE_UNIFORM: u32 = {TREE_UNIFORM}u;\n\
          const TREE_STATE_SHIFT: u32 = {TREE_STATE_SHIFT}u;\n\
          const OVERLAY_STATES: u32 = {OVERLAY_STATES}u;\n\
-         const OVERLAY_TRIANGLES: u32 = {OVERLAY_TRIANGLES}u;\n{}{}",
+         const OVERLAY_TRIANGLES: u32 = {OVERLAY_TRIANGLES}u;\n\
+         const MAX_LEVEL: u32 = {MAX_LEVEL}u;\n\
+         const RANK_BLOCK_BITS: u32 = {}u;\n\
+         const CR_LEAF_SHIFT: u32 = {}u;\n\
+         const CR_RANK_SHIFT: u32 = {}u;\n\
+         const CR_UNIFORM_RECORDS: u32 = {}u;\n\
+         const CR_POPCOUNT3: u32 = {}u;\n{}{}",
         OMM_NONE + 1,
+        RankDirectory::BLOCK_BITS,
+        child_rank::LEAF_SHIFT,
+        child_rank::RANK_SHIFT,
+        child_rank::UNIFORM_RECORDS,
+        child_rank::POPCOUNT3,
         method_constants(),
         overlay_constants()
     )
 }
 
-/// `const METHOD_<NAME>: u32 = <code>u;` for every method ([`Method::code`]).
+/// `const METHOD_<NAME>: u32 = <code>u;` for every method ([`Method::code`]),
+/// `const ENCODING_<STEM>: u32` for every encoding ([`ENCODINGS`]), and the functions that
+/// read a method code's format and encoding the way [`Method::code`] packs them (they take
+/// the code, so every module can hold them, with or without a `METHOD` override).
 fn method_constants() -> String {
-    Method::ALL
+    let wgsl_name = |s: &str| s.to_uppercase().replace('-', "_");
+    let mut s: String = Method::ALL
         .iter()
-        .map(|m| {
-            format!(
-                "const METHOD_{}: u32 = {}u;\n",
-                m.name().to_uppercase().replace('-', "_"),
-                m.code()
-            )
-        })
-        .collect()
+        .map(|m| format!("const METHOD_{}: u32 = {}u;\n", wgsl_name(&m.name()), m.code()))
+        .collect();
+    for e in ENCODINGS {
+        s.push_str(&format!(
+            "const ENCODING_{}: u32 = {}u;\n",
+            wgsl_name(&e.stem()),
+            e.index()
+        ));
+    }
+    let first = Method::Micromap(Format::TwoState, ENCODINGS[0]).code();
+    let count = 2 * ENCODINGS.len();
+    s.push_str(&format!(
+        "fn method_reads_micromap(m: u32) -> bool {{ return m >= {first}u && m < {}u; }}\n\
+         fn method_four_state(m: u32) -> bool {{ return ((m - {first}u) & 1u) == 1u; }}\n\
+         fn method_encoding(m: u32) -> u32 {{ return select({count}u, (m - {first}u) / 2u, method_reads_micromap(m)); }}\n",
+        first as usize + count
+    ));
+    s
 }
 
 /// The overlay palette as `const OVERLAY_<NAME>: vec3<f32>`. Every component is a multiple

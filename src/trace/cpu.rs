@@ -13,8 +13,11 @@ use rayon::prelude::*;
 use super::TraceScene;
 use super::bvh::STACK_SIZE;
 use super::layout::*;
-use super::method::Method;
-use crate::micromap::index::{Level, exact};
+use super::method::{Encoding, Method, TreeLayout};
+use crate::micromap::index::{Level, MAX_LEVEL, exact};
+use crate::micromap::succinct::RankDirectory;
+use crate::micromap::succinct::child_rank;
+use crate::micromap::state::Format;
 
 /// `t` of a missed box.
 const MISS: f32 = 3.0e38;
@@ -269,18 +272,12 @@ impl TraceScene {
 
     /// Whether the method reads a 2-state micromap (`reads_two_state` in anyhit.wgsl).
     fn reads_two_state(&self) -> bool {
-        matches!(
-            self.method,
-            Method::Raw2 | Method::Tree2 | Method::Tree2Lo | Method::Tree2Cr
-        )
+        self.method.micromap_format() == Some(Format::TwoState)
     }
 
     /// Whether the method reads a 4-state micromap (`reads_four_state`).
     fn reads_four_state(&self) -> bool {
-        matches!(
-            self.method,
-            Method::Raw4 | Method::Tree4 | Method::Tree4Lo | Method::Tree4Cr
-        )
+        self.method.micromap_format() == Some(Format::FourState)
     }
 
     /// The 2-bit state micromap index `omm` gives the clamped barycentrics `(u, v)`:
@@ -296,28 +293,21 @@ impl TraceScene {
         if omm < 0 {
             return (-1 - omm) as u32;
         }
-        match self.method {
-            Method::Tree2 | Method::Tree4 => {
-                return self.talk_state(self.map_table + TREE_ENTRY_WORDS * omm as u32, u, v);
-            }
-            Method::Tree2Lo | Method::Tree4Lo => {
-                return self.level_order_state(
-                    self.map_table + TREE_ENTRY_WORDS * omm as u32,
-                    u,
-                    v,
-                );
-            }
-            Method::Tree2Cr | Method::Tree4Cr => {
-                return self.child_rank_state(self.map_table + TREE_ENTRY_WORDS * omm as u32, u, v);
-            }
-            _ => {}
+        // One branch per tree layout: a new layout adds its look-up here (and in anyhit.wgsl).
+        if let Some(Encoding::Tree(layout)) = self.method.encoding() {
+            let at = self.map_table + TREE_ENTRY_WORDS * omm as u32;
+            return match layout {
+                TreeLayout::Talk => self.talk_state(at, u, v),
+                TreeLayout::LevelOrder => self.level_order_state(at, u, v),
+                TreeLayout::ChildRank => self.child_rank_state(at, u, v),
+            };
         }
         let entry = self.map_table + 2 * omm as u32; // twin reads frame.map_table
         let words = self.word(entry);
-        let level_bits = self.word(entry + 1).min(12);
+        let level_bits = self.word(entry + 1).min(MAX_LEVEL);
         let level = Level::new(level_bits).unwrap_or(Level::MAX);
         let index = exact::uv2index(u, v, level);
-        let b = if self.method == Method::Raw2 { 1 } else { 2 };
+        let b = if self.reads_two_state() { 1 } else { 2 };
         let bit = index * b;
         (self.word(words + bit / 32) >> (bit % 32)) & ((1 << b) - 1)
     }
@@ -359,7 +349,7 @@ impl TraceScene {
     /// `talk_leaf`, the walk and its bitscan as one loop, the scan 32 node bits per step
     /// (`scan32`) where 32 are left.
     fn talk_leaf(&self, e: &GpuTreeEntry, u: f32, v: f32) -> (u32, u32) {
-        let level = Level::new(e.level.min(12)).unwrap_or(Level::MAX);
+        let level = Level::new(e.level.min(MAX_LEVEL)).unwrap_or(Level::MAX);
         let (iu, iv, inverted) = exact::cell(u, v, level);
         let iw = (!(iu.wrapping_add(iv))).wrapping_sub(inverted as u32);
         let mut remaining = level.get();
@@ -426,7 +416,7 @@ impl TraceScene {
         if e.node_bits <= 64 {
             return below;
         }
-        let block = q / 256;
+        let block = q / RankDirectory::BLOCK_BITS as u32;
         let entry_lo = self.word(e.directory + 2 * block);
         let entry_hi = self.word(e.directory + 2 * block + 1);
         let before = (entry_lo >> 24) | (entry_hi << 8);
@@ -443,7 +433,7 @@ impl TraceScene {
     /// `level_order_state`): at most `L - k` rank steps from depth `k`.
     pub fn level_order_state(&self, at: u32, u: f32, v: f32) -> u32 {
         let e = self.tree_entry(at);
-        let level = e.level.min(12);
+        let level = e.level.min(MAX_LEVEL);
         let b = e.bits_per_state;
         let index = exact::uv2index(u, v, Level::new(level).unwrap_or(Level::MAX));
         if e.flags & TREE_RAW != 0 {
@@ -480,7 +470,7 @@ impl TraceScene {
         if e.flags & TREE_UNIFORM != 0 {
             return (e.flags >> TREE_STATE_SHIFT) & 3;
         }
-        let level = e.level.min(12);
+        let level = e.level.min(MAX_LEVEL);
         let index = exact::uv2index(u, v, Level::new(level).unwrap_or(Level::MAX));
         if e.flags & TREE_RAW != 0 {
             return self.section_value(e.values, index, e.bits_per_state);
@@ -492,12 +482,12 @@ impl TraceScene {
             shift -= 2;
             let c = (index >> shift) & 3;
             if (rec >> c) & 1 == 0 {
-                return (rec >> (4 + 2 * c)) & 3;
+                return (rec >> (child_rank::LEAF_SHIFT + 2 * c)) & 3;
             }
             let before = rec & ((1 << c) - 1);
-            let child = 4u32
-                .wrapping_add(rec >> 12)
-                .wrapping_add((0x3221_2110u32 >> (4 * before)) & 0xf);
+            let child = (child_rank::UNIFORM_RECORDS as u32)
+                .wrapping_add(rec >> child_rank::RANK_SHIFT)
+                .wrapping_add((child_rank::POPCOUNT3 >> (4 * before)) & 0xf);
             rec = self.word(e.values.wrapping_add(child));
         }
         3

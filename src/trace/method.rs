@@ -19,6 +19,21 @@
 //! own method so that `bench` tables and the app's method switch show it as one row; `-cr` is
 //! the child-rank layout ([`crate::micromap::succinct::ChildRank`]) likewise.
 //!
+//! ## Typed: format × encoding
+//!
+//! A micromap method is a [`Format`] (2- or 4-state) × an [`Encoding`] (the raw array, or a
+//! succinct-tree layout, [`TreeLayout`]); its name, its shader code and the WGSL that reads
+//! it are derived from those two. A new layout is one entry in [`TreeLayout`] (its name
+//! suffix and its `succinct::Layout`) and one branch in `anyhit.wgsl`'s `omm_state` (its
+//! look-up in `tree.wgsl`); `Method::ALL`, the codes, the `METHOD_*` constants and the
+//! `method_*` WGSL functions follow ([`crate::gpu::shaders::constants`]).
+//!
+//! | code | method |
+//! | ---: | --- |
+//! | 0, 1, 2 | `opaque`, `texture`, `bitmask` |
+//! | `3 + 2·e + f` | the micromap method of [`ENCODINGS`]`[e]`, `f` = 0 for 2-state, 1 for 4-state |
+//! | after them | the hardware methods (never compiled) |
+//!
 //! `OPAQUE` and `BLEND` triangles never run any of this: they carry no
 //! [`TRIANGLE_MASKED`](super::layout::TRIANGLE_MASKED) flag.
 
@@ -27,9 +42,100 @@ use std::str::FromStr;
 
 use crate::micromap::state::Format;
 
+/// A succinct-tree layout the tracers can walk (the `tree*` methods).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TreeLayout {
+    /// The talk's preorder tree, bitscan look-up (`tree2`, `tree4`).
+    Talk,
+    /// Level order with a rank directory, bounded look-up (`tree2-lo`, `tree4-lo`).
+    LevelOrder,
+    /// One 32-bit record per internal node, a top table (`tree2-cr`, `tree4-cr`).
+    ChildRank,
+}
+
+impl TreeLayout {
+    /// What the method name carries after `tree2` / `tree4`.
+    pub const fn suffix(self) -> &'static str {
+        match self {
+            TreeLayout::Talk => "",
+            TreeLayout::LevelOrder => "-lo",
+            TreeLayout::ChildRank => "-cr",
+        }
+    }
+
+    /// The succinct layout packed for it.
+    pub const fn layout(self) -> crate::micromap::succinct::Layout {
+        use crate::micromap::succinct::Layout;
+        match self {
+            TreeLayout::Talk => Layout::Talk,
+            TreeLayout::LevelOrder => Layout::LevelOrder,
+            TreeLayout::ChildRank => Layout::ChildRank,
+        }
+    }
+}
+
+/// How a micromap method stores the states it reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Encoding {
+    /// The packed Vulkan array (`raw2`, `raw4`).
+    Raw,
+    /// A succinct tree.
+    Tree(TreeLayout),
+}
+
+/// Every encoding, in the order tables show them (and their shader codes follow).
+pub const ENCODINGS: [Encoding; 4] = [
+    Encoding::Raw,
+    Encoding::Tree(TreeLayout::Talk),
+    Encoding::Tree(TreeLayout::LevelOrder),
+    Encoding::Tree(TreeLayout::ChildRank),
+];
+
+impl Encoding {
+    /// Its position in [`ENCODINGS`] (the `ENCODING_*` WGSL constant).
+    pub const fn index(self) -> u32 {
+        let mut e = 0;
+        while e < ENCODINGS.len() {
+            if matches!(
+                (ENCODINGS[e], self),
+                (Encoding::Raw, Encoding::Raw)
+                    | (Encoding::Tree(TreeLayout::Talk), Encoding::Tree(TreeLayout::Talk))
+                    | (
+                        Encoding::Tree(TreeLayout::LevelOrder),
+                        Encoding::Tree(TreeLayout::LevelOrder)
+                    )
+                    | (
+                        Encoding::Tree(TreeLayout::ChildRank),
+                        Encoding::Tree(TreeLayout::ChildRank)
+                    )
+            ) {
+                return e as u32;
+            }
+            e += 1;
+        }
+        panic!("an encoding missing from ENCODINGS")
+    }
+
+    /// `raw`, `tree`, `tree-lo`, `tree-cr`: the name without the state count.
+    pub fn stem(self) -> String {
+        match self {
+            Encoding::Raw => "raw".to_owned(),
+            Encoding::Tree(l) => format!("tree{}", l.suffix()),
+        }
+    }
+}
+
+/// The hardware micromap builds, named and never emulated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Hardware {
+    /// Built for speed of building.
+    FastBuild,
+    /// Built for speed of tracing.
+    FastTrace,
+}
+
 /// One way to decide a hit on a `MASK` triangle.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Method {
     /// No alpha test.
     Opaque,
@@ -37,39 +143,18 @@ pub enum Method {
     Texture,
     /// One bit per texel, nearest.
     Bitmask,
-    /// Packed 2-state micromap.
-    Raw2,
-    /// Packed 4-state micromap with texture fallback.
-    Raw4,
-    /// Succinct tree, 2-state.
-    Tree2,
-    /// Succinct tree, 4-state.
-    Tree4,
-    /// Level-order succinct tree, 2-state.
-    #[serde(rename = "tree2-lo")]
-    Tree2Lo,
-    /// Level-order succinct tree, 4-state.
-    #[serde(rename = "tree4-lo")]
-    Tree4Lo,
-    /// Child-rank succinct tree, 2-state.
-    #[serde(rename = "tree2-cr")]
-    Tree2Cr,
-    /// Child-rank succinct tree, 4-state.
-    #[serde(rename = "tree4-cr")]
-    Tree4Cr,
-    /// Hardware micromaps built for speed of building.
-    FastBuild,
-    /// Hardware micromaps built for speed of tracing.
-    FastTrace,
+    /// A micromap of `Format` stored in `Encoding` (4-state ones fall back to the texture on
+    /// unknown states).
+    Micromap(Format, Encoding),
+    /// Hardware micromaps (`VK_EXT_opacity_micromap`).
+    Hardware(Hardware),
 }
 
 /// Why a method cannot run here.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum MethodError {
     /// The name is not a method.
-    #[error(
-        "unknown method '{0}': expected one of opaque, texture, bitmask, raw2, raw4, tree2, tree4, tree2-lo, tree4-lo, tree2-cr, tree4-cr, fast-build, fast-trace (or all)"
-    )]
+    #[error("unknown method '{0}': expected one of {names} (or all)", names = Method::names())]
     Unknown(String),
     /// The method is named but cannot run in this build.
     #[error("method '{method}' is not available: {reason}")]
@@ -81,105 +166,128 @@ pub enum MethodError {
     },
 }
 
+/// The first shader code after the plain methods.
+const FIRST_MICROMAP_CODE: u32 = 3;
+
 impl Method {
-    /// Every named method, in the order tables show them.
-    pub const ALL: [Method; 13] = [
-        Method::Opaque,
-        Method::Texture,
-        Method::Bitmask,
-        Method::Raw2,
-        Method::Raw4,
-        Method::Tree2,
-        Method::Tree4,
-        Method::Tree2Lo,
-        Method::Tree4Lo,
-        Method::Tree2Cr,
-        Method::Tree4Cr,
-        Method::FastBuild,
-        Method::FastTrace,
-    ];
+    /// Packed 2-state micromap.
+    pub const RAW2: Method = Method::Micromap(Format::TwoState, Encoding::Raw);
+    /// Packed 4-state micromap with texture fallback.
+    pub const RAW4: Method = Method::Micromap(Format::FourState, Encoding::Raw);
+    /// The talk's succinct tree, 2-state.
+    pub const TREE2: Method = Method::Micromap(Format::TwoState, Encoding::Tree(TreeLayout::Talk));
+    /// The talk's succinct tree, 4-state.
+    pub const TREE4: Method =
+        Method::Micromap(Format::FourState, Encoding::Tree(TreeLayout::Talk));
+    /// Level-order succinct tree, 2-state.
+    pub const TREE2_LO: Method =
+        Method::Micromap(Format::TwoState, Encoding::Tree(TreeLayout::LevelOrder));
+    /// Level-order succinct tree, 4-state.
+    pub const TREE4_LO: Method =
+        Method::Micromap(Format::FourState, Encoding::Tree(TreeLayout::LevelOrder));
+    /// Child-rank succinct tree, 2-state.
+    pub const TREE2_CR: Method =
+        Method::Micromap(Format::TwoState, Encoding::Tree(TreeLayout::ChildRank));
+    /// Child-rank succinct tree, 4-state.
+    pub const TREE4_CR: Method =
+        Method::Micromap(Format::FourState, Encoding::Tree(TreeLayout::ChildRank));
+    /// Hardware micromaps built for speed of building.
+    pub const FAST_BUILD: Method = Method::Hardware(Hardware::FastBuild);
+    /// Hardware micromaps built for speed of tracing.
+    pub const FAST_TRACE: Method = Method::Hardware(Hardware::FastTrace);
+
+    /// Every named method, in the order tables show them: the plain ones, then per encoding
+    /// its 2- and 4-state method, then the hardware ones.
+    pub const ALL: [Method; 5 + 2 * ENCODINGS.len()] = {
+        let mut all = [Method::Opaque; 5 + 2 * ENCODINGS.len()];
+        all[1] = Method::Texture;
+        all[2] = Method::Bitmask;
+        let mut e = 0;
+        while e < ENCODINGS.len() {
+            all[3 + 2 * e] = Method::Micromap(Format::TwoState, ENCODINGS[e]);
+            all[4 + 2 * e] = Method::Micromap(Format::FourState, ENCODINGS[e]);
+            e += 1;
+        }
+        all[3 + 2 * ENCODINGS.len()] = Method::FAST_BUILD;
+        all[4 + 2 * ENCODINGS.len()] = Method::FAST_TRACE;
+        all
+    };
 
     /// The methods that run in this build.
     pub fn available() -> impl Iterator<Item = Method> {
         Method::ALL.into_iter().filter(|m| m.check().is_ok())
     }
 
-    /// The name on the command line and in JSON.
-    pub const fn name(self) -> &'static str {
+    /// Every name, comma-separated (for messages).
+    fn names() -> String {
+        Method::ALL
+            .iter()
+            .map(|m| m.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The name on the command line and in JSON: `raw2`, `tree4-lo`, … (the encoding's stem,
+    /// the state count, the layout's suffix).
+    pub fn name(self) -> String {
         match self {
-            Method::Opaque => "opaque",
-            Method::Texture => "texture",
-            Method::Bitmask => "bitmask",
-            Method::Raw2 => "raw2",
-            Method::Raw4 => "raw4",
-            Method::Tree2 => "tree2",
-            Method::Tree4 => "tree4",
-            Method::Tree2Lo => "tree2-lo",
-            Method::Tree4Lo => "tree4-lo",
-            Method::Tree2Cr => "tree2-cr",
-            Method::Tree4Cr => "tree4-cr",
-            Method::FastBuild => "fast-build",
-            Method::FastTrace => "fast-trace",
+            Method::Opaque => "opaque".to_owned(),
+            Method::Texture => "texture".to_owned(),
+            Method::Bitmask => "bitmask".to_owned(),
+            Method::Micromap(format, encoding) => {
+                let states = 2 * format.bits_per_state();
+                match encoding {
+                    Encoding::Raw => format!("raw{states}"),
+                    Encoding::Tree(l) => format!("tree{states}{}", l.suffix()),
+                }
+            }
+            Method::Hardware(Hardware::FastBuild) => "fast-build".to_owned(),
+            Method::Hardware(Hardware::FastTrace) => "fast-trace".to_owned(),
         }
     }
 
     /// The value of the `METHOD` override constant in `anyhit.wgsl` (and the CPU tracer's
-    /// switch): 0 opaque, 1 texture, 2 bitmask, 3 raw2, 4 raw4, 5 tree2, 6 tree4, 7 tree2-lo,
-    /// 8 tree4-lo, 9 tree2-cr, 10 tree4-cr (11, 12: the hardware methods, never compiled). `shaders::constants` writes
-    /// them as WGSL `METHOD_*` constants.
+    /// switch): its position in [`Method::ALL`] (see the module docs). `shaders::constants`
+    /// writes them as WGSL `METHOD_*` constants.
     pub const fn code(self) -> u32 {
         match self {
             Method::Opaque => 0,
             Method::Texture => 1,
             Method::Bitmask => 2,
-            Method::Raw2 => 3,
-            Method::Raw4 => 4,
-            Method::Tree2 => 5,
-            Method::Tree4 => 6,
-            Method::Tree2Lo => 7,
-            Method::Tree4Lo => 8,
-            Method::Tree2Cr => 9,
-            Method::Tree4Cr => 10,
-            Method::FastBuild => 11,
-            Method::FastTrace => 12,
+            Method::Micromap(format, encoding) => {
+                FIRST_MICROMAP_CODE
+                    + 2 * encoding.index()
+                    + matches!(format, Format::FourState) as u32
+            }
+            Method::Hardware(h) => {
+                FIRST_MICROMAP_CODE + 2 * ENCODINGS.len() as u32 + matches!(h, Hardware::FastTrace) as u32
+            }
         }
     }
 
     /// `Ok` when the method runs in this build; the reason otherwise.
     pub fn check(self) -> Result<(), MethodError> {
-        let reason = match self {
-            Method::Opaque
-            | Method::Texture
-            | Method::Bitmask
-            | Method::Raw2
-            | Method::Raw4
-            | Method::Tree2
-            | Method::Tree4
-            | Method::Tree2Lo
-            | Method::Tree4Lo
-            | Method::Tree2Cr
-            | Method::Tree4Cr => {
-                return Ok(());
-            }
-            Method::FastBuild | Method::FastTrace => {
-                "hardware opacity micromaps need VK_EXT_opacity_micromap, which wgpu 30 does not expose; they are never emulated under this name"
-            }
-        };
-        Err(MethodError::Unavailable {
-            method: self,
-            reason,
-        })
+        match self {
+            Method::Hardware(_) => Err(MethodError::Unavailable {
+                method: self,
+                reason: "hardware opacity micromaps need VK_EXT_opacity_micromap, which wgpu 30 does not expose; they are never emulated under this name",
+            }),
+            _ => Ok(()),
+        }
     }
 
     /// The micromap format the method reads, if it reads one.
     pub const fn micromap_format(self) -> Option<Format> {
         match self {
-            Method::Raw2 | Method::Tree2 | Method::Tree2Lo | Method::Tree2Cr => {
-                Some(Format::TwoState)
-            }
-            Method::Raw4 | Method::Tree4 | Method::Tree4Lo | Method::Tree4Cr => {
-                Some(Format::FourState)
-            }
+            Method::Micromap(format, _) => Some(format),
+            _ => None,
+        }
+    }
+
+    /// How the method stores its micromap, if it reads one.
+    pub const fn encoding(self) -> Option<Encoding> {
+        match self {
+            Method::Micromap(_, encoding) => Some(encoding),
             _ => None,
         }
     }
@@ -188,17 +296,14 @@ impl Method {
     pub const fn reads_alpha_texels(self) -> bool {
         matches!(
             self,
-            Method::Texture | Method::Raw4 | Method::Tree4 | Method::Tree4Lo | Method::Tree4Cr
+            Method::Texture | Method::Micromap(Format::FourState, _)
         )
     }
 
     /// The succinct layout the method reads, if it reads a tree.
     pub const fn tree_layout(self) -> Option<crate::micromap::succinct::Layout> {
-        use crate::micromap::succinct::Layout;
         match self {
-            Method::Tree2 | Method::Tree4 => Some(Layout::Talk),
-            Method::Tree2Lo | Method::Tree4Lo => Some(Layout::LevelOrder),
-            Method::Tree2Cr | Method::Tree4Cr => Some(Layout::ChildRank),
+            Method::Micromap(_, Encoding::Tree(l)) => Some(l.layout()),
             _ => None,
         }
     }
@@ -211,7 +316,13 @@ impl Method {
 
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.write_str(&self.name())
+    }
+}
+
+impl serde::Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.name())
     }
 }
 
@@ -222,5 +333,31 @@ impl FromStr for Method {
             .into_iter()
             .find(|m| m.name() == s)
             .ok_or_else(|| MethodError::Unknown(s.to_owned()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The derived names and codes are the ones the CLI, JSON and shaders have always used.
+    #[test]
+    fn names_and_codes_are_derived_in_table_order() {
+        let names: Vec<String> = Method::ALL.iter().map(|m| m.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "opaque", "texture", "bitmask", "raw2", "raw4", "tree2", "tree4", "tree2-lo",
+                "tree4-lo", "tree2-cr", "tree4-cr", "fast-build", "fast-trace"
+            ]
+        );
+        for (k, m) in Method::ALL.iter().enumerate() {
+            assert_eq!(m.code(), k as u32, "{m}");
+            assert_eq!(m.name().parse::<Method>(), Ok(*m));
+        }
+        assert_eq!(Method::TREE4_LO.encoding(), Some(Encoding::Tree(TreeLayout::LevelOrder)));
+        assert_eq!(Method::RAW2.micromap_format(), Some(Format::TwoState));
+        assert!(Method::TREE4_CR.reads_alpha_texels() && !Method::TREE2_CR.reads_alpha_texels());
+        assert!("raw3".parse::<Method>().is_err());
     }
 }

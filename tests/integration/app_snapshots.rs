@@ -113,7 +113,7 @@ fn timings_app() -> OmmApp {
         let method = if k % 2 == 0 {
             Method::Texture
         } else {
-            Method::Raw4
+            Method::RAW4
         };
         let base = if method == Method::Texture {
             30.0
@@ -130,21 +130,21 @@ fn timings_app() -> OmmApp {
             counters: Counters {
                 rays: 25_000,
                 any_hits: 4_000,
-                fallbacks: if method == Method::Raw4 { 900 } else { 0 },
-                texture_tests: if method == Method::Raw4 { 900 } else { 4_000 },
+                fallbacks: if method == Method::RAW4 { 900 } else { 0 },
+                texture_tests: if method == Method::RAW4 { 900 } else { 4_000 },
             },
             pixels: 16_000,
         });
     }
-    for (method, alpha) in [(Method::Texture, 344_064), (Method::Raw4, 344_064)] {
+    for (method, alpha) in [(Method::Texture, 344_064), (Method::RAW4, 344_064)] {
         let memory = MethodMemory {
             alpha_texels: alpha,
-            micromaps: if method == Method::Raw4 { 548_864 } else { 0 },
+            micromaps: if method == Method::RAW4 { 548_864 } else { 0 },
             ..MethodMemory::default()
         };
         log.set_memory(method, memory, 120_000);
     }
-    app.render.ab.methods = vec![Method::Texture, Method::Raw4];
+    app.render.ab.methods = vec![Method::Texture, Method::RAW4];
     app
 }
 

@@ -264,9 +264,9 @@ fn switching_the_method_changes_the_renderer() {
     app.render.size = [160, 100];
     let mut harness = harness(app);
     harness.run_steps(2);
-    assert_eq!(harness.state().render.method, Method::Raw4);
+    assert_eq!(harness.state().render.method, Method::RAW4);
     step_until(&mut harness, "the first frame", |a| {
-        a.render.shown_method == Some(Method::Raw4)
+        a.render.shown_method == Some(Method::RAW4)
     });
     let tracer = check_tracer(harness.state());
 
@@ -281,16 +281,16 @@ fn switching_the_method_changes_the_renderer() {
 
     // raw2 needs a 2-state bake; the hardware methods (and anything else the build cannot
     // trace) are disabled: clicking them picks nothing.
-    let mut disabled = vec!["raw2"];
+    let mut disabled = vec!["raw2".to_owned()];
     disabled.extend(
         Method::ALL
             .into_iter()
             .filter(|m| m.check().is_err())
             .map(|m| m.name()),
     );
-    assert!(disabled.contains(&"fast-trace"));
+    assert!(disabled.iter().any(|n| n == "fast-trace"));
     for name in disabled {
-        harness.get_by_label(name).click();
+        harness.get_by_label(&name).click();
         harness.run_steps(2);
         assert_eq!(harness.state().render.method, Method::Texture, "{name}");
     }
@@ -322,12 +322,12 @@ fn ab_app(frames: usize) -> Harness<'static, OmmApp> {
     let mut app = baked_app(3);
     app.tab = Tab::Timings;
     app.render.size = [160, 100];
-    app.render.ab.methods = vec![Method::Texture, Method::Raw4];
+    app.render.ab.methods = vec![Method::Texture, Method::RAW4];
     app.render.ab.enabled = true;
     let mut harness = harness(app);
     step_until(&mut harness, "A/B frames", |a| {
         let log = &a.render.timings;
-        [Method::Texture, Method::Raw4]
+        [Method::Texture, Method::RAW4]
             .iter()
             .all(|m| log.stats(*m).is_some_and(|s| s.frames >= frames))
     });
@@ -350,7 +350,7 @@ fn ab_mode_alternates_methods_and_records_both() {
         assert_ne!(pair[0].method, pair[1].method, "{samples:?}");
     }
     // Every frame of a method saw the same camera, so the same counts: the reference's.
-    for method in [Method::Texture, Method::Raw4] {
+    for method in [Method::Texture, Method::RAW4] {
         let (want, _) = reference(app, method);
         for s in samples.iter().filter(|s| s.method == method) {
             assert_eq!(s.counters, want, "{method}");
@@ -360,7 +360,7 @@ fn ab_mode_alternates_methods_and_records_both() {
     // raw4 skips the texture on known micro-triangles: fewer texture tests than texture.
     let (t, r) = (
         reference(app, Method::Texture).0,
-        reference(app, Method::Raw4).0,
+        reference(app, Method::RAW4).0,
     );
     assert!(r.texture_tests < t.texture_tests, "{r:?} vs {t:?}");
 }
@@ -374,7 +374,7 @@ fn the_timings_view_shows_per_method_rows_with_counts() {
         .children_recursive()
         .filter_map(|n| n.accesskit_node().value())
         .collect();
-    for method in [Method::Texture, Method::Raw4] {
+    for method in [Method::Texture, Method::RAW4] {
         let (counters, memory) = reference(harness.state(), method);
         let want: Vec<String> = [
             counters.rays,
@@ -604,7 +604,7 @@ fn rq_traversal_draws_through_the_driver() {
     let app = harness.state();
     assert!(app.render.error().is_none(), "{:?}", app.render.error());
     assert_eq!(app.render.shown_tracer, Some(Backend::Gpu));
-    let rq_raw4 = Series::new(Method::Raw4, Traversal::Rq);
+    let rq_raw4 = Series::new(Method::RAW4, Traversal::Rq);
     let s = app.render.timings.stats(rq_raw4).expect("an rq sample");
     eprintln!(
         "{} on {:?}: {} frame(s), median {:.2} ms",
@@ -614,20 +614,20 @@ fn rq_traversal_draws_through_the_driver() {
         s.median_ms
     );
     // The driver's traversal traces the same rays as the CPU reference.
-    assert_eq!(s.rays, reference(app, Method::Raw4).0.rays as f64);
+    assert_eq!(s.rays, reference(app, Method::RAW4).0.rays as f64);
 
     // A/B: raw4 on both traversals, in turn.
     {
         let render = &mut harness.state_mut().render;
         render.timings.clear();
-        render.ab.methods = vec![Method::Raw4];
+        render.ab.methods = vec![Method::RAW4];
         render.ab.traversals = vec![Traversal::Bvh, Traversal::Rq];
         render.ab.enabled = true;
     }
     harness.state_mut().tab = Tab::Timings;
     step_until(&mut harness, "A/B frames on both traversals", |a| {
         let log = &a.render.timings;
-        [Method::Raw4.into(), rq_raw4]
+        [Method::RAW4.into(), rq_raw4]
             .iter()
             .all(|k: &Series| log.stats(*k).is_some_and(|s| s.frames >= 2))
     });
@@ -716,7 +716,7 @@ fn rq_on_the_windows_device() {
     assert!(
         render
             .timings
-            .stats(Series::new(Method::Raw4, Traversal::Rq))
+            .stats(Series::new(Method::RAW4, Traversal::Rq))
             .is_some()
     );
 }

@@ -293,8 +293,8 @@ fn wgsl_tree_lookups_equal_rust_and_raw() {
                 queries.push((m, [u, v]));
             }
             let methods = match format {
-                Format::TwoState => [Method::Tree2, Method::Tree2Lo, Method::Tree2Cr],
-                Format::FourState => [Method::Tree4, Method::Tree4Lo, Method::Tree4Cr],
+                Format::TwoState => [Method::TREE2, Method::TREE2_LO, Method::TREE2_CR],
+                Format::FourState => [Method::TREE4, Method::TREE4_LO, Method::TREE4_CR],
             };
             for method in methods {
                 let flat = TraceScene::new(&scene, method, Some(&maps)).expect("flattens");
@@ -359,7 +359,7 @@ fn wgsl_tree_lookups_equal_rust_and_raw() {
                     assert_eq!(off, 0, "{spec} {method}: talk leaves");
                 }
                 assert_eq!(wrong, 0, "{spec} {method}");
-                checked[method.code() as usize - Method::Tree2.code() as usize] += queries.len();
+                checked[method.code() as usize - Method::TREE2.code() as usize] += queries.len();
             }
         }
     }
@@ -378,8 +378,8 @@ fn child_rank_forms_equal_rust_and_raw() {
     let scene = builtin();
     let ctx = adapter_or_skip();
     for (format, method) in [
-        (Format::TwoState, Method::Tree2Cr),
-        (Format::FourState, Method::Tree4Cr),
+        (Format::TwoState, Method::TREE2_CR),
+        (Format::FourState, Method::TREE4_CR),
     ] {
         let level = |l| Level::new(l).expect("level");
         let top = match format {
@@ -464,20 +464,20 @@ fn methods_agree_and_differ_as_they_should() {
     let bake2 = bake(&scene, Format::TwoState, None);
     let bake4 = bake(&scene, Format::FourState, None);
     let (texture, tc) = render(Method::Texture, None);
-    let (raw4, rc) = render(Method::Raw4, Some(&bake4));
-    let (raw2, r2c) = render(Method::Raw2, Some(&bake2));
+    let (raw4, rc) = render(Method::RAW4, Some(&bake4));
+    let (raw2, r2c) = render(Method::RAW2, Some(&bake2));
     let (opaque, _) = render(Method::Opaque, None);
     let differ = |a: &[u32], b: &[u32]| a.iter().zip(b).filter(|(x, y)| x != y).count();
     let n = (w * h) as f64;
     assert_eq!(differ(&texture, &raw4), 0, "raw4 is exact");
     // The trees are the same bake in another encoding: the same pixels and counters.
     for (method, reference, counters, maps) in [
-        (Method::Tree4, &texture, rc, &bake4),
-        (Method::Tree4Lo, &texture, rc, &bake4),
-        (Method::Tree4Cr, &texture, rc, &bake4),
-        (Method::Tree2, &raw2, r2c, &bake2),
-        (Method::Tree2Lo, &raw2, r2c, &bake2),
-        (Method::Tree2Cr, &raw2, r2c, &bake2),
+        (Method::TREE4, &texture, rc, &bake4),
+        (Method::TREE4_LO, &texture, rc, &bake4),
+        (Method::TREE4_CR, &texture, rc, &bake4),
+        (Method::TREE2, &raw2, r2c, &bake2),
+        (Method::TREE2_LO, &raw2, r2c, &bake2),
+        (Method::TREE2_CR, &raw2, r2c, &bake2),
     ] {
         let (image, c) = render(method, Some(maps));
         assert_eq!(differ(reference, &image), 0, "{method}");
@@ -506,7 +506,7 @@ fn unavailable_methods_are_errors_not_fakes() {
     let Some(ctx) = adapter_or_skip() else { return };
     let flat = TraceScene::new(&builtin(), Method::Texture, None).expect("flattens");
     let buffers = ommscope::gpu::scene_buffers::SceneBuffers::new(&ctx, &flat).expect("uploads");
-    for m in [Method::FastBuild, Method::FastTrace] {
+    for m in [Method::FAST_BUILD, Method::FAST_TRACE] {
         let err = ommscope::gpu::trace::TracePipeline::new(&ctx, &buffers.layout, m)
             .expect_err("unavailable");
         assert!(err.to_string().contains("VK_EXT_opacity_micromap"), "{err}");
@@ -525,9 +525,9 @@ fn the_overlay_colours_hits_by_their_state() {
     for (method, maps) in [
         (Method::Opaque, None),
         (Method::Texture, None),
-        (Method::Tree4, Some(&bake4)),
-        (Method::Tree4Lo, Some(&bake4)),
-        (Method::Tree4Cr, Some(&bake4)),
+        (Method::TREE4, Some(&bake4)),
+        (Method::TREE4_LO, Some(&bake4)),
+        (Method::TREE4_CR, Some(&bake4)),
     ] {
         let flat = TraceScene::new(&scene, method, maps).expect("flattens");
         let frame = flat.frame(&flat.default_camera(), w, h).expect("frame");

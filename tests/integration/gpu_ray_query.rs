@@ -262,7 +262,7 @@ fn ray_query_renders_what_our_bvh_renders() {
     let size = (160, 120);
     for (method, maps) in [
         (Method::Texture, None),
-        (Method::Raw4, Some(&bake4)),
+        (Method::RAW4, Some(&bake4)),
         (Method::Opaque, None),
     ] {
         let flat = TraceScene::new(&scene, method, maps).expect("flattens");

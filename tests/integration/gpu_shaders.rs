@@ -204,28 +204,37 @@ fn struct_layouts_match() {
     assert_eq!(size_of::<GpuTreeEntry>(), 4 * TREE_ENTRY_WORDS as usize);
 }
 
-/// Every method has its `METHOD_*` constant with its code, and the tree look-ups appear in
-/// the trace module only behind the tree methods' `METHOD` tests (one pipeline per method).
+/// Every method has its `METHOD_*` constant with its code, every encoding its `ENCODING_*`
+/// constant with its index, and each tree layout's look-up appears in `omm_state` directly
+/// behind its encoding's test (one pipeline per method: the others are dead code).
 #[test]
 fn method_constants_match_the_rust_codes() {
     use ommscope::trace::Method;
+    use ommscope::trace::method::{ENCODINGS, Encoding, TreeLayout};
     let module = shaders::trace_module();
+    let wgsl = |s: &str| s.to_uppercase().replace('-', "_");
     for m in Method::ALL {
-        let line = format!(
-            "const METHOD_{}: u32 = {}u;",
-            m.name().to_uppercase().replace('-', "_"),
-            m.code()
-        );
+        let line = format!("const METHOD_{}: u32 = {}u;", wgsl(&m.name()), m.code());
         assert!(module.contains(&line), "{line}");
     }
     let anyhit = shaders::ANYHIT;
-    let talk = anyhit
-        .find("talk_state(")
-        .expect("omm_state calls talk_state");
-    let guard = anyhit[..talk]
-        .rfind("if (METHOD == METHOD_TREE2 || METHOD == METHOD_TREE4)")
-        .expect("behind the tree methods' test");
-    assert!(!anyhit[guard..talk].contains('}'), "directly behind it");
+    for e in ENCODINGS {
+        let line = format!("const ENCODING_{}: u32 = {}u;", wgsl(&e.stem()), e.index());
+        assert!(module.contains(&line), "{line}");
+        let Encoding::Tree(layout) = e else { continue };
+        let lookup = match layout {
+            TreeLayout::Talk => "talk_state(",
+            TreeLayout::LevelOrder => "level_order_state(",
+            TreeLayout::ChildRank => "child_rank_state(",
+        };
+        let call = anyhit
+            .find(&format!("return {lookup}"))
+            .unwrap_or_else(|| panic!("omm_state calls {lookup}"));
+        let guard = anyhit[..call]
+            .rfind(&format!("if (encoding == ENCODING_{}) {{", wgsl(&e.stem())))
+            .unwrap_or_else(|| panic!("{lookup} behind its encoding's test"));
+        assert!(!anyhit[guard..call].contains('}'), "{lookup}: directly behind it");
+    }
 }
 
 /// No trace module reads a uniform buffer. Mesa 22.3's lavapipe inlines uniform values that

@@ -76,10 +76,10 @@ fn empty_scene_and_bad_sizes_are_errors() {
 fn methods_without_their_data_or_support_are_errors() {
     let scene = builtin();
     assert!(matches!(
-        TraceScene::new(&scene, Method::Raw4, None),
+        TraceScene::new(&scene, Method::RAW4, None),
         Err(TraceError::Micromaps { .. })
     ));
-    for m in [Method::FastBuild, Method::FastTrace] {
+    for m in [Method::FAST_BUILD, Method::FAST_TRACE] {
         assert!(matches!(
             TraceScene::new(&scene, m, None),
             Err(TraceError::Method(MethodError::Unavailable { .. }))
@@ -109,14 +109,14 @@ fn cpu_methods_on_the_builtin_scene() {
         Method::Opaque,
         Method::Texture,
         Method::Bitmask,
-        Method::Raw2,
-        Method::Raw4,
-        Method::Tree2,
-        Method::Tree4,
-        Method::Tree2Lo,
-        Method::Tree4Lo,
-        Method::Tree2Cr,
-        Method::Tree4Cr,
+        Method::RAW2,
+        Method::RAW4,
+        Method::TREE2,
+        Method::TREE4,
+        Method::TREE2_LO,
+        Method::TREE4_LO,
+        Method::TREE2_CR,
+        Method::TREE4_CR,
     ] {
         let maps = match method.micromap_format() {
             Some(Format::TwoState) => Some(&bake2.micromaps),
@@ -131,16 +131,16 @@ fn cpu_methods_on_the_builtin_scene() {
         images.push((method, pixels, counters));
     }
     let get = |m: Method| images.iter().find(|i| i.0 == m).expect("rendered");
-    let (texture, raw4, opaque) = (get(Method::Texture), get(Method::Raw4), get(Method::Opaque));
+    let (texture, raw4, opaque) = (get(Method::Texture), get(Method::RAW4), get(Method::Opaque));
     assert_eq!(texture.1, raw4.1, "4-state + fallback is exact");
     // The succinct trees encode the same bake: the same pixels and counters as raw.
     for (tree, raw) in [
-        (Method::Tree4, Method::Raw4),
-        (Method::Tree4Lo, Method::Raw4),
-        (Method::Tree4Cr, Method::Raw4),
-        (Method::Tree2, Method::Raw2),
-        (Method::Tree2Lo, Method::Raw2),
-        (Method::Tree2Cr, Method::Raw2),
+        (Method::TREE4, Method::RAW4),
+        (Method::TREE4_LO, Method::RAW4),
+        (Method::TREE4_CR, Method::RAW4),
+        (Method::TREE2, Method::RAW2),
+        (Method::TREE2_LO, Method::RAW2),
+        (Method::TREE2_CR, Method::RAW2),
     ] {
         assert_eq!(get(tree).1, get(raw).1, "{tree} renders as {raw}");
         assert_eq!(get(tree).2, get(raw).2, "{tree} counts as {raw}");

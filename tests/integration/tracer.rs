@@ -135,7 +135,7 @@ fn the_picked_triangle_is_the_one_in_the_image() {
         let scene = load::open(spec).unwrap();
         let geometry = TraceGeometry::new(&scene).unwrap();
         let mut id_images = Vec::new();
-        for method in [Method::Opaque, Method::Texture, Method::Raw2, Method::Raw4, Method::Tree2Lo] {
+        for method in [Method::Opaque, Method::Texture, Method::RAW2, Method::RAW4, Method::TREE2_LO] {
             let maps = maps_for(&scene, method, 3);
             let flat = Arc::new(
                 TraceScene::with_geometry(geometry.clone(), &scene, method, maps.as_ref()).unwrap(),

@@ -1,8 +1,9 @@
 // The any-hit code of MASK triangles, shared by every traversal (bvh.wgsl's BVH walk and
 // trace_rq.wgsl's ray queries): the twin of `trace::cpu`'s `omm_state` and `any_hit`.
 //
-// METHOD picks the any-hit code at pipeline creation (Method::code): 0 opaque, 1 texture,
-// 2 bitmask, 3 raw2, 4 raw4. The other branches are dead code for the driver to drop.
+// METHOD picks the any-hit code at pipeline creation (Method::code; the METHOD_* constants and
+// the method_* functions are generated from `trace::Method`). The other branches are dead code
+// for the driver to drop.
 //
 // Needs from the composing module: scene.wgsl (shades, materials, blob), index.wgsl,
 // alpha.wgsl, and a uniform `frame` with a `map_table: u32` field (shade.wgsl's `Frame`,
@@ -31,14 +32,12 @@ fn hit_uv(shade: Shade, u: f32, v: f32) -> vec2<f32> {
 
 // Whether the method reads a 2-state (1 bit per micro-triangle) micromap.
 fn reads_two_state() -> bool {
-    return METHOD == METHOD_RAW2 || METHOD == METHOD_TREE2 || METHOD == METHOD_TREE2_LO
-        || METHOD == METHOD_TREE2_CR;
+    return method_reads_micromap(METHOD) && !method_four_state(METHOD);
 }
 
 // Whether the method reads a 4-state micromap (unknown states fall back to the texture).
 fn reads_four_state() -> bool {
-    return METHOD == METHOD_RAW4 || METHOD == METHOD_TREE4 || METHOD == METHOD_TREE4_LO
-        || METHOD == METHOD_TREE4_CR;
+    return method_reads_micromap(METHOD) && method_four_state(METHOD);
 }
 
 // The 2-bit state of micromap index `omm` at clamped barycentrics (u, v): special indices
@@ -51,20 +50,24 @@ fn omm_state(omm: i32, u: f32, v: f32) -> u32 {
     if (omm < 0) {
         return u32(-1 - omm);
     }
-    if (METHOD == METHOD_TREE2 || METHOD == METHOD_TREE4) {
-        return talk_state(frame.map_table + TREE_ENTRY_WORDS * u32(omm), u, v);
+    // One branch per tree layout (`trace::method::ENCODINGS`): a new layout adds its look-up
+    // here (and in trace::cpu's omm_state).
+    let tree = frame.map_table + TREE_ENTRY_WORDS * u32(omm);
+    let encoding = method_encoding(METHOD);
+    if (encoding == ENCODING_TREE) {
+        return talk_state(tree, u, v);
     }
-    if (METHOD == METHOD_TREE2_LO || METHOD == METHOD_TREE4_LO) {
-        return level_order_state(frame.map_table + TREE_ENTRY_WORDS * u32(omm), u, v);
+    if (encoding == ENCODING_TREE_LO) {
+        return level_order_state(tree, u, v);
     }
-    if (METHOD == METHOD_TREE2_CR || METHOD == METHOD_TREE4_CR) {
-        return child_rank_state(frame.map_table + TREE_ENTRY_WORDS * u32(omm), u, v);
+    if (encoding == ENCODING_TREE_CR) {
+        return child_rank_state(tree, u, v);
     }
     let entry = frame.map_table + 2u * u32(omm);
     let words = blob[entry];
-    let level = min(blob[entry + 1u], 12u);
+    let level = min(blob[entry + 1u], MAX_LEVEL);
     let index = uv2index_exact(u, v, level);
-    let b = select(2u, 1u, METHOD == METHOD_RAW2);
+    let b = select(2u, 1u, reads_two_state());
     let bit = index * b;
     return (blob[words + bit / 32u] >> (bit % 32u)) & ((1u << b) - 1u);
 }

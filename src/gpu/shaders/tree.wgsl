@@ -98,7 +98,7 @@ fn section_value(base: u32, d: u32, b: u32) -> u32 {
 const TALK_CHUNK: u32 = 4096u;
 
 fn talk_leaf(e: TreeEntry, u: f32, v: f32) -> vec2<u32> {
-    let level = min(e.level, 12u);
+    let level = min(e.level, MAX_LEVEL);
     let cell = exact_cell(u, v, level);
     var remaining = level;
     var parity = 0u;
@@ -183,7 +183,7 @@ fn level_order_rank(e: TreeEntry, q: u32) -> u32 {
     if (e.node_bits <= 64u) {
         return below;
     }
-    let block = q / 256u;
+    let block = q / RANK_BLOCK_BITS;
     let entry_lo = blob[e.directory + 2u * block];
     let entry_hi = blob[e.directory + 2u * block + 1u];
     // (entry >> 24) + byte (w % 4 - 1) of the entry (none for the block's first word).
@@ -201,7 +201,7 @@ fn level_order_rank(e: TreeEntry, q: u32) -> u32 {
 // 4^k + 4·rank + digit. At most L - k steps.
 fn level_order_state(at: u32, u: f32, v: f32) -> u32 {
     let e = tree_entry(at);
-    let level = min(e.level, 12u);
+    let level = min(e.level, MAX_LEVEL);
     let b = e.bits_per_state;
     let index = uv2index_exact(u, v, level);
     if ((e.flags & TREE_RAW) != 0u) {
@@ -239,7 +239,7 @@ fn child_rank_state(at: u32, u: f32, v: f32) -> u32 {
     if ((e.flags & TREE_UNIFORM) != 0u) {
         return (e.flags >> TREE_STATE_SHIFT) & 3u;
     }
-    let level = min(e.level, 12u);
+    let level = min(e.level, MAX_LEVEL);
     let index = uv2index_exact(u, v, level);
     if ((e.flags & TREE_RAW) != 0u) {
         return section_value(e.values, index, e.bits_per_state);
@@ -254,10 +254,11 @@ fn child_rank_state(at: u32, u: f32, v: f32) -> u32 {
         shift -= 2u;
         let c = (index >> shift) & 3u;
         if (((rec >> c) & 1u) == 0u) {
-            return (rec >> (4u + 2u * c)) & 3u;
+            return (rec >> (CR_LEAF_SHIFT + 2u * c)) & 3u;
         }
         let before = rec & ((1u << c) - 1u);
-        rec = blob[e.values + 4u + (rec >> 12u) + ((0x32212110u >> (4u * before)) & 15u)];
+        rec = blob[e.values + CR_UNIFORM_RECORDS + (rec >> CR_RANK_SHIFT)
+            + ((CR_POPCOUNT3 >> (4u * before)) & 15u)];
     }
     return 3u;
 }

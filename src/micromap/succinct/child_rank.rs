@@ -131,18 +131,21 @@ const FORM_RAW: u64 = 2;
 const TOP_BITS: u32 = 4;
 /// Width of a record.
 const RECORD_BITS: u32 = 32;
-/// Where the rank field starts in a record.
-const RANK_SHIFT: u32 = 12;
+/// Where the leaf states start in a record: child `c`'s 2-bit state at `LEAF_SHIFT + 2c`
+/// (bits 0..4 are the children's internal flags). Emitted into WGSL as `CR_LEAF_SHIFT`.
+pub const LEAF_SHIFT: u32 = 4;
+/// Where the rank field starts in a record (`CR_RANK_SHIFT` in WGSL).
+pub const RANK_SHIFT: u32 = 12;
 /// Deep records the 20-bit rank field can address.
 const MAX_DEEP: usize = 1 << (RECORD_BITS - RANK_SHIFT);
-/// The uniform records `0..4` in memory.
-const UNIFORM_RECORDS: usize = 4;
-/// Nibble `x` = popcount of `x`, for `x < 8`.
-const POPCOUNT3: u32 = 0x3221_2110;
+/// The uniform records `0..4` in memory (`CR_UNIFORM_RECORDS` in WGSL).
+pub const UNIFORM_RECORDS: usize = 4;
+/// Nibble `x` = popcount of `x`, for `x < 8` (`CR_POPCOUNT3` in WGSL).
+pub const POPCOUNT3: u32 = 0x3221_2110;
 
 /// The record whose four children are leaves of state `s`.
 const fn uniform_record(s: u32) -> u32 {
-    (s * 0x55) << 4
+    (s * 0x55) << LEAF_SHIFT
 }
 
 /// One step: the record (memory index) of child `c` of `rec`, or the state `0..4` of a leaf
@@ -152,7 +155,7 @@ fn step(rec: u32, c: u32) -> u32 {
     let internal = (rec >> c) & 1;
     let before = rec & ((1 << c) - 1);
     let child = UNIFORM_RECORDS as u32 + (rec >> RANK_SHIFT) + ((POPCOUNT3 >> (4 * before)) & 0xf);
-    let leaf = (rec >> (4 + 2 * c)) & 3;
+    let leaf = (rec >> (LEAF_SHIFT + 2 * c)) & 3;
     let pick = internal.wrapping_neg();
     (child & pick) | (leaf & !pick)
 }
@@ -278,7 +281,7 @@ impl ChildRank {
             for c in 0..4 {
                 match pyramid.node(d + 1, 4 * i + c) {
                     None => rec |= 1 << c,
-                    Some(s) => rec |= (s.bits() as u32) << (4 + 2 * c),
+                    Some(s) => rec |= (s.bits() as u32) << (LEAF_SHIFT + 2 * c),
                 }
             }
             rec
@@ -414,7 +417,7 @@ impl ChildRank {
                         });
                     }
                     for c in 0..4 {
-                        let s = (rec >> (4 + 2 * c)) & 3;
+                        let s = (rec >> (LEAF_SHIFT + 2 * c)) & 3;
                         if (mask >> c) & 1 == 1 && s != 0 {
                             return Err(SuccinctError::ChildRankRecord {
                                 record: k,
@@ -578,7 +581,7 @@ impl OpacityTree for ChildRank {
             shift -= 2;
             let c = (micro >> shift) & 3;
             if (rec >> c) & 1 == 0 {
-                return state_of(rec >> (4 + 2 * c));
+                return state_of(rec >> (LEAF_SHIFT + 2 * c));
             }
             rec = tree.records[step(rec, c) as usize];
         }
