@@ -48,7 +48,6 @@ use std::thread::JoinHandle;
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 
 use super::ViewerContext;
-use super::render_view::RenderView;
 pub use crate::eval::plots::Panel;
 use crate::eval::plots::sweep_series;
 use crate::eval::{self, Options, Progress, Report};
@@ -416,8 +415,8 @@ impl EvalView {
 
 /// The Timings view's hook: a collapsing section at its bottom with the view in `ctx`'s
 /// memory ([`EvalView::shared`]).
-pub fn show(ui: &mut egui::Ui, ctx: &ViewerContext<'_>, render: &RenderView) {
-    let has_gpu = render.shared_gpu.is_some() || render.adapter.is_some();
+pub fn show(ui: &mut egui::Ui, ctx: &ViewerContext<'_>) {
+    let has_gpu = ctx.render.shared_gpu.is_some() || ctx.render.adapter.is_some();
     let state = EvalView::shared(ui.ctx());
     egui::CollapsingHeader::new(SECTION_TITLE)
         .default_open(false)

@@ -102,3 +102,24 @@ fn push(q: &mut VecDeque<f32>, x: f32) {
 fn mean(q: &VecDeque<f32>) -> Option<f32> {
     (!q.is_empty()).then(|| q.iter().sum::<f32>() / q.len() as f32)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A frame rate only while the live render renders: an idle window repaints on input, and
+    /// a rate over those repaints is noise.
+    #[test]
+    fn the_frame_rate_shows_only_while_rendering() {
+        let mut t = FrameTimer::default();
+        for _ in 0..3 {
+            t.begin_frame();
+            t.end_frame();
+        }
+        assert!(t.status(true).contains("fps"), "{}", t.status(true));
+        let idle = t.status(false);
+        assert!(!idle.contains("fps") && idle.contains("idle"), "{idle}");
+        t.hide_numbers = true;
+        assert_eq!(t.status(false), "frame time: (hidden)");
+    }
+}

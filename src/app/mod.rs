@@ -7,6 +7,7 @@
 //! | [`bake_job`] | loading and baking on a background thread, with progress |
 //! | [`scene_panel`] | the left panel: scene, bake settings, Bake button, triangle choice |
 //! | [`subdivision_view`] | the selected triangle's micro-triangles, bird curve, picked point |
+//! | [`render_model`] | the live render as a model the app owns: what is traced, the frame in flight, the image, the timing log |
 //! | [`render_view`] | the live render: method, level and format, orbit/fly camera, picking, A/B |
 //! | [`ab_diff`] | the difference of two A/B methods' images: differing pixels marked, counted |
 //! | [`live_render`] | the render thread: wgpu `Renderer`s (or the CPU tracer) per method, frames on request |
@@ -32,6 +33,7 @@ pub mod eval_view;
 pub mod frame_timer;
 pub mod live_render;
 pub mod palette;
+pub mod render_model;
 pub mod render_view;
 pub mod scene_panel;
 pub mod screenshot;
@@ -49,6 +51,7 @@ pub use selection::{Item, Selection};
 
 use bake_job::{BakeJob, JobEvent, SceneSource};
 use frame_timer::FrameTimer;
+use render_model::LiveRender;
 use render_view::RenderView;
 use scene_panel::ScenePanel;
 use screenshot::Screenshot;
@@ -72,6 +75,9 @@ pub struct ViewerContext<'a> {
     pub selection: &'a mut Selection,
     /// Actions for the app to run after the views.
     pub commands: &'a mut Vec<AppCommand>,
+    /// The live render (the Render view draws it, the Timings view plots its log and sets its
+    /// A/B and continuous modes).
+    pub render: &'a mut LiveRender,
 }
 
 /// An action a view asks the app for.
@@ -174,8 +180,11 @@ pub struct OmmApp {
     pub subdivision: SubdivisionView,
     /// The tree view.
     pub tree: TreeView,
-    /// The render view (which also drives the frames the Timings view shows).
-    pub render: RenderView,
+    /// The live render: the model the Render and Timings views draw (lent to them through
+    /// [`ViewerContext::render`]); it asks for the frames, whatever the tab.
+    pub render: LiveRender,
+    /// The Render view's own drawing state (textures, where the image is).
+    pub render_view: RenderView,
     /// The Timings view.
     pub timings: TimingsView,
     /// The tab shown.
@@ -346,6 +355,7 @@ impl OmmApp {
             subdivision,
             tree,
             render,
+            render_view,
             timings,
             tab,
             frame_timer,
@@ -355,17 +365,19 @@ impl OmmApp {
             repaint: _,
         } = self;
         render.tick(&ctx, scene.as_ref(), bake.as_ref(), *tab == Tab::Render);
+        let rendering = render.rendering();
         let mut view_ctx = ViewerContext {
             scene: scene.as_deref(),
             bake: bake.as_ref(),
             job: job.as_ref(),
             selection,
             commands: &mut commands,
+            render,
         };
 
         egui::Panel::bottom("status_bar").show(ui, |ui| {
             ui.horizontal(|ui| {
-                frame_timer.ui(ui, render.rendering());
+                frame_timer.ui(ui, rendering);
                 ui.separator();
                 match (view_ctx.scene, view_ctx.bake) {
                     (Some(s), Some(b)) => ui.label(format!(
@@ -412,8 +424,8 @@ impl OmmApp {
             match tab {
                 Tab::Subdivision => subdivision.ui(ui, &mut view_ctx),
                 Tab::Tree => tree.ui(ui, &mut view_ctx),
-                Tab::Render => render.ui(ui, &mut view_ctx),
-                Tab::Timings => timings.ui(ui, &mut view_ctx, render, frame_timer),
+                Tab::Render => render_view.ui(ui, &mut view_ctx),
+                Tab::Timings => timings.ui(ui, &mut view_ctx, frame_timer),
                 Tab::Both => {
                     let half = ui.available_width() * 0.5;
                     egui::Panel::left("both_left")

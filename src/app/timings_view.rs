@@ -14,13 +14,13 @@ use egui_plot::{Legend, Line, LineStyle, MarkerShape, Plot, PlotPoints, Points};
 
 use super::ViewerContext;
 use super::frame_timer::FrameTimer;
-use super::render_view::{RenderView, traversal_label, unavailable};
+use super::render_view::{LiveRender, traversal_label, unavailable};
 use super::timings::{MethodStats, Series};
 use crate::gpu::ray_query::Traversal;
 use crate::trace::Method;
 use crate::tracer::OUTLIER_FACTOR;
 
-/// The view's own state (the data is the render view's).
+/// The view's own state (none: the data is the live render's, [`LiveRender`]).
 #[derive(Debug, Default)]
 pub struct TimingsView {}
 
@@ -56,11 +56,11 @@ impl TimingsView {
         &mut self,
         ui: &mut egui::Ui,
         ctx: &mut ViewerContext<'_>,
-        render: &mut RenderView,
         frame_timer: &FrameTimer,
     ) {
         let TimingsView {} = self;
-        controls(ui, ctx, render);
+        controls(ui, ctx);
+        let render: &LiveRender = ctx.render;
         let log = &render.timings;
         let stats = log.all_stats();
         match stats.first() {
@@ -127,16 +127,18 @@ impl TimingsView {
         ab_ratios(ui, render, &stats);
         ui.separator();
         ui.label(format!("app: {}", frame_timer.text()));
-        super::eval_view::show(ui, ctx, render);
+        super::eval_view::show(ui, ctx);
     }
 }
 
-fn controls(ui: &mut egui::Ui, ctx: &mut ViewerContext<'_>, render: &mut RenderView) {
+fn controls(ui: &mut egui::Ui, ctx: &mut ViewerContext<'_>) {
+    let bake = ctx.bake;
+    let render = &mut *ctx.render;
     ui.horizontal_wrapped(|ui| {
         ui.checkbox(&mut render.ab.enabled, "A/B mode")
             .on_hover_text("trace the methods ticked here in turn, one frame each");
         for m in Method::ALL {
-            let why = ctx.bake.and_then(|b| unavailable(m, b));
+            let why = bake.and_then(|b| unavailable(m, b));
             let mut on = render.ab.methods.contains(&m);
             let r = ui.add_enabled(
                 why.is_none(),
@@ -243,7 +245,7 @@ fn table(ui: &mut egui::Ui, stats: &[MethodStats]) {
 
 /// Each A/B series' median against the first one's (`× A`), when both have frames: the
 /// methods × traversals of the cycle, method-major.
-fn ab_ratios(ui: &mut egui::Ui, render: &RenderView, stats: &[MethodStats]) {
+fn ab_ratios(ui: &mut egui::Ui, render: &LiveRender, stats: &[MethodStats]) {
     let of = |k: Series| stats.iter().find(|s| s.series() == k);
     let cycle = render.ab.methods.iter().flat_map(|m| {
         render

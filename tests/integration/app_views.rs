@@ -438,7 +438,7 @@ fn clicking_a_pixel_selects_the_triangle_and_point_hit() {
     });
     harness.run();
     let app = harness.state();
-    let rect = app.render.image_rect.expect("the image was drawn");
+    let rect = app.render_view.image_rect.expect("the image was drawn");
     let bake = app.bake.clone().unwrap();
     // What the image shown was traced from: a click replays its pixel with the same method.
     let (flat, camera) = app.render.shown_frame.clone().expect("a frame is shown");
@@ -811,7 +811,7 @@ fn ab_difference_counts_the_pixels_that_differ_and_clicks_select() {
     let shown = format!("{} against {}: {}", b.label(), a.label(), diff.label());
     assert!(has_text(&harness, &shown), "the count is shown: {shown}");
     // Click a differing pixel whose texture hit is a masked triangle with a map.
-    let rect = app.render.image_rect.expect("the image was drawn");
+    let rect = app.render_view.image_rect.expect("the image was drawn");
     let (x, y, tri) = differing
         .iter()
         .map(|&k| (k as u32 % w, k as u32 / w))
