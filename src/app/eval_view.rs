@@ -51,8 +51,8 @@ use super::ViewerContext;
 pub use crate::eval::plots::Panel;
 use crate::eval::plots::sweep_series;
 use crate::eval::{self, Options, Progress, Report};
-use crate::tracer::Backend;
 use crate::scene::Scene;
+use crate::tracer::Backend;
 
 /// The label of the button that starts a sweep.
 pub const RUN_LABEL: &str = "Run accuracy sweep (quick)";

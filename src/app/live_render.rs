@@ -239,9 +239,10 @@ impl WorkerState {
         };
         let device = match request.tracer {
             Backend::Cpu => self.cpu.clone(),
-            Backend::Gpu => match self.gpu.get_or_insert_with(|| {
-                Device::open(Backend::Gpu).map_err(|e| e.to_string())
-            }) {
+            Backend::Gpu => match self
+                .gpu
+                .get_or_insert_with(|| Device::open(Backend::Gpu).map_err(|e| e.to_string()))
+            {
                 Ok(d) => d.clone(),
                 Err(e) => {
                     done.result = Err(e.clone());

@@ -431,17 +431,18 @@ impl LiveRender {
     /// The difference of the first two A/B series (methods × traversals, in order) whose
     /// newest images are of the frame `key` describes (same bake, camera, size, tracer, view).
     fn update_difference(&mut self, key: RenderKey) {
-        let same_frame = |k: &RenderKey| RenderKey {
-            method: key.method,
-            traversal: key.traversal,
-            ..*k
-        } == key;
-        let mut of_frame = self.ab.methods.iter().flat_map(|m| {
-            self.ab
-                .traversals
-                .iter()
-                .map(move |t| Series::new(*m, *t))
-        });
+        let same_frame = |k: &RenderKey| {
+            RenderKey {
+                method: key.method,
+                traversal: key.traversal,
+                ..*k
+            } == key
+        };
+        let mut of_frame = self
+            .ab
+            .methods
+            .iter()
+            .flat_map(|m| self.ab.traversals.iter().map(move |t| Series::new(*m, *t)));
         let mut pair = of_frame
             .by_ref()
             .filter(|s| self.ab_images.get(s).is_some_and(|i| same_frame(&i.key)));
@@ -489,7 +490,11 @@ impl LiveRender {
                     self.gpu_error = Some(e);
                     self.tracer = Backend::Cpu;
                 } else {
-                    self.error = Some(format!("{} on {}: {e}", series.label(), done.tracer.label()));
+                    self.error = Some(format!(
+                        "{} on {}: {e}",
+                        series.label(),
+                        done.tracer.label()
+                    ));
                     // Ray queries asked for before the device was known: from now on the
                     // option is disabled and A/B skips it, so A/B and continuous go on.
                     let rq_missing = done.traversal == Traversal::Rq && !done.ray_query;
@@ -585,5 +590,4 @@ impl LiveRender {
             }
         )
     }
-
 }

@@ -70,7 +70,12 @@ impl std::fmt::Debug for RenderView {
 }
 
 /// Uploads `image` into `slot` (a new texture the first time).
-fn upload(ctx: &egui::Context, slot: &mut Option<egui::TextureHandle>, name: &str, image: &egui::ColorImage) {
+fn upload(
+    ctx: &egui::Context,
+    slot: &mut Option<egui::TextureHandle>,
+    name: &str,
+    image: &egui::ColorImage,
+) {
     match slot {
         Some(t) => t.set(image.clone(), TextureOptions::NEAREST),
         None => *slot = Some(ctx.load_texture(name, image.clone(), TextureOptions::NEAREST)),
@@ -130,10 +135,7 @@ impl RenderView {
                 .on_hover_text("magenta: pixels that differ; elsewhere A's image, dimmed. Click one to select its triangle and point (as A hit it)");
         }
         let (texture, click_frame) = match (difference, &self.diff_texture) {
-            (Some((a, _, _)), Some(t)) => (
-                Some(t),
-                render.ab_frame(*a),
-            ),
+            (Some((a, _, _)), Some(t)) => (Some(t), render.ab_frame(*a)),
             _ => (self.texture.as_ref(), render.shown_frame.clone()),
         };
         let Some(texture) = texture else {
@@ -204,7 +206,6 @@ impl RenderView {
             }
         });
     }
-
 }
 
 fn method_row(ui: &mut egui::Ui, render: &mut LiveRender, bake: &Bake) {
@@ -300,10 +301,11 @@ fn controls_row(ui: &mut egui::Ui, render: &mut LiveRender, scene: &Scene) {
         .on_hover_text(
             "show where the first two A/B methods' images differ (magenta), with the count",
         );
-        ui.checkbox(&mut render.overlay, "OMM overlay").on_hover_text(
-            "colour each primary hit by what the any-hit code decided (no shading, no \
+        ui.checkbox(&mut render.overlay, "OMM overlay")
+            .on_hover_text(
+                "colour each primary hit by what the any-hit code decided (no shading, no \
              shadow rays; A/B frames stay shaded)",
-        );
+            );
     });
 }
 

@@ -12,10 +12,10 @@
 use std::collections::VecDeque;
 
 use crate::gpu::ray_query::Traversal;
-use crate::tracer::Summary;
 use crate::trace::Method;
 use crate::trace::flat::MethodMemory;
 use crate::trace::layout::Counters;
+use crate::tracer::Summary;
 
 /// Samples kept at most, whatever the window.
 pub const MAX_SAMPLES: usize = 4096;

@@ -52,12 +52,7 @@ pub fn bytes(n: u64) -> String {
 
 impl TimingsView {
     /// Draws the view.
-    pub fn ui(
-        &mut self,
-        ui: &mut egui::Ui,
-        ctx: &mut ViewerContext<'_>,
-        frame_timer: &FrameTimer,
-    ) {
+    pub fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut ViewerContext<'_>, frame_timer: &FrameTimer) {
         let TimingsView {} = self;
         controls(ui, ctx);
         let render: &LiveRender = ctx.render;

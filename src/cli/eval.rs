@@ -7,9 +7,9 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use ommscope::eval::{self, Options, Progress, scale};
-use ommscope::tracer::Backend;
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
+use ommscope::tracer::Backend;
 
 #[derive(Debug, clap::Args)]
 pub struct EvalArgs {

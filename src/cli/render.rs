@@ -6,8 +6,8 @@ use std::process::ExitCode;
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use ommscope::gpu::ray_query::{AnyRenderer, Traversal};
 use ommscope::gpu::View;
+use ommscope::gpu::ray_query::{AnyRenderer, Traversal};
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
@@ -416,15 +416,15 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
             for &traversal in &b.traversals {
                 // Our BVH's errors end the benchmark; a traversal the tracer lacks (ray
                 // queries on an adapter without them, or on the CPU) makes an unavailable row.
-                let mut tracer =
-                    match Tracer::new(device, flat.clone(), traversal, (width, height)) {
-                        Ok(t) => t,
-                        Err(e) if traversal == Traversal::Rq => {
-                            rows.push(Row::unavailable(method, *backend, traversal, e.to_string()));
-                            continue;
-                        }
-                        Err(e) => return Err(e.into()),
-                    };
+                let mut tracer = match Tracer::new(device, flat.clone(), traversal, (width, height))
+                {
+                    Ok(t) => t,
+                    Err(e) if traversal == Traversal::Rq => {
+                        rows.push(Row::unavailable(method, *backend, traversal, e.to_string()));
+                        continue;
+                    }
+                    Err(e) => return Err(e.into()),
+                };
                 eprintln!("measuring {method} ({backend}, {traversal})");
                 let stats = tracer.measure(&plan)?;
                 rows.push(Row::measured(&tracer, stats, *backend));
@@ -441,8 +441,8 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
         let texture = median_of(&rows, Method::Texture, backend, traversal);
         let bvh = median_of(&rows, method, backend, Traversal::Bvh)
             .filter(|_| traversal != Traversal::Bvh);
-        let gpu = median_of(&rows, method, Backend::Gpu, traversal)
-            .filter(|_| backend != Backend::Gpu);
+        let gpu =
+            median_of(&rows, method, Backend::Gpu, traversal).filter(|_| backend != Backend::Gpu);
         let r = &mut rows[i];
         r.ratio_to_texture = r.median_ms.zip(texture).map(|(m, t)| m / t);
         r.ratio_to_bvh = r.median_ms.zip(bvh).map(|(m, t)| m / t);

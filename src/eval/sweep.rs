@@ -12,7 +12,7 @@ use crate::scene::bake::{BakeSettings, micromaps_for};
 use std::sync::Arc;
 
 use crate::trace::{Camera, Method, TraceGeometry, TraceScene};
-use crate::tracer::{Device, FramePlan, FrameStats, Traversal, Tracer};
+use crate::tracer::{Device, FramePlan, FrameStats, Tracer, Traversal};
 
 use super::accuracy::{Accuracy, compare, pixel_error};
 use super::layouts;
@@ -78,7 +78,9 @@ pub(super) fn methods() -> (Vec<Method>, Vec<Unavailable>) {
 pub(super) fn device_lines(device: &Device) -> (String, String) {
     let timing = match (device.backend(), device.clock()) {
         (_, crate::tracer::Clock::GpuTimestamps) => "GPU timestamp queries around the trace pass",
-        (crate::tracer::Backend::Gpu, _) => "wall clock from submit to readback (no TIMESTAMP_QUERY)",
+        (crate::tracer::Backend::Gpu, _) => {
+            "wall clock from submit to readback (no TIMESTAMP_QUERY)"
+        }
         (crate::tracer::Backend::Cpu, _) => "wall clock of the CPU frame",
     };
     (device.description(), timing.to_owned())
@@ -278,12 +280,8 @@ pub fn run_with_stop(
                     let acc = compare(&truth.micromaps, set)?;
                     let mut measured = Vec::new();
                     for method in of_format(format) {
-                        let flat = TraceScene::with_geometry(
-                            geometry.clone(),
-                            scene,
-                            method,
-                            Some(set),
-                        )?;
+                        let flat =
+                            TraceScene::with_geometry(geometry.clone(), scene, method, Some(set))?;
                         let method_bytes = flat.memory.total();
                         let frame = frames_of(
                             &tracer_device,

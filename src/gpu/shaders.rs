@@ -25,9 +25,9 @@ use crate::micromap::index::MAX_LEVEL;
 use crate::micromap::state::Format;
 use crate::micromap::succinct::{RankDirectory, child_rank};
 use crate::trace::Method;
-use crate::trace::method::ENCODINGS;
 use crate::trace::bvh::STACK_SIZE;
 use crate::trace::layout::*;
+use crate::trace::method::ENCODINGS;
 
 /// `scene.wgsl`.
 pub const SCENE: &str = include_str!("shaders/scene.wgsl");
@@ -116,7 +116,13 @@ fn method_constants() -> String {
     let wgsl_name = |s: &str| s.to_uppercase().replace('-', "_");
     let mut s: String = Method::ALL
         .iter()
-        .map(|m| format!("const METHOD_{}: u32 = {}u;\n", wgsl_name(&m.name()), m.code()))
+        .map(|m| {
+            format!(
+                "const METHOD_{}: u32 = {}u;\n",
+                wgsl_name(&m.name()),
+                m.code()
+            )
+        })
         .collect();
     for e in ENCODINGS {
         s.push_str(&format!(

@@ -15,9 +15,9 @@ use super::bvh::STACK_SIZE;
 use super::layout::*;
 use super::method::{Encoding, Method, TreeLayout};
 use crate::micromap::index::{Level, MAX_LEVEL, exact};
+use crate::micromap::state::Format;
 use crate::micromap::succinct::RankDirectory;
 use crate::micromap::succinct::child_rank;
-use crate::micromap::state::Format;
 
 /// `t` of a missed box.
 const MISS: f32 = 3.0e38;
@@ -641,7 +641,9 @@ impl TraceScene {
         let mut c = OVERLAY_MISS;
         if let Some((_, u, v, k)) = hit {
             c = OVERLAY_GEOMETRY;
-            if self.geometry.triangles[k].flags & TRIANGLE_MASKED != 0 && self.method != Method::Opaque {
+            if self.geometry.triangles[k].flags & TRIANGLE_MASKED != 0
+                && self.method != Method::Opaque
+            {
                 let (u, v) = clamp_barycentrics(u, v);
                 if self.reads_two_state() || self.reads_four_state() {
                     let state = self.omm_state(self.shades[k].omm, u, v);
@@ -706,15 +708,16 @@ impl TraceScene {
             counters: Counters::default(),
             skipped: 0,
         };
-        self.trace(&ray, MISS, false, &mut tally).map(|(t, u, v, k)| {
-            let (u, v) = clamp_barycentrics(u, v);
-            PrimaryHit {
-                scene_triangle: self.geometry.triangles[k].scene_triangle,
-                u,
-                v,
-                t,
-            }
-        })
+        self.trace(&ray, MISS, false, &mut tally)
+            .map(|(t, u, v, k)| {
+                let (u, v) = clamp_barycentrics(u, v);
+                PrimaryHit {
+                    scene_triangle: self.geometry.triangles[k].scene_triangle,
+                    u,
+                    v,
+                    t,
+                }
+            })
     }
 
     fn pixel_tally(&self, frame: &GpuFrame, x: u32, y: u32, c: &mut Tally) -> u32 {
@@ -723,7 +726,9 @@ impl TraceScene {
         c.skipped = 0;
         let hit = self.trace(&ray, MISS, false, c);
         if frame.overlay == OVERLAY_TRIANGLES {
-            return hit.map_or(0, |(_, _, _, k)| self.geometry.triangles[k].scene_triangle + 1);
+            return hit.map_or(0, |(_, _, _, k)| {
+                self.geometry.triangles[k].scene_triangle + 1
+            });
         }
         let color = match hit {
             _ if frame.overlay == OVERLAY_STATES => self.overlay_color(hit, c.skipped),

@@ -99,7 +99,10 @@ impl Encoding {
             if matches!(
                 (ENCODINGS[e], self),
                 (Encoding::Raw, Encoding::Raw)
-                    | (Encoding::Tree(TreeLayout::Talk), Encoding::Tree(TreeLayout::Talk))
+                    | (
+                        Encoding::Tree(TreeLayout::Talk),
+                        Encoding::Tree(TreeLayout::Talk)
+                    )
                     | (
                         Encoding::Tree(TreeLayout::LevelOrder),
                         Encoding::Tree(TreeLayout::LevelOrder)
@@ -177,8 +180,7 @@ impl Method {
     /// The talk's succinct tree, 2-state.
     pub const TREE2: Method = Method::Micromap(Format::TwoState, Encoding::Tree(TreeLayout::Talk));
     /// The talk's succinct tree, 4-state.
-    pub const TREE4: Method =
-        Method::Micromap(Format::FourState, Encoding::Tree(TreeLayout::Talk));
+    pub const TREE4: Method = Method::Micromap(Format::FourState, Encoding::Tree(TreeLayout::Talk));
     /// Level-order succinct tree, 2-state.
     pub const TREE2_LO: Method =
         Method::Micromap(Format::TwoState, Encoding::Tree(TreeLayout::LevelOrder));
@@ -260,7 +262,9 @@ impl Method {
                     + matches!(format, Format::FourState) as u32
             }
             Method::Hardware(h) => {
-                FIRST_MICROMAP_CODE + 2 * ENCODINGS.len() as u32 + matches!(h, Hardware::FastTrace) as u32
+                FIRST_MICROMAP_CODE
+                    + 2 * ENCODINGS.len() as u32
+                    + matches!(h, Hardware::FastTrace) as u32
             }
         }
     }
@@ -347,15 +351,29 @@ mod tests {
         assert_eq!(
             names,
             [
-                "opaque", "texture", "bitmask", "raw2", "raw4", "tree2", "tree4", "tree2-lo",
-                "tree4-lo", "tree2-cr", "tree4-cr", "fast-build", "fast-trace"
+                "opaque",
+                "texture",
+                "bitmask",
+                "raw2",
+                "raw4",
+                "tree2",
+                "tree4",
+                "tree2-lo",
+                "tree4-lo",
+                "tree2-cr",
+                "tree4-cr",
+                "fast-build",
+                "fast-trace"
             ]
         );
         for (k, m) in Method::ALL.iter().enumerate() {
             assert_eq!(m.code(), k as u32, "{m}");
             assert_eq!(m.name().parse::<Method>(), Ok(*m));
         }
-        assert_eq!(Method::TREE4_LO.encoding(), Some(Encoding::Tree(TreeLayout::LevelOrder)));
+        assert_eq!(
+            Method::TREE4_LO.encoding(),
+            Some(Encoding::Tree(TreeLayout::LevelOrder))
+        );
         assert_eq!(Method::RAW2.micromap_format(), Some(Format::TwoState));
         assert!(Method::TREE4_CR.reads_alpha_texels() && !Method::TREE2_CR.reads_alpha_texels());
         assert!("raw3".parse::<Method>().is_err());

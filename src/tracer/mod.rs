@@ -179,9 +179,9 @@ impl Device {
 
     /// Trace pipelines compiled on this device so far (one per method at most).
     pub fn pipelines_compiled(&self) -> usize {
-        self.gpu.as_ref().map_or(0, |g| {
-            g.compiles.load(std::sync::atomic::Ordering::Relaxed)
-        })
+        self.gpu
+            .as_ref()
+            .map_or(0, |g| g.compiles.load(std::sync::atomic::Ordering::Relaxed))
     }
 
     /// The method's pipeline, compiled on first use.
@@ -350,7 +350,9 @@ impl Tracer {
         let mut first_image = None;
         for k in 0..plan.warmup + frames {
             let timed = k >= plan.warmup;
-            let camera = plan.path.camera(&self.scene, k.saturating_sub(plan.warmup), frames);
+            let camera = plan
+                .path
+                .camera(&self.scene, k.saturating_sub(plan.warmup), frames);
             let keep = timed && plan.keep_first_image && first_image.is_none();
             let r = self.frame(&camera, plan.view, keep)?;
             if timed {

@@ -15,7 +15,6 @@ use std::sync::Arc;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 use ommscope::app::bake_job::SceneSource;
-use ommscope::tracer::Backend;
 use ommscope::app::render_view::traversal_label;
 use ommscope::app::timings::Series;
 use ommscope::app::timings_view::bytes;
@@ -28,6 +27,7 @@ use ommscope::micromap::micromaps::OmmIndex;
 use ommscope::micromap::succinct::{OpacityTree, Talk};
 use ommscope::trace::layout::Counters;
 use ommscope::trace::{Method, TraceScene};
+use ommscope::tracer::Backend;
 
 /// The app on the built-in scene, baked at a fixed level (quick), bake finished.
 fn baked_app(level: u32) -> OmmApp {

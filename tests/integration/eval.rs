@@ -9,7 +9,6 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use ommscope::eval::plots;
 use ommscope::eval::{self, CSV_COLUMNS, EvalError, Options, Point, Progress, Report};
-use ommscope::tracer::Backend;
 use ommscope::gpu::GpuContext;
 use ommscope::micromap::bake::{LevelChoice, Mode};
 use ommscope::micromap::index::Level;
@@ -17,6 +16,7 @@ use ommscope::micromap::state::Format;
 use ommscope::micromap::succinct::Layout;
 use ommscope::scene::load;
 use ommscope::trace::Method;
+use ommscope::tracer::Backend;
 
 /// A tiny sweep: levels 2 and 3, 48×32 frames, the CPU tracer (also used by `app_eval`).
 pub(crate) fn tiny() -> Options {
@@ -69,7 +69,11 @@ fn budget_of(layout: &str) -> Option<f64> {
 fn the_sweep_builds_one_bvh_for_all_its_renders() {
     let r = report();
     assert_eq!(r.bvh_builds, 1, "{} renders", r.renders);
-    assert!(r.renders > 10, "the sweep renders many times: {}", r.renders);
+    assert!(
+        r.renders > 10,
+        "the sweep renders many times: {}",
+        r.renders
+    );
 }
 
 #[test]

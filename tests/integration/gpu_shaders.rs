@@ -233,7 +233,10 @@ fn method_constants_match_the_rust_codes() {
         let guard = anyhit[..call]
             .rfind(&format!("if (encoding == ENCODING_{}) {{", wgsl(&e.stem())))
             .unwrap_or_else(|| panic!("{lookup} behind its encoding's test"));
-        assert!(!anyhit[guard..call].contains('}'), "{lookup}: directly behind it");
+        assert!(
+            !anyhit[guard..call].contains('}'),
+            "{lookup}: directly behind it"
+        );
     }
 }
 

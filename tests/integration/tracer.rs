@@ -38,7 +38,9 @@ fn bake(scene: &Scene, format: Format, level: u32) -> ommscope::micromap::microm
         format,
         ..BakeSettings::default()
     };
-    micromaps_for(scene, &settings, &|_, _| {}).unwrap().micromaps
+    micromaps_for(scene, &settings, &|_, _| {})
+        .unwrap()
+        .micromaps
 }
 
 /// The format a method reads, baked at `level`, or nothing.
@@ -135,7 +137,13 @@ fn the_picked_triangle_is_the_one_in_the_image() {
         let scene = load::open(spec).unwrap();
         let geometry = TraceGeometry::new(&scene).unwrap();
         let mut id_images = Vec::new();
-        for method in [Method::Opaque, Method::Texture, Method::RAW2, Method::RAW4, Method::TREE2_LO] {
+        for method in [
+            Method::Opaque,
+            Method::Texture,
+            Method::RAW2,
+            Method::RAW4,
+            Method::TREE2_LO,
+        ] {
             let maps = maps_for(&scene, method, 3);
             let flat = Arc::new(
                 TraceScene::with_geometry(geometry.clone(), &scene, method, maps.as_ref()).unwrap(),
@@ -165,7 +173,10 @@ fn the_picked_triangle_is_the_one_in_the_image() {
         if scene.masked_triangles().is_empty() {
             continue;
         }
-        assert_ne!(opaque, texture, "{spec}: the alpha test changes what is hit");
+        assert_ne!(
+            opaque, texture,
+            "{spec}: the alpha test changes what is hit"
+        );
     }
     assert_eq!(checked, 3 * 5 * 300);
 }
@@ -178,12 +189,27 @@ fn bench_rows_carry_the_tracer_and_quantiles() {
     let tracers = if gpu { "gpu,cpu" } else { "cpu" };
     let out = Command::new(env!("CARGO_BIN_EXE_ommscope"))
         .args([
-            "bench", "builtin", "--methods", "opaque,raw2", "--tracer", tracers, "--frames",
-            "4", "--warmup", "1", "--size", "48x32", "--json",
+            "bench",
+            "builtin",
+            "--methods",
+            "opaque,raw2",
+            "--tracer",
+            tracers,
+            "--frames",
+            "4",
+            "--warmup",
+            "1",
+            "--size",
+            "48x32",
+            "--json",
         ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let rows = doc["rows"].as_array().unwrap();
     let expect: Vec<&str> = tracers.split(',').collect();
