@@ -62,6 +62,21 @@ fn click(harness: &mut Harness<'_, OmmApp>, pos: egui::Pos2) {
     harness.run();
 }
 
+/// Clicks the centre of pixel `(x, y)` of a `[w, h]` render drawn in `rect`; the app after.
+fn click_pixel<'h>(
+    harness: &'h mut Harness<'_, OmmApp>,
+    rect: egui::Rect,
+    [w, h]: [u32; 2],
+    (x, y): (u32, u32),
+) -> &'h OmmApp {
+    let at = egui::pos2(
+        rect.left() + (x as f32 + 0.5) / w as f32 * rect.width(),
+        rect.top() + (y as f32 + 0.5) / h as f32 * rect.height(),
+    );
+    click(harness, at);
+    harness.state()
+}
+
 fn has_text(harness: &Harness<'_, OmmApp>, text: &str) -> bool {
     harness.query_all_by_value(text).next().is_some()
         || harness.query_all_by_label(text).next().is_some()
@@ -459,12 +474,7 @@ fn clicking_a_pixel_selects_the_triangle_and_point_hit() {
             (Some(e) != selected).then_some((x, y, tri, u, v))
         })
         .expect("some pixel shows a masked triangle");
-    let at = egui::pos2(
-        rect.left() + (x as f32 + 0.5) / w as f32 * rect.width(),
-        rect.top() + (y as f32 + 0.5) / h as f32 * rect.height(),
-    );
-    click(&mut harness, at);
-    let app = harness.state();
+    let app = click_pixel(&mut harness, rect, [w, h], (x, y));
     let entry = app.selection.entry.expect("an entry is selected");
     assert_eq!(bake.micromaps.entries[entry].triangle, tri);
     let [su, sv] = app.selection.point.expect("a point is selected");
@@ -824,12 +834,7 @@ fn ab_difference_counts_the_pixels_that_differ_and_clicks_select() {
                 .then_some((x, y, tri))
         })
         .expect("a differing pixel shows a masked triangle under texture");
-    let at = egui::pos2(
-        rect.left() + (x as f32 + 0.5) / w as f32 * rect.width(),
-        rect.top() + (y as f32 + 0.5) / h as f32 * rect.height(),
-    );
-    click(&mut harness, at);
-    let app = harness.state();
+    let app = click_pixel(&mut harness, rect, [w, h], (x, y));
     let entry = app.selection.entry.expect("an entry is selected");
     assert_eq!(bake.micromaps.entries[entry].triangle, tri);
 }
