@@ -5,7 +5,8 @@
 //! - [`device_descriptor`] is what the host should ask its adapter for: the host's own
 //!   limits, plus `TIMESTAMP_QUERY` when the adapter has it (so [`super::Renderer`] can time
 //!   its pass), `EXPERIMENTAL_RAY_QUERY` when it has that (so the app's live render can use
-//!   the driver's traversal, [`super::ray_query`]) and the adapter's storage-buffer limits (so large scenes fit one binding, as
+//!   the driver's traversal, [`super::ray_query`]) and the adapter's storage-buffer limits (the
+//!   count per stage, and the binding size, so large scenes fit one binding, as
 //!   with [`GpuContext::new`]).
 //! - [`GpuContext::from_shared`] wraps the host's adapter, device and queue. Nothing is
 //!   created; cloning the handles costs a reference count.
@@ -17,7 +18,7 @@ use super::GpuContext;
 /// `TIMESTAMP_QUERY` and `EXPERIMENTAL_RAY_QUERY` added when `adapter` has them (the latter
 /// with wgpu's experimental features turned on and the acceleration-structure limits raised to
 /// the adapter's, as [`GpuContext::new`] does), and `max_storage_buffer_binding_size` /
-/// `max_buffer_size` raised to the adapter's.
+/// `max_buffer_size` and `max_storage_buffers_per_shader_stage` raised to the adapter's.
 pub fn device_descriptor(
     adapter: &wgpu::Adapter,
     base: wgpu::DeviceDescriptor<'static>,
@@ -46,6 +47,12 @@ pub fn device_descriptor(
             adapter_limits.max_acceleration_structures_per_shader_stage;
     }
     let required_limits = wgpu::Limits {
+        // The ray-query pipeline binds 9 storage buffers (scene 5, frame 3 — the frame
+        // parameters are read-only storage, docs/bimodal-frames.md — and the primitive map),
+        // one past the default limit of 8.
+        max_storage_buffers_per_shader_stage: adapter_limits
+            .max_storage_buffers_per_shader_stage
+            .max(base_limits.max_storage_buffers_per_shader_stage),
         max_storage_buffer_binding_size: adapter_limits
             .max_storage_buffer_binding_size
             .max(base_limits.max_storage_buffer_binding_size),
