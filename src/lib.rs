@@ -13,7 +13,7 @@
 //! | [`gpu`] | wgpu device, buffers, the trace pipeline (one per alpha-test method), parity probes, timestamps | windows, egui |
 //! | [`tracer`] | [`tracer::Tracer`]: the one frame loop and measurement over every traversal (GPU BVH, ray queries, CPU), with the crate's quantile code | windows |
 //! | [`eval`] | the accuracy/time sweep behind `ommscope eval`: points, CSV/JSON, PNG plots | windows |
-//! | [`bench`] | measurement harnesses behind `ommscope bench` (point sets, timings, error rates) | GPUs, windows |
+//! | [`bench`](mod@bench) | measurement harnesses behind `ommscope bench` (point sets, timings, error rates) | GPUs, windows |
 //! | [`app`] | the desktop app: eframe views over one shared selection | — |
 //! | [`output`] | atomic file writes (temporary file, fsync, rename) and the checks before them | what is written |
 //! | `cli` (binary only) | argument parsing and the commands | — |

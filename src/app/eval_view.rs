@@ -199,7 +199,7 @@ impl Drop for EvalJob {
 #[derive(Debug, Default)]
 pub struct EvalView {
     /// The options of the next sweep; `None`: [`Options::quick`] on the GPU tracer when the
-    /// app has a GPU (the render view's adapter or eframe's device), else on the CPU one.
+    /// app has a GPU (the live render's adapter or eframe's device), else on the CPU one.
     pub options: Option<Options>,
     /// The running sweep.
     pub job: Option<EvalJob>,

@@ -144,7 +144,7 @@ pub struct LiveRender {
     /// What the image shown shows (shaded, or the overlay).
     pub shown_view: Option<View>,
     /// The image shown's flattened scene (its method, its bake) and camera: what a click
-    /// replays ([`pick`]).
+    /// replays ([`super::render_view::pick`]).
     pub shown_frame: Option<(Arc<TraceScene>, Camera)>,
     /// In A/B mode, each series' newest image with what it was traced from.
     ab_images: HashMap<Series, AbImage>,

@@ -4,7 +4,8 @@
 //! median, which the plot marks with red crosses, rays, any-hits, fallbacks and texture tests
 //! per frame, the bytes the method reads), the A/B controls, and the app's own frame time.
 //!
-//! The frames come from [`RenderView`]: turn on **A/B** to alternate the chosen methods on the
+//! The frames come from the live render the app owns ([`LiveRender`], read and set through the
+//! view context): turn on **A/B** to alternate the chosen methods on the
 //! chosen traversals one frame each (same camera, same load, interleaved in time; one method on
 //! both traversals compares our BVH with the driver's), or **continuous** to repeat the shown
 //! method. The times are GPU timestamps of the trace pass where the adapter has

@@ -23,7 +23,7 @@
 //! texels when the method falls back to them (`raw4`, `tree4`); `method_bytes` is what the
 //! GPU method itself reads (`TraceScene::memory`).
 //!
-//! Truth is the exact 4-state bake at the same level choice ([`accuracy`]); pixel error is
+//! Truth is the exact 4-state bake at the same level choice (`accuracy`); pixel error is
 //! the fraction of pixels that differ from the `texture` method's image at the same camera
 //! (the default framing). The exact 4-state points are exact by construction: the sweep's
 //! tests check that their pixel and micro-triangle errors are zero.

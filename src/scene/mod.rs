@@ -76,7 +76,7 @@ pub struct Draw {
     pub mirrored: bool,
 }
 
-/// Micromaps read from the file rather than baked: [`Micromaps`] over the scene's masked
+/// Micromaps read from the file rather than baked: [`Micromaps`](crate::micromap::micromaps::Micromaps) over the scene's masked
 /// triangles (entries in triangle order), with what the file said of them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FileMicromaps {

@@ -1,7 +1,7 @@
 //! The pinhole camera and the sun.
 //!
 //! The camera's ray basis is computed once per frame in f64 and rounded to f32
-//! ([`GpuFrame`]'s `origin`, `corner`, `du`, `dv`), so the CPU and GPU tracers start from the
+//! ([`GpuFrame`](super::layout::GpuFrame)'s `origin`, `corner`, `du`, `dv`), so the CPU and GPU tracers start from the
 //! same numbers and only the per-pixel arithmetic runs on each side.
 
 use glam::{DVec3, Vec3};

@@ -52,7 +52,7 @@
 //! | [`exact`] | the same rule evaluated without rounding error | the spec's + 3 ops | nowhere (tested against exact rationals) |
 //!
 //! `u * 2^L` and `fu - floor(fu)` are exact in f32; only the sum of the two fractional parts is
-//! not, and [`exact`] replaces it by an exact comparison. [`reference`] is a slow, independent
+//! not, and [`exact`] replaces it by an exact comparison. [`reference`](mod@reference) is a slow, independent
 //! oracle (the same rule in f64, which is exact for f32 inputs, and the curve by exact integer
 //! recursion) that the tests and `ommscope bench index` measure the variants against.
 //!
