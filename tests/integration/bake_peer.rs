@@ -33,6 +33,7 @@
 //! opaque when `>= 0.5`); ours by 4 sample points, the centroids of its level-1
 //! sub-triangles (opaque on a tie). The counts of lean differences are printed.
 
+use super::cli::ommscope;
 use glam::DVec2;
 use ommscope::bench::bake_peer::{
     PeerCase, Unorm8Alpha, blob_mask, circle_mask, class, mask, ours_bake, peer_rasterize,
@@ -462,14 +463,6 @@ fn meshoptimizer_orders_micro_triangles_along_our_bird_curve() {
             }
         }
     }
-}
-
-fn ommscope(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_ommscope"))
-        .args(args)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .expect("the binary runs")
 }
 
 #[test]

@@ -1,13 +1,7 @@
 //! The `ommscope bake` and `ommscope stats` command lines.
 
-use std::process::{Command, Output};
-
-fn ommscope(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ommscope"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use super::cli::ommscope;
+use std::process::Command;
 
 fn shared(name: &str) -> String {
     format!(

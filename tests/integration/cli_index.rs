@@ -1,20 +1,6 @@
 //! The `ommscope index` and `ommscope bench index` command-line contracts.
 
-use std::io::Write;
-use std::process::{Command, Output, Stdio};
-
-fn ommscope(args: &[&str], stdin: &str) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ommscope"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the binary runs");
-    // A command that refuses its arguments exits before reading: ignore the broken pipe.
-    let _ = child.stdin.take().unwrap().write_all(stdin.as_bytes());
-    child.wait_with_output().unwrap()
-}
+use super::cli::ommscope_with_stdin as ommscope;
 
 #[test]
 fn stream_mode_prints_one_line_per_input_line_and_keeps_going() {

@@ -3,10 +3,10 @@
 //! for bit), one GPU run of the same kind, the CSV's shape, and the command's bad input.
 //! Timings are outputs here, never asserted.
 
-use std::process::Command;
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
+use super::cli::ommscope;
 use ommscope::eval::plots;
 use ommscope::eval::{self, CSV_COLUMNS, EvalError, Options, Point, Progress, Report};
 use ommscope::gpu::GpuContext;
@@ -312,13 +312,6 @@ fn gpu_sweep_matches_the_cpu_counters() {
             assert_eq!(g.pixel_error, Some(0.0), "{}", g.method);
         }
     }
-}
-
-fn ommscope(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ommscope"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
 }
 
 #[test]

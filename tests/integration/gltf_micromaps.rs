@@ -6,7 +6,6 @@
 //! error on any file written here.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::{Level, MicroTriangle, exact};
@@ -20,6 +19,7 @@ use ommscope::scene::stats::Stats;
 use ommscope::scene::write::{self, GltfKind};
 use serde_json::{Value, json};
 
+use super::cli::{json_of, ommscope};
 use super::gltf_validator::assert_valid;
 use super::scene_load::{Doc, TempDir, one_mesh, png, textured, with};
 
@@ -696,21 +696,8 @@ fn broken_micromaps_are_errors_that_name_the_field() {
     }
 }
 
-fn ommscope(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ommscope"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
 fn stats_json(args: &[&str]) -> Value {
-    let out = ommscope(&[&["stats", "--json"], args].concat());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    json_of(&ommscope(&[&["stats", "--json"], args].concat()))
 }
 
 #[test]

@@ -14,6 +14,7 @@ mod bake_scenes;
 mod bake_triangle;
 #[allow(dead_code)]
 mod capped;
+mod cli;
 mod cli_bake;
 mod cli_index;
 mod cli_outputs;

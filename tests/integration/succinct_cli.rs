@@ -1,24 +1,11 @@
 //! The `ommscope tree encode` and `ommscope tree lookup` command-line contracts.
 
-use std::io::Write;
-use std::process::{Command, Output, Stdio};
+use std::process::Output;
 
+use super::cli::ommscope_with_stdin as ommscope;
 use ommscope::micromap::index::{Level, exact};
 use ommscope::micromap::state::Format;
 use ommscope::micromap::succinct::samples;
-
-fn ommscope(args: &[&str], stdin: &str) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ommscope"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the binary runs");
-    // A command that refuses its arguments exits before reading: ignore the broken pipe.
-    let _ = child.stdin.take().unwrap().write_all(stdin.as_bytes());
-    child.wait_with_output().unwrap()
-}
 
 fn stdout(out: &Output) -> String {
     String::from_utf8(out.stdout.clone()).unwrap()

@@ -4,7 +4,6 @@
 //! the one the image shows (checked against the GPU's triangle-id image); `bench SCENE` rows
 //! carry the tracer and the quantiles.
 
-use std::process::Command;
 use std::sync::Arc;
 
 use ommscope::gpu::{GpuContext, View};
@@ -18,6 +17,8 @@ use ommscope::trace::{Method, TraceGeometry, TraceScene};
 use ommscope::tracer::{Device, FramePlan, Summary, Tracer, Traversal};
 use rand::rngs::SmallRng;
 use rand::{RngExt, SeedableRng};
+
+use super::cli::{json_of, ommscope};
 
 fn gpu_or_skip() -> Option<Device> {
     match GpuContext::new() {
@@ -187,30 +188,21 @@ fn the_picked_triangle_is_the_one_in_the_image() {
 fn bench_rows_carry_the_tracer_and_quantiles() {
     let gpu = gpu_or_skip().is_some();
     let tracers = if gpu { "gpu,cpu" } else { "cpu" };
-    let out = Command::new(env!("CARGO_BIN_EXE_ommscope"))
-        .args([
-            "bench",
-            "builtin",
-            "--methods",
-            "opaque,raw2",
-            "--tracer",
-            tracers,
-            "--frames",
-            "4",
-            "--warmup",
-            "1",
-            "--size",
-            "48x32",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let doc = json_of(&ommscope(&[
+        "bench",
+        "builtin",
+        "--methods",
+        "opaque,raw2",
+        "--tracer",
+        tracers,
+        "--frames",
+        "4",
+        "--warmup",
+        "1",
+        "--size",
+        "48x32",
+        "--json",
+    ]));
     let rows = doc["rows"].as_array().unwrap();
     let expect: Vec<&str> = tracers.split(',').collect();
     assert_eq!(rows.len(), 2 * expect.len());
@@ -229,10 +221,7 @@ fn bench_rows_carry_the_tracer_and_quantiles() {
             assert!(ratio.is_null(), "{row}");
         }
     }
-    let bad = Command::new(env!("CARGO_BIN_EXE_ommscope"))
-        .args(["bench", "builtin", "--tracer", "tpu"])
-        .output()
-        .unwrap();
+    let bad = ommscope(&["bench", "builtin", "--tracer", "tpu"]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown tracer 'tpu'"));
 }
