@@ -157,8 +157,13 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
                 one => vec![one.parse::<Traversal>()?],
             },
             backends: {
-                let mut b = args.tracer.clone();
-                b.dedup();
+                // Each tracer once, in the order given.
+                let mut b = Vec::new();
+                for t in &args.tracer {
+                    if !b.contains(t) {
+                        b.push(*t);
+                    }
+                }
                 b
             },
         }),

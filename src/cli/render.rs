@@ -327,12 +327,12 @@ impl Row {
         }
     }
 
-    fn measured(tracer: &Tracer, stats: FrameStats, backend: Backend) -> Row {
+    fn measured(tracer: &Tracer, stats: FrameStats) -> Row {
         let s = stats.summary;
         let flat = tracer.scene();
         Row {
             method: flat.method,
-            tracer: backend,
+            tracer: tracer.device().backend(),
             traversal: tracer.traversal(),
             available: true,
             reason: None,
@@ -427,7 +427,7 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
                 };
                 eprintln!("measuring {method} ({backend}, {traversal})");
                 let stats = tracer.measure(&plan)?;
-                rows.push(Row::measured(&tracer, stats, *backend));
+                rows.push(Row::measured(&tracer, stats));
             }
         }
     }

@@ -92,11 +92,11 @@ pub(super) fn frames_of(
     device: &Device,
     flat: TraceScene,
     camera: &Camera,
-    options_size: (u32, u32),
+    size: (u32, u32),
     warmup: usize,
     frames: usize,
 ) -> Result<FrameStats, EvalError> {
-    let mut tracer = Tracer::new(device, Arc::new(flat), Traversal::Bvh, options_size)?;
+    let mut tracer = Tracer::new(device, Arc::new(flat), Traversal::Bvh, size)?;
     Ok(tracer.measure(&FramePlan::fixed(*camera, warmup, frames))?)
 }
 

@@ -54,6 +54,13 @@ pub enum TreeLayout {
 }
 
 impl TreeLayout {
+    /// Every layout, in declaration order (a layout's position is its discriminant).
+    pub const ALL: [TreeLayout; 3] = [
+        TreeLayout::Talk,
+        TreeLayout::LevelOrder,
+        TreeLayout::ChildRank,
+    ];
+
     /// What the method name carries after `tree2` / `tree4`.
     pub const fn suffix(self) -> &'static str {
         match self {
@@ -83,40 +90,26 @@ pub enum Encoding {
     Tree(TreeLayout),
 }
 
-/// Every encoding, in the order tables show them (and their shader codes follow).
-pub const ENCODINGS: [Encoding; 4] = [
-    Encoding::Raw,
-    Encoding::Tree(TreeLayout::Talk),
-    Encoding::Tree(TreeLayout::LevelOrder),
-    Encoding::Tree(TreeLayout::ChildRank),
-];
+/// Every encoding, in the order tables show them (and their shader codes follow): the raw
+/// array, then every tree layout.
+pub const ENCODINGS: [Encoding; 1 + TreeLayout::ALL.len()] = {
+    let mut all = [Encoding::Raw; 1 + TreeLayout::ALL.len()];
+    let mut k = 0;
+    while k < TreeLayout::ALL.len() {
+        all[1 + k] = Encoding::Tree(TreeLayout::ALL[k]);
+        k += 1;
+    }
+    all
+};
 
 impl Encoding {
-    /// Its position in [`ENCODINGS`] (the `ENCODING_*` WGSL constant).
+    /// Its position in [`ENCODINGS`] (the `ENCODING_*` WGSL constant): the raw array first,
+    /// then the tree layouts in [`TreeLayout::ALL`] order.
     pub const fn index(self) -> u32 {
-        let mut e = 0;
-        while e < ENCODINGS.len() {
-            if matches!(
-                (ENCODINGS[e], self),
-                (Encoding::Raw, Encoding::Raw)
-                    | (
-                        Encoding::Tree(TreeLayout::Talk),
-                        Encoding::Tree(TreeLayout::Talk)
-                    )
-                    | (
-                        Encoding::Tree(TreeLayout::LevelOrder),
-                        Encoding::Tree(TreeLayout::LevelOrder)
-                    )
-                    | (
-                        Encoding::Tree(TreeLayout::ChildRank),
-                        Encoding::Tree(TreeLayout::ChildRank)
-                    )
-            ) {
-                return e as u32;
-            }
-            e += 1;
+        match self {
+            Encoding::Raw => 0,
+            Encoding::Tree(l) => 1 + l as u32,
         }
-        panic!("an encoding missing from ENCODINGS")
     }
 
     /// `raw`, `tree`, `tree-lo`, `tree-cr`: the name without the state count.
@@ -377,5 +370,8 @@ mod tests {
         assert_eq!(Method::RAW2.micromap_format(), Some(Format::TwoState));
         assert!(Method::TREE4_CR.reads_alpha_texels() && !Method::TREE2_CR.reads_alpha_texels());
         assert!("raw3".parse::<Method>().is_err());
+        for (k, e) in ENCODINGS.iter().enumerate() {
+            assert_eq!(e.index(), k as u32, "{e:?}");
+        }
     }
 }
