@@ -235,7 +235,8 @@ mod tests {
 
     #[test]
     fn summary_matches_nearest_rank_and_counts_outliers() {
-        let series = [5.0, 1.0, 4.0, 2.0, 3.0, 100.0, 3.5, 2.5, 40.0, 3.2];
+        // Sorted: 1, 2, 2.5, 3, 3.2, 3.5, 8, 12, 40, 100.
+        let series = [12.0, 1.0, 8.0, 2.0, 3.0, 100.0, 3.5, 2.5, 40.0, 3.2];
         let s = Summary::of(&series).unwrap();
         assert_eq!(s.frames, 10);
         assert_eq!(s.min_ms, 1.0);
@@ -246,10 +247,11 @@ mod tests {
             s.iqr_ms,
             nearest_rank(&series, 0.75) - nearest_rank(&series, 0.25)
         );
-        // Median 3.5 (rank round(4.5) = 5 of the sorted ten): 40 and 100 are beyond 10.5.
+        // Median 3.5 (rank round(4.5) = 5 of the sorted ten): 12, 40 and 100 are beyond
+        // 3 × 3.5 = 10.5, and 8 is not.
         assert_eq!(s.median_ms, 3.5);
-        assert_eq!(s.outliers, 2);
-        assert!(s.is_outlier(40.0) && !s.is_outlier(10.0));
+        assert_eq!(s.outliers, 3);
+        assert!(s.is_outlier(12.0) && !s.is_outlier(10.0) && !s.is_outlier(8.0));
         assert!(Summary::of(&[]).is_none());
         assert!(Summary::of(&[1.0, f64::NAN]).is_none());
     }
