@@ -431,6 +431,9 @@ impl LiveRender {
     /// The difference of the first two A/B series (methods × traversals, in order) whose
     /// newest images are of the frame `key` describes (same bake, camera, size, tracer, view).
     fn update_difference(&mut self, key: RenderKey) {
+        // Images of an older bake can never pair with this one: drop them (and the flattened
+        // scenes they hold).
+        self.ab_images.retain(|_, i| i.key.bake == key.bake);
         let same_frame = |k: &RenderKey| {
             RenderKey {
                 method: key.method,
