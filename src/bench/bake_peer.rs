@@ -57,7 +57,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Wrap};
+use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Texels, UNORM8_VALUES, Wrap};
 use crate::micromap::bake::{Mode, TriangleBaker};
 use crate::micromap::index::Level;
 use crate::micromap::state::{Format, OpacityState};
@@ -113,19 +113,18 @@ impl Unorm8Alpha {
         Ok(())
     }
 
-    /// Our texel values: byte `b` as `b / 255` in f32, as meshoptimizer weighs it.
-    pub fn texels(&self) -> Vec<f32> {
-        self.alpha.iter().map(|&b| b as f32 / 255.0).collect()
-    }
-
-    /// Our alpha test with meshoptimizer's rules over `texels` (from [`Unorm8Alpha::texels`]):
-    /// clamp-to-edge bilinear, cutoff 0.5.
-    pub fn test<'a>(&self, texels: &'a [f32]) -> AlphaTest<'a> {
+    /// Our alpha test with meshoptimizer's rules, over the same bytes (byte `b` reads as
+    /// `b / 255` in f32, [`UNORM8_VALUES`], as meshoptimizer weighs it): clamp-to-edge
+    /// bilinear, cutoff 0.5.
+    pub fn test(&self) -> AlphaTest<'_> {
         AlphaTest {
             texture: Some(AlphaTexture {
                 width: self.width,
                 height: self.height,
-                texels,
+                texels: Texels::Unorm8 {
+                    codes: &self.alpha,
+                    values: &UNORM8_VALUES,
+                },
                 wrap_s: Wrap::ClampToEdge,
                 wrap_t: Wrap::ClampToEdge,
                 filter: Filter::Bilinear,
@@ -178,7 +177,7 @@ impl PeerCase {
     }
 
     /// The largest UV magnitude (it sets our position margin).
-    fn uv_magnitude(&self) -> f32 {
+    pub fn uv_magnitude(&self) -> f32 {
         self.triangles
             .iter()
             .flatten()
@@ -328,7 +327,7 @@ pub fn unpack_states(packed: &[u8], level: Level) -> Vec<OpacityState> {
 
 /// Our 4-state states of `case`'s triangles at `level` with meshoptimizer's rules (exact mode,
 /// on the rayon pool it is called in). Its margins are those of
-/// `TriangleBaker::new(case.texture.test(..), largest |UV|)`.
+/// `TriangleBaker::new(case.texture.test(), largest |UV|)`.
 pub fn ours_bake(case: &PeerCase, level: Level) -> Result<Vec<Vec<OpacityState>>, PeerError> {
     Ok(ours_timed(case, level)?.states)
 }
@@ -341,8 +340,7 @@ struct OursTimed {
 
 fn ours_timed(case: &PeerCase, level: Level) -> Result<OursTimed, PeerError> {
     let start = Instant::now();
-    let texels = case.texture.texels();
-    let baker = TriangleBaker::new(case.texture.test(&texels), case.uv_magnitude());
+    let baker = TriangleBaker::new(case.texture.test(), case.uv_magnitude());
     baker.prepare().map_err(|grid| PeerError::Grid {
         case: case.name.clone(),
         grid,
@@ -572,8 +570,9 @@ pub fn scene_cases(scene: &Scene, levels: &[Level]) -> (Vec<PeerCase>, Vec<LeftO
             height: source.height,
             alpha: source
                 .texels
+                .view()
                 .iter()
-                .map(|&a| (a * 255.0).round().clamp(0.0, 255.0) as u8)
+                .map(|a| (a * 255.0).round().clamp(0.0, 255.0) as u8)
                 .collect(),
         };
         if let Err(e) = texture.check(&what) {

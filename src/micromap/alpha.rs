@@ -86,6 +86,122 @@ pub enum Filter {
     Bilinear,
 }
 
+/// The texel values of an alpha texture, borrowed.
+#[derive(Clone, Copy, Debug)]
+pub enum Texels<'a> {
+    /// One `f32` value per texel.
+    F32(&'a [f32]),
+    /// One 8-bit code per texel, whose value is `values[code]`: an 8-bit image's alpha (times
+    /// the material's factor) in a quarter of the memory, and what the baker's square grid
+    /// reads fastest. The values are the `f32` ones bit for bit, so both twins still read the
+    /// same numbers. The grid relies on `values` not decreasing (any factor `>= 0` keeps it
+    /// so) and checks it.
+    Unorm8 {
+        /// The codes, row-major.
+        codes: &'a [u8],
+        /// The value of each code.
+        values: &'a [f32; 256],
+    },
+}
+
+impl<'a> Texels<'a> {
+    /// The number of texels.
+    pub fn len(&self) -> usize {
+        match self {
+            Texels::F32(v) => v.len(),
+            Texels::Unorm8 { codes, .. } => codes.len(),
+        }
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The value of texel `i` (row-major). Panics past the end, as a slice does.
+    #[inline]
+    pub fn get(&self, i: usize) -> f32 {
+        match self {
+            Texels::F32(v) => v[i],
+            Texels::Unorm8 { codes, values } => values[codes[i] as usize],
+        }
+    }
+
+    /// Every value, in order.
+    pub fn iter(&self) -> impl Iterator<Item = f32> + 'a {
+        let (f, u) = match *self {
+            Texels::F32(v) => (Some(v.iter().copied()), None),
+            Texels::Unorm8 { codes, values } => {
+                (None, Some(codes.iter().map(move |&c| values[c as usize])))
+            }
+        };
+        f.into_iter().flatten().chain(u.into_iter().flatten())
+    }
+}
+
+/// The value of each 8-bit code, `code / 255` in f32: what an 8-bit image's alpha reads as.
+pub static UNORM8_VALUES: [f32; 256] = {
+    let mut values = [0f32; 256];
+    let mut c = 0;
+    while c < 256 {
+        values[c] = c as f32 / 255.0;
+        c += 1;
+    }
+    values
+};
+
+/// Owned texel values: what a [`Texels`] borrows.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TexelStore {
+    /// One `f32` value per texel.
+    F32(Vec<f32>),
+    /// One 8-bit code per texel and the value of each code (see [`Texels::Unorm8`]).
+    Unorm8 {
+        /// The codes, row-major.
+        codes: Vec<u8>,
+        /// The value of each code.
+        values: Box<[f32; 256]>,
+    },
+}
+
+impl TexelStore {
+    /// 8-bit codes whose value is `factor · code / 255` (in f32, in that order of operations:
+    /// `factor * (code as f32 / 255.0)`, as an 8-bit image's alpha times a material factor).
+    pub fn unorm8(codes: Vec<u8>, factor: f32) -> TexelStore {
+        let mut values = Box::new([0f32; 256]);
+        for (c, v) in values.iter_mut().enumerate() {
+            *v = factor * (c as f32 / 255.0);
+        }
+        TexelStore::Unorm8 { codes, values }
+    }
+
+    /// The values, borrowed.
+    pub fn view(&self) -> Texels<'_> {
+        match self {
+            TexelStore::F32(v) => Texels::F32(v),
+            TexelStore::Unorm8 { codes, values } => Texels::Unorm8 { codes, values },
+        }
+    }
+
+    /// The number of texels.
+    pub fn len(&self) -> usize {
+        self.view().len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Bytes held for the texels.
+    pub fn bytes(&self) -> usize {
+        match self {
+            TexelStore::F32(v) => 4 * v.len(),
+            TexelStore::Unorm8 { codes, .. } => codes.len() + 4 * 256,
+        }
+    }
+}
+
 /// An alpha texture as the alpha test sees it: borrowed texel values with its sampler.
 #[derive(Clone, Copy, Debug)]
 pub struct AlphaTexture<'a> {
@@ -94,7 +210,7 @@ pub struct AlphaTexture<'a> {
     /// Height in texels (> 0).
     pub height: u32,
     /// `width · height` alpha values in `[0, 1]` (factor applied), row-major, row 0 first.
-    pub texels: &'a [f32],
+    pub texels: Texels<'a>,
     /// Wrap along u.
     pub wrap_s: Wrap,
     /// Wrap along v.
@@ -109,7 +225,8 @@ impl AlphaTexture<'_> {
     pub fn texel(&self, x: i64, y: i64) -> f32 {
         let i = self.wrap_s.texel(x, self.width);
         let j = self.wrap_t.texel(y, self.height);
-        self.texels[(j as usize) * self.width as usize + i as usize]
+        self.texels
+            .get((j as usize) * self.width as usize + i as usize)
     }
 
     /// The filtered alpha at `uv`. Never panics; non-finite `uv` reads some texel.

@@ -25,7 +25,7 @@ pub mod write;
 
 use glam::{Vec2, Vec3};
 
-use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Wrap};
+use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, TexelStore, Wrap};
 
 /// A scene ready for baking and tracing.
 #[derive(Clone, Debug, Default)]
@@ -184,6 +184,25 @@ pub struct Texture {
     pub has_alpha: bool,
 }
 
+impl Texture {
+    /// The alpha times `factor`: as 8-bit codes when every alpha value is its RGBA8 byte over
+    /// 255 exactly (8-bit images, and images without alpha), as `f32` values otherwise. Both
+    /// give `factor * alpha` bit for bit. O(texels).
+    pub fn alpha_texels(&self, factor: f32) -> TexelStore {
+        let eight_bit = self.alpha.len() == self.rgba8.len()
+            && self
+                .alpha
+                .iter()
+                .zip(&self.rgba8)
+                .all(|(&a, p)| a.to_bits() == (p[3] as f32 / 255.0).to_bits());
+        if eight_bit && factor >= 0.0 {
+            TexelStore::unorm8(self.rgba8.iter().map(|p| p[3]).collect(), factor)
+        } else {
+            TexelStore::F32(self.alpha.iter().map(|&a| factor * a).collect())
+        }
+    }
+}
+
 /// A punctual light.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Light {
@@ -218,7 +237,9 @@ pub enum LightKind {
 }
 
 /// The premultiplied alpha texels of one material: `baseColorFactor.a × texture alpha`,
-/// computed once in f32 so that the CPU and GPU alpha tests read identical values.
+/// computed once in f32 so that the CPU and GPU alpha tests read identical values. An 8-bit
+/// alpha is kept as its codes with the 256 values they stand for (a quarter of the memory,
+/// and the baker's fastest input); any other as `f32` values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AlphaSource {
     /// Width in texels.
@@ -226,7 +247,7 @@ pub struct AlphaSource {
     /// Height in texels.
     pub height: u32,
     /// The texel values.
-    pub texels: Vec<f32>,
+    pub texels: TexelStore,
     /// The sampler.
     pub sampler: Sampler,
 }
@@ -268,7 +289,7 @@ impl Scene {
         Some(AlphaSource {
             width: texture.width,
             height: texture.height,
-            texels: texture.alpha.iter().map(|&a| factor * a).collect(),
+            texels: texture.alpha_texels(factor),
             sampler: binding.sampler,
         })
     }
@@ -281,7 +302,7 @@ impl AlphaSource {
             texture: Some(AlphaTexture {
                 width: self.width,
                 height: self.height,
-                texels: &self.texels,
+                texels: self.texels.view(),
                 wrap_s: self.sampler.wrap_s,
                 wrap_t: self.sampler.wrap_t,
                 filter: self.sampler.filter,

@@ -293,14 +293,14 @@ impl TraceScene {
                     g.flags |= MATERIAL_ALPHA_TEXTURE;
                     if method.reads_alpha_texels() {
                         g.alpha_offset = offset(&blob)?;
-                        blob.extend(source.texels.iter().map(|a| a.to_bits()));
+                        blob.extend(source.texels.view().iter().map(f32::to_bits));
                         memory.alpha_texels += 4 * source.texels.len() as u64;
                     }
                     if method.reads_bitmask() {
                         g.flags |= MATERIAL_BITMASK;
                         g.bitmask_offset = offset(&blob)?;
                         let mut words = vec![0u32; source.texels.len().div_ceil(32)];
-                        for (k, &a) in source.texels.iter().enumerate() {
+                        for (k, a) in source.texels.view().iter().enumerate() {
                             if a >= g.cutoff {
                                 words[k / 32] |= 1 << (k % 32);
                             }

@@ -23,7 +23,7 @@
 //! - if it holds values on both sides of the cutoff, a conservative bake must call it unknown
 //!   (in 2-state, whichever side it leans to).
 
-use ommscope::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Wrap};
+use ommscope::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Texels, Wrap};
 use ommscope::micromap::bake::{Mode, TriangleBaker};
 use ommscope::micromap::index::{Level, MicroTriangle};
 use ommscope::micromap::state::{Format, OpacityState};
@@ -221,7 +221,7 @@ fn micro_triangles_at_the_border_are_as_tight_as_the_oracle_allows() {
                         texture: Some(AlphaTexture {
                             width: texture.width,
                             height: texture.height,
-                            texels: &texture.alpha,
+                            texels: Texels::F32(&texture.alpha),
                             wrap_s: wrap,
                             wrap_t: wrap,
                             filter: Filter::Bilinear,

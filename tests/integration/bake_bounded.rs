@@ -8,7 +8,7 @@
 use std::time::{Duration, Instant};
 
 use glam::{DVec2, Vec2, Vec3};
-use ommscope::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Wrap};
+use ommscope::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Texels, Wrap};
 use ommscope::micromap::bake::grid::{AlphaMargin, SquareClass, SquareGrid};
 use ommscope::micromap::bake::polygon::{Bilinear, Polygon};
 use ommscope::micromap::bake::{LevelChoice, Mode, TriangleBaker, Verdict, leaf_work_bound};
@@ -225,6 +225,7 @@ fn walk_with(
     q: &[DVec2; 3],
     margin: AlphaMargin,
 ) -> (Verdict, u64) {
+    let grid = grid.view(tex);
     let eps = baker.position_margin;
     let cutoff = baker.test().cutoff as f64;
     let lo = q[0].min(q[1]).min(q[2]);
@@ -324,7 +325,7 @@ fn known_states_hold_at_dense_points_and_equal_the_per_square_walk() {
                 let tex = AlphaTexture {
                     width: SIZE,
                     height: SIZE,
-                    texels: &texels,
+                    texels: Texels::F32(&texels),
                     wrap_s: wrap,
                     wrap_t: wrap,
                     filter,
@@ -434,7 +435,7 @@ fn micro_triangles_containing_a_whole_period_take_its_lean() {
                 let tex = AlphaTexture {
                     width: SIZE,
                     height: SIZE,
-                    texels: &texels,
+                    texels: Texels::F32(&texels),
                     wrap_s: wrap,
                     wrap_t: wrap,
                     filter: Filter::Bilinear,
@@ -487,7 +488,7 @@ fn huge_magnitude_baker(texels: &[f32], wrap: Wrap) -> (TriangleBaker<'_>, Alpha
     let tex = AlphaTexture {
         width: SIZE,
         height: SIZE,
-        texels,
+        texels: Texels::F32(texels),
         wrap_s: wrap,
         wrap_t: wrap,
         filter: Filter::Bilinear,

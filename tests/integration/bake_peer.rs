@@ -241,14 +241,13 @@ fn level(l: u32) -> Level {
 fn compare(case: &PeerCase, level: Level) -> Findings {
     case.check().unwrap();
     let (name, texture) = (&case.name, &case.texture);
-    let texels = texture.texels();
     let uv_magnitude = case
         .triangles
         .iter()
         .flatten()
         .flatten()
         .fold(0f32, |m, &x| m.max(x.abs()));
-    let margins = TriangleBaker::new(texture.test(&texels), uv_magnitude);
+    let margins = TriangleBaker::new(texture.test(), uv_magnitude);
     // Ours is conservative against the region grown by the position margin, with the alpha
     // margin: bilinear alpha moves at most 2 · margin over a √2 · margin shift.
     let our_band = margins.alpha_margin + 2.0 * margins.position_margin + 1e-12;

@@ -2,7 +2,7 @@
 //! f32 alpha test a hit shader runs), tight where the unknown band can be worked out by hand,
 //! and the sampled mode's errors measured against exact.
 
-use ommscope::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Wrap};
+use ommscope::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Texels, Wrap};
 use ommscope::micromap::bake::{Mode, TriangleBaker};
 use ommscope::micromap::index::{Level, MicroTriangle, Variant};
 use ommscope::micromap::state::{Format, OpacityState};
@@ -88,7 +88,7 @@ fn known_states_agree_with_the_alpha_test_everywhere() {
                     texture: Some(AlphaTexture {
                         width: tex.width,
                         height: tex.height,
-                        texels: &tex.texels,
+                        texels: Texels::F32(&tex.texels),
                         wrap_s: wrap,
                         wrap_t: wrap,
                         filter,
@@ -152,7 +152,7 @@ fn the_unknown_band_is_exactly_the_micro_triangles_on_the_alpha_edge() {
             texture: Some(AlphaTexture {
                 width: w,
                 height: h,
-                texels: &texels,
+                texels: Texels::F32(&texels),
                 wrap_s: Wrap::ClampToEdge,
                 wrap_t: Wrap::Repeat,
                 filter,
@@ -231,7 +231,7 @@ fn sampled_mode_is_wrong_where_exact_is_not() {
         texture: Some(AlphaTexture {
             width: tex.width,
             height: tex.height,
-            texels: &tex.texels,
+            texels: Texels::F32(&tex.texels),
             wrap_s: Wrap::Repeat,
             wrap_t: Wrap::Repeat,
             filter: Filter::Bilinear,
@@ -313,7 +313,7 @@ fn no_texture_means_one_state_and_2_state_never_holds_unknowns() {
             texture: Some(AlphaTexture {
                 width: tex.width,
                 height: tex.height,
-                texels: &tex.texels,
+                texels: Texels::F32(&tex.texels),
                 wrap_s: Wrap::Repeat,
                 wrap_t: Wrap::Repeat,
                 filter: Filter::Bilinear,

@@ -672,12 +672,13 @@ fn the_test_documents_load() {
     assert_eq!(scene.triangles.len(), 2);
 }
 
-/// A mirrored-repeat 6000² alpha texture: loading it takes well under 1 GiB, but its square grid
-/// (12 000² squares, two periods per axis: 1.3 GB of tables) cannot be had under a 1.5 GiB
-/// address-space cap. The bake must end in an error that names the material and the grid, not
-/// in an abort on allocation.
+/// A mirrored-repeat 6000² alpha texture: loading it takes well under 1 GiB. Its square grid
+/// has 12 000² squares (two periods per axis). As prefix tables (9 bytes a square) that was
+/// 1.3 GB, which could not be had under a 1.5 GiB address-space cap, and the bake ended in
+/// the grid error. The tiled grid needs about 25 bytes per 64 squares (56 MB), so the same bake
+/// now succeeds under the same cap.
 #[test]
-fn a_texture_whose_square_grid_cannot_be_had_is_a_clear_bake_error() {
+fn a_mirrored_6000_squared_texture_bakes_exactly_under_a_1_5_gib_cap() {
     let dir = TempDir::new("grid-too-large");
     let side = 6000u32;
     let texels: Vec<u8> = (0..side * side)
@@ -709,12 +710,12 @@ fn a_texture_whose_square_grid_cannot_be_had_is_a_clear_bake_error() {
             Ok(())
         },
     );
-    run.assert_error(&[
-        "material 'Leaf'",
-        "cannot be prepared for an exact bake",
-        "12000 × 12000 squares",
-        "--mode sampled",
-    ]);
+    run.assert_success();
+    assert!(
+        !run.stderr.contains("cannot be prepared for an exact bake"),
+        "{}",
+        run.stderr
+    );
 }
 
 /// An image's width × height is checked on its header before it is decoded: past

@@ -1,6 +1,7 @@
 //! The texel-square grid of an alpha texture: every unit square of texel space classified as
-//! surely opaque, surely transparent or mixed, with 2D prefix counts so that any axis-aligned
-//! rectangle of squares (wrapped as the sampler wraps) is classified in O(1).
+//! surely opaque, surely transparent or mixed, and a min/max pyramid over the squares so that
+//! any axis-aligned rectangle of squares (wrapped as the sampler wraps) is classified by
+//! visiting only the nodes along its border.
 //!
 //! For **bilinear** filtering the squares lie between texel centres (texel space shifted by
 //! -0.5): square `(i, j)` has the four texels `(i..=i+1, j..=j+1)` as corners, and the
@@ -12,19 +13,48 @@
 //! grows with the spread of the square's corners ([`AlphaMargin`]): a flat square, say 127/255
 //! everywhere against a cutoff of 0.5, is decided however large the texture.
 //!
+//! ## Layout
+//!
+//! - **Tiles** of 8 × 8 squares. Each keeps the lowest and highest of the texels its squares'
+//!   corners read, reduced to a [`RangeClass`]: opaque or transparent when that range proves
+//!   every square so (a square's corners lie in the tile's range, and the margin only grows
+//!   with the spread), *mixed* when the range proves that the tile holds a square that is not
+//!   opaque and one that is not transparent (its lowest texel is below `cutoff + error`, its
+//!   highest above `cutoff - error`: then it holds a mixed square, or an opaque and a
+//!   transparent one), and *open* otherwise.
+//! - **Square classes**, two `u64` masks per tile (opaque, transparent; bit `8·row + column`),
+//!   computed the first time a query needs them, and only for tiles whose range is mixed or
+//!   open: along the alpha boundary, not over the whole texture.
+//! - **The pyramid**: nodes of 4 × 4 tiles, then of 4 × 4 of those, up to one node, each with
+//!   its children's range and its class. A rectangle query ([`GridView::verdict`]) starts at
+//!   the level whose nodes are about the rectangle's size, takes a node whose range decides it
+//!   (opaque or transparent anywhere; mixed where the node lies wholly inside), descends into
+//!   the rest, and stops at the first proof of mixed.
+//!
+//! ## Cost
+//!
+//! Building: one pass over the texels of the period's corner rows and columns (each texel row
+//! read about `9/8` times, element-wise minimum and maximum), O(texels); nothing else until a
+//! query asks. Memory: about 25 bytes per tile (3 bits per square, a fortieth of the prefix
+//! tables it replaces), plus the corner texels of each grid column and row.
+//!
 //! The grid also knows its **period** (both axes repeat or mirror-repeat: `gw × gh` squares;
 //! none under clamp-to-edge on either axis), whether that period is uniform, and the period's
 //! **lean**: whether at least half of the image's texels pass the alpha test. A triangle that
 //! contains a whole period (see `TriangleBaker`) reaches every alpha value of the texture, so
-//! it is mixed unless the period is uniform, and that lean is the one fair guess for it.
+//! it is mixed unless the period is uniform, and that lean is the one fair guess for it. Both
+//! are computed on first use.
 //!
-//! Memory: two `u32` prefix tables of `(gw + 1)·(gh + 1)` entries, where `gw × gh` is the
-//! texture's period (`W × H` for repeat, `2W × 2H` for mirrored repeat, `W + 1` for clamp
-//! with bilinear filtering): 8 MiB for a 1024² repeating texture.
+//! The grid keeps no texels: queries that may need square classes go through a [`GridView`],
+//! the grid paired with the texture it was built from.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
 
 use rayon::prelude::*;
 
-use crate::micromap::alpha::{AlphaTexture, Filter, Wrap};
+use super::Verdict;
+use crate::micromap::alpha::{AlphaTexture, Filter, Texels, Wrap};
 
 /// The alpha margin around the cutoff: `error` for the f32 blend, plus `per_spread` times the
 /// spread (highest minus lowest corner) of the texel square the alpha is read on, for the f32
@@ -184,17 +214,6 @@ fn modulo(i: i64, period: i64) -> i64 {
     }
 }
 
-/// Counts of squares by class in a rectangle.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Counts {
-    /// Surely opaque squares.
-    pub opaque: u64,
-    /// Surely transparent squares.
-    pub transparent: u64,
-    /// Mixed squares.
-    pub mixed: u64,
-}
-
 /// `n` copies of `value`, or `None` when the memory cannot be had.
 fn table<T: Clone>(value: T, n: usize) -> Option<Vec<T>> {
     let mut v = Vec::new();
@@ -203,8 +222,28 @@ fn table<T: Clone>(value: T, n: usize) -> Option<Vec<T>> {
     Some(v)
 }
 
-/// A square grid that cannot be made: its `u32` prefix counts would overflow, or its tables
-/// could not be allocated.
+/// Squares along each side of a tile (its square classes are two `u64` masks).
+const TILE: usize = 8;
+
+/// Children along each side of a pyramid node.
+const FAN: usize = 4;
+
+/// What the range of a tile's or node's texels says about its squares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum RangeClass {
+    /// Every square is surely opaque.
+    Opaque = 0,
+    /// Every square is surely transparent.
+    Transparent = 1,
+    /// Some square is not opaque and some square is not transparent: any rectangle that holds
+    /// the whole node is mixed.
+    Mixed = 2,
+    /// The range decides nothing: the squares must be looked at.
+    Open = 3,
+}
+
+/// A square grid that cannot be made: its tables could not be allocated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[error(
     "its square grid of {width} × {height} squares (one texture period; twice the texture on \
@@ -215,8 +254,18 @@ pub struct GridTooLarge {
     pub width: u64,
     /// Squares along v.
     pub height: u64,
-    /// Bytes of its class and prefix tables.
+    /// Bytes of its tile, pyramid and corner tables.
     pub bytes: u64,
+}
+
+/// One level of the pyramid: `nx × ny` nodes, row-major.
+#[derive(Clone, Debug)]
+struct PyramidLevel {
+    nx: usize,
+    ny: usize,
+    /// Squares along a node's side.
+    side: usize,
+    class: Vec<RangeClass>,
 }
 
 /// The classified square grid of one alpha texture and cutoff.
@@ -225,27 +274,128 @@ pub struct SquareGrid {
     axis_x: Axis,
     axis_y: Axis,
     gw: usize,
-    classes: Vec<SquareClass>,
-    /// Prefix counts of opaque squares, `(gw + 1) × (gh + 1)`.
-    prefix_opaque: Vec<u32>,
-    /// Prefix counts of transparent squares.
-    prefix_transparent: Vec<u32>,
-    /// Whether at least half of the image's texels pass the alpha test (`alpha >= cutoff`).
-    leans_opaque: bool,
-    /// Whether every square is surely opaque, or every one surely transparent.
-    uniform: bool,
+    gh: usize,
+    /// Texels per image row, and in all.
+    width: usize,
+    texel_count: usize,
+    /// The texel columns (rows) of each grid column's (row's) two corners, wrapped once here.
+    x0: Vec<u32>,
+    x1: Vec<u32>,
+    y0: Vec<u32>,
+    y1: Vec<u32>,
+    cutoff: f64,
+    margin: AlphaMargin,
+    /// `levels[0]`: the tiles; each next level groups `FAN × FAN` nodes of the one below.
+    levels: Vec<PyramidLevel>,
+    /// Per tile, the opaque and transparent square masks, on first need.
+    squares: Vec<OnceLock<[u64; 2]>>,
+    /// For 8-bit texels whose values follow their codes (then a square's lowest and highest
+    /// corner values are those of its lowest and highest codes): the class of a square by that
+    /// pair of codes, 2 bits per pair (0 while unknown, else the class + 1), filled in as
+    /// squares are classified: 16 KiB that turn most squares' margin arithmetic into a look-up.
+    pair_classes: Option<Arc<[AtomicU64]>>,
+    /// Whether at least half of the image's texels pass the alpha test, on first need.
+    leans_opaque: OnceLock<bool>,
+    /// Whether every square is surely opaque, or every one surely transparent, on first need.
+    uniform: OnceLock<bool>,
     /// Whether every texel lies strictly within the widest margin of the cutoff.
     undecidable: bool,
 }
 
+/// The texel indices in `0..n` that the corners of grid columns `g0..g1` read, sorted, each
+/// once.
+fn corner_set(c0: &[u32], c1: &[u32], g0: usize, g1: usize) -> Vec<u32> {
+    let mut set: Vec<u32> = c0[g0..g1].iter().chain(&c1[g0..g1]).copied().collect();
+    set.sort_unstable();
+    set.dedup();
+    set
+}
+
+/// Per tile (row-major), the lowest and highest texel its squares' corners read: per tile
+/// row, the element-wise extremes of its corner rows, then per tile column the extremes over
+/// its corner columns, read from running extremes over 8 columns where those are one
+/// contiguous run of 8 to 16 (everywhere but at mirrored and clamped borders). Every pass is
+/// element-wise over a texel row, so it vectorises; tile rows in parallel.
+fn tile_ranges<T: Copy + PartialOrd + Send + Sync>(
+    texels: &[T],
+    w: usize,
+    tile_rows: &[Vec<u32>],
+    tile_columns: &[Vec<u32>],
+) -> Vec<(T, T)> {
+    fn low<T: PartialOrd>(a: T, b: T) -> T {
+        if b < a { b } else { a }
+    }
+    fn high<T: PartialOrd>(a: T, b: T) -> T {
+        if b > a { b } else { a }
+    }
+    /// `d[x]` becomes the extreme of `d[x..x + 8]` (for `x + 8 <= d.len()`).
+    fn over_eight<T: Copy>(d: &mut [T], f: fn(T, T) -> T) {
+        for step in [1, 2, 4] {
+            for x in 0..d.len().saturating_sub(step) {
+                d[x] = f(d[x], d[x + step]);
+            }
+        }
+    }
+    let per_row: Vec<Vec<(T, T)>> = tile_rows
+        .par_iter()
+        .map_init(
+            || (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+            |(lo, hi, lo8, hi8): &mut (Vec<T>, Vec<T>, Vec<T>, Vec<T>), rows| {
+                let row = |r: u32| &texels[r as usize * w..][..w];
+                lo.clear();
+                lo.extend_from_slice(row(rows[0]));
+                hi.clear();
+                hi.extend_from_slice(row(rows[0]));
+                for &r in &rows[1..] {
+                    for ((l, h), &a) in lo.iter_mut().zip(hi.iter_mut()).zip(row(r)) {
+                        *l = low(*l, a);
+                        *h = high(*h, a);
+                    }
+                }
+                lo8.clear();
+                lo8.extend_from_slice(lo);
+                hi8.clear();
+                hi8.extend_from_slice(hi);
+                over_eight(lo8, low);
+                over_eight(hi8, high);
+                tile_columns
+                    .iter()
+                    .map(|cols| {
+                        let (a, b) = (cols[0] as usize, cols[cols.len() - 1] as usize);
+                        if b - a + 1 == cols.len() && (8..=16).contains(&cols.len()) {
+                            (low(lo8[a], lo8[b - 7]), high(hi8[a], hi8[b - 7]))
+                        } else {
+                            let first = (lo[a], hi[a]);
+                            cols.iter().fold(first, |(l, h), &c| {
+                                (low(l, lo[c as usize]), high(h, hi[c as usize]))
+                            })
+                        }
+                    })
+                    .collect()
+            },
+        )
+        .collect();
+    per_row.into_iter().flatten().collect()
+}
+
+#[inline]
+fn min_f32(a: f32, b: f32) -> f32 {
+    if b < a { b } else { a }
+}
+
+#[inline]
+fn max_f32(a: f32, b: f32) -> f32 {
+    if b > a { b } else { a }
+}
+
 impl SquareGrid {
-    /// Classifies every square of `texture`'s period against `cutoff ± margin` (each square's
-    /// margin for the spread of its corners).
-    /// O(texels + period area), rows in parallel.
+    /// Prepares the classification of every square of `texture`'s period against
+    /// `cutoff ± margin` (each square's margin for the spread of its corners): the tiles'
+    /// ranges and the pyramid. O(texels), tile rows in parallel; square classes come later,
+    /// per tile, as queries need them.
     ///
-    /// The memory is asked for first: an error when the grid has more squares than its `u32`
-    /// prefix counts can hold, or when its tables cannot be allocated (`try_reserve`), never an
-    /// abort.
+    /// The memory is asked for first: an error when the tables cannot be allocated
+    /// (`try_reserve`), never an abort.
     pub fn new(
         texture: &AlphaTexture<'_>,
         cutoff: f64,
@@ -255,111 +405,245 @@ impl SquareGrid {
         let axis_x = Axis::new(texture.wrap_s, texture.width, texture.filter);
         let axis_y = Axis::new(texture.wrap_t, texture.height, texture.filter);
         let (gw, gh) = (axis_x.len(), axis_y.len());
-        let squares = gw as u64 * gh as u64;
-        let corners = (gw as u64 + 1) * (gh as u64 + 1);
+        let (tw, th) = (gw.div_ceil(TILE), gh.div_ceil(TILE));
+        let tiles = tw as u64 * th as u64;
         let too_large = GridTooLarge {
             width: gw as u64,
             height: gh as u64,
-            bytes: squares + 2 * 4 * corners,
+            bytes: tiles * (1 + std::mem::size_of::<OnceLock<[u64; 2]>>() as u64)
+                + 8 * (gw + gh) as u64,
         };
-        if corners > u32::MAX as u64 {
-            return Err(too_large);
-        }
         let w = texture.width as usize;
-        // 1. The texels' range and how many pass the alpha test (the period's lean).
-        let (lo, hi, passing) = texture
-            .texels
-            .par_chunks(w.max(1))
-            .map(|row| {
-                let (mut lo, mut hi, mut passing) = (f32::INFINITY, f32::NEG_INFINITY, 0usize);
-                for &a in row {
-                    lo = lo.min(a);
-                    hi = hi.max(a);
-                    passing += (a as f64 >= cutoff) as usize;
-                }
-                (lo, hi, passing)
-            })
-            .reduce(
-                || (f32::INFINITY, f32::NEG_INFINITY, 0),
-                |a, b| (a.0.min(b.0), a.1.max(b.1), a.2 + b.2),
-            );
-        // 2. Per grid column (row), the texels its square's corners read, wrapped once here.
-        let corner_texels = |axis: Axis, wrap: Wrap, n: u32, len: usize| -> (Vec<u32>, Vec<u32>) {
+        // The texels each grid column's (row's) square corners read, wrapped once here.
+        let corner_texels = |axis: Axis, wrap: Wrap, n: u32, len: usize| {
             let next = match texture.filter {
                 Filter::Bilinear => 1,
                 Filter::Nearest => 0,
             };
-            (0..len)
-                .map(|g| {
-                    let i = axis.coordinate(g);
-                    (wrap.texel(i, n), wrap.texel(i + next, n))
-                })
-                .unzip()
-        };
-        let (x0, x1) = corner_texels(axis_x, texture.wrap_s, texture.width, gw);
-        let (y0, y1) = corner_texels(axis_y, texture.wrap_t, texture.height, gh);
-        let mut classes = table(SquareClass::Mixed, gw * gh).ok_or(too_large)?;
-        let mut prefix_opaque = table(0u32, (gw + 1) * (gh + 1)).ok_or(too_large)?;
-        let mut prefix_transparent = table(0u32, (gw + 1) * (gh + 1)).ok_or(too_large)?;
-        // 3. Classes and each row's running counts (row gy into prefix row gy + 1), rows in
-        //    parallel. A square's corners bound its bilinear patch; its margin grows with
-        //    their spread (`AlphaMargin`).
-        let texels = texture.texels;
-        classes
-            .par_chunks_mut(gw)
-            .zip(prefix_opaque.par_chunks_mut(gw + 1).skip(1))
-            .zip(prefix_transparent.par_chunks_mut(gw + 1).skip(1))
-            .enumerate()
-            .for_each(|(gy, ((row, po), pt))| {
-                let top = &texels[y0[gy] as usize * w..][..w];
-                let bottom = &texels[y1[gy] as usize * w..][..w];
-                let (mut o, mut t) = (0u32, 0u32);
-                for gx in 0..gw {
-                    let (a, b) = (x0[gx] as usize, x1[gx] as usize);
-                    let (c0, c1, c2, c3) = (top[a], top[b], bottom[a], bottom[b]);
-                    let lo = c0.min(c1).min(c2.min(c3)) as f64;
-                    let hi = c0.max(c1).max(c2.max(c3)) as f64;
-                    let m = margin.at(hi - lo);
-                    row[gx] = if lo >= cutoff + m {
-                        o += 1;
-                        SquareClass::Opaque
-                    } else if hi <= cutoff - m {
-                        t += 1;
-                        SquareClass::Transparent
-                    } else {
-                        SquareClass::Mixed
-                    };
-                    po[gx + 1] = o;
-                    pt[gx + 1] = t;
-                }
-            });
-        // 4. Down the columns: each prefix row adds the one above it.
-        let accumulate = |p: &mut [u32]| {
-            for gy in 1..gh {
-                let (above, here) = p.split_at_mut((gy + 1) * (gw + 1));
-                let above = &above[gy * (gw + 1)..];
-                for (x, a) in here[..gw + 1].iter_mut().zip(above) {
-                    *x += a;
-                }
+            let mut c0 = table(0u32, len)?;
+            let mut c1 = table(0u32, len)?;
+            for g in 0..len {
+                let i = axis.coordinate(g);
+                c0[g] = wrap.texel(i, n);
+                c1[g] = wrap.texel(i + next, n);
             }
+            Some((c0, c1))
         };
-        rayon::join(
-            || accumulate(&mut prefix_opaque),
-            || accumulate(&mut prefix_transparent),
-        );
-        let widest = margin.widest();
-        let all = |class: SquareClass| classes.iter().all(|&c| c == class);
-        Ok(SquareGrid {
+        let (x0, x1) = corner_texels(axis_x, texture.wrap_s, texture.width, gw).ok_or(too_large)?;
+        let (y0, y1) =
+            corner_texels(axis_y, texture.wrap_t, texture.height, gh).ok_or(too_large)?;
+        let mut squares = Vec::new();
+        squares
+            .try_reserve_exact(tiles as usize)
+            .map_err(|_| too_large)?;
+        squares.resize_with(tiles as usize, OnceLock::new);
+        let mut grid = SquareGrid {
             axis_x,
             axis_y,
             gw,
-            uniform: all(SquareClass::Opaque) || all(SquareClass::Transparent),
-            prefix_opaque,
-            prefix_transparent,
-            leans_opaque: 2 * passing >= texture.texels.len(),
-            undecidable: cutoff - widest < lo as f64 && (hi as f64) < cutoff + widest,
-            classes,
+            gh,
+            width: w,
+            texel_count: texture.texels.len(),
+            x0,
+            x1,
+            y0,
+            y1,
+            cutoff,
+            margin,
+            levels: Vec::new(),
+            squares,
+            pair_classes: match texture.texels {
+                Texels::Unorm8 { values, .. } if values.windows(2).all(|p| p[0] <= p[1]) => {
+                    Some((0..256 * 256 / 32).map(|_| AtomicU64::new(0)).collect())
+                }
+                _ => None,
+            },
+            leans_opaque: OnceLock::new(),
+            uniform: OnceLock::new(),
+            undecidable: false,
+        };
+        // 1. Each tile's range, from the texel codes where the values follow them.
+        let tile_columns: Vec<Vec<u32>> = (0..tw)
+            .map(|tx| corner_set(&grid.x0, &grid.x1, tx * TILE, ((tx + 1) * TILE).min(gw)))
+            .collect();
+        let tile_rows: Vec<Vec<u32>> = (0..th)
+            .map(|ty| corner_set(&grid.y0, &grid.y1, ty * TILE, ((ty + 1) * TILE).min(gh)))
+            .collect();
+        let mut ranges: Vec<(f32, f32)> = match texture.texels {
+            Texels::F32(v) => tile_ranges(v, w, &tile_rows, &tile_columns),
+            Texels::Unorm8 { codes, values } if grid.pair_classes.is_some() => {
+                tile_ranges(codes, w, &tile_rows, &tile_columns)
+                    .into_iter()
+                    .map(|(lo, hi)| (values[lo as usize], values[hi as usize]))
+                    .collect()
+            }
+            other => {
+                let v: Vec<f32> = other.iter().collect();
+                tile_ranges(&v, w, &tile_rows, &tile_columns)
+            }
+        };
+        // 2. The pyramid, up to a single node.
+        let (mut nx, mut ny, mut side) = (tw, th, TILE);
+        loop {
+            let class = ranges
+                .iter()
+                .map(|&(lo, hi)| grid.range_class(lo, hi))
+                .collect();
+            grid.levels.push(PyramidLevel {
+                nx,
+                ny,
+                side,
+                class,
+            });
+            if nx == 1 && ny == 1 {
+                break;
+            }
+            let (px, py) = (nx.div_ceil(FAN), ny.div_ceil(FAN));
+            let mut parent = vec![(f32::INFINITY, f32::NEG_INFINITY); px * py];
+            for y in 0..ny {
+                for x in 0..nx {
+                    let (l, h) = ranges[y * nx + x];
+                    let p = &mut parent[(y / FAN) * px + x / FAN];
+                    p.0 = min_f32(p.0, l);
+                    p.1 = max_f32(p.1, h);
+                }
+            }
+            (ranges, nx, ny, side) = (parent, px, py, side * FAN);
+        }
+        let (lo, hi) = ranges[0];
+        let widest = margin.widest();
+        grid.undecidable = cutoff - widest < lo as f64 && (hi as f64) < cutoff + widest;
+        Ok(grid)
+    }
+
+    /// What a node whose texels span `lo..=hi` says about its squares.
+    fn range_class(&self, lo: f32, hi: f32) -> RangeClass {
+        let (lo, hi) = (lo as f64, hi as f64);
+        let m = self.margin.at(hi - lo);
+        if lo >= self.cutoff + m {
+            RangeClass::Opaque
+        } else if hi <= self.cutoff - m {
+            RangeClass::Transparent
+        } else if lo < self.cutoff + self.margin.error && hi > self.cutoff - self.margin.error {
+            RangeClass::Mixed
+        } else {
+            RangeClass::Open
+        }
+    }
+
+    /// The class of the square at grid column `gx`, row `gy`, from its four corners.
+    #[inline]
+    fn square_class(&self, texel: impl Fn(usize) -> f32, gx: usize, gy: usize) -> SquareClass {
+        let w = self.width;
+        let top = self.y0[gy] as usize * w;
+        let bottom = self.y1[gy] as usize * w;
+        let (a, b) = (self.x0[gx] as usize, self.x1[gx] as usize);
+        let (c0, c1, c2, c3) = (
+            texel(top + a),
+            texel(top + b),
+            texel(bottom + a),
+            texel(bottom + b),
+        );
+        self.range_square_class(c0.min(c1).min(c2.min(c3)), c0.max(c1).max(c2.max(c3)))
+    }
+
+    /// The class of a square whose corners span `lo..=hi`.
+    #[inline]
+    fn range_square_class(&self, lo: f32, hi: f32) -> SquareClass {
+        let (lo, hi) = (lo as f64, hi as f64);
+        let m = self.margin.at(hi - lo);
+        if lo >= self.cutoff + m {
+            SquareClass::Opaque
+        } else if hi <= self.cutoff - m {
+            SquareClass::Transparent
+        } else {
+            SquareClass::Mixed
+        }
+    }
+
+    /// Tile `t`'s opaque and transparent square masks (bit `8·row + column`).
+    fn tile_squares(&self, texels: Texels<'_>, t: usize) -> [u64; 2] {
+        *self.squares[t].get_or_init(|| match (texels, &self.pair_classes) {
+            (Texels::Unorm8 { codes, values }, Some(pairs)) => {
+                self.classify_tile_by_codes(codes, values, pairs, t)
+            }
+            (Texels::F32(v), _) => self.classify_tile(|i| v[i], t),
+            (Texels::Unorm8 { codes, values }, None) => {
+                self.classify_tile(|i| values[codes[i] as usize], t)
+            }
         })
+    }
+
+    /// [`classify_tile`](Self::classify_tile) for 8-bit texels whose values follow their
+    /// codes: each square's class by the pair of its lowest and highest corner codes, computed
+    /// once per pair.
+    fn classify_tile_by_codes(
+        &self,
+        codes: &[u8],
+        values: &[f32; 256],
+        pairs: &[AtomicU64],
+        t: usize,
+    ) -> [u64; 2] {
+        let w = self.width;
+        let tw = self.levels[0].nx;
+        let (gx0, gy0) = ((t % tw) * TILE, (t / tw) * TILE);
+        let mut masks = [0u64; 2];
+        for r in 0..TILE.min(self.gh - gy0) {
+            let top = self.y0[gy0 + r] as usize * w;
+            let bottom = self.y1[gy0 + r] as usize * w;
+            for c in 0..TILE.min(self.gw - gx0) {
+                let (a, b) = (self.x0[gx0 + c] as usize, self.x1[gx0 + c] as usize);
+                let (c0, c1, c2, c3) = (
+                    codes[top + a],
+                    codes[top + b],
+                    codes[bottom + a],
+                    codes[bottom + b],
+                );
+                let (lo, hi) = (c0.min(c1).min(c2.min(c3)), c0.max(c1).max(c2.max(c3)));
+                let pair = (lo as usize) << 8 | hi as usize;
+                let (word, shift) = (pair / 32, 2 * (pair % 32));
+                let mut known = (pairs[word].load(Ordering::Relaxed) >> shift) & 3;
+                if known == 0 {
+                    known = self.range_square_class(values[lo as usize], values[hi as usize])
+                        as u64
+                        + 1;
+                    pairs[word].fetch_or(known << shift, Ordering::Relaxed);
+                }
+                let bit = 1u64 << (r * TILE + c);
+                match known {
+                    1 => masks[1] |= bit,
+                    2 => masks[0] |= bit,
+                    _ => {}
+                }
+            }
+        }
+        masks
+    }
+
+    fn classify_tile(&self, texel: impl Fn(usize) -> f32 + Copy, t: usize) -> [u64; 2] {
+        let tw = self.levels[0].nx;
+        let (gx0, gy0) = ((t % tw) * TILE, (t / tw) * TILE);
+        let mut masks = [0u64; 2];
+        for r in 0..TILE.min(self.gh - gy0) {
+            for c in 0..TILE.min(self.gw - gx0) {
+                let bit = 1u64 << (r * TILE + c);
+                match self.square_class(texel, gx0 + c, gy0 + r) {
+                    SquareClass::Opaque => masks[0] |= bit,
+                    SquareClass::Transparent => masks[1] |= bit,
+                    SquareClass::Mixed => {}
+                }
+            }
+        }
+        masks
+    }
+
+    /// The grid over `texture`, which must be the texture it was built from.
+    pub fn view<'g>(&'g self, texture: &AlphaTexture<'g>) -> GridView<'g> {
+        debug_assert_eq!(texture.texels.len(), self.texel_count);
+        GridView {
+            grid: self,
+            texels: texture.texels,
+        }
     }
 
     /// The period in squares `(along x, along y)` when both axes repeat (or mirror-repeat);
@@ -369,13 +653,6 @@ impl SquareGrid {
             (Axis::Periodic { period: px }, Axis::Periodic { period: py }) => Some((px, py)),
             _ => None,
         }
-    }
-
-    /// Whether every square is surely opaque, or every one surely transparent (then every
-    /// rectangle's count says so, and nothing is ever mixed). A grid whose squares are all
-    /// mixed (at huge UV magnitudes the margins make them so) is not uniform.
-    pub fn is_uniform(&self) -> bool {
-        self.uniform
     }
 
     /// Whether the bake gives up at once: every texel lies strictly within the *widest* margin
@@ -388,41 +665,211 @@ impl SquareGrid {
         self.undecidable
     }
 
-    /// The period's lean: whether at least half of the image's texels pass the alpha test.
-    /// The state given to a micro-triangle that contains a whole period leans this way.
-    pub fn leans_opaque(&self) -> bool {
-        self.leans_opaque
+    /// Tiles whose square classes have been computed so far (for tests and reports).
+    pub fn tiles_classified(&self) -> usize {
+        self.squares.iter().filter(|s| s.get().is_some()).count()
     }
 
-    /// The class of square `(i, j)`.
+    /// Tiles in all.
+    pub fn tiles(&self) -> usize {
+        self.squares.len()
+    }
+}
+
+/// A [`SquareGrid`] with the texels it was built from: what square classes are computed from.
+#[derive(Clone, Copy, Debug)]
+pub struct GridView<'g> {
+    grid: &'g SquareGrid,
+    texels: Texels<'g>,
+}
+
+/// Classes seen so far by a rectangle query.
+#[derive(Default)]
+struct Seen {
+    opaque: bool,
+    transparent: bool,
+}
+
+impl<'g> GridView<'g> {
+    /// The grid.
+    pub fn grid(&self) -> &'g SquareGrid {
+        self.grid
+    }
+
+    /// The class of square `(i, j)`, wrapped as the sampler wraps.
     #[inline]
     pub fn class(&self, i: i64, j: i64) -> SquareClass {
-        self.classes[self.axis_y.column(j) * self.gw + self.axis_x.column(i)]
-    }
-
-    #[inline]
-    fn rect(p: &[u32], w1: usize, (x0, x1): (usize, usize), (y0, y1): (usize, usize)) -> u64 {
-        let at = |x: usize, y: usize| p[y * w1 + x] as u64;
-        at(x1 + 1, y1 + 1) + at(x0, y0) - at(x0, y1 + 1) - at(x1 + 1, y0)
-    }
-
-    /// Counts the squares `i0..=i1 × j0..=j1` by class, wrapping as the sampler does. O(1).
-    pub fn count(&self, (i0, i1): (i64, i64), (j0, j1): (i64, i64)) -> Counts {
-        let (xr, nx) = self.axis_x.runs(i0, i1);
-        let (yr, ny) = self.axis_y.runs(j0, j1);
-        let w1 = self.gw + 1;
-        let mut c = Counts::default();
-        for &(x0, x1, tx) in &xr[..nx] {
-            for &(y0, y1, ty) in &yr[..ny] {
-                let t = tx * ty;
-                let area = ((x1 - x0 + 1) * (y1 - y0 + 1)) as u64;
-                let o = Self::rect(&self.prefix_opaque, w1, (x0, x1), (y0, y1));
-                let tr = Self::rect(&self.prefix_transparent, w1, (x0, x1), (y0, y1));
-                c.opaque += t * o;
-                c.transparent += t * tr;
-                c.mixed += t * (area - o - tr);
+        let g = self.grid;
+        let (gx, gy) = (g.axis_x.column(i), g.axis_y.column(j));
+        let t = (gy / TILE) * g.levels[0].nx + gx / TILE;
+        match g.levels[0].class[t] {
+            RangeClass::Opaque => SquareClass::Opaque,
+            RangeClass::Transparent => SquareClass::Transparent,
+            _ => {
+                let [o, tr] = g.tile_squares(self.texels, t);
+                let bit = 1u64 << ((gy % TILE) * TILE + gx % TILE);
+                if o & bit != 0 {
+                    SquareClass::Opaque
+                } else if tr & bit != 0 {
+                    SquareClass::Transparent
+                } else {
+                    SquareClass::Mixed
+                }
             }
         }
-        c
+    }
+
+    /// The verdict on the squares `i0..=i1 × j0..=j1`, wrapped as the sampler wraps:
+    /// opaque (transparent) when every one is surely opaque (transparent), mixed otherwise.
+    /// Visits the pyramid nodes along the rectangle's border, and stops at the first proof of
+    /// mixed.
+    pub fn verdict(&self, (i0, i1): (i64, i64), (j0, j1): (i64, i64)) -> Verdict {
+        let g = self.grid;
+        let (xr, nx) = g.axis_x.runs(i0, i1);
+        let (yr, ny) = g.axis_y.runs(j0, j1);
+        let mut seen = Seen::default();
+        for &(x0, x1, _) in &xr[..nx] {
+            for &(y0, y1, _) in &yr[..ny] {
+                if self.rectangle_mixed((x0, x1), (y0, y1), &mut seen) {
+                    return Verdict::Mixed;
+                }
+            }
+        }
+        match (seen.opaque, seen.transparent) {
+            (true, false) => Verdict::Opaque,
+            (false, true) => Verdict::Transparent,
+            _ => Verdict::Mixed,
+        }
+    }
+
+    /// Adds grid rectangle `x0..=x1 × y0..=y1` (inside the period) to `seen`; `true` once it
+    /// is proven mixed. Two passes: the nodes' ranges (and square classes already computed)
+    /// first, which decide most rectangles; then, only if tiles were left undecided, again
+    /// with their square classes computed.
+    fn rectangle_mixed(
+        &self,
+        (x0, x1): (usize, usize),
+        (y0, y1): (usize, usize),
+        seen: &mut Seen,
+    ) -> bool {
+        let levels = &self.grid.levels;
+        // The lowest level whose nodes are at least the rectangle's size: at most 2 × 2 of
+        // them meet it.
+        let extent = (x1 - x0).max(y1 - y0) + 1;
+        let k = levels
+            .iter()
+            .position(|l| l.side >= extent)
+            .unwrap_or(levels.len() - 1);
+        let side = levels[k].side;
+        for compute in [false, true] {
+            let mut open = false;
+            for ny in y0 / side..=y1 / side {
+                for nx in x0 / side..=x1 / side {
+                    let rect = ((x0, x1), (y0, y1));
+                    if self.node_mixed(k, nx, ny, rect, compute, seen, &mut open) {
+                        return true;
+                    }
+                }
+            }
+            if !open {
+                break;
+            }
+        }
+        false
+    }
+
+    /// Adds the part of node `(nx, ny)` of level `k` inside `rect` to `seen`; `true` once it
+    /// is proven mixed. Tiles whose square classes are not yet computed are computed when
+    /// `compute` is set, and otherwise skipped, setting `open`.
+    #[allow(clippy::too_many_arguments)]
+    fn node_mixed(
+        &self,
+        k: usize,
+        nx: usize,
+        ny: usize,
+        ((x0, x1), (y0, y1)): ((usize, usize), (usize, usize)),
+        compute: bool,
+        seen: &mut Seen,
+        open: &mut bool,
+    ) -> bool {
+        let level = &self.grid.levels[k];
+        let side = level.side;
+        let (ax, ay) = (nx * side, ny * side);
+        let inside = x0 <= ax && ay >= y0 && ax + side - 1 <= x1 && ay + side - 1 <= y1;
+        match level.class[ny * level.nx + nx] {
+            RangeClass::Opaque => seen.opaque = true,
+            RangeClass::Transparent => seen.transparent = true,
+            RangeClass::Mixed if inside => return true,
+            _ if k == 0 => {
+                let t = ny * level.nx + nx;
+                let [o, tr] = match (self.grid.squares[t].get(), compute) {
+                    (Some(&masks), _) => masks,
+                    (None, true) => self.grid.tile_squares(self.texels, t),
+                    (None, false) => {
+                        *open = true;
+                        return false;
+                    }
+                };
+                let (c0, c1) = (x0.max(ax) - ax, x1.min(ax + side - 1) - ax);
+                let (r0, r1) = (y0.max(ay) - ay, y1.min(ay + side - 1) - ay);
+                let row = ((1u64 << (c1 + 1)) - (1u64 << c0)) * 0x0101_0101_0101_0101;
+                let rows = (u64::MAX >> (63 - (8 * r1 + 7))) & (u64::MAX << (8 * r0));
+                let mask = row & rows;
+                if mask & !(o | tr) != 0 {
+                    return true;
+                }
+                seen.opaque |= o & mask != 0;
+                seen.transparent |= tr & mask != 0;
+            }
+            _ => {
+                let child = side / FAN;
+                let below = &self.grid.levels[k - 1];
+                let cx = (x0.max(ax) / child)..=(x1.min(ax + side - 1) / child).min(below.nx - 1);
+                let cy = (y0.max(ay) / child)..=(y1.min(ay + side - 1) / child).min(below.ny - 1);
+                let rect = ((x0, x1), (y0, y1));
+                for cy in cy {
+                    for cx in cx.clone() {
+                        if self.node_mixed(k - 1, cx, cy, rect, compute, seen, open) {
+                            return true;
+                        }
+                    }
+                }
+            }
+        }
+        seen.opaque && seen.transparent
+    }
+
+    /// Whether every square is surely opaque, or every one surely transparent (then every
+    /// rectangle's verdict says so, and nothing is ever mixed). A grid whose squares are all
+    /// mixed (at huge UV magnitudes the margins make them so) is not uniform. Computed on
+    /// first use.
+    pub fn is_uniform(&self) -> bool {
+        let g = self.grid;
+        *g.uniform.get_or_init(|| {
+            let mut seen = Seen::default();
+            !self.rectangle_mixed((0, g.gw - 1), (0, g.gh - 1), &mut seen)
+                && seen.opaque != seen.transparent
+        })
+    }
+
+    /// The period's lean: whether at least half of the image's texels pass the alpha test.
+    /// The state given to a micro-triangle that contains a whole period leans this way.
+    /// Computed on first use, O(texels).
+    pub fn leans_opaque(&self) -> bool {
+        let g = self.grid;
+        *g.leans_opaque.get_or_init(|| {
+            let passing = self.texels.iter().filter(|&a| a as f64 >= g.cutoff).count();
+            2 * passing >= self.texels.len()
+        })
+    }
+
+    /// See [`SquareGrid::period`].
+    pub fn period(&self) -> Option<(i64, i64)> {
+        self.grid.period()
+    }
+
+    /// See [`SquareGrid::is_undecidable`].
+    pub fn is_undecidable(&self) -> bool {
+        self.grid.is_undecidable()
     }
 }

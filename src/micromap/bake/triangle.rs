@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::grid::{AlphaMargin, Counts, GridTooLarge, SquareClass, SquareGrid};
+use super::grid::{AlphaMargin, GridTooLarge, GridView, SquareClass, SquareGrid};
 use super::polygon::{Bilinear, Polygon};
 use super::{Mode, Verdict};
 use crate::micromap::alpha::{AlphaTest, Filter, floor_to_int_f64 as floor};
@@ -210,6 +210,11 @@ impl<'a> TriangleBaker<'a> {
         self.grid_result()?.as_ref().ok()
     }
 
+    /// The square grid over this baker's texture.
+    fn grid_view(&self) -> Option<GridView<'_>> {
+        Some(self.grid()?.view(self.test.texture.as_ref()?))
+    }
+
     fn grid_result(&self) -> Option<&Result<SquareGrid, GridTooLarge>> {
         self.grid
             .cell()
@@ -280,8 +285,8 @@ impl<'a> TriangleBaker<'a> {
         let mut out = vec![OpacityState::Transparent; n];
         match mode {
             Mode::Sampled => self.bake_sampled(uvs, level, &mut out),
-            Mode::Exact => match (self.grid(), format) {
-                (Some(grid), _) => self.bake_exact(grid, uvs, level, format, &mut out),
+            Mode::Exact => match (self.grid_view(), format) {
+                (Some(grid), _) => self.bake_exact(&grid, uvs, level, format, &mut out),
                 // No grid could be had (see `prepare`): nothing is proven, all unknown.
                 (None, Format::FourState) => out.fill(OpacityState::UnknownTransparent),
                 (None, Format::TwoState) => self.bake_sampled(uvs, level, &mut out),
@@ -314,7 +319,7 @@ impl<'a> TriangleBaker<'a> {
 
     fn bake_exact(
         &self,
-        grid: &SquareGrid,
+        grid: &GridView,
         uvs: [[f32; 2]; 3],
         level: Level,
         format: Format,
@@ -352,7 +357,7 @@ impl<'a> TriangleBaker<'a> {
     #[allow(clippy::too_many_arguments)]
     fn walk(
         &self,
-        grid: &SquareGrid,
+        grid: &GridView,
         p: &[DVec2; 3],
         uvs: &[[f32; 2]; 3],
         level: Level,
@@ -437,7 +442,7 @@ impl<'a> TriangleBaker<'a> {
     /// texture, so the exact walk would find it mixed: this finds the same in O(1).
     fn whole_period_state(
         &self,
-        grid: &SquareGrid,
+        grid: &GridView,
         p: &[DVec2; 3],
         level: Level,
         format: Format,
@@ -470,7 +475,7 @@ impl<'a> TriangleBaker<'a> {
         }
         // A sampled bake never builds the grid (not even to estimate its work).
         let grid = match mode {
-            Mode::Exact => match self.grid() {
+            Mode::Exact => match self.grid_view() {
                 Some(grid) => grid,
                 None => return n,
             },
@@ -484,7 +489,7 @@ impl<'a> TriangleBaker<'a> {
         }
         let p = uvs.map(|uv| self.texel_space(uv));
         if self
-            .whole_period_state(grid, &p, level, Format::FourState)
+            .whole_period_state(&grid, &p, level, Format::FourState)
             .is_some()
         {
             return n;
@@ -513,16 +518,9 @@ impl<'a> TriangleBaker<'a> {
     /// alpha test surely gives that answer on all of it, `Some(Mixed)` when it surely does not
     /// (or, for a leaf, when its work bound ran out), `None` when a large node should rather be
     /// split. `leaf` forces a decision.
-    fn classify(
-        &self,
-        grid: &SquareGrid,
-        q: &[DVec2; 3],
-        leaf: bool,
-        bound: u32,
-    ) -> Option<Verdict> {
+    fn classify(&self, grid: &GridView, q: &[DVec2; 3], leaf: bool, bound: u32) -> Option<Verdict> {
         let (columns, rows) = self.grown_box(q);
-        let counts = grid.count(columns, rows);
-        if let Some(v) = uniform(&counts) {
+        if let v @ (Verdict::Opaque | Verdict::Transparent) = grid.verdict(columns, rows) {
             return Some(v);
         }
         let squares = box_squares(columns, rows);
@@ -549,7 +547,7 @@ impl<'a> TriangleBaker<'a> {
     /// stopping at the first proof of mixed.
     fn classify_leaf(
         &self,
-        grid: &SquareGrid,
+        grid: &GridView,
         q: &[DVec2; 3],
         rows: (i64, i64),
         squares: u64,
@@ -574,15 +572,15 @@ impl<'a> TriangleBaker<'a> {
                 return Verdict::Mixed;
             }
             let (columns, rows) = self.grown_box(&s);
-            match uniform(&grid.count(columns, rows)) {
-                Some(Verdict::Opaque) => evidence.opaque = true,
-                Some(_) => evidence.transparent = true,
-                None if box_squares(columns, rows) <= SPLIT_SQUARES => {
+            match grid.verdict(columns, rows) {
+                Verdict::Opaque => evidence.opaque = true,
+                Verdict::Transparent => evidence.transparent = true,
+                Verdict::Mixed if box_squares(columns, rows) <= SPLIT_SQUARES => {
                     if self.walk_rows(grid, &s, rows, &mut evidence) {
                         return Verdict::Mixed;
                     }
                 }
-                None => {
+                Verdict::Mixed => {
                     if self.inscribed_mixed(grid, &s) {
                         return Verdict::Mixed;
                     }
@@ -601,7 +599,7 @@ impl<'a> TriangleBaker<'a> {
     /// square, or an opaque and a transparent one. O(1). The squares wholly inside are among
     /// those the walk visits, and a whole mixed square's patch reaches its corner values, so
     /// this never says mixed where the walk would not.
-    fn inscribed_mixed(&self, grid: &SquareGrid, q: &[DVec2; 3]) -> bool {
+    fn inscribed_mixed(&self, grid: &GridView, q: &[DVec2; 3]) -> bool {
         let eps = self.position_margin;
         let (lo, hi) = bounds(q);
         let (bw, bh) = (hi.x - lo.x, hi.y - lo.y);
@@ -620,8 +618,7 @@ impl<'a> TriangleBaker<'a> {
         if columns.0 > columns.1 || rows.0 > rows.1 {
             return false;
         }
-        let c = grid.count(columns, rows);
-        c.mixed > 0 || (c.opaque > 0 && c.transparent > 0)
+        grid.verdict(columns, rows) == Verdict::Mixed
     }
 
     /// Walks the squares that triangle `q` (grown by the position margin) overlaps in `rows`,
@@ -629,7 +626,7 @@ impl<'a> TriangleBaker<'a> {
     /// runs out.
     fn walk_rows(
         &self,
-        grid: &SquareGrid,
+        grid: &GridView,
         q: &[DVec2; 3],
         rows: (i64, i64),
         evidence: &mut Evidence,
@@ -743,17 +740,6 @@ impl Evidence {
     }
 }
 
-/// The verdict of a box whose squares all have one class; `None` otherwise.
-fn uniform(c: &Counts) -> Option<Verdict> {
-    if c.mixed == 0 && c.transparent == 0 {
-        Some(Verdict::Opaque)
-    } else if c.mixed == 0 && c.opaque == 0 {
-        Some(Verdict::Transparent)
-    } else {
-        None
-    }
-}
-
 fn box_squares((i0, i1): (i64, i64), (j0, j1): (i64, i64)) -> u64 {
     ((i1 - i0 + 1) as u64).saturating_mul((j1 - j0 + 1) as u64)
 }
@@ -820,6 +806,7 @@ pub(crate) fn rectangle_inside(q: &[DVec2; 3], w: f64, h: f64, margin: f64) -> O
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::micromap::alpha::Texels;
     use rand::rngs::SmallRng;
     use rand::{RngExt, SeedableRng};
 
@@ -854,7 +841,7 @@ mod tests {
                 texture: Some(AlphaTexture {
                     width: n,
                     height: n,
-                    texels: &texels,
+                    texels: Texels::F32(&texels),
                     wrap_s: Wrap::Repeat,
                     wrap_t: Wrap::MirroredRepeat,
                     filter,
@@ -866,11 +853,11 @@ mod tests {
             let baker = TriangleBaker::new(test, 1.6);
             let level = Level::new(PARALLEL_MIN_LEVEL).unwrap();
             let split = baker.bake(uvs, level, format, Mode::Exact);
-            let grid = baker.grid().unwrap();
+            let grid = baker.grid_view().unwrap();
             let p = uvs.map(|uv| baker.texel_space(uv));
             let mut whole = vec![OpacityState::Transparent; split.len()];
             let samples = majority_samples();
-            baker.walk(grid, &p, &uvs, level, format, &samples, (0, 0), &mut whole);
+            baker.walk(&grid, &p, &uvs, level, format, &samples, (0, 0), &mut whole);
             assert_eq!(split, whole, "{filter:?} {format:?}");
             // Not a trivial map: both sides, and (4-state) unknown micro-triangles at the edge.
             assert!(whole.contains(&OpacityState::Opaque));
