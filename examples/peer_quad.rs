@@ -1,5 +1,5 @@
 //! Profiling aid: our exact bake of `bench bake --peer meshopt`'s quad cases, one thread,
-//! repeated, split into its stages. `cargo run --release --example peer_quad -- LEVEL
+//! repeated: the least time of each stage. `cargo run --release --example peer_quad -- LEVEL
 //! [circle|blobs] [REPEATS]`
 use std::time::Instant;
 
@@ -19,27 +19,24 @@ fn main() {
         .num_threads(1)
         .build()
         .unwrap();
-    let mut t = [0f64; 3];
+    // The least of each stage over the repetitions (this machine is shared and noisy).
+    let (mut prepare, mut classify) = (f64::INFINITY, f64::INFINITY);
     pool.install(|| {
         for _ in 0..repeats {
             let s = Instant::now();
-            t[0] += s.elapsed().as_secs_f64();
-            let s = Instant::now();
             let baker = TriangleBaker::new(case.texture.test(), case.uv_magnitude());
             baker.prepare().unwrap();
-            t[1] += s.elapsed().as_secs_f64();
+            prepare = prepare.min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             for &uvs in &case.triangles {
                 std::hint::black_box(baker.bake(uvs, level, Format::FourState, Mode::Exact));
             }
-            t[2] += s.elapsed().as_secs_f64();
+            classify = classify.min(s.elapsed().as_secs_f64());
         }
     });
-    let ms = |x: f64| x * 1e3 / repeats as f64;
     println!(
-        "texels {:.3} ms, grid {:.3} ms, classify {:.3} ms",
-        ms(t[0]),
-        ms(t[1]),
-        ms(t[2])
+        "prepare {:.3} ms, classify {:.3} ms (least of {repeats})",
+        prepare * 1e3,
+        classify * 1e3
     );
 }

@@ -329,7 +329,7 @@ fn tile_ranges<T: Copy + PartialOrd + Send + Sync>(
         if b > a { b } else { a }
     }
     /// `d[x]` becomes the extreme of `d[x..x + 8]` (for `x + 8 <= d.len()`).
-    fn over_eight<T: Copy>(d: &mut [T], f: fn(T, T) -> T) {
+    fn over_eight<T: Copy>(d: &mut [T], f: impl Fn(T, T) -> T + Copy) {
         for step in [1, 2, 4] {
             for x in 0..d.len().saturating_sub(step) {
                 d[x] = f(d[x], d[x + step]);
@@ -346,10 +346,17 @@ fn tile_ranges<T: Copy + PartialOrd + Send + Sync>(
                 lo.extend_from_slice(row(rows[0]));
                 hi.clear();
                 hi.extend_from_slice(row(rows[0]));
-                for &r in &rows[1..] {
-                    for ((l, h), &a) in lo.iter_mut().zip(hi.iter_mut()).zip(row(r)) {
-                        *l = low(*l, a);
-                        *h = high(*h, a);
+                // Four rows per pass (the last repeated to fill), so that each pass reads the
+                // running extremes once for four rows.
+                for group in rows[1..].chunks(4) {
+                    let pick = |k: usize| row(group[k.min(group.len() - 1)]);
+                    let (r0, r1, r2, r3) = (pick(0), pick(1), pick(2), pick(3));
+                    let iter = lo.iter_mut().zip(hi.iter_mut());
+                    for ((((l, h), &a), (&b, &c)), &d) in
+                        iter.zip(r0).zip(r1.iter().zip(r2)).zip(r3)
+                    {
+                        *l = low(low(*l, low(a, b)), low(c, d));
+                        *h = high(high(*h, high(a, b)), high(c, d));
                     }
                 }
                 lo8.clear();
@@ -485,9 +492,18 @@ impl SquareGrid {
         // 2. The pyramid, up to a single node.
         let (mut nx, mut ny, mut side) = (tw, th, TILE);
         loop {
+            // Neighbouring nodes mostly share their range (flat regions): one class per run.
+            let mut last: Option<((f32, f32), RangeClass)> = None;
             let class = ranges
                 .iter()
-                .map(|&(lo, hi)| grid.range_class(lo, hi))
+                .map(|&range| match last {
+                    Some((r, c)) if r == range => c,
+                    _ => {
+                        let c = grid.range_class(range.0, range.1);
+                        last = Some((range, c));
+                        c
+                    }
+                })
                 .collect();
             grid.levels.push(PyramidLevel {
                 nx,
@@ -753,13 +769,16 @@ impl<'g> GridView<'g> {
         seen: &mut Seen,
     ) -> bool {
         let levels = &self.grid.levels;
-        // The lowest level whose nodes are at least the rectangle's size: at most 2 × 2 of
-        // them meet it.
+        // The lowest level whose nodes are at least a third of the rectangle's size: at most
+        // 4 × 4 of them meet it (at the tiles, one loop; above, a descent).
         let extent = (x1 - x0).max(y1 - y0) + 1;
         let k = levels
             .iter()
-            .position(|l| l.side >= extent)
+            .position(|l| 3 * l.side >= extent)
             .unwrap_or(levels.len() - 1);
+        if k == 0 {
+            return self.tiles_mixed((x0, x1), (y0, y1), seen);
+        }
         let side = levels[k].side;
         for compute in [false, true] {
             let mut open = false;
@@ -773,6 +792,47 @@ impl<'g> GridView<'g> {
             }
             if !open {
                 break;
+            }
+        }
+        false
+    }
+
+    /// [`rectangle_mixed`](Self::rectangle_mixed) for a rectangle of at most 3 × 3 tiles: the
+    /// tiles in one loop, square classes computed where a tile's range does not decide.
+    fn tiles_mixed(
+        &self,
+        (x0, x1): (usize, usize),
+        (y0, y1): (usize, usize),
+        seen: &mut Seen,
+    ) -> bool {
+        let tiles = &self.grid.levels[0];
+        for ty in y0 / TILE..=y1 / TILE {
+            let ay = ty * TILE;
+            let (r0, r1) = (y0.max(ay) - ay, y1.min(ay + TILE - 1) - ay);
+            let rows = (u64::MAX >> (63 - (8 * r1 + 7))) & (u64::MAX << (8 * r0));
+            let whole_rows = r0 == 0 && r1 == TILE - 1;
+            for tx in x0 / TILE..=x1 / TILE {
+                let t = ty * tiles.nx + tx;
+                let ax = tx * TILE;
+                let (c0, c1) = (x0.max(ax) - ax, x1.min(ax + TILE - 1) - ax);
+                match tiles.class[t] {
+                    RangeClass::Opaque => seen.opaque = true,
+                    RangeClass::Transparent => seen.transparent = true,
+                    RangeClass::Mixed if whole_rows && c0 == 0 && c1 == TILE - 1 => return true,
+                    _ => {
+                        let [o, tr] = self.grid.tile_squares(self.texels, t);
+                        let mask =
+                            ((1u64 << (c1 + 1)) - (1u64 << c0)) * 0x0101_0101_0101_0101 & rows;
+                        if mask & !(o | tr) != 0 {
+                            return true;
+                        }
+                        seen.opaque |= o & mask != 0;
+                        seen.transparent |= tr & mask != 0;
+                    }
+                }
+                if seen.opaque && seen.transparent {
+                    return true;
+                }
             }
         }
         false

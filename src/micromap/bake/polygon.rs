@@ -52,6 +52,33 @@ impl Polygon {
         out
     }
 
+    /// The x-extent of the part with `ya <= y <= yb`: exactly
+    /// `self.clip(1, ya, true).clip(1, yb, false).extent(0)`, the same arithmetic without
+    /// building the second polygon (the baker asks this once per row of squares it walks).
+    pub fn strip_extent(&self, ya: f64, yb: f64) -> Option<(f64, f64)> {
+        let above = self.clip(1, ya, true);
+        let n = above.len;
+        let mut extent: Option<(f64, f64)> = None;
+        let mut add = |x: f64| {
+            extent = Some(match extent {
+                None => (x, x),
+                Some((lo, hi)) => (lo.min(x), hi.max(x)),
+            });
+        };
+        for k in 0..n {
+            let (a, b) = (above.pts[k], above.pts[(k + 1) % n]);
+            let (da, db) = (-(a.y - yb), -(b.y - yb));
+            if da >= 0.0 {
+                add(a.x);
+            }
+            if (da >= 0.0) != (db >= 0.0) {
+                let t = da / (da - db);
+                add((a + (b - a) * t).x);
+            }
+        }
+        extent
+    }
+
     fn push(&mut self, p: DVec2) {
         if self.len < self.pts.len() {
             self.pts[self.len] = p;

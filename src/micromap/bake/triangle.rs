@@ -554,7 +554,12 @@ impl<'a> TriangleBaker<'a> {
         bound: u32,
     ) -> Verdict {
         let mut evidence = Evidence::new(bound);
-        // The O(1) rectangle proof first, unless the walk is as cheap.
+        // Four squares under interior points first: one opaque and one transparent prove it
+        // mixed (the walk visits both), for the price of four look-ups.
+        if squares > SMALL_SQUARES && samples_mixed(grid, q) {
+            return Verdict::Mixed;
+        }
+        // The rectangle proof next, unless the walk is as cheap.
         if squares > SMALL_SQUARES && self.inscribed_mixed(grid, q) {
             return Verdict::Mixed;
         }
@@ -634,10 +639,7 @@ impl<'a> TriangleBaker<'a> {
         let eps = self.position_margin;
         let tri = Polygon::triangle(q);
         for j in rows.0..=rows.1 {
-            let strip = tri
-                .clip(1, j as f64 - eps, true)
-                .clip(1, j as f64 + 1.0 + eps, false);
-            let Some((x0, x1)) = strip.extent(0) else {
+            let Some((x0, x1)) = tri.strip_extent(j as f64 - eps, j as f64 + 1.0 + eps) else {
                 continue;
             };
             for i in floor(x0 - eps)..=floor(x1 + eps) {
@@ -704,6 +706,31 @@ fn node_corners(p: &[DVec2; 3], tri: &MicroTriangle) -> [DVec2; 3] {
         let (u, v) = (c[0] as f64 / n, c[1] as f64 / n);
         p[0] + (p[1] - p[0]) * u + (p[2] - p[0]) * v
     })
+}
+
+/// Whether the squares under four interior points of triangle `q` (the centroids of its
+/// level-1 sub-triangles) include a surely opaque and a surely transparent one: then the walk,
+/// which visits every square the triangle overlaps, finds it mixed.
+fn samples_mixed(grid: &GridView, q: &[DVec2; 3]) -> bool {
+    let (a, b, c) = (q[0], q[1], q[2]);
+    let points = [
+        (a * 4.0 + b + c) / 6.0,
+        (a + b * 4.0 + c) / 6.0,
+        (a + b + c * 4.0) / 6.0,
+        (a + b + c) / 3.0,
+    ];
+    let (mut opaque, mut transparent) = (false, false);
+    for p in points {
+        match grid.class(floor(p.x), floor(p.y)) {
+            SquareClass::Opaque => opaque = true,
+            SquareClass::Transparent => transparent = true,
+            SquareClass::Mixed => {}
+        }
+        if opaque && transparent {
+            return true;
+        }
+    }
+    false
 }
 
 fn bounds(q: &[DVec2; 3]) -> (DVec2, DVec2) {
