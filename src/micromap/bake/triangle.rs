@@ -554,9 +554,10 @@ impl<'a> TriangleBaker<'a> {
         bound: u32,
     ) -> Verdict {
         let mut evidence = Evidence::new(bound);
-        // Four squares under interior points first: one opaque and one transparent prove it
-        // mixed (the walk visits both), for the price of four look-ups.
-        if squares > SMALL_SQUARES && samples_mixed(grid, q) {
+        // Sixteen interior points first: one where the alpha test surely fails and one where
+        // it surely passes prove it mixed (the walk visits both squares), for the price of a
+        // few look-ups.
+        if squares > SMALL_SQUARES && self.samples_mixed(grid, q) {
             return Verdict::Mixed;
         }
         // The rectangle proof next, unless the walk is as cheap.
@@ -597,6 +598,54 @@ impl<'a> TriangleBaker<'a> {
             }
         }
         evidence.verdict()
+    }
+
+    /// Whether 16 interior points of triangle `q` (the centroids of its level-2 sub-triangles)
+    /// prove it mixed, as the walk over every square it overlaps would: a point on a surely
+    /// transparent square, or on a mixed square where the exact bilinear alpha is below
+    /// `cutoff + margin`, shows that a square the walk visits is not opaque (its verdict is
+    /// transparent or mixed); a point on a surely opaque square, or on a mixed one above
+    /// `cutoff - margin`, that a square is not transparent; both together make the walk's
+    /// verdict mixed. (A slack of 10⁻⁹ keeps f64 rounding of the point's alpha from deciding;
+    /// under nearest filtering the walk calls any mixed square it meets mixed.)
+    fn samples_mixed(&self, grid: &GridView, q: &[DVec2; 3]) -> bool {
+        static POINTS: std::sync::LazyLock<[[f64; 2]; 16]> =
+            std::sync::LazyLock::new(majority_samples);
+        const SLACK: f64 = 1e-9;
+        let Some(texture) = &self.test.texture else {
+            return false;
+        };
+        let (mut not_opaque, mut not_transparent) = (false, false);
+        for &[u, v] in POINTS.iter() {
+            let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
+            let (i, j) = (floor(p.x), floor(p.y));
+            match grid.class(i, j) {
+                SquareClass::Opaque => not_transparent = true,
+                SquareClass::Transparent => not_opaque = true,
+                SquareClass::Mixed if texture.filter == Filter::Nearest => return true,
+                SquareClass::Mixed => {
+                    let c = [
+                        texture.texel(i, j) as f64,
+                        texture.texel(i + 1, j) as f64,
+                        texture.texel(i, j + 1) as f64,
+                        texture.texel(i + 1, j + 1) as f64,
+                    ];
+                    let (fx, fy) = (p.x - i as f64, p.y - j as f64);
+                    let top = c[0] + (c[1] - c[0]) * fx;
+                    let bottom = c[2] + (c[3] - c[2]) * fx;
+                    let alpha = top + (bottom - top) * fy;
+                    let spread = c.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                        - c.iter().copied().fold(f64::INFINITY, f64::min);
+                    let m = self.margin.at(spread);
+                    not_opaque |= alpha < self.cutoff + m - SLACK;
+                    not_transparent |= alpha > self.cutoff - m + SLACK;
+                }
+            }
+            if not_opaque && not_transparent {
+                return true;
+            }
+        }
+        false
     }
 
     /// Whether the squares that lie wholly inside triangle `q` (inside an inscribed
@@ -706,31 +755,6 @@ fn node_corners(p: &[DVec2; 3], tri: &MicroTriangle) -> [DVec2; 3] {
         let (u, v) = (c[0] as f64 / n, c[1] as f64 / n);
         p[0] + (p[1] - p[0]) * u + (p[2] - p[0]) * v
     })
-}
-
-/// Whether the squares under four interior points of triangle `q` (the centroids of its
-/// level-1 sub-triangles) include a surely opaque and a surely transparent one: then the walk,
-/// which visits every square the triangle overlaps, finds it mixed.
-fn samples_mixed(grid: &GridView, q: &[DVec2; 3]) -> bool {
-    let (a, b, c) = (q[0], q[1], q[2]);
-    let points = [
-        (a * 4.0 + b + c) / 6.0,
-        (a + b * 4.0 + c) / 6.0,
-        (a + b + c * 4.0) / 6.0,
-        (a + b + c) / 3.0,
-    ];
-    let (mut opaque, mut transparent) = (false, false);
-    for p in points {
-        match grid.class(floor(p.x), floor(p.y)) {
-            SquareClass::Opaque => opaque = true,
-            SquareClass::Transparent => transparent = true,
-            SquareClass::Mixed => {}
-        }
-        if opaque && transparent {
-            return true;
-        }
-    }
-    false
 }
 
 fn bounds(q: &[DVec2; 3]) -> (DVec2, DVec2) {
