@@ -312,3 +312,50 @@ impl AlphaSource {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn texture(alpha: Vec<f32>, bytes: Vec<u8>) -> Texture {
+        Texture {
+            name: "t".into(),
+            width: alpha.len() as u32,
+            height: 1,
+            rgba8: bytes.iter().map(|&b| [9, 9, 9, b]).collect(),
+            alpha,
+            has_alpha: true,
+        }
+    }
+
+    /// An 8-bit alpha is kept as its codes, and reads as `factor * alpha` bit for bit, as the
+    /// f32 path would; an alpha that is not its byte over 255 (a 16-bit image) stays f32.
+    #[test]
+    fn eight_bit_alpha_is_kept_as_codes_with_the_same_values() {
+        let bytes: Vec<u8> = (0..=255).collect();
+        let alpha: Vec<f32> = bytes.iter().map(|&b| b as f32 / 255.0).collect();
+        let t = texture(alpha.clone(), bytes);
+        for factor in [1.0f32, 0.7, 0.0, 0.333] {
+            let store = t.alpha_texels(factor);
+            assert!(
+                matches!(store, TexelStore::Unorm8 { .. }),
+                "factor {factor}"
+            );
+            assert_eq!(store.bytes(), 256 + 4 * 256);
+            let view = store.view();
+            for (k, (v, &a)) in view.iter().zip(&alpha).enumerate() {
+                assert_eq!(
+                    v.to_bits(),
+                    (factor * a).to_bits(),
+                    "texel {k}, factor {factor}"
+                );
+                assert_eq!(view.get(k).to_bits(), v.to_bits());
+            }
+        }
+        // A 16-bit value between two codes, and a negative factor: f32 values.
+        let t = texture(vec![0.5, 1.0], vec![128, 255]);
+        assert!(matches!(t.alpha_texels(1.0), TexelStore::F32(_)));
+        let t = texture(vec![128.0 / 255.0], vec![128]);
+        assert!(matches!(t.alpha_texels(-1.0), TexelStore::F32(_)));
+    }
+}

@@ -933,3 +933,182 @@ impl<'g> GridView<'g> {
         self.grid.is_undecidable()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use rand::rngs::SmallRng;
+    use rand::{RngExt, SeedableRng};
+
+    use super::*;
+    use crate::micromap::alpha::UNORM8_VALUES;
+
+    /// The class of square `(i, j)` read straight from its four corners (wrapped as the
+    /// sampler wraps), as the old per-square table held it.
+    fn naive_class(
+        t: &AlphaTexture,
+        cutoff: f64,
+        margin: AlphaMargin,
+        i: i64,
+        j: i64,
+    ) -> SquareClass {
+        let next = match t.filter {
+            Filter::Bilinear => 1,
+            Filter::Nearest => 0,
+        };
+        let c = [
+            t.texel(i, j),
+            t.texel(i + next, j),
+            t.texel(i, j + next),
+            t.texel(i + next, j + next),
+        ];
+        let lo = c.iter().copied().fold(f32::INFINITY, f32::min) as f64;
+        let hi = c.iter().copied().fold(f32::NEG_INFINITY, f32::max) as f64;
+        let m = margin.at(hi - lo);
+        if lo >= cutoff + m {
+            SquareClass::Opaque
+        } else if hi <= cutoff - m {
+            SquareClass::Transparent
+        } else {
+            SquareClass::Mixed
+        }
+    }
+
+    /// The tiled grid against the naive oracle: every square's class, and the verdict on random
+    /// rectangles (inside, across and far outside the period, so every wrap is crossed), over
+    /// textures whose sides are not multiples of the tile, under every wrap mode and both
+    /// filters, from f32 values and from 8-bit codes, with a margin that grows with the
+    /// spread. And the square classes are computed lazily: a small query leaves most tiles
+    /// untouched.
+    #[test]
+    fn the_tiled_grid_equals_the_naive_squares() {
+        let mut rng = SmallRng::seed_from_u64(21);
+        let margin = AlphaMargin {
+            error: 1e-6,
+            per_spread: 0.004,
+        };
+        // Blobs of 0 and 255 with a ramp through the cutoff and flat 127/128 near it; gentle
+        // ramps away from the cutoff that start at 128 (and 127), where every square is decided
+        // but a tile's range is not; and stripes of transparent texel rows, where one square row
+        // of a tile is mixed and the rest opaque.
+        let textures: [(u32, u32, fn(u32, u32, u32) -> u8); 5] = [
+            (37, 21, |k, w, _| {
+                let (x, y) = ((k % w) as f32, (k / w) as f32);
+                match (k / 7) % 5 {
+                    0 => 127,
+                    1 => 128,
+                    _ if (x * 0.3).sin() + (y * 0.2).cos() > 0.4 => 255,
+                    _ if x > y => (x * 7.0) as u8,
+                    _ => 0,
+                }
+            }),
+            (64, 64, |k, w, _| (128 + 16 * (k % w)).min(255) as u8),
+            (40, 33, |k, w, _| {
+                127u32.saturating_sub(16 * (k / w) + k % w) as u8
+            }),
+            (29, 70, |k, w, _| if (k / w) % 9 == 0 { 0 } else { 255 }),
+            (5, 130, |k, _, _| if (k / 3) % 4 == 0 { 0 } else { 255 }),
+        ];
+        for (w, h, code) in textures {
+            let codes: Vec<u8> = (0..w * h).map(|k| code(k, w, h)).collect();
+            let values: Vec<f32> = codes.iter().map(|&c| UNORM8_VALUES[c as usize]).collect();
+            for (wrap_s, wrap_t) in [
+                (Wrap::Repeat, Wrap::MirroredRepeat),
+                (Wrap::ClampToEdge, Wrap::Repeat),
+                (Wrap::MirroredRepeat, Wrap::ClampToEdge),
+            ] {
+                for filter in [Filter::Bilinear, Filter::Nearest] {
+                    for texels in [
+                        Texels::F32(&values),
+                        Texels::Unorm8 {
+                            codes: &codes,
+                            values: &UNORM8_VALUES,
+                        },
+                    ] {
+                        let t = AlphaTexture {
+                            width: w,
+                            height: h,
+                            texels,
+                            wrap_s,
+                            wrap_t,
+                            filter,
+                        };
+                        let grid = SquareGrid::new(&t, 0.5, margin).unwrap();
+                        let view = grid.view(&t);
+                        let what = format!("{w}×{h} {wrap_s:?}/{wrap_t:?} {filter:?}");
+                        // A small query first: it computes few tiles' classes.
+                        view.verdict((3, 5), (2, 4));
+                        assert!(grid.tiles_classified() <= 4, "{what}");
+                        let (sw, sh) = (2 * w as i64 + 3, 2 * h as i64 + 3);
+                        for j in -3..sh {
+                            for i in -3..sw {
+                                assert_eq!(
+                                    view.class(i, j),
+                                    naive_class(&t, 0.5, margin, i, j),
+                                    "{what} square ({i}, {j})"
+                                );
+                            }
+                        }
+                        for _ in 0..1500 {
+                            let far = if rng.random_bool(0.2) { 1000 } else { 0 };
+                            let i0 = rng.random_range(-40..sw) + far;
+                            let j0 = rng.random_range(-40..sh) - far;
+                            let size = if rng.random_bool(0.5) { 10 } else { 70 };
+                            let i1 = i0 + rng.random_range(0..size);
+                            let j1 = j0 + rng.random_range(0..size);
+                            let (mut opaque, mut transparent, mut mixed) = (false, false, false);
+                            for j in j0..=j1 {
+                                for i in i0..=i1 {
+                                    match naive_class(&t, 0.5, margin, i, j) {
+                                        SquareClass::Opaque => opaque = true,
+                                        SquareClass::Transparent => transparent = true,
+                                        SquareClass::Mixed => mixed = true,
+                                    }
+                                }
+                            }
+                            let want = match (opaque, transparent, mixed) {
+                                (true, false, false) => Verdict::Opaque,
+                                (false, true, false) => Verdict::Transparent,
+                                _ => Verdict::Mixed,
+                            };
+                            assert_eq!(
+                                view.verdict((i0, i1), (j0, j1)),
+                                want,
+                                "{what} rectangle ({i0}..={i1}, {j0}..={j1})"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// A texture that is opaque (or transparent) everywhere is uniform and decides every
+    /// rectangle from the top of the pyramid, without computing any tile's square classes.
+    #[test]
+    fn a_uniform_texture_needs_no_square_classes() {
+        for code in [0u8, 255] {
+            let codes = vec![code; 300 * 200];
+            let t = AlphaTexture {
+                width: 300,
+                height: 200,
+                texels: Texels::Unorm8 {
+                    codes: &codes,
+                    values: &UNORM8_VALUES,
+                },
+                wrap_s: Wrap::Repeat,
+                wrap_t: Wrap::ClampToEdge,
+                filter: Filter::Bilinear,
+            };
+            let grid = SquareGrid::new(&t, 0.5, 1e-6).unwrap();
+            let view = grid.view(&t);
+            assert!(view.is_uniform());
+            let want = if code == 0 {
+                Verdict::Transparent
+            } else {
+                Verdict::Opaque
+            };
+            assert_eq!(view.verdict((-500, 900), (-10, 400)), want);
+            assert_eq!(grid.tiles_classified(), 0);
+        }
+    }
+}

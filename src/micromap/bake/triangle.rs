@@ -873,6 +873,82 @@ mod tests {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// The 16-point proof of mixed is sound: wherever it says mixed, the exhaustive walk over
+    /// every square the triangle overlaps says mixed too. And it is not idle: on random
+    /// triangles across a soft alpha edge it proves a good share of the mixed ones, under both
+    /// filters, over 8-bit codes and over f32 values.
+    #[test]
+    fn the_sample_proof_of_mixed_agrees_with_the_exhaustive_walk() {
+        use crate::micromap::alpha::{AlphaTexture, UNORM8_VALUES, Wrap};
+        let n = 64u32;
+        // A soft ramp across the cutoff (a few texels wide) and a wavy edge: many mixed squares
+        // whose alpha lies just either side of the cutoff.
+        let codes: Vec<u8> = (0..n * n)
+            .map(|i| {
+                let (x, y) = ((i % n) as f32, (i / n) as f32);
+                let edge = 32.0 + 6.0 * (y / 5.0).sin();
+                (128.0 + (x - edge) * 9.0).clamp(0.0, 255.0) as u8
+            })
+            .collect();
+        let values: Vec<f32> = codes.iter().map(|&c| UNORM8_VALUES[c as usize]).collect();
+        let mut rng = SmallRng::seed_from_u64(12);
+        for filter in [Filter::Bilinear, Filter::Nearest] {
+            for texels in [
+                Texels::F32(&values),
+                Texels::Unorm8 {
+                    codes: &codes,
+                    values: &UNORM8_VALUES,
+                },
+            ] {
+                let test = AlphaTest {
+                    texture: Some(AlphaTexture {
+                        width: n,
+                        height: n,
+                        texels,
+                        wrap_s: Wrap::Repeat,
+                        wrap_t: Wrap::ClampToEdge,
+                        filter,
+                    }),
+                    constant: 1.0,
+                    cutoff: 0.5,
+                };
+                let baker = TriangleBaker::new(test, 1.0);
+                let grid = baker.grid_view().unwrap();
+                let (mut proven, mut mixed) = (0, 0);
+                for _ in 0..4000 {
+                    let centre =
+                        DVec2::new(rng.random_range(20.0..44.0), rng.random_range(0.0..64.0));
+                    let size = rng.random_range(1.0..12.0);
+                    let q = [0, 1, 2].map(|_| {
+                        centre
+                            + DVec2::new(
+                                rng.random_range(-size..size),
+                                rng.random_range(-size..size),
+                            )
+                    });
+                    let (_, rows) = baker.grown_box(&q);
+                    let mut evidence = Evidence::new(u32::MAX);
+                    let walk = if baker.walk_rows(&grid, &q, rows, &mut evidence) {
+                        Verdict::Mixed
+                    } else {
+                        evidence.verdict()
+                    };
+                    let says = baker.samples_mixed(&grid, &q);
+                    assert!(
+                        !says || walk == Verdict::Mixed,
+                        "{filter:?} {q:?}: walk says {walk:?}"
+                    );
+                    mixed += (walk == Verdict::Mixed) as u32;
+                    proven += says as u32;
+                }
+                assert!(
+                    mixed > 1000 && proven * 3 > mixed,
+                    "{filter:?}: {proven} of {mixed} mixed triangles proven by samples"
+                );
+            }
+        }
+    }
+
     #[test]
     fn a_deep_bake_split_over_threads_equals_one_walk_from_the_root() {
         use crate::micromap::alpha::{AlphaTexture, Wrap};
