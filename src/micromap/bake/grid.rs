@@ -735,6 +735,36 @@ impl<'g> GridView<'g> {
         }
     }
 
+    /// Which classes occur among the squares `i0..=i1` of row `j` (wrapped as the sampler
+    /// wraps): `[opaque, transparent, mixed]`. One look-up per tile the run crosses.
+    pub fn row_classes(&self, (i0, i1): (i64, i64), j: i64) -> [bool; 3] {
+        let g = self.grid;
+        let tiles = &g.levels[0];
+        let gy = g.axis_y.column(j);
+        let (ty, shift) = (gy / TILE, 8 * (gy % TILE));
+        let (runs, n) = g.axis_x.runs(i0, i1);
+        let mut seen = [false; 3];
+        for &(x0, x1, _) in &runs[..n] {
+            for tx in x0 / TILE..=x1 / TILE {
+                let t = ty * tiles.nx + tx;
+                match tiles.class[t] {
+                    RangeClass::Opaque => seen[0] = true,
+                    RangeClass::Transparent => seen[1] = true,
+                    _ => {
+                        let ax = tx * TILE;
+                        let (c0, c1) = (x0.max(ax) - ax, x1.min(ax + TILE - 1) - ax);
+                        let columns = ((1u64 << (c1 + 1)) - (1u64 << c0)) << shift;
+                        let [o, tr] = g.tile_squares(self.texels, t);
+                        seen[0] |= o & columns != 0;
+                        seen[1] |= tr & columns != 0;
+                        seen[2] |= columns & !(o | tr) != 0;
+                    }
+                }
+            }
+        }
+        seen
+    }
+
     /// The verdict on the squares `i0..=i1 × j0..=j1`, wrapped as the sampler wraps:
     /// opaque (transparent) when every one is surely opaque (transparent), mixed otherwise.
     /// Visits the pyramid nodes along the rectangle's border, and stops at the first proof of

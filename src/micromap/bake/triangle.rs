@@ -60,6 +60,11 @@ const DIRECT_WALK_SQUARES: u64 = MICRO_TRIANGLE_WORK_BOUND as u64;
 /// Leaves with at most this many squares are walked without trying the inscribed rectangle.
 const SMALL_SQUARES: u64 = 9;
 
+/// Leaves with at most this many squares in their grown bounding box (and past
+/// [`DIRECT_WALK_SQUARES`]) are walked a row of squares at a time
+/// ([`TriangleBaker::walk_runs`]) rather than split.
+const RUN_WALK_SQUARES: u64 = 1024;
+
 /// Inner nodes and sub-triangles with at most this many squares in their grown bounding box
 /// are walked square by square; larger ones are split.
 const SPLIT_SQUARES: u64 = 16;
@@ -571,6 +576,15 @@ impl<'a> TriangleBaker<'a> {
                 evidence.verdict()
             };
         }
+        // Mid-sized ones row by row, each run looked up tile by tile, where that surely fits
+        // the bound (larger ones split: their parts' boxes decide more at once).
+        if squares <= RUN_WALK_SQUARES && run_walk_work(rows, squares) <= bound as u64 {
+            return if self.walk_runs(grid, q, rows, &mut evidence) {
+                Verdict::Mixed
+            } else {
+                evidence.verdict()
+            };
+        }
         let mut stack = vec![*q];
         while let Some(s) = stack.pop() {
             evidence.work += 1;
@@ -714,6 +728,59 @@ impl<'a> TriangleBaker<'a> {
         false
     }
 
+    /// [`walk_rows`](Self::walk_rows), a row at a time: each row's run of squares is looked up
+    /// tile by tile ([`GridView::row_classes`]), and only a run that holds a mixed square is
+    /// then walked square by square. The same squares and verdicts as `walk_rows`; the work is
+    /// counted as [`run_walk_work`] bounds it (a unit per row, per tile crossed and per mixed
+    /// square examined).
+    fn walk_runs(
+        &self,
+        grid: &GridView,
+        q: &[DVec2; 3],
+        rows: (i64, i64),
+        evidence: &mut Evidence,
+    ) -> bool {
+        let eps = self.position_margin;
+        let tri = Polygon::triangle(q);
+        for j in rows.0..=rows.1 {
+            let Some((x0, x1)) = tri.strip_extent(j as f64 - eps, j as f64 + 1.0 + eps) else {
+                continue;
+            };
+            let (i0, i1) = (floor(x0 - eps), floor(x1 + eps));
+            evidence.work += 2 + ((i1 - i0) as u32 >> 3);
+            if evidence.work > evidence.bound {
+                return true;
+            }
+            let [opaque, transparent, mixed] = grid.row_classes((i0, i1), j);
+            evidence.opaque |= opaque;
+            evidence.transparent |= transparent;
+            if evidence.opaque && evidence.transparent {
+                return true;
+            }
+            if mixed {
+                for i in i0..=i1 {
+                    if grid.class(i, j) != SquareClass::Mixed {
+                        continue;
+                    }
+                    evidence.work += 1;
+                    if evidence.work > evidence.bound {
+                        return true;
+                    }
+                    match self.mixed_square(&tri, i, j) {
+                        Some(Verdict::Opaque) => evidence.opaque = true,
+                        Some(Verdict::Transparent) => evidence.transparent = true,
+                        Some(Verdict::Mixed) => return true,
+                        None => {}
+                    }
+                    if evidence.opaque && evidence.transparent {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+
     /// The verdict on the part of the triangle inside a mixed square; `None` when the triangle
     /// only comes within the margin of it (the neighbouring squares' margins cover that).
     fn mixed_square(&self, tri: &Polygon, i: i64, j: i64) -> Option<Verdict> {
@@ -789,6 +856,14 @@ impl Evidence {
             _ => Verdict::Mixed,
         }
     }
+}
+
+/// An upper bound on [`TriangleBaker::walk_runs`]'s work before it meets a mixed square, for
+/// a triangle whose grown box has `rows` and `squares`: per row 2 units and one per 8 squares
+/// of the box's width.
+fn run_walk_work(rows: (i64, i64), squares: u64) -> u64 {
+    let height = (rows.1 - rows.0 + 1) as u64;
+    height * (2 + squares / height / 8)
 }
 
 fn box_squares((i0, i1): (i64, i64), (j0, j1): (i64, i64)) -> u64 {
