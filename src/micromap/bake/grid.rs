@@ -287,7 +287,11 @@ pub struct SquareGrid {
     margin: AlphaMargin,
     /// `levels[0]`: the tiles; each next level groups `FAN × FAN` nodes of the one below.
     levels: Vec<PyramidLevel>,
-    /// Per tile, the opaque and transparent square masks, on first need.
+    /// Per tile, the index of its square masks in `squares`: `u32::MAX` for a tile its
+    /// range decides.
+    square_slot: Vec<u32>,
+    /// The opaque and transparent square masks of each tile its range does not decide, on
+    /// first need.
     squares: Vec<OnceLock<[u64; 2]>>,
     /// For 8-bit texels whose values follow their codes (then a square's lowest and highest
     /// corner values are those of its lowest and highest codes): the class of a square by that
@@ -417,7 +421,7 @@ impl SquareGrid {
         let too_large = GridTooLarge {
             width: gw as u64,
             height: gh as u64,
-            bytes: tiles * (1 + std::mem::size_of::<OnceLock<[u64; 2]>>() as u64)
+            bytes: tiles * (5 + std::mem::size_of::<OnceLock<[u64; 2]>>() as u64)
                 + 8 * (gw + gh) as u64,
         };
         let w = texture.width as usize;
@@ -439,11 +443,6 @@ impl SquareGrid {
         let (x0, x1) = corner_texels(axis_x, texture.wrap_s, texture.width, gw).ok_or(too_large)?;
         let (y0, y1) =
             corner_texels(axis_y, texture.wrap_t, texture.height, gh).ok_or(too_large)?;
-        let mut squares = Vec::new();
-        squares
-            .try_reserve_exact(tiles as usize)
-            .map_err(|_| too_large)?;
-        squares.resize_with(tiles as usize, OnceLock::new);
         let mut grid = SquareGrid {
             axis_x,
             axis_y,
@@ -458,7 +457,8 @@ impl SquareGrid {
             cutoff,
             margin,
             levels: Vec::new(),
-            squares,
+            square_slot: Vec::new(),
+            squares: Vec::new(),
             pair_classes: match texture.texels {
                 Texels::Unorm8 { values, .. } if values.windows(2).all(|p| p[0] <= p[1]) => {
                     Some((0..256 * 256 / 32).map(|_| AtomicU64::new(0)).collect())
@@ -526,6 +526,21 @@ impl SquareGrid {
             }
             (ranges, nx, ny, side) = (parent, px, py, side * FAN);
         }
+        // 3. A slot for the square classes of each tile its range does not decide.
+        let classes = &grid.levels[0].class;
+        let mut slots = table(u32::MAX, classes.len()).ok_or(too_large)?;
+        let mut open = 0u32;
+        for (slot, class) in slots.iter_mut().zip(classes) {
+            if matches!(class, RangeClass::Mixed | RangeClass::Open) {
+                *slot = open;
+                open += 1;
+            }
+        }
+        grid.square_slot = slots;
+        grid.squares
+            .try_reserve_exact(open as usize)
+            .map_err(|_| too_large)?;
+        grid.squares.resize_with(open as usize, OnceLock::new);
         let (lo, hi) = ranges[0];
         let widest = margin.widest();
         grid.undecidable = cutoff - widest < lo as f64 && (hi as f64) < cutoff + widest;
@@ -579,13 +594,15 @@ impl SquareGrid {
 
     /// Tile `t`'s opaque and transparent square masks (bit `8·row + column`).
     fn tile_squares(&self, texels: Texels<'_>, t: usize) -> [u64; 2] {
-        *self.squares[t].get_or_init(|| match (texels, &self.pair_classes) {
-            (Texels::Unorm8 { codes, values }, Some(pairs)) => {
-                self.classify_tile_by_codes(codes, values, pairs, t)
-            }
-            (Texels::F32(v), _) => self.classify_tile(|i| v[i], t),
-            (Texels::Unorm8 { codes, values }, None) => {
-                self.classify_tile(|i| values[codes[i] as usize], t)
+        *self.squares[self.square_slot[t] as usize].get_or_init(|| {
+            match (texels, &self.pair_classes) {
+                (Texels::Unorm8 { codes, values }, Some(pairs)) => {
+                    self.classify_tile_by_codes(codes, values, pairs, t)
+                }
+                (Texels::F32(v), _) => self.classify_tile(|i| v[i], t),
+                (Texels::Unorm8 { codes, values }, None) => {
+                    self.classify_tile(|i| values[codes[i] as usize], t)
+                }
             }
         })
     }
@@ -688,7 +705,7 @@ impl SquareGrid {
 
     /// Tiles in all.
     pub fn tiles(&self) -> usize {
-        self.squares.len()
+        self.square_slot.len()
     }
 }
 
@@ -892,7 +909,8 @@ impl<'g> GridView<'g> {
             RangeClass::Mixed if inside => return true,
             _ if k == 0 => {
                 let t = ny * level.nx + nx;
-                let [o, tr] = match (self.grid.squares[t].get(), compute) {
+                let slot = self.grid.square_slot[t] as usize;
+                let [o, tr] = match (self.grid.squares[slot].get(), compute) {
                     (Some(&masks), _) => masks,
                     (None, true) => self.grid.tile_squares(self.texels, t),
                     (None, false) => {
