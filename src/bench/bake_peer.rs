@@ -35,18 +35,22 @@
 //!
 //! ## What is timed
 //!
-//! Per case and level, the best (least total) of a few repetitions, each in a rayon pool of
+//! Per case and level, the best (least total) of a few repetitions (of more while the case has
+//! taken under half a second: [`SHORT_CASE_SECONDS`]), each in a rayon pool of
 //! `threads` threads:
 //!
-//! - ours, **prepare**: the texels from UNORM8 to f32 (ours reads f32; meshoptimizer reads the
-//!   bytes directly), `TriangleBaker::new` and `prepare` (the square grid, O(texels));
+//! - ours, **prepare**: `TriangleBaker::new` and `prepare` over the same bytes meshoptimizer
+//!   reads (8-bit codes, `micromap::alpha::Texels::Unorm8`): the square grid's tile ranges and
+//!   pyramid, one pass over the texels; square classes come later, inside classify, per tile
+//!   as the walk needs them;
 //!   **classify**: `TriangleBaker::bake` of every triangle (one byte per state, unpacked),
 //!   triangles in parallel, and within a triangle at level 9 and deeper;
 //! - the peer, **total**: `opacity_map_rasterize` of every triangle into its packed buffer.
 //!   It is single-threaded; with more than one thread its per-triangle calls run through the
 //!   same pool (so a two-triangle quad uses at most two).
 //!
-//! Costs: ours follows the length of the alpha boundary (plus the O(texels) preparation);
+//! Costs: ours follows the length of the alpha boundary (plus the O(texels) preparation, one
+//! pass over the bytes);
 //! meshoptimizer's is `O(4^level · (1 + edgeres))` samples of 4 texels per triangle, whatever
 //! the texture (about 23 ns per micro-triangle at levels 10–12 on one core of the development
 //! machine, `docs/bake-peer.md`). Memory: one byte per micro-triangle for our states, a
@@ -360,9 +364,19 @@ fn ours_timed(case: &PeerCase, level: Level) -> Result<OursTimed, PeerError> {
     })
 }
 
+/// A case and level is repeated (both bakers, alternately) at least `repetitions` times, and
+/// then again while it has taken less than this: the shallow levels take tens of microseconds
+/// a run, and the best of many is what stands out of a shared machine's noise.
+pub const SHORT_CASE_SECONDS: f64 = 0.5;
+
+/// The most repetitions of one case and level.
+pub const MAX_REPETITIONS: usize = 200;
+
 /// Measures every case at its levels with `threads` threads (ours in a rayon pool of that
 /// size, meshoptimizer's per-triangle calls through the same pool when `threads > 1`), each
-/// the best of `repetitions` (at least 1). `progress` gets a label per measurement.
+/// the best of at least `repetitions` (at least 1), alternating, and of more while the case
+/// has taken under [`SHORT_CASE_SECONDS`] (at most [`MAX_REPETITIONS`]). `progress` gets a
+/// label per measurement.
 pub fn run(
     cases: &[PeerCase],
     threads: usize,
@@ -387,7 +401,12 @@ pub fn run(
             ));
             let mut ours: Option<OursTimed> = None;
             let mut peer: Option<(f64, Vec<Vec<u8>>)> = None;
-            for _ in 0..repetitions.max(1) {
+            let started = Instant::now();
+            let mut done = 0;
+            while done < repetitions.max(1)
+                || (started.elapsed().as_secs_f64() < SHORT_CASE_SECONDS && done < MAX_REPETITIONS)
+            {
+                done += 1;
                 let o = pool.install(|| ours_timed(case, level))?;
                 if ours
                     .as_ref()

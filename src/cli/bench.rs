@@ -19,7 +19,8 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 1 << 20, value_parser = clap::value_parser!(u64).range(1..=MAX_POINTS))]
     points: u64,
     /// Timed passes per measurement (the median is reported), 1..=1000 (`bench bake` runs at
-    /// most 3).
+    /// most 3 and reports the best; with `--peer`, at least that many, and more while a case
+    /// has taken under half a second).
     #[arg(long, default_value_t = 7, value_parser = count(1, 1000))]
     repetitions: usize,
     /// Seed of the point sets.

@@ -10,8 +10,9 @@
 //!
 //! Texel space is cut into unit squares ([`grid`]): between texel centres for bilinear
 //! filtering (where the filtered alpha is one bilinear patch per square), one per texel for
-//! nearest filtering. Each square is classified once per material as surely opaque, surely
-//! transparent or mixed. A (micro-)triangle is opaque if every square it overlaps is surely
+//! nearest filtering. Each square is classified as surely opaque, surely transparent or mixed
+//! (per 8 × 8 tile, the first time a query needs it, under a min/max pyramid that decides
+//! most of the texture by the range of its texels). A (micro-)triangle is opaque if every square it overlaps is surely
 //! opaque, transparent if every one is surely transparent; where it overlaps a mixed square,
 //! the patch's exact range over the overlap (the triangle clipped to the square: a bilinear
 //! function's extremes lie on the boundary, so vertices and edge extremes suffice) decides.
@@ -20,12 +21,16 @@
 //!
 //! ## Cost: bounded by the output, not by the UV span
 //!
-//! A micro-triangle's bounding box is classified by O(1) prefix counts. One whose grown box
-//! holds at most [`MICRO_TRIANGLE_WORK_BOUND`] (64) squares is walked square by square, as
-//! described above. A larger one is first tested with an inscribed axis-aligned rectangle
-//! (O(1): mixed when the squares wholly inside it include a mixed one, or an opaque and a
-//! transparent one), then split into sub-triangles whose boxes are counted in O(1); only small
-//! non-uniform parts are walked, and the first proof of mixed ends it. All of this is bounded
+//! A micro-triangle's bounding box is classified by one rectangle query on the grid's pyramid
+//! (its cost follows the box's perimeter in tiles, and it stops at the first proof of mixed).
+//! One whose grown box holds at most [`MICRO_TRIANGLE_WORK_BOUND`] (64) squares is walked
+//! square by square, as described above. A larger one is first tried at 16 interior points
+//! (a point where the alpha test surely fails and one where it surely passes prove it mixed),
+//! then with an inscribed axis-aligned rectangle (mixed when the squares wholly inside it
+//! include a mixed one, or an opaque and a transparent one). Up to 1024 squares it is then
+//! walked a row of squares at a time, each row's run looked up tile by tile; larger ones are
+//! split into sub-triangles whose boxes are queried, only small non-uniform parts are walked,
+//! and the first proof of mixed ends it. All of this is bounded
 //! per micro-triangle by [`leaf_work_bound`] units (a square visited, a sub-triangle counted):
 //! [`MICRO_TRIANGLE_WORK_BOUND`] (64) at deep levels, more at coarse ones, where a triangle's
 //! few micro-triangles share a budget of [`TRIANGLE_WORK_BUDGET`] (2²² units: at level 0 one
