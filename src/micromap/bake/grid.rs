@@ -869,7 +869,7 @@ impl<'g> GridView<'g> {
                     _ => {
                         let [o, tr] = self.grid.tile_squares(self.texels, t);
                         let mask =
-                            ((1u64 << (c1 + 1)) - (1u64 << c0)) * 0x0101_0101_0101_0101 & rows;
+                            (((1u64 << (c1 + 1)) - (1u64 << c0)) * 0x0101_0101_0101_0101) & rows;
                         if mask & !(o | tr) != 0 {
                             return true;
                         }
@@ -1038,7 +1038,8 @@ mod tests {
         // ramps away from the cutoff that start at 128 (and 127), where every square is decided
         // but a tile's range is not; and stripes of transparent texel rows, where one square row
         // of a tile is mixed and the rest opaque.
-        let textures: [(u32, u32, fn(u32, u32, u32) -> u8); 5] = [
+        type Code = fn(u32, u32, u32) -> u8;
+        let textures: [(u32, u32, Code); 5] = [
             (37, 21, |k, w, _| {
                 let (x, y) = ((k % w) as f32, (k / w) as f32);
                 match (k / 7) % 5 {

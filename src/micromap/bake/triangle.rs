@@ -124,8 +124,9 @@ impl GridCache {
 /// Where a baker's grid lives.
 #[derive(Clone, Debug)]
 enum GridSlot<'a> {
-    /// In the baker.
-    Own(OnceLock<GridState>),
+    /// In the baker (boxed: a grid's table headers are some 300 bytes, a cache's slot one
+    /// reference).
+    Own(Box<OnceLock<GridState>>),
     /// In a cache that outlives it.
     Shared(&'a GridCache),
 }
@@ -161,7 +162,7 @@ impl<'a> TriangleBaker<'a> {
     /// Prepares `test` for triangles whose UV coordinates are at most `uv_magnitude` in
     /// absolute value (it sets the position margin). O(texture period) for the square grid.
     pub fn new(test: AlphaTest<'a>, uv_magnitude: f32) -> TriangleBaker<'a> {
-        Self::with_slot(test, uv_magnitude, GridSlot::Own(OnceLock::new()))
+        Self::with_slot(test, uv_magnitude, GridSlot::Own(Box::default()))
     }
 
     /// [`new`](Self::new), with the square grid kept in `cache`: built by the first exact bake
@@ -706,26 +707,38 @@ impl<'a> TriangleBaker<'a> {
                 continue;
             };
             for i in floor(x0 - eps)..=floor(x1 + eps) {
-                evidence.work += 1;
-                if evidence.work > evidence.bound {
-                    return true;
-                }
-                match grid.class(i, j) {
-                    SquareClass::Opaque => evidence.opaque = true,
-                    SquareClass::Transparent => evidence.transparent = true,
-                    SquareClass::Mixed => match self.mixed_square(&tri, i, j) {
-                        Some(Verdict::Opaque) => evidence.opaque = true,
-                        Some(Verdict::Transparent) => evidence.transparent = true,
-                        Some(Verdict::Mixed) => return true,
-                        None => {}
-                    },
-                }
-                if evidence.opaque && evidence.transparent {
+                if self.visit_square(grid, &tri, (i, j), evidence) {
                     return true;
                 }
             }
         }
         false
+    }
+
+    /// Adds square `(i, j)`, which triangle `tri` (grown by the position margin) overlaps, to
+    /// `evidence`, for one unit of work: `true` once it is proven mixed or the bound runs out.
+    fn visit_square(
+        &self,
+        grid: &GridView,
+        tri: &Polygon,
+        (i, j): (i64, i64),
+        evidence: &mut Evidence,
+    ) -> bool {
+        evidence.work += 1;
+        if evidence.work > evidence.bound {
+            return true;
+        }
+        match grid.class(i, j) {
+            SquareClass::Opaque => evidence.opaque = true,
+            SquareClass::Transparent => evidence.transparent = true,
+            SquareClass::Mixed => match self.mixed_square(tri, i, j) {
+                Some(Verdict::Opaque) => evidence.opaque = true,
+                Some(Verdict::Transparent) => evidence.transparent = true,
+                Some(Verdict::Mixed) => return true,
+                None => {}
+            },
+        }
+        evidence.opaque && evidence.transparent
     }
 
     /// [`walk_rows`](Self::walk_rows), a row at a time: each row's run of squares is looked up
@@ -759,20 +772,9 @@ impl<'a> TriangleBaker<'a> {
             }
             if mixed {
                 for i in i0..=i1 {
-                    if grid.class(i, j) != SquareClass::Mixed {
-                        continue;
-                    }
-                    evidence.work += 1;
-                    if evidence.work > evidence.bound {
-                        return true;
-                    }
-                    match self.mixed_square(&tri, i, j) {
-                        Some(Verdict::Opaque) => evidence.opaque = true,
-                        Some(Verdict::Transparent) => evidence.transparent = true,
-                        Some(Verdict::Mixed) => return true,
-                        None => {}
-                    }
-                    if evidence.opaque && evidence.transparent {
+                    if grid.class(i, j) == SquareClass::Mixed
+                        && self.visit_square(grid, &tri, (i, j), evidence)
+                    {
                         return true;
                     }
                 }
