@@ -12,6 +12,7 @@ use crate::micromap::micromaps::OmmIndex;
 use crate::micromap::state::Format;
 use crate::scene::AlphaMode;
 use crate::scene::bake::{BakeSettings, MicromapsSource};
+use crate::scene::effects::Effects;
 
 /// The panel's state: the settings being edited and a file dialog that may be open.
 #[derive(Debug)]
@@ -109,6 +110,14 @@ impl ScenePanel {
                         }
                         if !any {
                             ui.label("none");
+                        }
+                    });
+                // What the scene calls for (O(triangles), only while the header is open).
+                egui::CollapsingHeader::new("Effects")
+                    .default_open(true)
+                    .show(ui, |ui| {
+                        for line in Effects::of(scene).lines(scene) {
+                            ui.label(line);
                         }
                     });
                 if !scene.warnings.is_empty() {

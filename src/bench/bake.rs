@@ -82,6 +82,10 @@ pub fn binary_quad(size: u32, alpha: Option<&Texture>) -> Scene {
             tex_coord: 0,
         }),
         double_sided: true,
+        transmission: 0.0,
+        transmission_texture: false,
+        volume: None,
+        emissive: [0.0; 3],
     };
     let p = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
     let uv = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];

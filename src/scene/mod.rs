@@ -18,6 +18,7 @@
 //!   test; treating BLEND as a MASK would invent a cutoff the asset never asked for.
 
 pub mod bake;
+pub mod effects;
 pub mod generate;
 pub mod load;
 pub mod stats;
@@ -130,6 +131,34 @@ pub struct Material {
     pub base_color_texture: Option<TextureBinding>,
     /// `doubleSided`.
     pub double_sided: bool,
+    /// `KHR_materials_transmission`'s `transmissionFactor` (0 without the extension).
+    pub transmission: f32,
+    /// Whether `KHR_materials_transmission` gives a `transmissionTexture`.
+    pub transmission_texture: bool,
+    /// `KHR_materials_volume`, where given.
+    pub volume: Option<Volume>,
+    /// `emissiveFactor` times `KHR_materials_emissive_strength` (linear RGB; black: none).
+    pub emissive: [f32; 3],
+}
+
+impl Material {
+    /// Whether light passes through it (`KHR_materials_transmission` with a factor above 0 or
+    /// a texture).
+    pub fn transmits(&self) -> bool {
+        self.transmission > 0.0 || self.transmission_texture
+    }
+}
+
+/// `KHR_materials_volume`: the medium behind a transmissive surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Volume {
+    /// `thicknessFactor` (mesh units; 0: thin-walled).
+    pub thickness: f32,
+    /// `attenuationDistance` (infinite when not given: no attenuation).
+    pub attenuation_distance: f32,
+    /// `attenuationColor` (linear RGB): the colour white light becomes after
+    /// `attenuation_distance`.
+    pub attenuation_color: [f32; 3],
 }
 
 /// A texture as a material uses it.

@@ -112,6 +112,9 @@ pub struct Stats {
     pub layouts: Vec<crate::micromap::succinct::SceneSize>,
     /// Per material.
     pub materials: Vec<MaterialStats>,
+    /// What the scene calls for beyond opaque shading (counts of the materials triangles use,
+    /// and of its lights): [`super::effects::Effects`].
+    pub effects: super::effects::EffectCounts,
     /// Load warnings.
     pub warnings: Vec<String>,
 }
@@ -246,6 +249,7 @@ impl Stats {
                 rows
             },
             materials,
+            effects: super::effects::Effects::of(scene).counts(),
             warnings: scene.warnings.clone(),
         }
     }
@@ -280,6 +284,23 @@ impl Stats {
         out += &format!(
             "raw bytes           {} ({} without reuse)\n",
             self.raw_bytes, self.raw_bytes_without_reuse
+        );
+        let e = &self.effects;
+        out += &format!(
+            "effects             alpha test {}, blend {}, transmission {} (volume {}), emissive {}, \
+             lights {}{}, shadows {}\n",
+            e.alpha_test,
+            e.blend,
+            e.transmission,
+            e.volume,
+            e.emissive,
+            e.lights,
+            if e.default_sun == 1 {
+                " (the default sun)"
+            } else {
+                ""
+            },
+            if e.shadows == 1 { "yes" } else { "none" }
         );
         let levels: Vec<String> = self
             .levels

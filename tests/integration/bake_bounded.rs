@@ -81,6 +81,10 @@ fn quad_scene(repeats: f32, texels: &[f32], wrap: Wrap, filter: Filter) -> Scene
             tex_coord: 0,
         }),
         double_sided: true,
+        transmission: 0.0,
+        transmission_texture: false,
+        volume: None,
+        emissive: [0.0; 3],
     };
     let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
     let uv = quad_uvs(repeats);

@@ -145,3 +145,50 @@ fn a_closed_pipe_ends_stats_quietly() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert_ne!(out.status.code(), Some(101), "{stderr}");
 }
+
+/// `stats --json` reports what each scene calls for: GlassVaseFlowers has a BLEND vase and a
+/// transmissive one (with a volume); StainedGlassLamp blends its beads and gems; the built-in
+/// scene only alpha-tests.
+#[test]
+fn stats_json_reports_the_effects_each_scene_calls_for() {
+    let effects = |scene: &str| {
+        let out = ommscope(&["stats", scene, "--json", "--level", "1"]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        super::cli::json_of(&out)["effects"].clone()
+    };
+    let count = |e: &serde_json::Value, key: &str| {
+        e[key].as_u64().unwrap_or_else(|| panic!("{key} in {e}"))
+    };
+    let vase = effects(&shared("GlassVaseFlowers"));
+    assert!(
+        count(&vase, "blend") >= 1 && count(&vase, "transmission") >= 1,
+        "{vase}"
+    );
+    assert!(
+        count(&vase, "volume") >= 1 && count(&vase, "alpha_test") >= 1,
+        "{vase}"
+    );
+    let lamp = effects(&shared("StainedGlassLamp"));
+    assert!(count(&lamp, "blend") >= 1, "{lamp}");
+    let builtin = effects("builtin");
+    assert_eq!(
+        [
+            count(&builtin, "blend"),
+            count(&builtin, "transmission"),
+            count(&builtin, "shadows"),
+        ],
+        [0, 0, 1],
+        "{builtin}"
+    );
+    assert!(count(&builtin, "alpha_test") >= 1, "{builtin}");
+    for key in ["alpha_test", "blend", "transmission", "lights", "shadows"] {
+        assert!(
+            builtin[key].is_u64(),
+            "effects.{key} is an integer: {builtin}"
+        );
+    }
+}

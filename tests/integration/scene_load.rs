@@ -1610,3 +1610,96 @@ fn corrupted_gltf_json_never_panics() {
         }
     }
 }
+
+// Effects
+
+/// `scene::Effects` from a document that has them all: a MASK, a BLEND and a transmissive
+/// material with a volume, an emissive double-sided one, one material no triangle uses (a BLEND:
+/// it must not count), and a point and a spot light.
+#[test]
+fn effects_list_what_the_scene_calls_for_and_count_only_used_materials() {
+    use ommscope::scene::effects::Effects;
+    let mut doc = Doc::default();
+    let mut prims = Vec::new();
+    for m in 0..4 {
+        let mut p = doc.quad();
+        p["material"] = json!(m);
+        prims.push(p);
+    }
+    let rest = json!({
+        "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_transmission",
+                           "KHR_materials_volume", "KHR_materials_emissive_strength"],
+        "extensions": { "KHR_lights_punctual": { "lights": [
+            { "type": "point", "intensity": 20 },
+            { "type": "spot", "spot": { "outerConeAngle": 0.5 } },
+        ] } },
+        "materials": [
+            { "name": "leaf", "alphaMode": "MASK" },
+            { "name": "glass", "alphaMode": "BLEND",
+              "pbrMetallicRoughness": { "baseColorFactor": [1, 1, 1, 0.5] } },
+            { "name": "pane", "extensions": {
+                "KHR_materials_transmission": { "transmissionFactor": 0.9 },
+                "KHR_materials_volume": { "thicknessFactor": 0.02, "attenuationDistance": 0.5,
+                                          "attenuationColor": [0.9, 0.5, 0.2] } } },
+            { "name": "lamp", "doubleSided": true, "emissiveFactor": [1, 0.5, 0],
+              "extensions": { "KHR_materials_emissive_strength": { "emissiveStrength": 4 } } },
+            { "name": "unused", "alphaMode": "BLEND" },
+        ],
+        "meshes": [{ "primitives": prims }],
+        "nodes": [
+            { "mesh": 0 },
+            { "extensions": { "KHR_lights_punctual": { "light": 0 } } },
+            { "extensions": { "KHR_lights_punctual": { "light": 1 } } },
+        ],
+        "scenes": [{ "nodes": [0, 1, 2] }],
+    });
+    let scene = load(&doc.gltf(&rest)).unwrap();
+    let pane = &scene.materials[2];
+    assert!(pane.transmits());
+    assert_eq!(pane.transmission, 0.9);
+    let volume = pane.volume.expect("the pane's volume");
+    assert_eq!(
+        (
+            volume.thickness,
+            volume.attenuation_distance,
+            volume.attenuation_color
+        ),
+        (0.02, 0.5, [0.9, 0.5, 0.2])
+    );
+    assert_eq!(scene.materials[3].emissive, [4.0, 2.0, 0.0]);
+    assert!(!scene.materials[0].transmits() && scene.materials[0].volume.is_none());
+    let effects = Effects::of(&scene);
+    assert_eq!(effects.alpha_test, [0]);
+    assert_eq!(
+        effects.blend,
+        [1],
+        "the unused BLEND material does not count"
+    );
+    assert_eq!(effects.transmission, [2]);
+    assert_eq!(effects.volume, [2]);
+    assert_eq!(effects.emissive, [3]);
+    assert_eq!(effects.double_sided, [3]);
+    let c = effects.counts();
+    assert_eq!(
+        (c.lights, c.light_kinds.point, c.light_kinds.spot),
+        (2, 1, 1)
+    );
+    assert_eq!((c.default_sun, c.shadows), (0, 1));
+    let lines = effects.lines(&scene).join("\n");
+    for needle in [
+        "blend (BLEND): 1 (glass)",
+        "transmission: 1 (pane)",
+        "1 point, 1 spot",
+    ] {
+        assert!(lines.contains(needle), "{needle} in\n{lines}");
+    }
+    // Without lights: the default sun, said so.
+    let mut doc = Doc::default();
+    let quad = doc.quad();
+    let plain = load(&doc.gltf(&one_mesh(json!([quad])))).unwrap();
+    let e = Effects::of(&plain).counts();
+    assert_eq!(
+        (e.lights, e.default_sun, e.blend, e.transmission),
+        (0, 1, 0, 0)
+    );
+}

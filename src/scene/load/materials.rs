@@ -3,7 +3,7 @@
 use glam::Vec2;
 
 use crate::micromap::alpha::{Filter, Wrap};
-use crate::scene::{AlphaMode, Material, Sampler, TextureBinding};
+use crate::scene::{AlphaMode, Material, Sampler, TextureBinding, Volume};
 
 /// glTF's default `alphaCutoff`.
 const DEFAULT_CUTOFF: f32 = 0.5;
@@ -80,6 +80,10 @@ impl Materials {
             base_color_factor: [1.0; 4],
             base_color_texture: None,
             double_sided: false,
+            transmission: 0.0,
+            transmission_texture: false,
+            volume: None,
+            emissive: [0.0; 3],
         });
         self.uvs.push(UvSource {
             set: None,
@@ -141,6 +145,21 @@ pub(super) fn read(document: &gltf::Document, slots: &[usize]) -> Materials {
             base_color_factor: pbr.base_color_factor(),
             base_color_texture,
             double_sided: material.double_sided(),
+            transmission: material
+                .transmission()
+                .map_or(0.0, |t| t.transmission_factor()),
+            transmission_texture: material
+                .transmission()
+                .is_some_and(|t| t.transmission_texture().is_some()),
+            volume: material.volume().map(|v| Volume {
+                thickness: v.thickness_factor(),
+                attenuation_distance: v.attenuation_distance(),
+                attenuation_color: v.attenuation_color(),
+            }),
+            emissive: {
+                let strength = material.emissive_strength().unwrap_or(1.0);
+                material.emissive_factor().map(|c| c * strength)
+            },
         });
         uvs.push(uv);
     }
