@@ -271,6 +271,7 @@ impl OmmApp {
     fn apply(&mut self, event: JobEvent) {
         match event {
             JobEvent::Loaded(scene, prepared) => {
+                self.scene_panel.scene_loaded(&scene);
                 self.scene = Some(scene);
                 self.prepared = Some(prepared);
                 self.bake = None;

@@ -10,9 +10,9 @@ use crate::micromap::bake::{LevelChoice, Mode};
 use crate::micromap::index::Level;
 use crate::micromap::micromaps::OmmIndex;
 use crate::micromap::state::Format;
-use crate::scene::AlphaMode;
 use crate::scene::bake::{BakeSettings, MicromapsSource};
 use crate::scene::effects::Effects;
+use crate::scene::{AlphaMode, Scene};
 
 /// The panel's state: the settings being edited and a file dialog that may be open.
 #[derive(Debug)]
@@ -23,6 +23,8 @@ pub struct ScenePanel {
     fixed_level: u32,
     /// The answer of an open file dialog (run on its own thread; `None` = cancelled).
     dialog: Option<Receiver<Option<PathBuf>>>,
+    /// The loaded scene's effects, one line each ([`Effects::lines`]), made once per load.
+    effects: Vec<String>,
 }
 
 impl Default for ScenePanel {
@@ -31,17 +33,24 @@ impl Default for ScenePanel {
             settings: BakeSettings::default(),
             fixed_level: 6,
             dialog: None,
+            effects: Vec::new(),
         }
     }
 }
 
 impl ScenePanel {
+    /// Takes in a newly loaded scene: what it calls for, read once (O(triangles)).
+    pub fn scene_loaded(&mut self, scene: &Scene) {
+        self.effects = Effects::of(scene).lines(scene);
+    }
+
     /// Draws the panel; what the user asks for goes to `ctx.commands`.
     pub fn ui(&mut self, ui: &mut egui::Ui, ctx: &mut ViewerContext<'_>) {
         let ScenePanel {
             settings,
             fixed_level,
             dialog,
+            effects,
         } = self;
         // A dialog's answer.
         if let Some(rx) = dialog {
@@ -112,11 +121,10 @@ impl ScenePanel {
                             ui.label("none");
                         }
                     });
-                // What the scene calls for (O(triangles), only while the header is open).
                 egui::CollapsingHeader::new("Effects")
                     .default_open(true)
                     .show(ui, |ui| {
-                        for line in Effects::of(scene).lines(scene) {
+                        for line in effects.iter() {
                             ui.label(line);
                         }
                     });

@@ -129,13 +129,8 @@ impl<'a> Texels<'a> {
 
     /// Every value, in order.
     pub fn iter(&self) -> impl Iterator<Item = f32> + 'a {
-        let (f, u) = match *self {
-            Texels::F32(v) => (Some(v.iter().copied()), None),
-            Texels::Unorm8 { codes, values } => {
-                (None, Some(codes.iter().map(move |&c| values[c as usize])))
-            }
-        };
-        f.into_iter().flatten().chain(u.into_iter().flatten())
+        let texels = *self;
+        (0..texels.len()).map(move |i| texels.get(i))
     }
 }
 

@@ -326,12 +326,6 @@ fn tile_ranges<T: Copy + PartialOrd + Send + Sync>(
     tile_rows: &[Vec<u32>],
     tile_columns: &[Vec<u32>],
 ) -> Vec<(T, T)> {
-    fn low<T: PartialOrd>(a: T, b: T) -> T {
-        if b < a { b } else { a }
-    }
-    fn high<T: PartialOrd>(a: T, b: T) -> T {
-        if b > a { b } else { a }
-    }
     /// `d[x]` becomes the extreme of `d[x..x + 8]` (for `x + 8 <= d.len()`).
     fn over_eight<T: Copy>(d: &mut [T], f: impl Fn(T, T) -> T + Copy) {
         for step in [1, 2, 4] {
@@ -389,13 +383,16 @@ fn tile_ranges<T: Copy + PartialOrd + Send + Sync>(
     per_row.into_iter().flatten().collect()
 }
 
+/// The lower of two values (`b` when `b < a`): a plain compare, so that element-wise passes
+/// vectorise (texel values are never NaN).
 #[inline]
-fn min_f32(a: f32, b: f32) -> f32 {
+fn low<T: PartialOrd>(a: T, b: T) -> T {
     if b < a { b } else { a }
 }
 
+/// The higher of two values, the same way.
 #[inline]
-fn max_f32(a: f32, b: f32) -> f32 {
+fn high<T: PartialOrd>(a: T, b: T) -> T {
     if b > a { b } else { a }
 }
 
@@ -520,8 +517,8 @@ impl SquareGrid {
                 for x in 0..nx {
                     let (l, h) = ranges[y * nx + x];
                     let p = &mut parent[(y / FAN) * px + x / FAN];
-                    p.0 = min_f32(p.0, l);
-                    p.1 = max_f32(p.1, h);
+                    p.0 = low(p.0, l);
+                    p.1 = high(p.1, h);
                 }
             }
             (ranges, nx, ny, side) = (parent, px, py, side * FAN);

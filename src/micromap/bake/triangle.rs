@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use super::grid::{AlphaMargin, GridTooLarge, GridView, SquareClass, SquareGrid};
 use super::polygon::{Bilinear, Polygon};
 use super::{Mode, Verdict};
-use crate::micromap::alpha::{AlphaTest, Filter, floor_to_int_f64 as floor};
+use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, floor_to_int_f64 as floor};
 use crate::micromap::index::{Level, MicroTriangle};
 use crate::micromap::state::{Format, OpacityState};
 
@@ -639,19 +639,11 @@ impl<'a> TriangleBaker<'a> {
                 SquareClass::Transparent => not_opaque = true,
                 SquareClass::Mixed if texture.filter == Filter::Nearest => return true,
                 SquareClass::Mixed => {
-                    let c = [
-                        texture.texel(i, j) as f64,
-                        texture.texel(i + 1, j) as f64,
-                        texture.texel(i, j + 1) as f64,
-                        texture.texel(i + 1, j + 1) as f64,
-                    ];
+                    let (c, m) = self.square_corners(texture, i, j);
                     let (fx, fy) = (p.x - i as f64, p.y - j as f64);
                     let top = c[0] + (c[1] - c[0]) * fx;
                     let bottom = c[2] + (c[3] - c[2]) * fx;
                     let alpha = top + (bottom - top) * fy;
-                    let spread = c.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-                        - c.iter().copied().fold(f64::INFINITY, f64::min);
-                    let m = self.margin.at(spread);
                     not_opaque |= alpha < self.cutoff + m - SLACK;
                     not_transparent |= alpha > self.cutoff - m + SLACK;
                 }
@@ -700,19 +692,29 @@ impl<'a> TriangleBaker<'a> {
         rows: (i64, i64),
         evidence: &mut Evidence,
     ) -> bool {
-        let eps = self.position_margin;
         let tri = Polygon::triangle(q);
-        for j in rows.0..=rows.1 {
-            let Some((x0, x1)) = tri.strip_extent(j as f64 - eps, j as f64 + 1.0 + eps) else {
-                continue;
-            };
-            for i in floor(x0 - eps)..=floor(x1 + eps) {
+        for (j, (i0, i1)) in self.square_runs(&tri, rows) {
+            for i in i0..=i1 {
                 if self.visit_square(grid, &tri, (i, j), evidence) {
                     return true;
                 }
             }
         }
         false
+    }
+
+    /// Per row `j` of `rows`, the run of squares `i0..=i1` that triangle `tri` grown by the
+    /// position margin overlaps (rows it misses are skipped): what both walks visit.
+    fn square_runs<'t>(
+        &self,
+        tri: &'t Polygon,
+        rows: (i64, i64),
+    ) -> impl Iterator<Item = (i64, (i64, i64))> + 't {
+        let eps = self.position_margin;
+        (rows.0..=rows.1).filter_map(move |j| {
+            let (x0, x1) = tri.strip_extent(j as f64 - eps, j as f64 + 1.0 + eps)?;
+            Some((j, (floor(x0 - eps), floor(x1 + eps))))
+        })
     }
 
     /// Adds square `(i, j)`, which triangle `tri` (grown by the position margin) overlaps, to
@@ -753,13 +755,8 @@ impl<'a> TriangleBaker<'a> {
         rows: (i64, i64),
         evidence: &mut Evidence,
     ) -> bool {
-        let eps = self.position_margin;
         let tri = Polygon::triangle(q);
-        for j in rows.0..=rows.1 {
-            let Some((x0, x1)) = tri.strip_extent(j as f64 - eps, j as f64 + 1.0 + eps) else {
-                continue;
-            };
-            let (i0, i1) = (floor(x0 - eps), floor(x1 + eps));
+        for (j, (i0, i1)) in self.square_runs(&tri, rows) {
             evidence.work += 2 + ((i1 - i0) as u32 >> 3);
             if evidence.work > evidence.bound {
                 return true;
@@ -783,6 +780,20 @@ impl<'a> TriangleBaker<'a> {
         false
     }
 
+    /// The four corner texels of square `(i, j)` (bilinear: texels `(i..=i+1, j..=j+1)`, in
+    /// the order of [`Bilinear::new`]) and the alpha margin for their spread.
+    fn square_corners(&self, texture: &AlphaTexture, i: i64, j: i64) -> ([f64; 4], f64) {
+        let corners = [
+            texture.texel(i, j) as f64,
+            texture.texel(i + 1, j) as f64,
+            texture.texel(i, j + 1) as f64,
+            texture.texel(i + 1, j + 1) as f64,
+        ];
+        let spread = corners.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - corners.iter().copied().fold(f64::INFINITY, f64::min);
+        (corners, self.margin.at(spread))
+    }
+
     /// The verdict on the part of the triangle inside a mixed square; `None` when the triangle
     /// only comes within the margin of it (the neighbouring squares' margins cover that).
     fn mixed_square(&self, tri: &Polygon, i: i64, j: i64) -> Option<Verdict> {
@@ -796,16 +807,8 @@ impl<'a> TriangleBaker<'a> {
         if part.is_empty() {
             return None;
         }
-        let corners = [
-            texture.texel(i, j) as f64,
-            texture.texel(i + 1, j) as f64,
-            texture.texel(i, j + 1) as f64,
-            texture.texel(i + 1, j + 1) as f64,
-        ];
+        let (corners, m) = self.square_corners(texture, i, j);
         let (lo, hi) = Bilinear::new(i as f64, j as f64, corners).range(&part);
-        let spread = corners.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-            - corners.iter().copied().fold(f64::INFINITY, f64::min);
-        let m = self.margin.at(spread);
         Some(if lo >= self.cutoff + m {
             Verdict::Opaque
         } else if hi <= self.cutoff - m {
