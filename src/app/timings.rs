@@ -278,6 +278,7 @@ mod tests {
                 any_hits,
                 fallbacks: 0,
                 texture_tests: 0,
+                ..Counters::default()
             },
             pixels: 100,
         }

@@ -9,10 +9,10 @@
 //! | ---: | --- | --- |
 //! | 0 ([`BINDING_FRAME`]) | `frame`, read-only storage ([`GpuFrame`]; not a uniform buffer: lavapipe recompiles the shader for each new uniform value, docs/bimodal-frames.md) | 128 B |
 //! | 1 ([`BINDING_IMAGE`]) | `image`, packed RGBA8 (red lowest), row 0 at the top, read-write | `4 · width · height` B |
-//! | 2 ([`BINDING_COUNTERS`]) | `counters`, `array<atomic<u32>, 4>` ([`Counters`]) | 16 B |
+//! | 2 ([`BINDING_COUNTERS`]) | `counters`, `array<atomic<u32>, 8>` ([`Counters`]) | 32 B |
 //!
 //! Besides group 1: an image staging buffer (`4 · width · height` B), a 32-byte staging
-//! buffer for the counters (bytes 0..16) and the two u64 pass timestamps (16..32), and, with
+//! buffer for the counters (bytes 0..32) and the two u64 pass timestamps (32..48), and, with
 //! `TIMESTAMP_QUERY`, a two-entry query set and its 16-byte resolve buffer.
 //!
 //! Cost per frame ([`FrameTargets::run`]): one 128-byte write of the frame parameters, one clear of the
@@ -36,8 +36,11 @@ pub const BINDING_COUNTERS: u32 = 2;
 /// The bind group of the frame targets.
 pub const GROUP_FRAME: u32 = 1;
 
-/// Bytes of the small readback: counters (16) then two u64 timestamps (16).
-const SMALL_READBACK: u64 = 32;
+/// Bytes of the counters ([`Counters`]).
+const COUNTER_BYTES: u64 = std::mem::size_of::<Counters>() as u64;
+
+/// Bytes of the small readback: the counters, then two u64 timestamps (16).
+const SMALL_READBACK: u64 = COUNTER_BYTES + 16;
 
 /// What one frame gave.
 #[derive(Clone, Debug)]
@@ -116,7 +119,7 @@ impl FrameTargets {
         let counters = storage_buffer(
             ctx,
             "counters",
-            &[0u8; 16],
+            &[0u8; COUNTER_BYTES as usize],
             wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
         )?;
         let (frame_buffer, frame_group, image_staging, small_staging, timestamps) =
@@ -257,10 +260,10 @@ impl FrameTargets {
                     1,
                 );
             }
-            encoder.copy_buffer_to_buffer(&self.counters, 0, &self.small_staging, 0, 16);
+            encoder.copy_buffer_to_buffer(&self.counters, 0, &self.small_staging, 0, COUNTER_BYTES);
             if let Some((query_set, resolve)) = &self.timestamps {
                 encoder.resolve_query_set(query_set, 0..2, resolve, 0);
-                encoder.copy_buffer_to_buffer(resolve, 0, &self.small_staging, 16, 16);
+                encoder.copy_buffer_to_buffer(resolve, 0, &self.small_staging, COUNTER_BYTES, 16);
             }
             if read_image {
                 encoder.copy_buffer_to_buffer(
@@ -281,10 +284,11 @@ impl FrameTargets {
             None
         };
         let wall_seconds = start.elapsed().as_secs_f64();
-        let counters: Counters = bytemuck::pod_read_unaligned(&small[..16]);
+        let c = COUNTER_BYTES as usize;
+        let counters: Counters = bytemuck::pod_read_unaligned(&small[..c]);
         let gpu_seconds = self.timestamps.as_ref().map(|_| {
-            let t0: u64 = bytemuck::pod_read_unaligned(&small[16..24]);
-            let t1: u64 = bytemuck::pod_read_unaligned(&small[24..32]);
+            let t0: u64 = bytemuck::pod_read_unaligned(&small[c..c + 8]);
+            let t1: u64 = bytemuck::pod_read_unaligned(&small[c + 8..c + 16]);
             t1.saturating_sub(t0) as f64 * ctx.queue.get_timestamp_period() as f64 * 1e-9
         });
         Ok(FrameResult {

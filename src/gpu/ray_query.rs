@@ -14,7 +14,7 @@
 //! | geometry | triangles | flag | what the shader sees |
 //! | ---: | --- | --- | --- |
 //! | 0 | without `TRIANGLE_MASKED` (OPAQUE and BLEND materials) | `OPAQUE` | committed hits only: no alpha-test code ever runs for them |
-//! | 1 | with `TRIANGLE_MASKED` | none (non-opaque) | each candidate; `any_hit` confirms or skips it |
+//! | 1 | with `TRIANGLE_MASKED`, or a layered flag the effects simulate (`TraceEffects::layered_flags`) | none (non-opaque) | each candidate; `candidate` confirms or skips it |
 //!
 //! An empty geometry is left out (a scene of only MASK triangles has one geometry, index 0).
 //! The vertex buffer holds three `Float32x3` corners per triangle (`p0`, `p0 + e1`,
@@ -62,7 +62,7 @@ use super::scene_buffers::{SceneBuffers, storage_buffer, storage_entry};
 use super::shaders::{TRACE_RQ, compose, trace_parts};
 use super::trace::{Renderer, View};
 use crate::trace::layout::{GpuFrame, TRIANGLE_MASKED};
-use crate::trace::{Method, TraceScene, check_size};
+use crate::trace::{Method, TraceEffects, TraceScene, check_size};
 
 /// The bind group of the acceleration structures.
 pub const GROUP_RQ: u32 = 2;
@@ -157,9 +157,11 @@ impl BlasInput {
     /// Splits `scene`'s triangles into the opaque and the MASK geometry.
     /// Cost: one pass, 40 bytes per triangle.
     pub fn new(scene: &TraceScene) -> BlasInput {
+        // MASK triangles, and the layered ones where the effects simulate their layers.
+        let any_hit_flags = TRIANGLE_MASKED | scene.effects.layered_flags();
         let scene = &*scene.geometry;
         let (masked, opaque): (Vec<u32>, Vec<u32>) = (0..scene.triangles.len() as u32)
-            .partition(|&k| scene.triangles[k as usize].flags & TRIANGLE_MASKED != 0);
+            .partition(|&k| scene.triangles[k as usize].flags & any_hit_flags != 0);
         let mut corners = Vec::with_capacity(3 * scene.triangles.len());
         for &k in opaque.iter().chain(&masked) {
             let t = &scene.triangles[k as usize];
@@ -383,6 +385,7 @@ impl RqPipeline {
         scene_layout: &wgpu::BindGroupLayout,
         rq_layout: &wgpu::BindGroupLayout,
         method: Method,
+        effects: TraceEffects,
         barycentrics: Barycentrics,
     ) -> Result<RqPipeline, GpuError> {
         method.check().map_err(crate::trace::TraceError::from)?;
@@ -413,6 +416,7 @@ impl RqPipeline {
                     compilation_options: wgpu::PipelineCompilationOptions {
                         constants: &[
                             ("METHOD", method.code() as f64),
+                            ("EFFECTS", effects.bits() as f64),
                             (
                                 "RETEST_HITS",
                                 match barycentrics {
@@ -479,6 +483,7 @@ impl RqRenderer {
             &scene_buffers.layout,
             &structures.layout,
             scene.method,
+            scene.effects,
             barycentrics,
         )?;
         let targets = FrameTargets::new(ctx, &pipeline.frame_layout, width, height, "ray-query")?;

@@ -26,6 +26,7 @@ use crate::micromap::state::Format;
 use crate::micromap::succinct::{RankDirectory, child_rank};
 use crate::trace::Method;
 use crate::trace::bvh::STACK_SIZE;
+use crate::trace::effects::{COVERED, EFFECT_BLEND, EFFECT_TRANSMISSION, MAX_LAYERS};
 use crate::trace::layout::*;
 use crate::trace::method::ENCODINGS;
 
@@ -72,6 +73,11 @@ pub const TRACE_WORKGROUP: u32 = 8;
 /// Workgroup size of the probes (`@workgroup_size(64)`).
 pub const PROBE_WORKGROUP: u32 = 64;
 
+// anyhit.wgsl's LAYERED_FLAGS is `EFFECTS & 6u`: the layered effects' bits are the triangle
+// flags they honour.
+const _: () = assert!(EFFECT_BLEND == TRIANGLE_BLEND && EFFECT_TRANSMISSION == TRIANGLE_TRANSMIT);
+const _: () = assert!(EFFECT_BLEND | EFFECT_TRANSMISSION == 6);
+
 /// The Rust constants the shaders use, as WGSL.
 pub fn constants() -> String {
     format!(
@@ -92,6 +98,10 @@ pub fn constants() -> String {
          const OVERLAY_STATES: u32 = {OVERLAY_STATES}u;\n\
          const OVERLAY_TRIANGLES: u32 = {OVERLAY_TRIANGLES}u;\n\
          const MAX_LEVEL: u32 = {MAX_LEVEL}u;\n\
+         const TRIANGLE_BLEND: u32 = {TRIANGLE_BLEND}u;\n\
+         const TRIANGLE_TRANSMIT: u32 = {TRIANGLE_TRANSMIT}u;\n\
+         const MAX_LAYERS: u32 = {MAX_LAYERS}u;\n\
+         const COVERED: f32 = {COVERED:?};\n\
          const RANK_BLOCK_BITS: u32 = {}u;\n\
          const CR_LEAF_SHIFT: u32 = {}u;\n\
          const CR_RANK_SHIFT: u32 = {}u;\n\

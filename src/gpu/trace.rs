@@ -2,9 +2,10 @@
 //! it frame by frame.
 //!
 //! Setup, in order: module → frame layout (group 1) → pipeline layout (scene group 0 +
-//! group 1) → pipeline with the method's `METHOD` override constant → per-frame buffers
-//! and bind group ([`FrameTargets`]). One pipeline per method: the method's any-hit code is chosen when the
-//! pipeline is created, and the other methods' branches are constant-false.
+//! group 1) → pipeline with the method's `METHOD` and the effects' `EFFECTS` override
+//! constants → per-frame buffers and bind group ([`FrameTargets`]). One pipeline per method
+//! and effect set: the method's any-hit code and the effects' paths are chosen when the
+//! pipeline is created, and the other branches are constant-false.
 //!
 //! Group 1 (frame parameters, image, counters) and the per-frame readback are
 //! [`super::frame`]'s, shared with the ray-query renderer.
@@ -18,13 +19,15 @@ use std::sync::Arc;
 use super::scene_buffers::{SceneBuffers, scene_layout};
 use super::shaders::trace_module;
 use crate::trace::layout::{GpuFrame, OVERLAY_OFF, OVERLAY_STATES, OVERLAY_TRIANGLES};
-use crate::trace::{Method, TraceScene, check_size};
+use crate::trace::{Method, TraceEffects, TraceScene, check_size};
 
-/// The compiled trace pipeline of one method.
+/// The compiled trace pipeline of one method and effect set.
 #[derive(Debug)]
 pub struct TracePipeline {
     /// The method compiled in.
     pub method: Method,
+    /// The effects compiled in (`EFFECTS`).
+    pub effects: TraceEffects,
     /// Layout of group 1.
     pub frame_layout: wgpu::BindGroupLayout,
     /// The pipeline.
@@ -32,12 +35,13 @@ pub struct TracePipeline {
 }
 
 impl TracePipeline {
-    /// Compiles [`trace_module`] (bvh.wgsl + shade.wgsl) for `method` against the scene layout (group 0).
-    /// Cost: one shader compile, ~0.2 s on lavapipe.
+    /// Compiles [`trace_module`] (bvh.wgsl + shade.wgsl) for `method` and `effects` against
+    /// the scene layout (group 0). Cost: one shader compile, ~0.2 s on lavapipe.
     pub fn new(
         ctx: &GpuContext,
         scene_layout: &wgpu::BindGroupLayout,
         method: Method,
+        effects: TraceEffects,
     ) -> Result<TracePipeline, GpuError> {
         method.check().map_err(crate::trace::TraceError::from)?;
         ctx.scoped("trace pipeline", || {
@@ -55,7 +59,7 @@ impl TracePipeline {
                     bind_group_layouts: &[Some(scene_layout), Some(&frame_layout)],
                     immediate_size: 0,
                 });
-            let label = format!("trace pipeline ({method})");
+            let label = format!("trace pipeline ({method}; {effects})");
             let pipeline = ctx
                 .device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -64,13 +68,17 @@ impl TracePipeline {
                     module: &trace_module,
                     entry_point: Some("main"),
                     compilation_options: wgpu::PipelineCompilationOptions {
-                        constants: &[("METHOD", method.code() as f64)],
+                        constants: &[
+                            ("METHOD", method.code() as f64),
+                            ("EFFECTS", effects.bits() as f64),
+                        ],
                         zero_initialize_workgroup_memory: false,
                     },
                     cache: None,
                 });
             TracePipeline {
                 method,
+                effects,
                 frame_layout,
                 pipeline,
             }
@@ -136,7 +144,12 @@ impl Renderer {
     ) -> Result<Renderer, GpuError> {
         check_size(width, height)?;
         let layout = scene_layout(ctx)?;
-        let pipeline = Arc::new(TracePipeline::new(ctx, &layout, scene.method)?);
+        let pipeline = Arc::new(TracePipeline::new(
+            ctx,
+            &layout,
+            scene.method,
+            scene.effects,
+        )?);
         Renderer::with_pipeline(ctx, scene, &layout, pipeline, width, height)
     }
 
@@ -152,12 +165,13 @@ impl Renderer {
         height: u32,
     ) -> Result<Renderer, GpuError> {
         check_size(width, height)?;
-        if pipeline.method != scene.method {
+        if (pipeline.method, pipeline.effects) != (scene.method, scene.effects) {
             return Err(GpuError::Validation {
                 what: "renderer".to_owned(),
                 message: format!(
-                    "the pipeline is compiled for {}, the scene flattened for {}",
-                    pipeline.method, scene.method
+                    "the pipeline is compiled for {} with effects {}, the scene flattened for \
+                     {} with {}",
+                    pipeline.method, pipeline.effects, scene.method, scene.effects
                 ),
             });
         }

@@ -12,6 +12,7 @@ use rayon::prelude::*;
 
 use super::TraceScene;
 use super::bvh::STACK_SIZE;
+use super::effects::{COVERED, EFFECT_ALPHA_TEST, EFFECT_BLEND, EFFECT_TRANSMISSION, MAX_LAYERS};
 use super::layout::*;
 use super::method::{Encoding, Method, TreeLayout};
 use crate::micromap::index::{Level, MAX_LEVEL, exact};
@@ -41,10 +42,23 @@ fn mix_half(a: V3, b: V3) -> V3 {
     ]
 }
 
-/// The counters plus the overlay's skip bits (anyhit.wgsl's private variables).
+/// The counters plus the overlay's skip bits and a shadow ray's transmittance
+/// (anyhit.wgsl's private variables).
 struct Tally {
     counters: Counters,
     skipped: u32,
+    /// What a shadow ray still carries after the layered surfaces it crossed (`c_shadow`).
+    shadow: V3,
+}
+
+impl Tally {
+    fn new(counters: Counters) -> Tally {
+        Tally {
+            counters,
+            skipped: 0,
+            shadow: [1.0; 3],
+        }
+    }
 }
 
 #[inline]
@@ -126,8 +140,8 @@ fn box_entry(node: &GpuNode, ray: &Ray, tmax: f32) -> f32 {
 }
 
 /// Möller–Trumbore without culling: `(t, u, v)` when the ray meets the triangle at
-/// `0 < t < tmax` with `u, v >= 0`, `u + v <= 1` (as evaluated in f32).
-fn intersect(tri: &GpuTriangle, ray: &Ray, tmax: f32) -> Option<(f32, f32, f32)> {
+/// `tmin < t < tmax` with `u, v >= 0`, `u + v <= 1` (as evaluated in f32).
+fn intersect(tri: &GpuTriangle, ray: &Ray, tmin: f32, tmax: f32) -> Option<(f32, f32, f32)> {
     let p = cross(ray.d, tri.e2);
     let det = dot(tri.e1, p);
     if det.abs() < TINY_DETERMINANT {
@@ -147,7 +161,7 @@ fn intersect(tri: &GpuTriangle, ray: &Ray, tmax: f32) -> Option<(f32, f32, f32)>
         return None;
     }
     let t = dot(tri.e2, q) * inv;
-    if t > 0.0 && t < tmax {
+    if t > tmin && t < tmax {
         Some((t, u, v))
     } else {
         None
@@ -530,11 +544,106 @@ impl TraceScene {
         pass
     }
 
-    /// Closest hit (or, for `shadow`, any accepted hit) within `(0, tmax)`:
+    /// Whether a layered surface's coverage is its alpha: a `BLEND` triangle under `blend`.
+    fn blends(&self, flags: u32) -> bool {
+        self.effects.has(EFFECT_BLEND) && flags & TRIANGLE_BLEND != 0
+    }
+
+    /// How much of a layered surface (material `m`, triangle flags `flags`) covers at `uv`:
+    /// its alpha, clamped to `[0, 1]`, where it [blends](Self::blends), else 1
+    /// (anyhit.wgsl's `layer_alpha`).
+    fn layer_alpha(&self, m: &GpuMaterial, flags: u32, uv: [f32; 2]) -> f32 {
+        if self.blends(flags) {
+            return fmin(fmax(self.alpha_at(m, uv), 0.0), 1.0);
+        }
+        1.0
+    }
+
+    /// The share of light that passes a layered surface of coverage `a` per channel:
+    /// `(1 - a) + (a·τ)·(albedo·tint)`, `τ` the transmission under `transmission` (else 0)
+    /// (`layer_pass`).
+    fn layer_pass(&self, m: &GpuMaterial, flags: u32, a: f32, albedo: V3) -> V3 {
+        let tau = if self.effects.has(EFFECT_TRANSMISSION) && flags & TRIANGLE_TRANSMIT != 0 {
+            m.transmission
+        } else {
+            0.0
+        };
+        let s = a * tau;
+        let open = 1.0 - a;
+        [
+            open + s * (albedo[0] * m.tint[0]),
+            open + s * (albedo[1] * m.tint[1]),
+            open + s * (albedo[2] * m.tint[2]),
+        ]
+    }
+
+    /// The weight of a layered surface's own shading: `a·(1 - τ)` (`layer_weight`).
+    fn layer_weight(&self, m: &GpuMaterial, flags: u32, a: f32) -> f32 {
+        let tau = if self.effects.has(EFFECT_TRANSMISSION) && flags & TRIANGLE_TRANSMIT != 0 {
+            m.transmission
+        } else {
+            0.0
+        };
+        a * (1.0 - tau)
+    }
+
+    /// The any-hit of a candidate on a layered triangle `k` (anyhit.wgsl's `layer_hit`): a
+    /// primary ray keeps it where it covers at all (`a > 0`; an uncovered point is skipped
+    /// like a transparent one); a shadow ray multiplies its transmittance by what the surface
+    /// passes and goes on, unless nothing passes.
+    fn layer_hit(&self, frame: &GpuFrame, k: usize, u: f32, v: f32, shadow: bool, c: &mut Tally) -> bool {
+        let shade = &self.shades[k];
+        let m = self
+            .materials
+            .get(shade.material as usize)
+            .copied()
+            .unwrap_or_default();
+        let flags = self.geometry.triangles[k].flags;
+        let (u, v) = clamp_barycentrics(u, v);
+        c.counters.any_hits += 1;
+        c.counters.layer_any_hits += 1;
+        let uv = hit_uv(shade, u, v);
+        if self.blends(flags) && m.flags & MATERIAL_ALPHA_TEXTURE != 0 {
+            c.counters.texture_tests += 1;
+        }
+        let a = self.layer_alpha(&m, flags, uv);
+        if !shadow {
+            if a <= 0.0 {
+                c.skipped |= SKIP_TESTED;
+                return false;
+            }
+            return true;
+        }
+        let p = self.layer_pass(&m, flags, a, self.albedo(frame, &m, uv));
+        c.shadow = [c.shadow[0] * p[0], c.shadow[1] * p[1], c.shadow[2] * p[2]];
+        fmax(fmax(c.shadow[0], c.shadow[1]), c.shadow[2]) <= 0.0
+    }
+
+    /// Whether a candidate hit on triangle `k` stands (anyhit.wgsl's `candidate`): the
+    /// method's any-hit on `MASK` triangles under `alpha-test`, then the layered any-hit on
+    /// triangles whose layers the effects simulate; every other hit stands.
+    fn candidate(&self, frame: &GpuFrame, k: usize, u: f32, v: f32, shadow: bool, c: &mut Tally) -> bool {
+        let flags = self.geometry.triangles[k].flags;
+        let mut accept = true;
+        if flags & TRIANGLE_MASKED != 0
+            && self.method != Method::Opaque
+            && self.effects.has(EFFECT_ALPHA_TEST)
+        {
+            accept = self.any_hit(k, u, v, c);
+        }
+        if accept && flags & self.effects.layered_flags() != 0 {
+            accept = self.layer_hit(frame, k, u, v, shadow, c);
+        }
+        accept
+    }
+
+    /// Closest hit (or, for `shadow`, any accepted hit) within `(tmin, tmax)`:
     /// `(t, u, v, k)` with `k` the triangle's position.
     fn trace(
         &self,
+        frame: &GpuFrame,
         ray: &Ray,
+        tmin: f32,
         tmax: f32,
         shadow: bool,
         c: &mut Tally,
@@ -554,14 +663,8 @@ impl TraceScene {
             if n.count > 0 {
                 for k in n.first as usize..(n.first + n.count) as usize {
                     let tri = &self.geometry.triangles[k];
-                    if let Some((t, u, v)) = intersect(tri, ray, t_best) {
-                        let accept =
-                            if tri.flags & TRIANGLE_MASKED != 0 && self.method != Method::Opaque {
-                                self.any_hit(k, u, v, c)
-                            } else {
-                                true
-                            };
-                        if accept {
+                    if let Some((t, u, v)) = intersect(tri, ray, tmin, t_best) {
+                        if self.candidate(frame, k, u, v, shadow, c) {
                             t_best = t;
                             best = Some((t, u, v, k));
                             if shadow {
@@ -678,10 +781,7 @@ impl TraceScene {
     /// The packed RGBA8 colour (red in the low byte) of pixel `(x, y)`; `frame.overlay`
     /// picks the shaded image or the any-hit overlay ([`OVERLAY_STATES`]).
     pub fn pixel(&self, frame: &GpuFrame, x: u32, y: u32, counters: &mut Counters) -> u32 {
-        let mut tally = Tally {
-            counters: *counters,
-            skipped: 0,
-        };
+        let mut tally = Tally::new(*counters);
         let rgba = self.pixel_tally(frame, x, y, &mut tally);
         *counters = tally.counters;
         rgba
@@ -704,11 +804,8 @@ impl TraceScene {
     /// same primary ray). Barycentrics are clamped as the shading clamps them.
     pub fn primary_hit(&self, frame: &GpuFrame, x: u32, y: u32) -> Option<PrimaryHit> {
         let ray = make_ray(frame.origin, Self::primary_direction(frame, x, y));
-        let mut tally = Tally {
-            counters: Counters::default(),
-            skipped: 0,
-        };
-        self.trace(&ray, MISS, false, &mut tally)
+        let mut tally = Tally::new(Counters::default());
+        self.trace(frame, &ray, 0.0, MISS, false, &mut tally)
             .map(|(t, u, v, k)| {
                 let (u, v) = clamp_barycentrics(u, v);
                 PrimaryHit {
@@ -720,53 +817,117 @@ impl TraceScene {
             })
     }
 
+    /// The lit colour of hit `(t, u, v, k)` of `ray` (direction `d`): albedo × (ambient +
+    /// the sun where its shadow ray gets through, times what that ray still carries)
+    /// (shade.wgsl's `shade_hit`). Also gives the material and the albedo.
+    fn shade_hit(
+        &self,
+        frame: &GpuFrame,
+        ray: &Ray,
+        d: V3,
+        (t, u, v, k): (f32, f32, f32, usize),
+        c: &mut Tally,
+    ) -> (V3, GpuMaterial, V3) {
+        let shade = &self.shades[k];
+        let m = self
+            .materials
+            .get(shade.material as usize)
+            .copied()
+            .unwrap_or_default();
+        let (u, v) = clamp_barycentrics(u, v);
+        let albedo = self.albedo(frame, &m, hit_uv(shade, u, v));
+        let mut n = shade.normal;
+        if dot(n, d) > 0.0 {
+            n = [-n[0], -n[1], -n[2]];
+        }
+        let ndotl = dot(n, frame.to_sun);
+        let mut light = [frame.ambient; 3];
+        if ndotl > 0.0 {
+            let p = [
+                ray.o[0] + d[0] * t + n[0] * frame.ray_offset,
+                ray.o[1] + d[1] * t + n[1] * frame.ray_offset,
+                ray.o[2] + d[2] * t + n[2] * frame.ray_offset,
+            ];
+            let shadow = make_ray(p, frame.to_sun);
+            c.shadow = [1.0; 3];
+            if self.trace(frame, &shadow, 0.0, MISS, true, c).is_none() {
+                let sun = frame.sun_strength * ndotl;
+                light = [
+                    light[0] + sun * c.shadow[0],
+                    light[1] + sun * c.shadow[1],
+                    light[2] + sun * c.shadow[2],
+                ];
+            }
+        }
+        (
+            [albedo[0] * light[0], albedo[1] * light[1], albedo[2] * light[2]],
+            m,
+            albedo,
+        )
+    }
+
+    /// The shaded colour of primary ray `d` (shade.wgsl's `radiance`): front to back, each
+    /// layered surface adds its shading weighted by `a·(1 - τ)` times what still passes, and
+    /// the ray goes on behind it (`tmin` = its `t`, the same origin) with what it passes; an
+    /// opaque surface, the sky or the ground ends it, as does the [`MAX_LAYERS`]-th layer's
+    /// successor (shaded as opaque) or a pass below [`COVERED`] on every channel.
+    fn radiance(&self, frame: &GpuFrame, ray: &Ray, d: V3, first: Option<(f32, f32, f32, usize)>, c: &mut Tally) -> V3 {
+        let mut color = [0.0f32; 3];
+        let mut through = [1.0f32; 3];
+        let mut hit = first;
+        let mut layers = 0u32;
+        loop {
+            let Some(h) = hit else {
+                let bg = if d[1] >= 0.0 { frame.sky } else { frame.ground };
+                return [
+                    color[0] + through[0] * bg[0],
+                    color[1] + through[1] * bg[1],
+                    color[2] + through[2] * bg[2],
+                ];
+            };
+            let (surface, m, albedo) = self.shade_hit(frame, ray, d, h, c);
+            let flags = self.geometry.triangles[h.3].flags;
+            if flags & self.effects.layered_flags() == 0 || layers == MAX_LAYERS {
+                return [
+                    color[0] + through[0] * surface[0],
+                    color[1] + through[1] * surface[1],
+                    color[2] + through[2] * surface[2],
+                ];
+            }
+            layers += 1;
+            c.counters.layers += 1;
+            let shade = &self.shades[h.3];
+            let (u, v) = clamp_barycentrics(h.1, h.2);
+            let a = self.layer_alpha(&m, flags, hit_uv(shade, u, v));
+            let w = self.layer_weight(&m, flags, a);
+            color = [
+                color[0] + through[0] * (w * surface[0]),
+                color[1] + through[1] * (w * surface[1]),
+                color[2] + through[2] * (w * surface[2]),
+            ];
+            let p = self.layer_pass(&m, flags, a, albedo);
+            through = [through[0] * p[0], through[1] * p[1], through[2] * p[2]];
+            if fmax(fmax(through[0], through[1]), through[2]) < COVERED {
+                return color;
+            }
+            hit = self.trace(frame, ray, h.0, MISS, false, c);
+        }
+    }
+
     fn pixel_tally(&self, frame: &GpuFrame, x: u32, y: u32, c: &mut Tally) -> u32 {
         let d = Self::primary_direction(frame, x, y);
         let ray = make_ray(frame.origin, d);
         c.skipped = 0;
-        let hit = self.trace(&ray, MISS, false, c);
+        let hit = self.trace(frame, &ray, 0.0, MISS, false, c);
         if frame.overlay == OVERLAY_TRIANGLES {
             return hit.map_or(0, |(_, _, _, k)| {
                 self.geometry.triangles[k].scene_triangle + 1
             });
         }
-        let color = match hit {
-            _ if frame.overlay == OVERLAY_STATES => self.overlay_color(hit, c.skipped),
-            None => {
-                if d[1] >= 0.0 {
-                    frame.sky
-                } else {
-                    frame.ground
-                }
-            }
-            Some((t, u, v, k)) => {
-                let shade = &self.shades[k];
-                let m = self
-                    .materials
-                    .get(shade.material as usize)
-                    .copied()
-                    .unwrap_or_default();
-                let (u, v) = clamp_barycentrics(u, v);
-                let albedo = self.albedo(frame, &m, hit_uv(shade, u, v));
-                let mut n = shade.normal;
-                if dot(n, d) > 0.0 {
-                    n = [-n[0], -n[1], -n[2]];
-                }
-                let ndotl = dot(n, frame.to_sun);
-                let mut light = frame.ambient;
-                if ndotl > 0.0 {
-                    let p = [
-                        ray.o[0] + d[0] * t + n[0] * frame.ray_offset,
-                        ray.o[1] + d[1] * t + n[1] * frame.ray_offset,
-                        ray.o[2] + d[2] * t + n[2] * frame.ray_offset,
-                    ];
-                    let shadow = make_ray(p, frame.to_sun);
-                    if self.trace(&shadow, MISS, true, c).is_none() {
-                        light += frame.sun_strength * ndotl;
-                    }
-                }
-                [albedo[0] * light, albedo[1] * light, albedo[2] * light]
-            }
+        let color = if frame.overlay == OVERLAY_STATES {
+            self.overlay_color(hit, c.skipped)
+        } else {
+            self.radiance(frame, &ray, d, hit, c)
         };
         let r = self.encode(frame, color[0]);
         let g = self.encode(frame, color[1]);
@@ -795,6 +956,8 @@ impl TraceScene {
             total.any_hits += c.any_hits;
             total.fallbacks += c.fallbacks;
             total.texture_tests += c.texture_tests;
+            total.layers += c.layers;
+            total.layer_any_hits += c.layer_any_hits;
         }
         (pixels, total)
     }

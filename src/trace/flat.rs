@@ -23,6 +23,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::Vec3;
 
 use super::bvh::{Bvh, BvhStats, STACK_SIZE};
+use super::effects::{EFFECT_BLEND, TraceEffects};
 use super::camera::{Camera, DEFAULT_SUN_DIRECTION};
 use super::layout::*;
 use super::method::Method;
@@ -82,6 +83,8 @@ pub struct TraceGeometry {
 pub struct TraceScene {
     /// The method the arrays were built for.
     pub method: Method,
+    /// The effects simulated (what the scene calls for, unless chosen otherwise).
+    pub effects: TraceEffects,
     /// The scene's BVH and triangles, shared between methods.
     pub geometry: Arc<TraceGeometry>,
     /// Shading data in BVH leaf order: the geometry's, with this method's micromap indices.
@@ -127,6 +130,21 @@ fn linear_to_srgb(c: f64) -> f64 {
     }
 }
 
+/// A volume's attenuation over one crossing of its thickness (Beer–Lambert):
+/// `attenuationColor^(thickness / attenuationDistance)` per channel, in f64; white without a
+/// volume, a zero thickness (thin-walled) or an infinite distance.
+fn volume_tint(volume: Option<crate::scene::Volume>) -> [f32; 3] {
+    let Some(v) = volume else {
+        return [1.0; 3];
+    };
+    let (d, x) = (v.attenuation_distance as f64, v.thickness as f64);
+    if !(d.is_finite() && d > 0.0 && x.is_finite() && x > 0.0) {
+        return [1.0; 3];
+    }
+    v.attenuation_color
+        .map(|c| (c as f64).clamp(0.0, 1.0).powf(x / d) as f32)
+}
+
 fn offset(blob: &[u32]) -> Result<u32, TraceError> {
     u32::try_from(blob.len()).map_err(|_| TraceError::TooLarge("texels and maps"))
 }
@@ -142,10 +160,18 @@ impl TraceGeometry {
         if u32::try_from(scene.triangles.len()).is_err() {
             return Err(TraceError::TooLarge("triangles"));
         }
-        let masked_material: Vec<bool> = scene
+        // Each material's kinds as triangle flags (the pipeline's effects pick which count).
+        let material_flags: Vec<u32> = scene
             .materials
             .iter()
-            .map(|m| matches!(m.alpha_mode, AlphaMode::Mask { .. }))
+            .map(|m| {
+                let kind = match m.alpha_mode {
+                    AlphaMode::Mask { .. } => TRIANGLE_MASKED,
+                    AlphaMode::Blend => TRIANGLE_BLEND,
+                    AlphaMode::Opaque => 0,
+                };
+                kind | if m.transmits() { TRIANGLE_TRANSMIT } else { 0 }
+            })
             .collect();
         let corners: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
         let bvh = Bvh::build(&corners);
@@ -161,13 +187,13 @@ impl TraceGeometry {
             let tri = &scene.triangles[t as usize];
             let [p0, p1, p2] = tri.positions;
             let (e1, e2) = (p1 - p0, p2 - p0);
-            let masked = masked_material
+            let flags = material_flags
                 .get(tri.material as usize)
                 .copied()
-                .unwrap_or(false);
+                .unwrap_or(0);
             triangles.push(GpuTriangle {
                 p0: p0.to_array(),
-                flags: if masked { TRIANGLE_MASKED } else { 0 },
+                flags,
                 e1: e1.to_array(),
                 scene_triangle: t,
                 e2: e2.to_array(),
@@ -236,6 +262,20 @@ impl TraceScene {
         method: Method,
         micromaps: Option<&Micromaps>,
     ) -> Result<TraceScene, TraceError> {
+        let effects = TraceEffects::of(scene);
+        TraceScene::with_effects(geometry, scene, method, micromaps, effects)
+    }
+
+    /// [`TraceScene::with_geometry`] simulating `effects` rather than what the scene calls
+    /// for. A layered effect uploads what it reads: the alpha texels of the `BLEND`
+    /// materials for `blend`.
+    pub fn with_effects(
+        geometry: Arc<TraceGeometry>,
+        scene: &Scene,
+        method: Method,
+        micromaps: Option<&Micromaps>,
+        effects: TraceEffects,
+    ) -> Result<TraceScene, TraceError> {
         method.check()?;
         if geometry.triangles.len() != scene.triangles.len() {
             return Err(TraceError::Geometry(format!(
@@ -270,6 +310,9 @@ impl TraceScene {
             } else {
                 false
             };
+            let blended = material.alpha_mode == AlphaMode::Blend && effects.has(EFFECT_BLEND);
+            g.transmission = material.transmission.clamp(0.0, 1.0);
+            g.tint = volume_tint(material.volume);
             if let Some(binding) = material.base_color_texture {
                 let texture = &scene.textures[binding.texture];
                 g.width = texture.width;
@@ -289,14 +332,14 @@ impl TraceScene {
                         at
                     }
                 };
-                if let (true, Some(source)) = (masked, scene.alpha_source(m)) {
+                if let (true, Some(source)) = (masked || blended, scene.alpha_source(m)) {
                     g.flags |= MATERIAL_ALPHA_TEXTURE;
-                    if method.reads_alpha_texels() {
+                    if blended || method.reads_alpha_texels() {
                         g.alpha_offset = offset(&blob)?;
                         blob.extend(source.texels.view().iter().map(f32::to_bits));
                         memory.alpha_texels += 4 * source.texels.len() as u64;
                     }
-                    if method.reads_bitmask() {
+                    if masked && method.reads_bitmask() {
                         g.flags |= MATERIAL_BITMASK;
                         g.bitmask_offset = offset(&blob)?;
                         let mut words = vec![0u32; source.texels.len().div_ceil(32)];
@@ -383,6 +426,7 @@ impl TraceScene {
             .collect();
         Ok(TraceScene {
             method,
+            effects,
             geometry,
             shades,
             materials,

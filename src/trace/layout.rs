@@ -36,6 +36,16 @@ const _: () = assert!(std::mem::size_of::<GpuNode>() == 32);
 /// it runs the method's any-hit code. Without it the hit is accepted as opaque.
 pub const TRIANGLE_MASKED: u32 = 1;
 
+/// Bit of [`GpuTriangle::flags`]: the triangle's material is `BLEND`. Where the frame's
+/// effects hold `blend` ([`super::effects::TraceEffects`]), a hit on it covers the pixel by
+/// its alpha, and what lies behind shows through; otherwise it is opaque.
+pub const TRIANGLE_BLEND: u32 = 2;
+
+/// Bit of [`GpuTriangle::flags`]: the triangle's material transmits
+/// (`KHR_materials_transmission`). Where the effects hold `transmission`, light passes
+/// through it, tinted; otherwise it is opaque.
+pub const TRIANGLE_TRANSMIT: u32 = 4;
+
 /// One triangle as the ray-triangle test reads it, 48 bytes.
 ///
 /// ```wgsl
@@ -44,14 +54,15 @@ pub const TRIANGLE_MASKED: u32 = 1;
 ///
 /// - `p0`: corner 0; `e1 = p1 - p0`, `e2 = p2 - p0`, rounded to f32 once on the CPU (metres).
 ///   Barycentric `u` weighs corner 1 and `v` corner 2, as Vulkan's hit attributes do.
-/// - `flags`: bit 0 [`TRIANGLE_MASKED`].
+/// - `flags`: [`TRIANGLE_MASKED`], [`TRIANGLE_BLEND`], [`TRIANGLE_TRANSMIT`] (the
+///   material's kinds; the pipeline's effects decide which of them are honoured).
 /// - `scene_triangle`: the index into `Scene::triangles` (the arrays are in BVH leaf order).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuTriangle {
     /// Corner 0.
     pub p0: [f32; 3],
-    /// [`TRIANGLE_MASKED`] or 0.
+    /// [`TRIANGLE_MASKED`], [`TRIANGLE_BLEND`], [`TRIANGLE_TRANSMIT`] bits.
     pub flags: u32,
     /// Corner 1 minus corner 0.
     pub e1: [f32; 3],
@@ -114,11 +125,12 @@ pub const MATERIAL_MASK: u32 = 1 << 7;
 /// [`GpuMaterial::flags`]: a bitmask of the alpha test sits at `bitmask_offset`.
 pub const MATERIAL_BITMASK: u32 = 1 << 8;
 
-/// A material, 48 bytes.
+/// A material, 64 bytes.
 ///
 /// ```wgsl
 /// struct Material { base_color: vec4<f32>, cutoff: f32, constant_alpha: f32, alpha_offset: u32,
-///                   bitmask_offset: u32, color_offset: u32, width: u32, height: u32, flags: u32 }
+///                   bitmask_offset: u32, color_offset: u32, width: u32, height: u32, flags: u32,
+///                   tint: vec3<f32>, transmission: f32 }
 /// ```
 ///
 /// - `base_color`: `baseColorFactor`, linear RGBA.
@@ -130,6 +142,12 @@ pub const MATERIAL_BITMASK: u32 = 1 << 8;
 /// - `width`, `height`: the base-colour texture's size in texels (alpha, colour and bitmask
 ///   share it).
 /// - `flags`: `MATERIAL_*` bits.
+/// - `transmission`: `KHR_materials_transmission`'s factor (0 without it): the share of the
+///   light that passes through the surface.
+/// - `tint`: `KHR_materials_volume`'s attenuation over one crossing,
+///   `attenuationColor^(thickness / attenuationDistance)` per channel, computed in f64 on the
+///   CPU (white without a volume: a thin wall). Both tracers multiply the passing light by
+///   the surface's albedo and then by this.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuMaterial {
@@ -151,8 +169,12 @@ pub struct GpuMaterial {
     pub height: u32,
     /// `MATERIAL_*` bits.
     pub flags: u32,
+    /// The volume's attenuation over one crossing.
+    pub tint: [f32; 3],
+    /// The transmission factor.
+    pub transmission: f32,
 }
-const _: () = assert!(std::mem::size_of::<GpuMaterial>() == 48);
+const _: () = assert!(std::mem::size_of::<GpuMaterial>() == 64);
 
 /// The per-frame uniform: camera rays, sun, blob offsets, 128 bytes.
 ///
@@ -348,13 +370,17 @@ pub struct GpuTreeEntry {
 }
 const _: () = assert!(std::mem::size_of::<GpuTreeEntry>() == 4 * TREE_ENTRY_WORDS as usize);
 
-/// The counters of one frame, 16 bytes; the WGSL buffer is `array<atomic<u32>, 4>`.
+/// The counters of one frame, 32 bytes; the WGSL buffer is `array<atomic<u32>, 8>`.
 ///
-/// - `rays`: rays traced (primary + shadow).
+/// - `rays`: rays traced (primary, continued through layers, and shadow).
 /// - `any_hits`: candidate hits on `MASK` triangles for which the method's any-hit code ran
-///   (0 for `opaque`, which treats them as opaque; for `raw2`/`raw4`, the micromap look-ups).
+///   (0 for `opaque`, which treats them as opaque; for `raw2`/`raw4`, the micromap look-ups),
+///   plus those on layered (`BLEND`, transmissive) triangles.
 /// - `fallbacks`: any-hits whose micromap state was unknown, so the texture test ran.
-/// - `texture_tests`: alpha-texture (or bitmask) look-ups in all.
+/// - `texture_tests`: alpha-texture (or bitmask) look-ups in all, the layered any-hits'
+///   included.
+/// - `layers`: layered surfaces that primary rays composited (each one continues the ray).
+/// - `layer_any_hits`: the any-hits on layered triangles among `any_hits`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable, serde::Serialize)]
 pub struct Counters {
@@ -366,5 +392,12 @@ pub struct Counters {
     pub fallbacks: u32,
     /// Texture or bitmask look-ups.
     pub texture_tests: u32,
+    /// Layered surfaces composited by primary rays.
+    pub layers: u32,
+    /// Any-hits on layered triangles.
+    pub layer_any_hits: u32,
+    /// Zero.
+    #[serde(skip)]
+    pub pad: [u32; 2],
 }
-const _: () = assert!(std::mem::size_of::<Counters>() == 16);
+const _: () = assert!(std::mem::size_of::<Counters>() == 32);

@@ -6,6 +6,7 @@
 //! | [`bvh`] | binned-SAH BVH build, flattened into [`layout::GpuNode`]s |
 //! | [`layout`] | the `#[repr(C)]` structs shared with WGSL, with their WGSL decode |
 //! | [`method`] | the alpha-test methods and which of them run here |
+//! | [`effects`] | [`TraceEffects`]: what a frame simulates (alpha test, blend, transmission) |
 //! | [`camera`] | the pinhole camera, the default framing and the default sun |
 //! | [`flat`] | [`TraceScene`]: a scene + method (+ micromaps) as the arrays both tracers read |
 //! | [`trees`] | the bake's succinct trees packed into the blob for the `tree*` methods |
@@ -14,7 +15,10 @@
 //! ## One semantics, two twins
 //!
 //! A frame is one primary ray per pixel (through the pixel centre) and, where it hits a
-//! surface facing the sun, one shadow ray toward the sun. Shading is Lambert with the
+//! surface facing the sun, one shadow ray toward the sun. Where the frame's effects hold a
+//! layered one (`blend`, `transmission`, [`effects`]), a primary ray that meets such a
+//! surface composites it and is traced on behind it, and shadow rays carry what such
+//! surfaces let through. Shading is Lambert with the
 //! base-colour texture (nearest texel) and an ambient term; misses get the sky (or ground)
 //! colour. Traversal visits the nearer child first (the left one on a tie) and keeps a hit
 //! only if its `t` is strictly smaller than the best so far, so ties keep the first triangle
@@ -31,12 +35,14 @@
 pub mod bvh;
 pub mod camera;
 pub mod cpu;
+pub mod effects;
 pub mod flat;
 pub mod layout;
 pub mod method;
 pub mod trees;
 
 pub use camera::Camera;
+pub use effects::{EffectsChoice, TraceEffects};
 pub use flat::{TraceGeometry, TraceScene};
 pub use method::{Method, MethodError};
 

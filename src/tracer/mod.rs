@@ -19,7 +19,7 @@
 //! | --- | --- | --- |
 //! | [`TraceGeometry`](crate::trace::TraceGeometry) (BVH, triangles) | once per scene, by the caller | O(n log n) |
 //! | [`TraceScene`] (method payload) | once per method and bake, by the caller | texels + maps + 48 B per triangle |
-//! | GPU pipeline | once per method per [`Device`] | one shader compile (0.2–1.5 s on lavapipe) |
+//! | GPU pipeline | once per method and effect set per [`Device`] | one shader compile (0.2–1.5 s on lavapipe) |
 //! | scene and frame buffers | per [`Tracer`] | one upload of the arrays |
 //!
 //! Timing: a frame's time is the trace pass's GPU time from timestamp queries where the
@@ -113,7 +113,7 @@ pub struct Device {
 struct GpuDevice {
     ctx: GpuContext,
     scene_layout: wgpu::BindGroupLayout,
-    pipelines: Mutex<HashMap<crate::trace::Method, Arc<TracePipeline>>>,
+    pipelines: Mutex<HashMap<(crate::trace::Method, crate::trace::TraceEffects), Arc<TracePipeline>>>,
     compiles: std::sync::atomic::AtomicUsize,
 }
 
@@ -177,29 +177,36 @@ impl Device {
         }
     }
 
-    /// Trace pipelines compiled on this device so far (one per method at most).
+    /// Trace pipelines compiled on this device so far (one per method and effect set at
+    /// most).
     pub fn pipelines_compiled(&self) -> usize {
         self.gpu
             .as_ref()
             .map_or(0, |g| g.compiles.load(std::sync::atomic::Ordering::Relaxed))
     }
 
-    /// The method's pipeline, compiled on first use.
+    /// The pipeline of a method and effect set, compiled on first use.
     fn pipeline(
         g: &GpuDevice,
         method: crate::trace::Method,
+        effects: crate::trace::TraceEffects,
     ) -> Result<Arc<TracePipeline>, TracerError> {
         let mut cache = g
             .pipelines
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        if let Some(p) = cache.get(&method) {
+        if let Some(p) = cache.get(&(method, effects)) {
             return Ok(p.clone());
         }
-        let p = Arc::new(TracePipeline::new(&g.ctx, &g.scene_layout, method)?);
+        let p = Arc::new(TracePipeline::new(
+            &g.ctx,
+            &g.scene_layout,
+            method,
+            effects,
+        )?);
         g.compiles
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        cache.insert(method, p.clone());
+        cache.insert((method, effects), p.clone());
         Ok(p)
     }
 }
@@ -250,7 +257,7 @@ impl Tracer {
                 ));
             }
             (Some(g), Traversal::Bvh) => {
-                let pipeline = Device::pipeline(g, scene.method)?;
+                let pipeline = Device::pipeline(g, scene.method, scene.effects)?;
                 Some(AnyRenderer::Bvh(Renderer::with_pipeline(
                     &g.ctx,
                     &scene,

@@ -132,6 +132,7 @@ fn timings_app() -> OmmApp {
                 any_hits: 4_000,
                 fallbacks: if method == Method::RAW4 { 900 } else { 0 },
                 texture_tests: if method == Method::RAW4 { 900 } else { 4_000 },
+                ..Counters::default()
             },
             pixels: 16_000,
         });

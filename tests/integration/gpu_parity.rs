@@ -507,7 +507,7 @@ fn unavailable_methods_are_errors_not_fakes() {
     let flat = TraceScene::new(&builtin(), Method::Texture, None).expect("flattens");
     let buffers = ommscope::gpu::scene_buffers::SceneBuffers::new(&ctx, &flat).expect("uploads");
     for m in [Method::FAST_BUILD, Method::FAST_TRACE] {
-        let err = ommscope::gpu::trace::TracePipeline::new(&ctx, &buffers.layout, m)
+        let err = ommscope::gpu::trace::TracePipeline::new(&ctx, &buffers.layout, m, flat.effects)
             .expect_err("unavailable");
         assert!(err.to_string().contains("VK_EXT_opacity_micromap"), "{err}");
     }

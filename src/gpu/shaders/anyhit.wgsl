@@ -12,9 +12,24 @@
 
 override METHOD: u32 = 1u;
 
+// EFFECTS picks the effects at pipeline creation (`trace::effects::TraceEffects`: bit 0
+// alpha-test, 1 blend, 2 transmission); one bool per effect follows from it, so an effect's
+// branches are constant-false where the set lacks it. The blend and transmission bits are
+// the TRIANGLE_BLEND and TRIANGLE_TRANSMIT flags they honour (LAYERED_FLAGS).
+override EFFECTS: u32 = 1u;
+override ALPHA_TEST: bool = (EFFECTS & 1u) != 0u;
+override BLEND: bool = (EFFECTS & 2u) != 0u;
+override TRANSMISSION: bool = (EFFECTS & 4u) != 0u;
+override LAYERED: bool = (EFFECTS & 6u) != 0u;
+override LAYERED_FLAGS: u32 = EFFECTS & 6u;
+
 var<private> c_any_hits: u32;
 var<private> c_fallbacks: u32;
 var<private> c_texture_tests: u32;
+var<private> c_layers: u32;
+var<private> c_layer_any_hits: u32;
+// What a shadow ray still carries after the layered surfaces it crossed.
+var<private> c_shadow: vec3<f32>;
 
 fn clamp_barycentrics(u0: f32, v0: f32) -> vec2<f32> {
     let u = fmin(fmax(u0, 0.0), 1.0);
@@ -110,4 +125,82 @@ fn any_hit(k: u32, u0: f32, v0: f32) -> bool {
         c_skipped |= skip;
     }
     return passed;
+}
+
+// Whether a layered surface's coverage is its alpha: a BLEND triangle under blend.
+fn blends(flags: u32) -> bool {
+    return BLEND && (flags & TRIANGLE_BLEND) != 0u;
+}
+
+// How much of a layered surface covers at uv: its alpha, clamped, where it blends, else 1.
+fn layer_alpha(m: Material, flags: u32, uv: vec2<f32>) -> f32 {
+    if (blends(flags)) {
+        return fmin(fmax(alpha_at(m, uv), 0.0), 1.0);
+    }
+    return 1.0;
+}
+
+fn layer_transmission(m: Material, flags: u32) -> f32 {
+    if (TRANSMISSION && (flags & TRIANGLE_TRANSMIT) != 0u) {
+        return m.transmission;
+    }
+    return 0.0;
+}
+
+// The share of light that passes a layered surface of coverage a, per channel.
+fn layer_pass(m: Material, flags: u32, a: f32, alb: vec3<f32>) -> vec3<f32> {
+    let tau = layer_transmission(m, flags);
+    let s = a * tau;
+    let open = 1.0 - a;
+    return vec3<f32>(
+        open + s * (alb.x * m.tint.x),
+        open + s * (alb.y * m.tint.y),
+        open + s * (alb.z * m.tint.z),
+    );
+}
+
+// The weight of a layered surface's own shading.
+fn layer_weight(m: Material, flags: u32, a: f32) -> f32 {
+    let tau = layer_transmission(m, flags);
+    return a * (1.0 - tau);
+}
+
+// The any-hit of a candidate on layered triangle k: a primary ray keeps it where it covers
+// at all; a shadow ray multiplies c_shadow by what it passes and goes on unless nothing does.
+fn layer_hit(k: u32, u0: f32, v0: f32, shadow: bool) -> bool {
+    let shade = shades[k];
+    let m = materials[shade.material];
+    let flags = triangles[k].flags;
+    let b = clamp_barycentrics(u0, v0);
+    c_any_hits += 1u;
+    c_layer_any_hits += 1u;
+    let uv = hit_uv(shade, b.x, b.y);
+    if (blends(flags) && (m.flags & MATERIAL_ALPHA_TEXTURE) != 0u) {
+        c_texture_tests += 1u;
+    }
+    let a = layer_alpha(m, flags, uv);
+    if (!shadow) {
+        if (a <= 0.0) {
+            c_skipped |= SKIP_TESTED;
+            return false;
+        }
+        return true;
+    }
+    let p = layer_pass(m, flags, a, albedo(m, uv));
+    c_shadow = vec3<f32>(c_shadow.x * p.x, c_shadow.y * p.y, c_shadow.z * p.z);
+    return fmax(fmax(c_shadow.x, c_shadow.y), c_shadow.z) <= 0.0;
+}
+
+// Whether a candidate hit on triangle k stands: the method's any-hit on MASK triangles
+// under alpha-test, then the layered any-hit where the effects simulate the layer.
+fn candidate(k: u32, u: f32, v: f32, shadow: bool) -> bool {
+    let flags = triangles[k].flags;
+    var accept = true;
+    if (ALPHA_TEST && (flags & TRIANGLE_MASKED) != 0u && METHOD != METHOD_OPAQUE) {
+        accept = any_hit(k, u, v);
+    }
+    if (LAYERED && accept && (flags & LAYERED_FLAGS) != 0u) {
+        accept = layer_hit(k, u, v, shadow);
+    }
+    return accept;
 }

@@ -15,7 +15,7 @@ fn box_entry(node: Node, ray: Ray, tmax: f32) -> f32 {
     return select(MISS, tn, tn <= tf);
 }
 
-fn trace(ray: Ray, tmax: f32, shadow: bool) -> Hit {
+fn trace(ray: Ray, tmin: f32, tmax: f32, shadow: bool) -> Hit {
     c_rays += 1u;
     var best = Hit(tmax, 0.0, 0.0, 0u, false);
     if (box_entry(nodes[0], ray, best.t) == MISS) {
@@ -31,13 +31,9 @@ fn trace(ray: Ray, tmax: f32, shadow: bool) -> Hit {
         if (n.count > 0u) {
             for (var k = n.first; k < n.first + n.count; k++) {
                 let tri = triangles[k];
-                let h = intersect(tri, ray, best.t);
+                let h = intersect(tri, ray, tmin, best.t);
                 if (h.found) {
-                    var accept = true;
-                    if ((tri.flags & TRIANGLE_MASKED) != 0u && METHOD != 0u) {
-                        accept = any_hit(k, h.u, h.v);
-                    }
-                    if (accept) {
+                    if (candidate(k, h.u, h.v, shadow)) {
                         best = Hit(h.t, h.u, h.v, k, true);
                         if (shadow) {
                             return best;

@@ -17,6 +17,8 @@ struct Material {
     width: u32,
     height: u32,
     flags: u32,
+    tint: vec3<f32>,
+    transmission: f32,
 }
 
 @group(0) @binding(0) var<storage, read> nodes: array<Node>;

@@ -1,9 +1,10 @@
 // The ray tracer's shading: one invocation per pixel, a primary ray and a shadow ray toward
-// the sun, Lambert shading. The twin of `trace::cpu` (same functions, same names, same f32
+// the sun, Lambert shading; under a layered effect (blend, transmission) the primary ray
+// composites layered surfaces front to back (`radiance`). The twin of `trace::cpu` (same functions, same names, same f32
 // operations in the same order). Everything but the traversal: the frame parameters and group 1,
 // camera rays, the ray-triangle test `intersect`, shading, the overlay and the entry point.
 //
-// It calls `fn trace(ray: Ray, tmax: f32, shadow: bool) -> Hit`, which a traversal file
+// It calls `fn trace(ray: Ray, tmin: f32, tmax: f32, shadow: bool) -> Hit`, which a traversal file
 // defines: bvh.wgsl (our BVH, `shaders::trace_module`) or trace_rq.wgsl (ray queries,
 // `gpu::ray_query::trace_rq_module`). Composed after scene.wgsl, index.wgsl, alpha.wgsl,
 // tree.wgsl, anyhit.wgsl and that traversal file (`shaders::trace_parts`).
@@ -24,8 +25,9 @@ struct Frame {
 @group(1) @binding(0) var<storage, read> frame: Frame;
 // Packed RGBA8 (red in the low byte), row 0 at the top.
 @group(1) @binding(1) var<storage, read_write> image: array<u32>;
-// rays, any-hits, fallbacks, texture tests (`trace::layout::Counters`).
-@group(1) @binding(2) var<storage, read_write> counters: array<atomic<u32>, 4>;
+// rays, any-hits, fallbacks, texture tests, layers, layer any-hits, 2 unused
+// (`trace::layout::Counters`).
+@group(1) @binding(2) var<storage, read_write> counters: array<atomic<u32>, 8>;
 
 const MISS: f32 = 3.0e38;
 const TINY_DIRECTION: f32 = 1e-20;
@@ -53,7 +55,7 @@ fn make_ray(o: vec3<f32>, d: vec3<f32>) -> Ray {
     return Ray(o, d, vec3<f32>(safe_inverse(d.x), safe_inverse(d.y), safe_inverse(d.z)));
 }
 
-fn intersect(tri: Triangle, ray: Ray, tmax: f32) -> Hit {
+fn intersect(tri: Triangle, ray: Ray, tmin: f32, tmax: f32) -> Hit {
     var miss = Hit(0.0, 0.0, 0.0, 0u, false);
     let p = cross3(ray.d, tri.e2);
     let det = dot3(tri.e1, p);
@@ -72,7 +74,7 @@ fn intersect(tri: Triangle, ray: Ray, tmax: f32) -> Hit {
         return miss;
     }
     let t = dot3(tri.e2, q) * inv;
-    if (t > 0.0 && t < tmax) {
+    if (t > tmin && t < tmax) {
         return Hit(t, u, v, 0u, true);
     }
     return miss;
@@ -129,40 +131,89 @@ fn mix_half(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(0.5 * a.x + 0.5 * b.x, 0.5 * a.y + 0.5 * b.y, 0.5 * a.z + 0.5 * b.z);
 }
 
+struct Lit { color: vec3<f32>, albedo: vec3<f32>, m: Material }
+
+// The lit colour of hit `hit` of `ray` (direction d): albedo × (ambient + the sun where its
+// shadow ray gets through, times what that ray still carries).
+fn shade_hit(ray: Ray, d: vec3<f32>, hit: Hit) -> Lit {
+    let shade = shades[hit.k];
+    let m = materials[shade.material];
+    let b = clamp_barycentrics(hit.u, hit.v);
+    let a = albedo(m, hit_uv(shade, b.x, b.y));
+    var n = shade.normal;
+    if (dot3(n, d) > 0.0) {
+        n = -n;
+    }
+    let ndotl = dot3(n, frame.to_sun);
+    var light = vec3<f32>(frame.ambient, frame.ambient, frame.ambient);
+    if (ndotl > 0.0) {
+        let p = ray.o + d * hit.t + n * frame.ray_offset;
+        let shadow = make_ray(p, frame.to_sun);
+        c_shadow = vec3<f32>(1.0, 1.0, 1.0);
+        if (!trace(shadow, 0.0, MISS, true).found) {
+            let sun = frame.sun_strength * ndotl;
+            light = vec3<f32>(light.x + sun * c_shadow.x, light.y + sun * c_shadow.y, light.z + sun * c_shadow.z);
+        }
+    }
+    return Lit(vec3<f32>(a.x * light.x, a.y * light.y, a.z * light.z), a, m);
+}
+
+// The shaded colour of the primary ray (direction d) whose first hit is `first`: front to
+// back, each layered surface adds its shading × layer_weight × what still passes and the
+// ray goes on behind it (tmin = its t); an opaque surface, a miss, the layer after
+// MAX_LAYERS (shaded as opaque) or a pass below COVERED ends it.
+fn radiance(ray: Ray, d: vec3<f32>, first: Hit) -> vec3<f32> {
+    var color = vec3<f32>(0.0, 0.0, 0.0);
+    var through = vec3<f32>(1.0, 1.0, 1.0);
+    var hit = first;
+    var layers = 0u;
+    loop {
+        if (!hit.found) {
+            let bg = select(frame.ground, frame.sky, d.y >= 0.0);
+            return vec3<f32>(color.x + through.x * bg.x, color.y + through.y * bg.y, color.z + through.z * bg.z);
+        }
+        let lit = shade_hit(ray, d, hit);
+        let surface = lit.color;
+        let flags = triangles[hit.k].flags;
+        if (!LAYERED || (flags & LAYERED_FLAGS) == 0u || layers == MAX_LAYERS) {
+            return vec3<f32>(color.x + through.x * surface.x, color.y + through.y * surface.y, color.z + through.z * surface.z);
+        }
+        layers += 1u;
+        c_layers += 1u;
+        let shade = shades[hit.k];
+        let b = clamp_barycentrics(hit.u, hit.v);
+        let a = layer_alpha(lit.m, flags, hit_uv(shade, b.x, b.y));
+        let w = layer_weight(lit.m, flags, a);
+        color = vec3<f32>(
+            color.x + through.x * (w * surface.x),
+            color.y + through.y * (w * surface.y),
+            color.z + through.z * (w * surface.z),
+        );
+        let p = layer_pass(lit.m, flags, a, lit.albedo);
+        through = vec3<f32>(through.x * p.x, through.y * p.y, through.z * p.z);
+        if (fmax(fmax(through.x, through.y), through.z) < COVERED) {
+            return color;
+        }
+        hit = trace(ray, hit.t, MISS, false);
+    }
+    return color;
+}
+
 fn pixel(x: u32, y: u32) -> u32 {
     let fx = f32(x) + 0.5;
     let fy = f32(y) + 0.5;
     let d = frame.corner + frame.du * fx + frame.dv * fy;
     let ray = make_ray(frame.origin, d);
     c_skipped = 0u;
-    let hit = trace(ray, MISS, false);
+    let hit = trace(ray, 0.0, MISS, false);
     if (frame.overlay == OVERLAY_TRIANGLES) {
         return select(0u, triangles[hit.k].scene_triangle + 1u, hit.found);
     }
     var color: vec3<f32>;
     if (frame.overlay == OVERLAY_STATES) {
         color = overlay_color(hit, c_skipped);
-    } else if (!hit.found) {
-        color = select(frame.ground, frame.sky, d.y >= 0.0);
     } else {
-        let shade = shades[hit.k];
-        let m = materials[shade.material];
-        let b = clamp_barycentrics(hit.u, hit.v);
-        let a = albedo(m, hit_uv(shade, b.x, b.y));
-        var n = shade.normal;
-        if (dot3(n, d) > 0.0) {
-            n = -n;
-        }
-        let ndotl = dot3(n, frame.to_sun);
-        var light = frame.ambient;
-        if (ndotl > 0.0) {
-            let p = ray.o + d * hit.t + n * frame.ray_offset;
-            let shadow = make_ray(p, frame.to_sun);
-            if (!trace(shadow, MISS, true).found) {
-                light = light + frame.sun_strength * ndotl;
-            }
-        }
-        color = vec3<f32>(a.x * light, a.y * light, a.z * light);
+        color = radiance(ray, d, hit);
     }
     let r = encode(color.x);
     let g = encode(color.y);
@@ -180,4 +231,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     atomicAdd(&counters[1], c_any_hits);
     atomicAdd(&counters[2], c_fallbacks);
     atomicAdd(&counters[3], c_texture_tests);
+    atomicAdd(&counters[4], c_layers);
+    atomicAdd(&counters[5], c_layer_any_hits);
 }

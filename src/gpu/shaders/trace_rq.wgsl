@@ -36,26 +36,26 @@ fn rq_triangle(geometry: u32, primitive: u32) -> u32 {
     return rq_triangles[rq_triangles[min(geometry, 1u)] + primitive];
 }
 
-fn trace(ray: Ray, tmax: f32, shadow: bool) -> Hit {
+fn trace(ray: Ray, tmin: f32, tmax: f32, shadow: bool) -> Hit {
     c_rays += 1u;
     var flags = select(RAY_FLAG_NONE, RAY_FLAG_TERMINATE_ON_FIRST_HIT, shadow);
-    if (METHOD == METHOD_OPAQUE) {
+    if ((METHOD == METHOD_OPAQUE || !ALPHA_TEST) && !LAYERED) {
         flags = flags | RAY_FLAG_FORCE_OPAQUE;
     }
     var rq: ray_query;
-    rayQueryInitialize(&rq, tlas, RayDesc(flags, 0xFFu, 0.0, tmax, ray.o, ray.d));
+    rayQueryInitialize(&rq, tlas, RayDesc(flags, 0xFFu, tmin, tmax, ray.o, ray.d));
     while (rayQueryProceed(&rq)) {
         let c = rayQueryGetCandidateIntersection(&rq);
         if (c.kind == RAY_QUERY_INTERSECTION_TRIANGLE) {
             let k = rq_triangle(c.geometry_index, c.primitive_index);
             var b = c.barycentrics;
             if (RETEST_HITS == 1u) {
-                let ours = intersect(triangles[k], ray, MISS);
+                let ours = intersect(triangles[k], ray, 0.0, MISS);
                 if (ours.found) {
                     b = vec2<f32>(ours.u, ours.v);
                 }
             }
-            if (any_hit(k, b.x, b.y)) {
+            if (candidate(k, b.x, b.y, shadow)) {
                 rayQueryConfirmIntersection(&rq);
             }
         }
@@ -66,7 +66,7 @@ fn trace(ray: Ray, tmax: f32, shadow: bool) -> Hit {
     }
     let k = rq_triangle(h.geometry_index, h.primitive_index);
     if (RETEST_HITS == 1u) {
-        let ours = intersect(triangles[k], ray, MISS);
+        let ours = intersect(triangles[k], ray, 0.0, MISS);
         if (ours.found) {
             return Hit(ours.t, ours.u, ours.v, k, true);
         }
