@@ -67,6 +67,11 @@ pub struct BenchArgs {
     /// run, with the cpu/gpu ratio).
     #[arg(long, value_delimiter = ',', default_value = "gpu")]
     tracer: Vec<ommscope::tracer::Backend>,
+    /// Frame benchmark: the effects simulated, `auto` (what the scene calls for, default),
+    /// `none`, or a comma list of alpha-test, blend, transmission; several sets separated by
+    /// `;` measure each (`--effects 'alpha-test;auto'`: what blending and transmission cost).
+    #[arg(long, default_value = "auto")]
+    effects: String,
 }
 
 /// The most points per set: 2^28. Memory is about 20 bytes a point (two sets of `[f32; 2]`
@@ -153,6 +158,12 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
             size: args.size,
             level: args.level,
             json: args.json,
+            effects: args
+                .effects
+                .split(';')
+                .map(ommscope::trace::EffectsChoice::parse)
+                .collect::<Result<_, _>>()
+                .map_err(anyhow::Error::msg)?,
             traversals: match args.traversal.as_str() {
                 "both" => vec![Traversal::Bvh, Traversal::Rq],
                 one => vec![one.parse::<Traversal>()?],

@@ -15,7 +15,7 @@ use ommscope::output::{self, ImageKind};
 use ommscope::scene::bake::{BakeSettings, micromaps_for};
 use ommscope::scene::{Scene, load};
 use ommscope::trace::layout::Counters;
-use ommscope::trace::{Camera, Method, TraceGeometry, TraceScene};
+use ommscope::trace::{Camera, EffectsChoice, Method, TraceEffects, TraceGeometry, TraceScene};
 use ommscope::tracer::{
     Backend, CameraPath, Clock, Device, FramePlan, FrameStats, MeanCounters, Tracer,
 };
@@ -61,6 +61,11 @@ pub struct RenderArgs {
     /// through ray queries; needs EXPERIMENTAL_RAY_QUERY, e.g. Mesa 25 lavapipe).
     #[arg(long, default_value = "bvh")]
     traversal: Traversal,
+    /// The effects simulated: `auto` (what the scene calls for), `none`, or a comma list of
+    /// alpha-test, blend, transmission. With `alpha-test` alone, BLEND and transmissive
+    /// materials are traced as opaque.
+    #[arg(long, default_value = "auto")]
+    effects: EffectsChoice,
     #[command(flatten)]
     load: super::load_options::LoadOptions,
 }
@@ -121,13 +126,26 @@ pub fn parse_method(name: &str, format: Option<u32>) -> Result<Method> {
     Ok(method)
 }
 
-/// Flattens `scene` for `method`, baking first when the method reads micromaps.
-pub fn flatten(scene: &Scene, method: Method, level: Option<Level>) -> Result<TraceScene> {
+/// Flattens `scene` for `method` and `effects`, baking first when the method reads
+/// micromaps.
+pub fn flatten(
+    scene: &Scene,
+    method: Method,
+    level: Option<Level>,
+    effects: TraceEffects,
+) -> Result<TraceScene> {
     let maps = method
         .micromap_format()
         .map(|format| bake(scene, format, level))
         .transpose()?;
-    Ok(TraceScene::new(scene, method, maps.as_ref())?)
+    let geometry = TraceGeometry::new(scene)?;
+    Ok(TraceScene::with_effects(
+        geometry,
+        scene,
+        method,
+        maps.as_ref(),
+        effects,
+    )?)
 }
 
 fn bake(
@@ -164,8 +182,9 @@ fn save_image(path: &Path, width: u32, height: u32, pixels: &[u32]) -> Result<()
 
 fn print_counters(c: &Counters) {
     println!(
-        "counters: rays {}, any-hits {}, texture fallbacks {}, texture look-ups {}",
-        c.rays, c.any_hits, c.fallbacks, c.texture_tests
+        "counters: rays {}, any-hits {} ({} on layered surfaces), texture fallbacks {}, \
+         texture look-ups {}, layers composited {}",
+        c.rays, c.any_hits, c.layer_any_hits, c.fallbacks, c.texture_tests, c.layers
     );
 }
 
@@ -177,7 +196,8 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     output::check_target(&args.out)?;
     output::refuse_overwriting_input(&args.scene, &args.out, false, false)?;
     let scene = args.load.open(&args.scene)?;
-    let flat = flatten(&scene, method, args.level)?;
+    let effects = args.effects.resolve(&scene);
+    let flat = flatten(&scene, method, args.level, effects)?;
     let camera = camera.unwrap_or_else(|| flat.default_camera());
     let view = if args.overlay {
         View::OmmStates
@@ -185,9 +205,10 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         View::Shaded
     };
     println!(
-        "scene: {} ({} triangles), method {method}, {width}×{height}",
+        "scene: {} ({} triangles), method {method}, effects {effects} ({}), {width}×{height}",
         scene.name,
-        scene.triangles.len()
+        scene.triangles.len(),
+        args.effects
     );
     let backend = if args.cpu { Backend::Cpu } else { Backend::Gpu };
     let device = Device::open(backend)?;
@@ -265,12 +286,15 @@ pub struct FrameBench {
     pub traversals: Vec<Traversal>,
     /// The tracers (`--tracer gpu,cpu`).
     pub backends: Vec<Backend>,
+    /// The effect sets, each measured (`--effects auto`, or `;`-separated sets).
+    pub effects: Vec<EffectsChoice>,
 }
 
 /// One row of the frame benchmark: a method on a tracer and traversal.
 #[derive(Debug, serde::Serialize)]
 struct Row {
     method: Method,
+    effects: TraceEffects,
     tracer: Backend,
     traversal: Traversal,
     available: bool,
@@ -290,6 +314,9 @@ struct Row {
     ratio_to_bvh: Option<f64>,
     /// This row's median over the same method's `gpu` row (`cpu` rows).
     ratio_to_gpu: Option<f64>,
+    /// This row's median over the same method's row with the first effect set (rows of
+    /// the other sets).
+    ratio_to_first_effects: Option<f64>,
     /// Mean per frame.
     counters: Option<MeanCounters>,
     memory_bytes: Option<u64>,
@@ -301,9 +328,16 @@ struct Row {
 }
 
 impl Row {
-    fn unavailable(method: Method, tracer: Backend, traversal: Traversal, reason: String) -> Row {
+    fn unavailable(
+        method: Method,
+        effects: TraceEffects,
+        tracer: Backend,
+        traversal: Traversal,
+        reason: String,
+    ) -> Row {
         Row {
             method,
+            effects,
             tracer,
             traversal,
             available: false,
@@ -319,6 +353,7 @@ impl Row {
             ratio_to_texture: None,
             ratio_to_bvh: None,
             ratio_to_gpu: None,
+            ratio_to_first_effects: None,
             counters: None,
             memory_bytes: None,
             memory: None,
@@ -332,6 +367,7 @@ impl Row {
         let flat = tracer.scene();
         Row {
             method: flat.method,
+            effects: flat.effects,
             tracer: tracer.device().backend(),
             traversal: tracer.traversal(),
             available: true,
@@ -347,6 +383,7 @@ impl Row {
             ratio_to_texture: None,
             ratio_to_bvh: None,
             ratio_to_gpu: None,
+            ratio_to_first_effects: None,
             counters: Some(stats.counters),
             memory_bytes: Some(flat.memory.total()),
             memory: Some(flat.memory),
@@ -387,12 +424,32 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
         view: View::Shaded,
         keep_first_image: false,
     };
+    let effect_sets: Vec<TraceEffects> = {
+        let mut sets = Vec::new();
+        for choice in &b.effects {
+            let set = choice.resolve(&scene);
+            if !sets.contains(&set) {
+                sets.push(set);
+            }
+        }
+        sets
+    };
+    let first_effects = effect_sets.first().copied().unwrap_or_default();
     let mut rows = Vec::new();
-    for &method in &methods {
+    for (&method, &effects) in methods
+        .iter()
+        .flat_map(|m| effect_sets.iter().map(move |e| (m, e)))
+    {
         if let Err(e) = method.check() {
             for &(backend, _) in &devices {
                 for &traversal in &b.traversals {
-                    rows.push(Row::unavailable(method, backend, traversal, e.to_string()));
+                    rows.push(Row::unavailable(
+                        method,
+                        effects,
+                        backend,
+                        traversal,
+                        e.to_string(),
+                    ));
                 }
             }
             continue;
@@ -406,11 +463,12 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
                 bakes.iter().find(|(f, _)| *f == format).map(|(_, m)| m)
             }
         };
-        let flat = Arc::new(TraceScene::with_geometry(
+        let flat = Arc::new(TraceScene::with_effects(
             geometry.clone(),
             &scene,
             method,
             maps,
+            effects,
         )?);
         for (backend, device) in &devices {
             for &traversal in &b.traversals {
@@ -420,33 +478,56 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
                 {
                     Ok(t) => t,
                     Err(e) if traversal == Traversal::Rq => {
-                        rows.push(Row::unavailable(method, *backend, traversal, e.to_string()));
+                        rows.push(Row::unavailable(
+                            method,
+                            effects,
+                            *backend,
+                            traversal,
+                            e.to_string(),
+                        ));
                         continue;
                     }
                     Err(e) => return Err(e.into()),
                 };
-                eprintln!("measuring {method} ({backend}, {traversal})");
+                eprintln!("measuring {method} ({backend}, {traversal}, effects {effects})");
                 let stats = tracer.measure(&plan)?;
                 rows.push(Row::measured(&tracer, stats));
             }
         }
     }
-    let median_of = |rows: &[Row], method: Method, backend: Backend, traversal: Traversal| {
+    let median_of = |rows: &[Row],
+                     method: Method,
+                     effects: TraceEffects,
+                     backend: Backend,
+                     traversal: Traversal| {
         rows.iter()
-            .find(|r| r.method == method && r.tracer == backend && r.traversal == traversal)
+            .find(|r| {
+                r.method == method
+                    && r.effects == effects
+                    && r.tracer == backend
+                    && r.traversal == traversal
+            })
             .and_then(|r| r.median_ms)
     };
     for i in 0..rows.len() {
-        let (method, backend, traversal) = (rows[i].method, rows[i].tracer, rows[i].traversal);
-        let texture = median_of(&rows, Method::Texture, backend, traversal);
-        let bvh = median_of(&rows, method, backend, Traversal::Bvh)
+        let (method, effects, backend, traversal) = (
+            rows[i].method,
+            rows[i].effects,
+            rows[i].tracer,
+            rows[i].traversal,
+        );
+        let texture = median_of(&rows, Method::Texture, effects, backend, traversal);
+        let bvh = median_of(&rows, method, effects, backend, Traversal::Bvh)
             .filter(|_| traversal != Traversal::Bvh);
-        let gpu =
-            median_of(&rows, method, Backend::Gpu, traversal).filter(|_| backend != Backend::Gpu);
+        let gpu = median_of(&rows, method, effects, Backend::Gpu, traversal)
+            .filter(|_| backend != Backend::Gpu);
+        let first = median_of(&rows, method, first_effects, backend, traversal)
+            .filter(|_| effects != first_effects);
         let r = &mut rows[i];
         r.ratio_to_texture = r.median_ms.zip(texture).map(|(m, t)| m / t);
         r.ratio_to_bvh = r.median_ms.zip(bvh).map(|(m, t)| m / t);
         r.ratio_to_gpu = r.median_ms.zip(gpu).map(|(m, t)| m / t);
+        r.ratio_to_first_effects = r.median_ms.zip(first).map(|(m, t)| m / t);
     }
     let adapters: Vec<String> = devices
         .iter()
@@ -462,6 +543,7 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
             "warmup": b.warmup,
             "path": "quarter orbit",
             "traversals": b.traversals,
+            "effects": effect_sets,
             "rows": rows,
         });
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -476,8 +558,13 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
     );
     let rq_columns = b.traversals.iter().any(|&t| t != Traversal::Bvh);
     let cpu_columns = b.backends.len() > 1;
+    let effect_columns = effect_sets.len() > 1;
     let mut head = String::from("| method |");
     let mut rule = String::from("| --- |");
+    if effect_columns {
+        head.push_str(&format!(" effects | × {first_effects} |"));
+        rule.push_str(" --- | ---: |");
+    }
     if cpu_columns {
         head.push_str(" tracer | × gpu |");
         rule.push_str(" --- | ---: |");
@@ -492,6 +579,13 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
     let ratio = |x: Option<f64>| x.map_or("—".to_owned(), |x| format!("{x:.3}"));
     for r in &rows {
         let mut cells = format!("| {} |", r.method);
+        if effect_columns {
+            cells.push_str(&format!(
+                " {} | {} |",
+                r.effects,
+                ratio(r.ratio_to_first_effects)
+            ));
+        }
         if cpu_columns {
             cells.push_str(&format!(" {} | {} |", r.tracer, ratio(r.ratio_to_gpu)));
         }

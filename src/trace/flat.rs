@@ -130,6 +130,12 @@ fn linear_to_srgb(c: f64) -> f64 {
     }
 }
 
+/// The share of light a transmissive surface reflects rather than lets through: the
+/// Fresnel reflectance of glass at normal incidence (IOR 1.5, glTF's default,
+/// `((1.5 - 1) / (1.5 + 1))² = 0.04`), shaded as the surface's own colour, so that clear glass
+/// stays faintly visible. [`GpuMaterial::transmission`] holds the factor times `1 - 0.04`.
+pub const GLASS_REFLECTANCE: f64 = 0.04;
+
 /// A volume's attenuation over one crossing of its thickness (Beer–Lambert):
 /// `attenuationColor^(thickness / attenuationDistance)` per channel, in f64; white without a
 /// volume, a zero thickness (thin-walled) or an infinite distance.
@@ -311,7 +317,8 @@ impl TraceScene {
                 false
             };
             let blended = material.alpha_mode == AlphaMode::Blend && effects.has(EFFECT_BLEND);
-            g.transmission = material.transmission.clamp(0.0, 1.0);
+            g.transmission = (material.transmission.clamp(0.0, 1.0) as f64
+                * (1.0 - GLASS_REFLECTANCE)) as f32;
             g.tint = volume_tint(material.volume);
             if let Some(binding) = material.base_color_texture {
                 let texture = &scene.textures[binding.texture];

@@ -142,8 +142,9 @@ pub const MATERIAL_BITMASK: u32 = 1 << 8;
 /// - `width`, `height`: the base-colour texture's size in texels (alpha, colour and bitmask
 ///   share it).
 /// - `flags`: `MATERIAL_*` bits.
-/// - `transmission`: `KHR_materials_transmission`'s factor (0 without it): the share of the
-///   light that passes through the surface.
+/// - `transmission`: the share of the light that passes through the surface:
+///   `KHR_materials_transmission`'s factor (0 without it) times `1 - 0.04`, the part glass
+///   does not reflect ([`super::flat::GLASS_REFLECTANCE`]).
 /// - `tint`: `KHR_materials_volume`'s attenuation over one crossing,
 ///   `attenuationColor^(thickness / attenuationDistance)` per channel, computed in f64 on the
 ///   CPU (white without a volume: a thin wall). Both tracers multiply the passing light by
