@@ -22,6 +22,8 @@ override BLEND: bool = (EFFECTS & 2u) != 0u;
 override TRANSMISSION: bool = (EFFECTS & 4u) != 0u;
 override LAYERED: bool = (EFFECTS & 6u) != 0u;
 override LAYERED_FLAGS: u32 = EFFECTS & 6u;
+// Whether MASK candidates run the method's any-hit code.
+override RUNS_ANY_HIT: bool = ALPHA_TEST && METHOD != METHOD_OPAQUE;
 
 var<private> c_any_hits: u32;
 var<private> c_fallbacks: u32;
@@ -127,22 +129,38 @@ fn any_hit(k: u32, u0: f32, v0: f32) -> bool {
     return passed;
 }
 
-// Whether a layered surface's coverage is its alpha: a BLEND triangle under blend.
-fn blends(flags: u32) -> bool {
-    return BLEND && (flags & TRIANGLE_BLEND) != 0u;
+// Every path of an effect goes through one function that only that effect's guard calls,
+// an `if` on the effect's override alone (`if (BLEND) { … }`; naga lowers `&&` to branches
+// on a variable, which no constant decides): blend_alpha for blend, transmitted for
+// transmission, layer_hit for either, any_hit for the alpha test
+// (`tests/integration/effects.rs` finds each unreachable without its effect).
+
+// The blended coverage: the alpha at uv, clamped to [0, 1].
+fn blend_alpha(m: Material, uv: vec2<f32>) -> f32 {
+    return fmin(fmax(alpha_at(m, uv), 0.0), 1.0);
 }
 
-// How much of a layered surface covers at uv: its alpha, clamped, where it blends, else 1.
+// How much of a layered surface covers at uv: its alpha where it blends (a BLEND triangle
+// under blend), else 1.
 fn layer_alpha(m: Material, flags: u32, uv: vec2<f32>) -> f32 {
-    if (blends(flags)) {
-        return fmin(fmax(alpha_at(m, uv), 0.0), 1.0);
+    if (BLEND) {
+        if ((flags & TRIANGLE_BLEND) != 0u) {
+            return blend_alpha(m, uv);
+        }
     }
     return 1.0;
 }
 
+// The transmission factor (KHR_materials_transmission, times 1 - the glass reflectance).
+fn transmitted(m: Material) -> f32 {
+    return m.transmission;
+}
+
 fn layer_transmission(m: Material, flags: u32) -> f32 {
-    if (TRANSMISSION && (flags & TRIANGLE_TRANSMIT) != 0u) {
-        return m.transmission;
+    if (TRANSMISSION) {
+        if ((flags & TRIANGLE_TRANSMIT) != 0u) {
+            return transmitted(m);
+        }
     }
     return 0.0;
 }
@@ -175,8 +193,10 @@ fn layer_hit(k: u32, u0: f32, v0: f32, shadow: bool) -> bool {
     c_any_hits += 1u;
     c_layer_any_hits += 1u;
     let uv = hit_uv(shade, b.x, b.y);
-    if (blends(flags) && (m.flags & MATERIAL_ALPHA_TEXTURE) != 0u) {
-        c_texture_tests += 1u;
+    if (BLEND) {
+        if ((flags & TRIANGLE_BLEND) != 0u && (m.flags & MATERIAL_ALPHA_TEXTURE) != 0u) {
+            c_texture_tests += 1u;
+        }
     }
     let a = layer_alpha(m, flags, uv);
     if (!shadow) {
@@ -196,11 +216,15 @@ fn layer_hit(k: u32, u0: f32, v0: f32, shadow: bool) -> bool {
 fn candidate(k: u32, u: f32, v: f32, shadow: bool) -> bool {
     let flags = triangles[k].flags;
     var accept = true;
-    if (ALPHA_TEST && (flags & TRIANGLE_MASKED) != 0u && METHOD != METHOD_OPAQUE) {
-        accept = any_hit(k, u, v);
+    if (RUNS_ANY_HIT) {
+        if ((flags & TRIANGLE_MASKED) != 0u) {
+            accept = any_hit(k, u, v);
+        }
     }
-    if (LAYERED && accept && (flags & LAYERED_FLAGS) != 0u) {
-        accept = layer_hit(k, u, v, shadow);
+    if (LAYERED) {
+        if (accept && (flags & LAYERED_FLAGS) != 0u) {
+            accept = layer_hit(k, u, v, shadow);
+        }
     }
     return accept;
 }

@@ -175,8 +175,12 @@ fn radiance(ray: Ray, d: vec3<f32>, first: Hit) -> vec3<f32> {
         let lit = shade_hit(ray, d, hit);
         let surface = lit.color;
         let flags = triangles[hit.k].flags;
-        if (!LAYERED || (flags & LAYERED_FLAGS) == 0u || layers == MAX_LAYERS) {
-            return vec3<f32>(color.x + through.x * surface.x, color.y + through.y * surface.y, color.z + through.z * surface.z);
+        let last = vec3<f32>(color.x + through.x * surface.x, color.y + through.y * surface.y, color.z + through.z * surface.z);
+        if (!LAYERED) {
+            return last;
+        }
+        if ((flags & LAYERED_FLAGS) == 0u || layers == MAX_LAYERS) {
+            return last;
         }
         layers += 1u;
         c_layers += 1u;

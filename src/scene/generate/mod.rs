@@ -68,6 +68,7 @@
 mod builtin;
 mod forest;
 mod glb;
+pub mod known_answer;
 mod math;
 mod mesh;
 mod parts;

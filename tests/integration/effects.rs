@@ -1,0 +1,446 @@
+//! The effects a frame simulates (`trace::effects`): what each scene calls for, pipelines
+//! that hold no code for an effect they lack, the known-answer scene on the CPU and the GPU,
+//! and the CPU twin equal to the GPU on the shared scenes' glass.
+
+use std::collections::HashSet;
+
+use ommscope::gpu::{GpuContext, Renderer, View};
+use ommscope::micromap::bake::LevelChoice;
+use ommscope::scene::bake::{BakeSettings, bake_scene};
+use ommscope::scene::generate::known_answer as ka;
+use ommscope::scene::{Scene, load};
+use ommscope::trace::effects::{EFFECT_ALPHA_TEST, EFFECT_BLEND, EFFECT_TRANSMISSION};
+use ommscope::trace::layout::GpuFrame;
+use ommscope::trace::{Camera, EffectsChoice, Method, TraceEffects, TraceGeometry, TraceScene};
+
+fn adapter_or_skip() -> Option<GpuContext> {
+    match GpuContext::new() {
+        Ok(ctx) => Some(ctx),
+        Err(e) => {
+            if std::env::var("OMMSCOPE_REQUIRE_GPU").as_deref() == Ok("1") {
+                panic!("OMMSCOPE_REQUIRE_GPU=1 but no GPU: {e}");
+            }
+            eprintln!("SKIPPED: no GPU adapter ({e}); set OMMSCOPE_REQUIRE_GPU=1 to fail instead");
+            None
+        }
+    }
+}
+
+fn shared(name: &str) -> Scene {
+    let path = format!(
+        "{}/../shared/scenes/{name}/{name}.gltf",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    load::open(&path).expect("shared scene loads")
+}
+
+fn flatten(scene: &Scene, method: Method, effects: TraceEffects) -> TraceScene {
+    let maps = method.micromap_format().map(|format| {
+        let settings = BakeSettings {
+            level: LevelChoice::default(),
+            format,
+            ..BakeSettings::default()
+        };
+        bake_scene(scene, &settings, &|_, _| {}).unwrap().micromaps
+    });
+    let geometry = TraceGeometry::new(scene).expect("geometry");
+    TraceScene::with_effects(geometry, scene, method, maps.as_ref(), effects).expect("flattens")
+}
+
+#[test]
+fn each_scene_calls_for_its_effects_and_the_list_parses() {
+    let builtin = load::open("builtin").unwrap();
+    assert_eq!(TraceEffects::of(&builtin), TraceEffects::ALPHA_TEST);
+    let vase = shared("GlassVaseFlowers");
+    assert_eq!(TraceEffects::of(&vase), TraceEffects::ALL);
+    let lamp = shared("StainedGlassLamp");
+    assert!(TraceEffects::of(&lamp).has(EFFECT_BLEND));
+    assert!(!TraceEffects::of(&lamp).has(EFFECT_TRANSMISSION));
+    let window = shared("GlassBrokenWindow");
+    assert!(TraceEffects::of(&window).has(EFFECT_TRANSMISSION));
+    assert!(TraceEffects::of(&window).has(EFFECT_ALPHA_TEST));
+    assert_eq!(TraceEffects::of(&ka::scene()).bits(), EFFECT_BLEND | EFFECT_TRANSMISSION);
+
+    let set = |s: &str| match EffectsChoice::parse(s).unwrap() {
+        EffectsChoice::Set(set) => set,
+        EffectsChoice::Auto => panic!("{s} is not a set"),
+    };
+    assert_eq!(EffectsChoice::parse("auto").unwrap(), EffectsChoice::Auto);
+    assert_eq!(set("none"), TraceEffects::NONE);
+    assert_eq!(set("alpha-test"), TraceEffects::ALPHA_TEST);
+    assert_eq!(set(" blend , alpha-test ").bits(), EFFECT_BLEND | EFFECT_ALPHA_TEST);
+    assert_eq!(set("alpha-test,blend,transmission"), TraceEffects::ALL);
+    assert_eq!(TraceEffects::ALL.to_string(), "alpha-test,blend,transmission");
+    let err = EffectsChoice::parse("alpha-test,glow").unwrap_err();
+    assert!(err.contains("unknown effect 'glow'"), "{err}");
+    let err = EffectsChoice::parse("lights").unwrap_err();
+    assert!(err.contains("not simulated yet"), "{err}");
+}
+
+// ---------------------------------------------------------------------------------------
+// No code for an effect the set lacks.
+
+/// Evaluates a boolean expression of `f` whose value the constants fix, or `None`.
+fn constant_bool(module: &naga::Module, f: &naga::Function, e: naga::Handle<naga::Expression>) -> Option<bool> {
+    use naga::{BinaryOperator as B, Expression as E, Literal, UnaryOperator as U};
+    let global = |h: naga::Handle<naga::Expression>| match module.global_expressions[h] {
+        E::Literal(Literal::Bool(b)) => Some(b),
+        _ => None,
+    };
+    match f.expressions[e] {
+        E::Literal(Literal::Bool(b)) => Some(b),
+        E::Constant(c) => global(module.constants[c].init),
+        E::Unary { op: U::LogicalNot, expr } => constant_bool(module, f, expr).map(|b| !b),
+        E::Binary { op: B::LogicalAnd, left, right } => {
+            match (constant_bool(module, f, left), constant_bool(module, f, right)) {
+                (Some(false), _) | (_, Some(false)) => Some(false),
+                (Some(true), Some(true)) => Some(true),
+                _ => None,
+            }
+        }
+        E::Binary { op: B::LogicalOr, left, right } => {
+            match (constant_bool(module, f, left), constant_bool(module, f, right)) {
+                (Some(true), _) | (_, Some(true)) => Some(true),
+                (Some(false), Some(false)) => Some(false),
+                _ => None,
+            }
+        }
+        _ => None,
+    }
+}
+
+/// Adds the functions `block` can call to `reached`, following only the taken side of an
+/// `if` whose condition the constants fix and stopping after a statement that surely leaves
+/// the block. Whether the block surely leaves (returns, breaks, continues).
+fn walk(module: &naga::Module, f: &naga::Function, block: &naga::Block, reached: &mut HashSet<String>) -> bool {
+    use naga::Statement as S;
+    for statement in block.iter() {
+        let leaves = match statement {
+            S::Block(b) => walk(module, f, b, reached),
+            S::If { condition, accept, reject } => match constant_bool(module, f, *condition) {
+                Some(true) => walk(module, f, accept, reached),
+                Some(false) => walk(module, f, reject, reached),
+                None => {
+                    let a = walk(module, f, accept, reached);
+                    let r = walk(module, f, reject, reached);
+                    a && r
+                }
+            },
+            S::Switch { cases, .. } => {
+                for case in cases {
+                    walk(module, f, &case.body, reached);
+                }
+                false
+            }
+            S::Loop { body, continuing, .. } => {
+                walk(module, f, body, reached);
+                walk(module, f, continuing, reached);
+                false
+            }
+            S::Call { function, .. } => {
+                let callee = &module.functions[*function];
+                let name = callee.name.clone().unwrap_or_default();
+                if reached.insert(name) {
+                    walk(module, callee, &callee.body, reached);
+                }
+                false
+            }
+            S::Return { .. } | S::Break | S::Continue | S::Kill => true,
+            _ => false,
+        };
+        if leaves {
+            return true;
+        }
+    }
+    false
+}
+
+/// The functions the trace pipeline's entry point can reach with `METHOD` and `EFFECTS` set
+/// as `TracePipeline::new` sets them (naga's own override processing, then the walk).
+fn reachable(method: Method, effects: TraceEffects) -> HashSet<String> {
+    let module = naga::front::wgsl::parse_str(&ommscope::gpu::shaders::trace_module()).unwrap();
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&module)
+    .unwrap();
+    let constants = naga::back::PipelineConstants::from_iter([
+        ("METHOD".to_owned(), method.code() as f64),
+        ("EFFECTS".to_owned(), effects.bits() as f64),
+    ]);
+    let (module, _) = naga::back::pipeline_constants::process_overrides(
+        &module,
+        &info,
+        Some((naga::ShaderStage::Compute, "main")),
+        &constants,
+    )
+    .unwrap();
+    let entry = module.entry_points.iter().find(|e| e.name == "main").unwrap();
+    let mut reached = HashSet::new();
+    walk(&module, &entry.function, &entry.function.body, &mut reached);
+    reached
+}
+
+/// Each effect's code (the method's any-hit for alpha-test, `blend_alpha` for blend,
+/// `transmitted` for transmission, `layer_hit` for either layered one) is reachable from the
+/// pipeline's entry point exactly when its effect is compiled in: what is built for builtin
+/// holds no blend or transmission path, what is built for GlassVaseFlowers holds both.
+#[test]
+fn a_pipeline_holds_no_code_for_an_effect_it_lacks() {
+    let builtin = TraceEffects::of(&load::open("builtin").unwrap());
+    let vase = TraceEffects::of(&shared("GlassVaseFlowers"));
+    let sets = [
+        TraceEffects::NONE,
+        builtin,
+        TraceEffects::from_bits(EFFECT_BLEND),
+        TraceEffects::from_bits(EFFECT_TRANSMISSION),
+        vase,
+    ];
+    // The function that only each effect's paths call.
+    let marks = [
+        (EFFECT_ALPHA_TEST, "any_hit"),
+        (EFFECT_BLEND, "blend_alpha"),
+        (EFFECT_TRANSMISSION, "transmitted"),
+        (EFFECT_BLEND | EFFECT_TRANSMISSION, "layer_hit"),
+    ];
+    for method in [Method::Texture, Method::RAW4] {
+        for set in sets {
+            let reached = reachable(method, set);
+            assert!(reached.contains("radiance"), "{method} {set}: the walk reaches shading");
+            for (bits, name) in marks {
+                assert_eq!(
+                    reached.contains(name),
+                    set.has(bits),
+                    "{method} with effects {set}: {name} reachable?"
+                );
+            }
+        }
+    }
+    assert_eq!(builtin, TraceEffects::ALPHA_TEST);
+    assert!(!reachable(Method::Opaque, builtin).contains("any_hit"));
+}
+
+// ---------------------------------------------------------------------------------------
+// The known-answer scene.
+
+/// The 8-bit sRGB encoding of linear `c` (the transfer function, rounded).
+fn srgb8(c: f32) -> i32 {
+    let c = (c as f64).clamp(0.0, 1.0);
+    let s = if c <= 0.0031308 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0).round() as i32
+}
+
+/// The pixel whose ray passes closest to world point `(x, y, z)` for the known-answer camera
+/// (looking down −z from `ka::EYE`).
+fn pixel_of(frame: &GpuFrame, x: f32, y: f32, z: f32) -> (u32, u32) {
+    let (w, h) = (frame.width as f64, frame.height as f64);
+    let half_h = ((ka::VFOV_DEGREES as f64).to_radians() * 0.5).tan();
+    let half_w = half_h * w / h;
+    let d = ka::EYE.z as f64 - z as f64;
+    let u = x as f64 / d / half_w;
+    let v = y as f64 / d / half_h;
+    (
+        ((u + 1.0) / 2.0 * w - 0.5).round() as u32,
+        ((1.0 - v) / 2.0 * h - 0.5).round() as u32,
+    )
+}
+
+/// The known answers, linear RGB, from the model by hand: every surface is lit at normal
+/// incidence, so a surface of albedo `c` whose sun ray passes `s` shows `c·(A + S·s)`.
+fn known_answers(frame: &GpuFrame) -> Vec<(&'static str, (f32, f32, f32), [f32; 3])> {
+    let (ambient, sun) = (frame.ambient, frame.sun_strength);
+    let lit = |c: [f32; 3], pass: [f32; 3]| -> [f32; 3] {
+        std::array::from_fn(|i| c[i] * (ambient + sun * pass[i]))
+    };
+    let a = ka::BLEND_ALPHA;
+    let blended = |back: [f32; 3]| -> [f32; 3] {
+        let front = lit(ka::BLEND_COLOR, [1.0; 3]);
+        let behind = lit(back, [1.0 - a; 3]);
+        std::array::from_fn(|i| a * front[i] + (1.0 - a) * behind[i])
+    };
+    // Transmission 1 less the 4% glass reflectance; one crossing of the volume multiplies by
+    // its attenuation colour (thickness = attenuation distance).
+    let t = 0.96f32;
+    let through = |back: [f32; 3], tint: [f32; 3]| -> [f32; 3] {
+        let pass: [f32; 3] = std::array::from_fn(|i| t * ka::PANE_COLOR[i] * tint[i]);
+        let front = lit(ka::PANE_COLOR, [1.0; 3]);
+        let behind = lit(back, pass);
+        std::array::from_fn(|i| (1.0 - t) * front[i] + pass[i] * behind[i])
+    };
+    vec![
+        ("red, uncovered", (-1.5, 0.0, 0.0), lit(ka::RED, [1.0; 3])),
+        ("green, uncovered", (1.5, 0.0, 0.0), lit(ka::GREEN, [1.0; 3])),
+        ("blend over red", (-1.5, 1.0, 1.0), blended(ka::RED)),
+        ("blend over green", (1.5, 1.0, 1.0), blended(ka::GREEN)),
+        ("thin pane over red", (-1.5, -1.0, 1.0), through(ka::RED, [1.0; 3])),
+        ("volume pane over green", (1.5, -1.0, 1.0), through(ka::GREEN, ka::VOLUME_COLOR)),
+    ]
+}
+
+/// Within 2 of 255 per channel (the tracers encode through a 4096-entry table).
+const TOLERANCE: i32 = 2;
+
+fn check_known_answers(who: &str, frame: &GpuFrame, pixels: &[u32]) {
+    for (name, (x, y, z), linear) in known_answers(frame) {
+        let (px, py) = pixel_of(frame, x, y, z);
+        let got = pixels[(py * frame.width + px) as usize].to_le_bytes();
+        for c in 0..3 {
+            let want = srgb8(linear[c]);
+            assert!(
+                (got[c] as i32 - want).abs() <= TOLERANCE,
+                "{who}, {name} at pixel ({px}, {py}), channel {c}: got {}, want {want} \
+                 (linear {:?})",
+                got[c],
+                linear
+            );
+        }
+    }
+}
+
+fn known_answer_frame(flat: &TraceScene) -> GpuFrame {
+    let camera = Camera {
+        eye: ka::EYE,
+        target: glam::Vec3::ZERO,
+        up: glam::Vec3::Y,
+        vfov_degrees: ka::VFOV_DEGREES,
+    };
+    flat.frame(&camera, 96, 72).unwrap()
+}
+
+/// A 50 % alpha plane over two coloured quads, a thin transmissive pane and one with a
+/// volume give the colours the model gives by hand, within 2/255, on the CPU and on the GPU
+/// (and the GPU's image is the CPU's, bit for bit). Without the layered effects the plane
+/// and the panes are opaque.
+#[test]
+fn the_known_answer_scene_shows_the_expected_colours() {
+    let scene = ka::scene();
+    let flat = flatten(&scene, Method::Texture, TraceEffects::of(&scene));
+    let frame = known_answer_frame(&flat);
+    let (cpu, counters) = flat.render_cpu(&frame);
+    check_known_answers("cpu", &frame, &cpu);
+    assert!(counters.layers > 0 && counters.layer_any_hits > 0, "{counters:?}");
+
+    // Traced as opaque, the blend plane shows its own colour, fully lit.
+    let opaque = flatten(&scene, Method::Texture, TraceEffects::ALPHA_TEST);
+    let frame_opaque = known_answer_frame(&opaque);
+    let (pixels, counters) = opaque.render_cpu(&frame_opaque);
+    assert_eq!((counters.layers, counters.layer_any_hits), (0, 0));
+    let (px, py) = pixel_of(&frame_opaque, -1.5, 1.0, 1.0);
+    let got = pixels[(py * frame_opaque.width + px) as usize].to_le_bytes();
+    let plane: [f32; 3] = std::array::from_fn(|i| {
+        ka::BLEND_COLOR[i] * (frame_opaque.ambient + frame_opaque.sun_strength)
+    });
+    for c in 0..3 {
+        assert!((got[c] as i32 - srgb8(plane[c])).abs() <= TOLERANCE, "opaque plane {c}");
+    }
+
+    let Some(ctx) = adapter_or_skip() else { return };
+    let renderer = Renderer::new(&ctx, &flat, frame.width, frame.height).unwrap();
+    let result = renderer.render(&frame, true).unwrap();
+    let gpu = result.pixels.unwrap();
+    check_known_answers("gpu", &frame, &gpu);
+    assert_eq!(gpu, cpu, "the GPU image is the CPU's");
+    assert_eq!(result.counters, flat.render_cpu(&frame).1);
+}
+
+/// On the shared scenes' glass (BLEND, transmission, both with MASK), the GPU's layered
+/// frames equal the CPU twin's bit for bit, counters included, with the texture method and a
+/// micromap method, and differ from the frames traced with the alpha test alone.
+#[test]
+fn layered_frames_equal_the_cpu_twin_on_the_shared_scenes() {
+    let ctx = adapter_or_skip();
+    for name in ["GlassVaseFlowers", "StainedGlassLamp", "GlassBrokenWindow", "AlphaBlendModeTest"] {
+        let scene = shared(name);
+        let effects = TraceEffects::of(&scene);
+        assert!(effects.layered(), "{name} calls for a layered effect");
+        for method in [Method::Texture, Method::RAW4] {
+            let flat = flatten(&scene, method, effects);
+            let (w, h) = (64, 48);
+            let frame = flat.frame(&flat.default_camera(), w, h).unwrap();
+            let (cpu, counters) = flat.render_cpu(&frame);
+            assert!(counters.layers > 0, "{name} {method}: layers composited");
+            let plain = flatten(&scene, method, TraceEffects::ALPHA_TEST);
+            let (flat_image, _) = plain.render_cpu(&plain.frame(&plain.default_camera(), w, h).unwrap());
+            assert_ne!(cpu, flat_image, "{name} {method}: the glass changes the image");
+            let Some(ctx) = &ctx else { continue };
+            let mut renderer = Renderer::new(ctx, &flat, w, h).unwrap();
+            renderer.set_view(View::Shaded);
+            let result = renderer.render(&frame, true).unwrap();
+            let gpu = result.pixels.unwrap();
+            let differ = cpu.iter().zip(&gpu).filter(|(a, b)| a != b).count();
+            assert_eq!(differ, 0, "{name} {method}: {differ} pixels differ");
+            assert_eq!(result.counters, counters, "{name} {method}");
+        }
+    }
+}
+
+/// The 4-state micromap of a MASK material under a layered set still skips its transparent
+/// micro-triangles: raw4 runs fewer texture look-ups than texture on GlassBrokenWindow's
+/// masked glass, and composites the same layers.
+#[test]
+fn micromaps_still_save_texture_tests_under_layers() {
+    let scene = shared("GlassBrokenWindow");
+    let effects = TraceEffects::of(&scene);
+    let tex = flatten(&scene, Method::Texture, effects);
+    let raw = flatten(&scene, Method::RAW4, effects);
+    let frame = tex.frame(&tex.default_camera(), 64, 48).unwrap();
+    let (_, t) = tex.render_cpu(&frame);
+    let (_, r) = raw.render_cpu(&frame);
+    assert!(r.texture_tests < t.texture_tests, "{r:?} vs {t:?}");
+    assert_eq!(r.layers, t.layers, "the same surfaces composited");
+}
+
+/// `render --effects alpha-test` traces GlassVaseFlowers' glass as opaque, the default
+/// `--effects auto` shows what lies behind it: the two images differ, and the run says which
+/// effects it simulated. A bad list is an error that names the effect.
+#[test]
+fn render_takes_the_effects_and_they_change_the_image() {
+    let dir = std::env::temp_dir().join(format!("ommscope-effects-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = format!(
+        "{}/../shared/scenes/GlassVaseFlowers/GlassVaseFlowers.gltf",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let mut images = Vec::new();
+    for effects in ["alpha-test", "auto"] {
+        let out = dir.join(format!("{effects}.png"));
+        let run = super::cli::ommscope(&[
+            "render",
+            &scene,
+            "--cpu",
+            "--size",
+            "64x48",
+            "--effects",
+            effects,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let stdout = String::from_utf8_lossy(&run.stdout);
+        assert!(run.status.success(), "{effects}: {}", String::from_utf8_lossy(&run.stderr));
+        let want = match effects {
+            "auto" => "effects alpha-test,blend,transmission (auto)",
+            _ => "effects alpha-test (alpha-test)",
+        };
+        assert!(stdout.contains(want), "{stdout}");
+        images.push(image::open(&out).unwrap().to_rgba8().into_raw());
+    }
+    assert_ne!(images[0], images[1]);
+    let bad = super::cli::ommscope(&[
+        "render",
+        "builtin",
+        "--cpu",
+        "--effects",
+        "blend,fog",
+        "--out",
+        dir.join("x.png").to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("unknown effect 'fog'"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
