@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! UI thread                         worker thread ("ommscope-render")
-//! FrameRequest ── channel ──────▶  tracer for (bake id, method, backend, traversal, size)? build it
+//! FrameRequest ── channel ──────▶  tracer for (bake id, method, effects, backend, traversal, size)? build it
 //!                                   tracer::Tracer::frame(camera, view, read_image = true)
 //! FrameDone   ◀── channel ───────   pixels + counters + GPU/wall time; wakes the UI
 //! ```
@@ -39,7 +39,7 @@ use crate::scene::Scene;
 use crate::scene::bake::Bake;
 use crate::trace::flat::MethodMemory;
 use crate::trace::layout::Counters;
-use crate::trace::{Camera, Method, TraceError, TraceGeometry, TraceScene};
+use crate::trace::{Camera, Method, TraceEffects, TraceError, TraceGeometry, TraceScene};
 use crate::tracer::{Backend, Device, Tracer, Traversal};
 
 /// One frame to render.
@@ -63,6 +63,8 @@ pub struct FrameRequest {
     pub traversal: Traversal,
     /// The shaded image or the any-hit overlay (both tracers draw both).
     pub view: View,
+    /// The effects simulated.
+    pub effects: TraceEffects,
 }
 
 /// What one frame gave.
@@ -208,10 +210,11 @@ struct WorkerState {
     geometry: Option<(Arc<Scene>, Arc<TraceGeometry>)>,
     /// The bake the caches below belong to ([`Bake::id`]).
     bake_id: Option<u64>,
-    /// Per method, the flattened scene of the current bake (shared by both tracers).
-    flats: HashMap<Method, Arc<TraceScene>>,
-    /// Per (method, tracer, traversal, size), a tracer over the current bake.
-    tracers: HashMap<(Method, Backend, Traversal, [u32; 2]), Tracer>,
+    /// Per method and effect set, the flattened scene of the current bake (shared by both
+    /// tracers).
+    flats: HashMap<(Method, TraceEffects), Arc<TraceScene>>,
+    /// Per (method, effects, tracer, traversal, size), a tracer over the current bake.
+    tracers: HashMap<(Method, TraceEffects, Backend, Traversal, [u32; 2]), Tracer>,
 }
 
 impl WorkerState {
@@ -265,11 +268,18 @@ impl WorkerState {
         device: &Device,
         traversal: Traversal,
     ) -> Result<FrameSample, String> {
-        let key = (request.method, request.tracer, traversal, request.size);
+        let effects = request.effects;
+        let key = (
+            request.method,
+            effects,
+            request.tracer,
+            traversal,
+            request.size,
+        );
         let mut setup_seconds = None;
         if !self.tracers.contains_key(&key) {
             let start = Instant::now();
-            let flat = self.flat(request).map_err(|e| e.to_string())?;
+            let flat = self.flat(request, effects).map_err(|e| e.to_string())?;
             let size = (request.size[0], request.size[1]);
             let tracer = Tracer::new(device, flat, traversal, size).map_err(|e| e.to_string())?;
             setup_seconds = Some(start.elapsed().as_secs_f64());
@@ -293,9 +303,14 @@ impl WorkerState {
         })
     }
 
-    /// The request's method flattened over the current bake, over the scene's one geometry.
-    fn flat(&mut self, request: &FrameRequest) -> Result<Arc<TraceScene>, TraceError> {
-        if let Some(flat) = self.flats.get(&request.method) {
+    /// The request's method flattened with `effects` over the current bake, over the scene's
+    /// one geometry.
+    fn flat(
+        &mut self,
+        request: &FrameRequest,
+        effects: TraceEffects,
+    ) -> Result<Arc<TraceScene>, TraceError> {
+        if let Some(flat) = self.flats.get(&(request.method, effects)) {
             return Ok(flat.clone());
         }
         let geometry = match &self.geometry {
@@ -306,13 +321,14 @@ impl WorkerState {
                 g
             }
         };
-        let flat = Arc::new(TraceScene::with_geometry(
+        let flat = Arc::new(TraceScene::with_effects(
             geometry,
             &request.scene,
             request.method,
             Some(&request.bake.micromaps),
+            effects,
         )?);
-        self.flats.insert(request.method, flat.clone());
+        self.flats.insert((request.method, effects), flat.clone());
         Ok(flat)
     }
 }

@@ -272,6 +272,7 @@ impl OmmApp {
         match event {
             JobEvent::Loaded(scene, prepared) => {
                 self.scene_panel.scene_loaded(&scene);
+                self.render.scene_loaded(&scene);
                 self.scene = Some(scene);
                 self.prepared = Some(prepared);
                 self.bake = None;

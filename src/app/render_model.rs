@@ -35,6 +35,7 @@ use crate::gpu::trace::View;
 use crate::scene::Scene;
 use crate::scene::bake::Bake;
 use crate::trace::{Camera, Method, TraceScene};
+use crate::trace::{EffectsChoice, TraceEffects};
 use crate::tracer::Backend;
 
 /// An A/B series' newest image and what it was traced from.
@@ -58,6 +59,7 @@ pub struct RenderKey {
     size: [u32; 2],
     tracer: Backend,
     view: View,
+    effects: TraceEffects,
 }
 
 /// A/B mode: methods × traversals traced in turn, one frame each.
@@ -133,6 +135,12 @@ pub struct LiveRender {
     pub ab: AbMode,
     /// The debug overlay: hits coloured by OMM state and any-hit fallbacks.
     pub overlay: bool,
+    /// The effects simulated: what the scene calls for (`Auto`), or a set the user picked.
+    pub effects: EffectsChoice,
+    /// What the scene calls for, read once when it loads ([`LiveRender::scene_loaded`]).
+    pub scene_effects: TraceEffects,
+    /// The effect set the timing log's frames were traced with.
+    timed_effects: Option<TraceEffects>,
     /// The frames' times and counters.
     pub timings: TimingLog,
     /// The method of the image shown: on the GPU, the method of the pipeline that ran.
@@ -195,6 +203,9 @@ impl Default for LiveRender {
             continuous: false,
             ab: AbMode::default(),
             overlay: false,
+            effects: EffectsChoice::Auto,
+            scene_effects: TraceEffects::ALPHA_TEST,
+            timed_effects: None,
             timings: TimingLog::default(),
             shown_method: None,
             shown_tracer: None,
@@ -235,6 +246,21 @@ impl std::fmt::Debug for LiveRender {
 }
 
 /// Why `method` cannot trace this bake, if it cannot.
+impl LiveRender {
+    /// Takes in a newly loaded scene: reads the effects it calls for (O(triangles), once).
+    pub fn scene_loaded(&mut self, scene: &crate::scene::Scene) {
+        self.scene_effects = TraceEffects::of(scene);
+    }
+
+    /// The effects the frames simulate: [`LiveRender::effects`] against the scene's.
+    pub fn effects_traced(&self) -> TraceEffects {
+        match self.effects {
+            EffectsChoice::Auto => self.scene_effects,
+            EffectsChoice::Set(set) => set,
+        }
+    }
+}
+
 pub fn unavailable(method: Method, bake: &Bake) -> Option<String> {
     if let Err(e) = method.check() {
         return Some(e.to_string());
@@ -331,6 +357,14 @@ impl LiveRender {
         let Some(camera) = self.camera.camera(scene) else {
             return;
         };
+        // Frames of another effect set are not comparable: the log starts again.
+        let effects = self.effects_traced();
+        if self.timed_effects != Some(effects) {
+            if self.timed_effects.is_some() {
+                self.timings.clear();
+            }
+            self.timed_effects = Some(effects);
+        }
         let animate = self.ab.enabled || self.continuous;
         let key_for = |series: Series, view: &LiveRender| RenderKey {
             bake: bake.id,
@@ -345,6 +379,7 @@ impl LiveRender {
             } else {
                 View::Shaded
             },
+            effects: view.effects_traced(),
         };
         let series = if self.ab.enabled {
             let ok: Vec<Traversal> = [Traversal::Bvh, Traversal::Rq]
@@ -403,6 +438,7 @@ impl LiveRender {
             tracer: key.tracer,
             traversal: key.traversal,
             view: key.view,
+            effects: key.effects,
         };
         match worker.request(request) {
             Ok(()) => self.pending = Some((self.serial, key)),

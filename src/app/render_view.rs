@@ -21,11 +21,12 @@ use crate::micromap::index::Level;
 use crate::micromap::state::Format;
 use crate::scene::Scene;
 use crate::scene::bake::Bake;
+use crate::trace::effects::EFFECT_NAMES;
 use crate::trace::layout::{
     OVERLAY_FALLBACK, OVERLAY_GEOMETRY, OVERLAY_KNOWN_OPAQUE, OVERLAY_MISS, OVERLAY_SKIPPED_TESTED,
     OVERLAY_SKIPPED_TRANSPARENT, OVERLAY_TESTED,
 };
-use crate::trace::{Camera, Method, TraceScene};
+use crate::trace::{Camera, EffectsChoice, Method, TraceScene};
 use crate::tracer::Backend;
 
 /// Image sizes offered.
@@ -306,7 +307,41 @@ fn controls_row(ui: &mut egui::Ui, render: &mut LiveRender, scene: &Scene) {
                 "colour each primary hit by what the any-hit code decided (no shading, no \
              shadow rays; A/B frames stay shaded)",
             );
+        effects_row(ui, render);
     });
+}
+
+/// The effects simulated: what the scene calls for, or a set the user picks (each effect's
+/// pipeline holds only its code, so switching one off shows and times what it costs).
+fn effects_row(ui: &mut egui::Ui, render: &mut LiveRender) {
+    ui.separator();
+    let calls_for = render.scene_effects;
+    let mut auto = render.effects == EffectsChoice::Auto;
+    if ui
+        .checkbox(&mut auto, "scene's effects")
+        .on_hover_text(format!("simulate what the scene calls for: {calls_for}"))
+        .changed()
+    {
+        render.effects = if auto {
+            EffectsChoice::Auto
+        } else {
+            EffectsChoice::Set(calls_for)
+        };
+    }
+    let mut set = render.effects_traced();
+    for (name, bit) in EFFECT_NAMES {
+        let mut on = set.has(bit);
+        let r = ui.add_enabled(!auto, egui::Checkbox::new(&mut on, name));
+        let r = if calls_for.has(bit) {
+            r
+        } else {
+            r.on_hover_text("the scene does not call for it")
+        };
+        if r.changed() {
+            set = set.with(bit, on);
+            render.effects = EffectsChoice::Set(set);
+        }
+    }
 }
 
 /// The overlay's colours, in a row.

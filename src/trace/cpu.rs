@@ -591,7 +591,15 @@ impl TraceScene {
     /// primary ray keeps it where it covers at all (`a > 0`; an uncovered point is skipped
     /// like a transparent one); a shadow ray multiplies its transmittance by what the surface
     /// passes and goes on, unless nothing passes.
-    fn layer_hit(&self, frame: &GpuFrame, k: usize, u: f32, v: f32, shadow: bool, c: &mut Tally) -> bool {
+    fn layer_hit(
+        &self,
+        frame: &GpuFrame,
+        k: usize,
+        u: f32,
+        v: f32,
+        shadow: bool,
+        c: &mut Tally,
+    ) -> bool {
         let shade = &self.shades[k];
         let m = self
             .materials
@@ -622,7 +630,15 @@ impl TraceScene {
     /// Whether a candidate hit on triangle `k` stands (anyhit.wgsl's `candidate`): the
     /// method's any-hit on `MASK` triangles under `alpha-test`, then the layered any-hit on
     /// triangles whose layers the effects simulate; every other hit stands.
-    fn candidate(&self, frame: &GpuFrame, k: usize, u: f32, v: f32, shadow: bool, c: &mut Tally) -> bool {
+    fn candidate(
+        &self,
+        frame: &GpuFrame,
+        k: usize,
+        u: f32,
+        v: f32,
+        shadow: bool,
+        c: &mut Tally,
+    ) -> bool {
         let flags = self.geometry.triangles[k].flags;
         let mut accept = true;
         if flags & TRIANGLE_MASKED != 0
@@ -860,7 +876,11 @@ impl TraceScene {
             }
         }
         (
-            [albedo[0] * light[0], albedo[1] * light[1], albedo[2] * light[2]],
+            [
+                albedo[0] * light[0],
+                albedo[1] * light[1],
+                albedo[2] * light[2],
+            ],
             m,
             albedo,
         )
@@ -871,7 +891,14 @@ impl TraceScene {
     /// the ray goes on behind it (`tmin` = its `t`, the same origin) with what it passes; an
     /// opaque surface, the sky or the ground ends it, as does the [`MAX_LAYERS`]-th layer's
     /// successor (shaded as opaque) or a pass below [`COVERED`] on every channel.
-    fn radiance(&self, frame: &GpuFrame, ray: &Ray, d: V3, first: Option<(f32, f32, f32, usize)>, c: &mut Tally) -> V3 {
+    fn radiance(
+        &self,
+        frame: &GpuFrame,
+        ray: &Ray,
+        d: V3,
+        first: Option<(f32, f32, f32, usize)>,
+        c: &mut Tally,
+    ) -> V3 {
         let mut color = [0.0f32; 3];
         let mut through = [1.0f32; 3];
         let mut hit = first;

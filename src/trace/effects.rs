@@ -175,10 +175,12 @@ impl EffectsChoice {
             match EFFECT_NAMES.iter().find(|(n, _)| *n == name) {
                 Some((_, b)) => bits |= b,
                 None if name == "lights" => {
-                    return Err("effect 'lights' (KHR_lights_punctual) is not simulated yet: \
+                    return Err(
+                        "effect 'lights' (KHR_lights_punctual) is not simulated yet: \
                                 the tracer lights every scene by its first directional light \
                                 or the default sun"
-                        .to_owned());
+                            .to_owned(),
+                    );
                 }
                 None => {
                     return Err(format!(

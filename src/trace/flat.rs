@@ -23,8 +23,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::Vec3;
 
 use super::bvh::{Bvh, BvhStats, STACK_SIZE};
-use super::effects::{EFFECT_BLEND, TraceEffects};
 use super::camera::{Camera, DEFAULT_SUN_DIRECTION};
+use super::effects::{EFFECT_BLEND, TraceEffects};
 use super::layout::*;
 use super::method::Method;
 use super::{TraceError, check_size};
@@ -317,8 +317,8 @@ impl TraceScene {
                 false
             };
             let blended = material.alpha_mode == AlphaMode::Blend && effects.has(EFFECT_BLEND);
-            g.transmission = (material.transmission.clamp(0.0, 1.0) as f64
-                * (1.0 - GLASS_REFLECTANCE)) as f32;
+            g.transmission =
+                (material.transmission.clamp(0.0, 1.0) as f64 * (1.0 - GLASS_REFLECTANCE)) as f32;
             g.tint = volume_tint(material.volume);
             if let Some(binding) = material.base_color_texture {
                 let texture = &scene.textures[binding.texture];

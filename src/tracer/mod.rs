@@ -113,7 +113,8 @@ pub struct Device {
 struct GpuDevice {
     ctx: GpuContext,
     scene_layout: wgpu::BindGroupLayout,
-    pipelines: Mutex<HashMap<(crate::trace::Method, crate::trace::TraceEffects), Arc<TracePipeline>>>,
+    pipelines:
+        Mutex<HashMap<(crate::trace::Method, crate::trace::TraceEffects), Arc<TracePipeline>>>,
     compiles: std::sync::atomic::AtomicUsize,
 }
 

@@ -838,3 +838,39 @@ fn ab_difference_counts_the_pixels_that_differ_and_clicks_select() {
     let entry = app.selection.entry.expect("an entry is selected");
     assert_eq!(bake.micromaps.entries[entry].triangle, tri);
 }
+
+/// The effects switches reach the tracer: unticking "scene's effects" and then "alpha-test"
+/// traces the built-in scene with no effect at all (a pipeline without the alpha test, so no
+/// any-hit runs), and ticking it back restores what the scene calls for.
+#[test]
+fn the_effects_switches_pick_what_the_tracer_simulates() {
+    use ommscope::trace::TraceEffects;
+    let mut app = baked_app(3);
+    app.tab = Tab::Render;
+    app.render.size = [160, 100];
+    let mut harness = harness(app);
+    let shown_effects = |a: &OmmApp| a.render.shown_frame.as_ref().map(|(flat, _)| flat.effects);
+    step_until(&mut harness, "the first frame", |a| {
+        shown_effects(a) == Some(TraceEffects::ALPHA_TEST)
+    });
+    let any_hits = |a: &OmmApp| a.render.timings.samples.back().map(|s| s.counters.any_hits);
+    assert!(
+        any_hits(harness.state()).unwrap() > 0,
+        "the alpha test runs"
+    );
+    harness.get_by_label("scene's effects").click();
+    harness.run();
+    harness.get_by_label("alpha-test").click();
+    step_until(&mut harness, "the frame without effects", |a| {
+        shown_effects(a) == Some(TraceEffects::NONE)
+    });
+    assert_eq!(
+        any_hits(harness.state()),
+        Some(0),
+        "no any-hit without the alpha test"
+    );
+    harness.get_by_label("scene's effects").click();
+    step_until(&mut harness, "the scene's effects again", |a| {
+        shown_effects(a) == Some(TraceEffects::ALPHA_TEST)
+    });
+}

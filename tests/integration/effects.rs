@@ -59,7 +59,10 @@ fn each_scene_calls_for_its_effects_and_the_list_parses() {
     let window = shared("GlassBrokenWindow");
     assert!(TraceEffects::of(&window).has(EFFECT_TRANSMISSION));
     assert!(TraceEffects::of(&window).has(EFFECT_ALPHA_TEST));
-    assert_eq!(TraceEffects::of(&ka::scene()).bits(), EFFECT_BLEND | EFFECT_TRANSMISSION);
+    assert_eq!(
+        TraceEffects::of(&ka::scene()).bits(),
+        EFFECT_BLEND | EFFECT_TRANSMISSION
+    );
 
     let set = |s: &str| match EffectsChoice::parse(s).unwrap() {
         EffectsChoice::Set(set) => set,
@@ -68,9 +71,15 @@ fn each_scene_calls_for_its_effects_and_the_list_parses() {
     assert_eq!(EffectsChoice::parse("auto").unwrap(), EffectsChoice::Auto);
     assert_eq!(set("none"), TraceEffects::NONE);
     assert_eq!(set("alpha-test"), TraceEffects::ALPHA_TEST);
-    assert_eq!(set(" blend , alpha-test ").bits(), EFFECT_BLEND | EFFECT_ALPHA_TEST);
+    assert_eq!(
+        set(" blend , alpha-test ").bits(),
+        EFFECT_BLEND | EFFECT_ALPHA_TEST
+    );
     assert_eq!(set("alpha-test,blend,transmission"), TraceEffects::ALL);
-    assert_eq!(TraceEffects::ALL.to_string(), "alpha-test,blend,transmission");
+    assert_eq!(
+        TraceEffects::ALL.to_string(),
+        "alpha-test,blend,transmission"
+    );
     let err = EffectsChoice::parse("alpha-test,glow").unwrap_err();
     assert!(err.contains("unknown effect 'glow'"), "{err}");
     let err = EffectsChoice::parse("lights").unwrap_err();
@@ -81,7 +90,11 @@ fn each_scene_calls_for_its_effects_and_the_list_parses() {
 // No code for an effect the set lacks.
 
 /// Evaluates a boolean expression of `f` whose value the constants fix, or `None`.
-fn constant_bool(module: &naga::Module, f: &naga::Function, e: naga::Handle<naga::Expression>) -> Option<bool> {
+fn constant_bool(
+    module: &naga::Module,
+    f: &naga::Function,
+    e: naga::Handle<naga::Expression>,
+) -> Option<bool> {
     use naga::{BinaryOperator as B, Expression as E, Literal, UnaryOperator as U};
     let global = |h: naga::Handle<naga::Expression>| match module.global_expressions[h] {
         E::Literal(Literal::Bool(b)) => Some(b),
@@ -90,16 +103,33 @@ fn constant_bool(module: &naga::Module, f: &naga::Function, e: naga::Handle<naga
     match f.expressions[e] {
         E::Literal(Literal::Bool(b)) => Some(b),
         E::Constant(c) => global(module.constants[c].init),
-        E::Unary { op: U::LogicalNot, expr } => constant_bool(module, f, expr).map(|b| !b),
-        E::Binary { op: B::LogicalAnd, left, right } => {
-            match (constant_bool(module, f, left), constant_bool(module, f, right)) {
+        E::Unary {
+            op: U::LogicalNot,
+            expr,
+        } => constant_bool(module, f, expr).map(|b| !b),
+        E::Binary {
+            op: B::LogicalAnd,
+            left,
+            right,
+        } => {
+            match (
+                constant_bool(module, f, left),
+                constant_bool(module, f, right),
+            ) {
                 (Some(false), _) | (_, Some(false)) => Some(false),
                 (Some(true), Some(true)) => Some(true),
                 _ => None,
             }
         }
-        E::Binary { op: B::LogicalOr, left, right } => {
-            match (constant_bool(module, f, left), constant_bool(module, f, right)) {
+        E::Binary {
+            op: B::LogicalOr,
+            left,
+            right,
+        } => {
+            match (
+                constant_bool(module, f, left),
+                constant_bool(module, f, right),
+            ) {
                 (Some(true), _) | (_, Some(true)) => Some(true),
                 (Some(false), Some(false)) => Some(false),
                 _ => None,
@@ -112,12 +142,21 @@ fn constant_bool(module: &naga::Module, f: &naga::Function, e: naga::Handle<naga
 /// Adds the functions `block` can call to `reached`, following only the taken side of an
 /// `if` whose condition the constants fix and stopping after a statement that surely leaves
 /// the block. Whether the block surely leaves (returns, breaks, continues).
-fn walk(module: &naga::Module, f: &naga::Function, block: &naga::Block, reached: &mut HashSet<String>) -> bool {
+fn walk(
+    module: &naga::Module,
+    f: &naga::Function,
+    block: &naga::Block,
+    reached: &mut HashSet<String>,
+) -> bool {
     use naga::Statement as S;
     for statement in block.iter() {
         let leaves = match statement {
             S::Block(b) => walk(module, f, b, reached),
-            S::If { condition, accept, reject } => match constant_bool(module, f, *condition) {
+            S::If {
+                condition,
+                accept,
+                reject,
+            } => match constant_bool(module, f, *condition) {
                 Some(true) => walk(module, f, accept, reached),
                 Some(false) => walk(module, f, reject, reached),
                 None => {
@@ -132,7 +171,9 @@ fn walk(module: &naga::Module, f: &naga::Function, block: &naga::Block, reached:
                 }
                 false
             }
-            S::Loop { body, continuing, .. } => {
+            S::Loop {
+                body, continuing, ..
+            } => {
                 walk(module, f, body, reached);
                 walk(module, f, continuing, reached);
                 false
@@ -176,7 +217,11 @@ fn reachable(method: Method, effects: TraceEffects) -> HashSet<String> {
         &constants,
     )
     .unwrap();
-    let entry = module.entry_points.iter().find(|e| e.name == "main").unwrap();
+    let entry = module
+        .entry_points
+        .iter()
+        .find(|e| e.name == "main")
+        .unwrap();
     let mut reached = HashSet::new();
     walk(&module, &entry.function, &entry.function.body, &mut reached);
     reached
@@ -207,7 +252,10 @@ fn a_pipeline_holds_no_code_for_an_effect_it_lacks() {
     for method in [Method::Texture, Method::RAW4] {
         for set in sets {
             let reached = reachable(method, set);
-            assert!(reached.contains("radiance"), "{method} {set}: the walk reaches shading");
+            assert!(
+                reached.contains("radiance"),
+                "{method} {set}: the walk reaches shading"
+            );
             for (bits, name) in marks {
                 assert_eq!(
                     reached.contains(name),
@@ -274,11 +322,23 @@ fn known_answers(frame: &GpuFrame) -> Vec<(&'static str, (f32, f32, f32), [f32; 
     };
     vec![
         ("red, uncovered", (-1.5, 0.0, 0.0), lit(ka::RED, [1.0; 3])),
-        ("green, uncovered", (1.5, 0.0, 0.0), lit(ka::GREEN, [1.0; 3])),
+        (
+            "green, uncovered",
+            (1.5, 0.0, 0.0),
+            lit(ka::GREEN, [1.0; 3]),
+        ),
         ("blend over red", (-1.5, 1.0, 1.0), blended(ka::RED)),
         ("blend over green", (1.5, 1.0, 1.0), blended(ka::GREEN)),
-        ("thin pane over red", (-1.5, -1.0, 1.0), through(ka::RED, [1.0; 3])),
-        ("volume pane over green", (1.5, -1.0, 1.0), through(ka::GREEN, ka::VOLUME_COLOR)),
+        (
+            "thin pane over red",
+            (-1.5, -1.0, 1.0),
+            through(ka::RED, [1.0; 3]),
+        ),
+        (
+            "volume pane over green",
+            (1.5, -1.0, 1.0),
+            through(ka::GREEN, ka::VOLUME_COLOR),
+        ),
     ]
 }
 
@@ -323,7 +383,10 @@ fn the_known_answer_scene_shows_the_expected_colours() {
     let frame = known_answer_frame(&flat);
     let (cpu, counters) = flat.render_cpu(&frame);
     check_known_answers("cpu", &frame, &cpu);
-    assert!(counters.layers > 0 && counters.layer_any_hits > 0, "{counters:?}");
+    assert!(
+        counters.layers > 0 && counters.layer_any_hits > 0,
+        "{counters:?}"
+    );
 
     // Traced as opaque, the blend plane shows its own colour, fully lit.
     let opaque = flatten(&scene, Method::Texture, TraceEffects::ALPHA_TEST);
@@ -336,7 +399,10 @@ fn the_known_answer_scene_shows_the_expected_colours() {
         ka::BLEND_COLOR[i] * (frame_opaque.ambient + frame_opaque.sun_strength)
     });
     for c in 0..3 {
-        assert!((got[c] as i32 - srgb8(plane[c])).abs() <= TOLERANCE, "opaque plane {c}");
+        assert!(
+            (got[c] as i32 - srgb8(plane[c])).abs() <= TOLERANCE,
+            "opaque plane {c}"
+        );
     }
 
     let Some(ctx) = adapter_or_skip() else { return };
@@ -354,7 +420,12 @@ fn the_known_answer_scene_shows_the_expected_colours() {
 #[test]
 fn layered_frames_equal_the_cpu_twin_on_the_shared_scenes() {
     let ctx = adapter_or_skip();
-    for name in ["GlassVaseFlowers", "StainedGlassLamp", "GlassBrokenWindow", "AlphaBlendModeTest"] {
+    for name in [
+        "GlassVaseFlowers",
+        "StainedGlassLamp",
+        "GlassBrokenWindow",
+        "AlphaBlendModeTest",
+    ] {
         let scene = shared(name);
         let effects = TraceEffects::of(&scene);
         assert!(effects.layered(), "{name} calls for a layered effect");
@@ -365,8 +436,12 @@ fn layered_frames_equal_the_cpu_twin_on_the_shared_scenes() {
             let (cpu, counters) = flat.render_cpu(&frame);
             assert!(counters.layers > 0, "{name} {method}: layers composited");
             let plain = flatten(&scene, method, TraceEffects::ALPHA_TEST);
-            let (flat_image, _) = plain.render_cpu(&plain.frame(&plain.default_camera(), w, h).unwrap());
-            assert_ne!(cpu, flat_image, "{name} {method}: the glass changes the image");
+            let (flat_image, _) =
+                plain.render_cpu(&plain.frame(&plain.default_camera(), w, h).unwrap());
+            assert_ne!(
+                cpu, flat_image,
+                "{name} {method}: the glass changes the image"
+            );
             let Some(ctx) = &ctx else { continue };
             let mut renderer = Renderer::new(ctx, &flat, w, h).unwrap();
             renderer.set_view(View::Shaded);
@@ -421,7 +496,11 @@ fn render_takes_the_effects_and_they_change_the_image() {
             out.to_str().unwrap(),
         ]);
         let stdout = String::from_utf8_lossy(&run.stdout);
-        assert!(run.status.success(), "{effects}: {}", String::from_utf8_lossy(&run.stderr));
+        assert!(
+            run.status.success(),
+            "{effects}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
         let want = match effects {
             "auto" => "effects alpha-test,blend,transmission (auto)",
             _ => "effects alpha-test (alpha-test)",
