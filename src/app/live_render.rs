@@ -326,6 +326,7 @@ impl WorkerState {
             &request.scene,
             request.method,
             Some(&request.bake.micromaps),
+            Some(&request.bake.blend_micromaps),
             effects,
         )?);
         self.flats.insert((request.method, effects), flat.clone());

@@ -12,7 +12,7 @@ use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
 use ommscope::output::{self, ImageKind};
-use ommscope::scene::bake::{BakeSettings, micromaps_for};
+use ommscope::scene::bake::{Bake, BakeSettings, micromaps_for};
 use ommscope::scene::{Scene, load};
 use ommscope::trace::layout::Counters;
 use ommscope::trace::{Camera, EffectsChoice, Method, TraceEffects, TraceGeometry, TraceScene};
@@ -134,7 +134,7 @@ pub fn flatten(
     level: Option<Level>,
     effects: TraceEffects,
 ) -> Result<TraceScene> {
-    let maps = method
+    let bake = method
         .micromap_format()
         .map(|format| bake(scene, format, level))
         .transpose()?;
@@ -143,16 +143,13 @@ pub fn flatten(
         geometry,
         scene,
         method,
-        maps.as_ref(),
+        bake.as_ref().map(|b| &b.micromaps),
+        bake.as_ref().map(|b| &b.blend_micromaps),
         effects,
     )?)
 }
 
-fn bake(
-    scene: &Scene,
-    format: Format,
-    level: Option<Level>,
-) -> Result<ommscope::micromap::micromaps::Micromaps> {
+fn bake(scene: &Scene, format: Format, level: Option<Level>) -> Result<Bake> {
     let settings = BakeSettings {
         level: level.map_or_else(LevelChoice::default, LevelChoice::Fixed),
         format,
@@ -167,7 +164,16 @@ fn bake(
         format.bits_per_state() * 2,
         b.seconds
     );
-    Ok(b.micromaps)
+    if !b.blend_micromaps.entries.is_empty() {
+        eprintln!(
+            "baked {} blended triangles' coverage ({} maps, {} bytes) in {:.2} s",
+            b.blend_micromaps.entries.len(),
+            b.blend_micromaps.maps.len(),
+            b.blend_micromaps.raw_bytes(),
+            b.blend_seconds
+        );
+    }
+    Ok(b)
 }
 
 /// Writes the frame as PNG or JPEG (by the extension), encoded in memory and then written
@@ -182,9 +188,15 @@ fn save_image(path: &Path, width: u32, height: u32, pixels: &[u32]) -> Result<()
 
 fn print_counters(c: &Counters) {
     println!(
-        "counters: rays {}, any-hits {} ({} on layered surfaces), texture fallbacks {}, \
-         texture look-ups {}, layers composited {}",
-        c.rays, c.any_hits, c.layer_any_hits, c.fallbacks, c.texture_tests, c.layers
+        "counters: rays {}, any-hits {} ({} on layered surfaces, {} of them decided by a \
+         coverage map), texture fallbacks {}, texture look-ups {}, layers composited {}",
+        c.rays,
+        c.any_hits,
+        c.layer_any_hits,
+        c.layer_known,
+        c.fallbacks,
+        c.texture_tests,
+        c.layers
     );
 }
 
@@ -416,7 +428,7 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
     // The scene's BVH once; each method's payload once (a bake per format), shared by every
     // tracer and traversal.
     let geometry = TraceGeometry::new(&scene)?;
-    let mut bakes: Vec<(Format, ommscope::micromap::micromaps::Micromaps)> = Vec::new();
+    let mut bakes: Vec<(Format, Bake)> = Vec::new();
     let plan = FramePlan {
         warmup: b.warmup,
         frames: b.frames,
@@ -467,7 +479,8 @@ pub fn run_bench(b: FrameBench) -> Result<ExitCode> {
             geometry.clone(),
             &scene,
             method,
-            maps,
+            maps.map(|b| &b.micromaps),
+            maps.map(|b| &b.blend_micromaps),
             effects,
         )?);
         for (backend, device) in &devices {

@@ -110,6 +110,11 @@ pub struct Bake {
     pub settings: BakeSettings,
     /// The micromaps, one entry per masked triangle.
     pub micromaps: Micromaps,
+    /// The 4-state coverage maps of the `BLEND` triangles, one entry per blended triangle
+    /// (empty when the scene blends nothing; [`super::blend_bake`]).
+    pub blend_micromaps: Micromaps,
+    /// Wall time of the blend maps' bake (within `seconds`), seconds.
+    pub blend_seconds: f64,
     /// Wall time of the whole bake (preparation + classification, all cores), seconds.
     pub seconds: f64,
     /// Wall time of the per-material preparation (premultiplied texels, square grids), seconds.
@@ -167,7 +172,7 @@ pub fn micromaps_for(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Bake, BakeError> {
     match &scene.file_micromaps {
-        Some(file) => Ok(from_file(file, settings)),
+        Some(file) => with_blend(scene, settings, from_file(file, settings)),
         None => bake_scene(scene, settings, progress),
     }
 }
@@ -180,9 +185,18 @@ pub fn micromaps_for_prepared(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Bake, BakeError> {
     match &scene.file_micromaps {
-        Some(file) => Ok(from_file(file, settings)),
+        Some(file) => with_blend(scene, settings, from_file(file, settings)),
         None => bake_prepared(scene, prepared, settings, progress),
     }
+}
+
+/// `bake` with the scene's blend maps baked in ([`super::blend_bake::bake_blend`]).
+fn with_blend(scene: &Scene, settings: &BakeSettings, mut bake: Bake) -> Result<Bake, BakeError> {
+    let start = Instant::now();
+    bake.blend_micromaps = super::blend_bake::bake_blend(scene, settings)?;
+    bake.blend_seconds = start.elapsed().as_secs_f64();
+    bake.seconds += bake.blend_seconds;
+    Ok(bake)
 }
 
 /// A [`Bake`] of the file's maps in `settings.format`.
@@ -226,6 +240,8 @@ fn from_file(file: &super::FileMicromaps, settings: &BakeSettings) -> Bake {
         distinct_inputs: 0,
         estimated_work: 0,
         source: MicromapsSource::File,
+        blend_micromaps: Micromaps::default(),
+        blend_seconds: 0.0,
     }
 }
 
@@ -434,7 +450,7 @@ fn bake_from(
             builder.add(t, jobs[job].1, &baked[job]);
         }
     }
-    Ok(Bake {
+    let bake = Bake {
         id: next_bake_id(),
         settings: *settings,
         micromaps: builder.finish(),
@@ -445,7 +461,10 @@ fn bake_from(
         distinct_inputs: jobs.len(),
         estimated_work,
         source: MicromapsSource::Bake,
-    })
+        blend_micromaps: Micromaps::default(),
+        blend_seconds: 0.0,
+    };
+    with_blend(scene, settings, bake)
 }
 
 /// Sums the work estimates of the distinct inputs `jobs` (triangle, level) and refuses the
@@ -464,7 +483,17 @@ fn check_work(
             None => 0,
         }
     };
-    let works: Vec<u64> = jobs.par_iter().map(estimate).collect();
+    check_work_by(scene, settings, jobs, estimate)
+}
+
+/// [`check_work`] with each job's estimate from `estimate`.
+pub(crate) fn check_work_by(
+    scene: &Scene,
+    settings: &BakeSettings,
+    jobs: &[(u32, Level)],
+    estimate: impl Fn(&(u32, Level)) -> u64 + Sync + Send,
+) -> Result<u64, BakeError> {
+    let works: Vec<u64> = jobs.par_iter().map(&estimate).collect();
     let total = works.iter().fold(0u64, |a, &w| a.saturating_add(w));
     if total <= settings.max_work {
         return Ok(total);

@@ -18,6 +18,7 @@
 //!   test; treating BLEND as a MASK would invent a cutoff the asset never asked for.
 
 pub mod bake;
+pub mod blend_bake;
 pub mod effects;
 pub mod generate;
 pub mod load;

@@ -611,10 +611,22 @@ impl TraceScene {
         c.counters.any_hits += 1;
         c.counters.layer_any_hits += 1;
         let uv = hit_uv(shade, u, v);
-        if self.blends(flags) && m.flags & MATERIAL_ALPHA_TEXTURE != 0 {
-            c.counters.texture_tests += 1;
+        // A blended triangle's coverage map, where the method reads 4-state maps, knows
+        // where the alpha is exactly 0 or 1: no texture read there.
+        let mut known = None;
+        if self.blends(flags) {
+            if self.reads_four_state() && shade.omm != OMM_NONE {
+                let state = self.omm_state(shade.omm, u, v);
+                if state < 2 {
+                    c.counters.layer_known += 1;
+                    known = Some(state as f32);
+                }
+            }
+            if known.is_none() && m.flags & MATERIAL_ALPHA_TEXTURE != 0 {
+                c.counters.texture_tests += 1;
+            }
         }
-        let a = self.layer_alpha(&m, flags, uv);
+        let a = known.unwrap_or_else(|| self.layer_alpha(&m, flags, uv));
         if !shadow {
             if a <= 0.0 {
                 c.skipped |= SKIP_TESTED;
@@ -985,6 +997,7 @@ impl TraceScene {
             total.texture_tests += c.texture_tests;
             total.layers += c.layers;
             total.layer_any_hits += c.layer_any_hits;
+            total.layer_known += c.layer_known;
         }
         (pixels, total)
     }

@@ -30,6 +30,8 @@ use super::method::Method;
 use super::{TraceError, check_size};
 use crate::micromap::alpha::{Filter, Wrap};
 use crate::micromap::micromaps::{Micromaps, OmmIndex};
+use crate::micromap::raw::RawMicromap;
+use crate::micromap::state::Format;
 use crate::scene::{AlphaMode, Scene};
 
 /// Bytes of what a method reads beyond the geometry, per kind.
@@ -43,8 +45,11 @@ pub struct MethodMemory {
     /// packed succinct trees plus theirs (`tree*`: 32 bytes per map, [`GpuTreeEntry`]).
     pub micromaps: u64,
     /// The per-triangle micromap indices (4 bytes per `MASK` triangle for the micromap
-    /// methods).
+    /// methods, and per `BLEND` triangle where blend maps are packed).
     pub micromap_indices: u64,
+    /// Of `micromaps`, the packed states of the `BLEND` coverage maps.
+    #[serde(default)]
+    pub blend_maps: u64,
 }
 
 impl MethodMemory {
@@ -269,17 +274,21 @@ impl TraceScene {
         micromaps: Option<&Micromaps>,
     ) -> Result<TraceScene, TraceError> {
         let effects = TraceEffects::of(scene);
-        TraceScene::with_effects(geometry, scene, method, micromaps, effects)
+        TraceScene::with_effects(geometry, scene, method, micromaps, None, effects)
     }
 
     /// [`TraceScene::with_geometry`] simulating `effects` rather than what the scene calls
     /// for. A layered effect uploads what it reads: the alpha texels of the `BLEND`
-    /// materials for `blend`.
+    /// materials for `blend`. `blend_maps`, the bake's coverage maps of the `BLEND` triangles
+    /// ([`crate::scene::blend_bake`]), are packed after the `MASK` maps when the method reads
+    /// 4-state micromaps and the effects blend: a blended hit on a known micro-triangle then
+    /// reads no texture.
     pub fn with_effects(
         geometry: Arc<TraceGeometry>,
         scene: &Scene,
         method: Method,
         micromaps: Option<&Micromaps>,
+        blend_maps: Option<&Micromaps>,
         effects: TraceEffects,
     ) -> Result<TraceScene, TraceError> {
         method.check()?;
@@ -363,7 +372,7 @@ impl TraceScene {
             materials.push(g);
         }
 
-        // Micromaps: the table, then the maps.
+        // Micromaps: the table, then the maps (the MASK ones, then the BLEND ones).
         let mut omm_of_triangle = vec![OMM_NONE; scene.triangles.len()];
         let mut map_table = 0;
         if let Some(format) = method.micromap_format() {
@@ -372,19 +381,28 @@ impl TraceScene {
             if let Some(got) = maps.format().filter(|&f| f != format) {
                 return Err(needs(format!("{format:?} micromaps, got {got:?}")));
             }
+            let empty = Micromaps::default();
+            let blend = match blend_maps {
+                Some(b) if format == Format::FourState && effects.has(EFFECT_BLEND) => b,
+                _ => &empty,
+            };
+            if let Some(got) = blend.format().filter(|&f| f != Format::FourState) {
+                return Err(needs(format!("4-state blend maps, got {got:?}")));
+            }
+            let all: Vec<&RawMicromap> = maps.maps.iter().chain(&blend.maps).collect();
             map_table = offset(&blob)?;
             let table_at = blob.len();
             if let Some(layout) = method.tree_layout() {
                 let stride = TREE_ENTRY_WORDS as usize;
-                blob.resize(table_at + stride * maps.maps.len(), 0);
-                for (i, map) in maps.maps.iter().enumerate() {
+                blob.resize(table_at + stride * all.len(), 0);
+                for (i, map) in all.iter().enumerate() {
                     let entry = super::trees::pack_tree(map, layout, &mut blob)?;
                     let at = table_at + stride * i;
                     blob[at..at + stride].copy_from_slice(bytemuck::cast_slice(&[entry]));
                 }
             } else {
-                blob.resize(table_at + 2 * maps.maps.len(), 0);
-                for (i, map) in maps.maps.iter().enumerate() {
+                blob.resize(table_at + 2 * all.len(), 0);
+                for (i, map) in all.iter().enumerate() {
                     let at = offset(&blob)?;
                     blob[table_at + 2 * i] = at;
                     blob[table_at + 2 * i + 1] = map.level().get();
@@ -397,7 +415,9 @@ impl TraceScene {
                 }
             }
             memory.micromaps = 4 * (blob.len() - table_at) as u64;
-            for entry in &maps.entries {
+            // The blend maps' indices follow the MASK maps'.
+            let blend_entries = blend.entries.iter().map(|e| (e, maps.maps.len(), blend));
+            for (entry, first, maps) in maps.entries.iter().map(|e| (e, 0, maps)).chain(blend_entries) {
                 let slot = omm_of_triangle
                     .get_mut(entry.triangle as usize)
                     .ok_or_else(|| {
@@ -408,14 +428,15 @@ impl TraceScene {
                         ))
                     })?;
                 *slot = match entry.index {
-                    OmmIndex::Map(m) if (m as usize) < maps.maps.len() => m as i32,
+                    OmmIndex::Map(m) if (m as usize) < maps.maps.len() => (first + m as usize) as i32,
                     OmmIndex::Map(m) => {
                         return Err(needs(format!("map {m}, which the bake lacks")));
                     }
                     OmmIndex::Special(s) => s.value(),
                 };
             }
-            memory.micromap_indices = 4 * maps.entries.len() as u64;
+            memory.micromap_indices = 4 * (maps.entries.len() + blend.entries.len()) as u64;
+            memory.blend_maps = blend.maps.iter().map(|m| m.as_bytes().len() as u64).sum();
         }
 
         let shades = geometry
@@ -423,7 +444,7 @@ impl TraceScene {
             .iter()
             .zip(&geometry.triangles)
             .map(|(shade, tri)| GpuShade {
-                omm: if tri.flags & TRIANGLE_MASKED != 0 {
+                omm: if tri.flags & (TRIANGLE_MASKED | TRIANGLE_BLEND) != 0 {
                     omm_of_triangle[tri.scene_triangle as usize]
                 } else {
                     OMM_NONE

@@ -382,6 +382,8 @@ const _: () = assert!(std::mem::size_of::<GpuTreeEntry>() == 4 * TREE_ENTRY_WORD
 ///   included.
 /// - `layers`: layered surfaces that primary rays composited (each one continues the ray).
 /// - `layer_any_hits`: the any-hits on layered triangles among `any_hits`.
+/// - `layer_known`: of those on `BLEND` triangles, the ones a coverage map decided (alpha
+///   known to be 0 or 1: no texture read; [`crate::scene::blend_bake`]).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable, serde::Serialize)]
 pub struct Counters {
@@ -397,8 +399,10 @@ pub struct Counters {
     pub layers: u32,
     /// Any-hits on layered triangles.
     pub layer_any_hits: u32,
+    /// Blended any-hits decided by a coverage map.
+    pub layer_known: u32,
     /// Zero.
     #[serde(skip)]
-    pub pad: [u32; 2],
+    pub pad: u32,
 }
 const _: () = assert!(std::mem::size_of::<Counters>() == 32);

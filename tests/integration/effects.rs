@@ -35,16 +35,24 @@ fn shared(name: &str) -> Scene {
 }
 
 fn flatten(scene: &Scene, method: Method, effects: TraceEffects) -> TraceScene {
-    let maps = method.micromap_format().map(|format| {
+    let bake = method.micromap_format().map(|format| {
         let settings = BakeSettings {
             level: LevelChoice::default(),
             format,
             ..BakeSettings::default()
         };
-        bake_scene(scene, &settings, &|_, _| {}).unwrap().micromaps
+        bake_scene(scene, &settings, &|_, _| {}).unwrap()
     });
     let geometry = TraceGeometry::new(scene).expect("geometry");
-    TraceScene::with_effects(geometry, scene, method, maps.as_ref(), effects).expect("flattens")
+    TraceScene::with_effects(
+        geometry,
+        scene,
+        method,
+        bake.as_ref().map(|b| &b.micromaps),
+        bake.as_ref().map(|b| &b.blend_micromaps),
+        effects,
+    )
+    .expect("flattens")
 }
 
 #[test]
@@ -522,4 +530,110 @@ fn render_takes_the_effects_and_they_change_the_image() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("unknown effect 'fog'"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+// ---------------------------------------------------------------------------------------
+// Coverage maps of BLEND materials.
+
+/// Every micro-triangle a blend map calls transparent has alpha exactly 0 at every point
+/// sampled in it, every opaque one exactly 1 (the f32 alpha the tracers evaluate, at random
+/// barycentrics and at its corners), and the maps know a part of AlphaBlendModeTest's plane.
+#[test]
+fn blend_maps_know_alpha_0_and_1_exactly() {
+    use ommscope::micromap::index::MicroTriangle;
+    use ommscope::micromap::micromaps::OmmIndex;
+    use ommscope::micromap::state::OpacityState;
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(5);
+    for name in ["AlphaBlendModeTest", "StainedGlassLamp"] {
+        let scene = shared(name);
+        let settings = BakeSettings::default();
+        let maps = ommscope::scene::blend_bake::bake_blend(&scene, &settings).unwrap();
+        assert_eq!(
+            maps.entries.len(),
+            ommscope::scene::blend_bake::blended_triangles(&scene).len()
+        );
+        let (mut known, mut checked) = (0usize, 0usize);
+        for e in &maps.entries {
+            let tri = &scene.triangles[e.triangle as usize];
+            let source = scene.alpha_source(tri.material as usize);
+            let alpha = |b: [f32; 2]| -> f32 {
+                let w = 1.0 - b[0] - b[1];
+                let uv = [
+                    w * tri.uvs[0].x + b[0] * tri.uvs[1].x + b[1] * tri.uvs[2].x,
+                    w * tri.uvs[0].y + b[0] * tri.uvs[1].y + b[1] * tri.uvs[2].y,
+                ];
+                match &source {
+                    Some(s) => s.test(0.5).alpha_at(uv),
+                    None => scene.materials[tri.material as usize].base_color_factor[3],
+                }
+            };
+            let states: Vec<OpacityState> = match e.index {
+                OmmIndex::Special(s) => vec![s.0],
+                OmmIndex::Map(m) => maps.maps[m as usize].states(),
+            };
+            let level = match e.index {
+                OmmIndex::Special(_) => ommscope::micromap::index::Level::new(0).unwrap(),
+                OmmIndex::Map(m) => maps.maps[m as usize].level(),
+            };
+            for (i, &state) in states.iter().enumerate() {
+                let want = match state {
+                    OpacityState::Transparent => 0.0,
+                    OpacityState::Opaque => 1.0,
+                    _ => continue,
+                };
+                known += 1;
+                let micro = MicroTriangle::from_index(i as u32, level).unwrap();
+                let n = level.segments() as f32;
+                let c = micro.corners.map(|k| [k[0] as f32 / n, k[1] as f32 / n]);
+                for _ in 0..8 {
+                    let (mut s, mut t): (f32, f32) = (rng.random(), rng.random());
+                    if s + t > 1.0 {
+                        (s, t) = (1.0 - s, 1.0 - t);
+                    }
+                    let r = 1.0 - s - t;
+                    let b = [
+                        r * c[0][0] + s * c[1][0] + t * c[2][0],
+                        r * c[0][1] + s * c[1][1] + t * c[2][1],
+                    ];
+                    assert_eq!(alpha(b), want, "{name} triangle {} micro {i}", e.triangle);
+                    checked += 1;
+                }
+                for corner in c {
+                    assert_eq!(alpha(corner), want, "{name} triangle {} corner", e.triangle);
+                }
+            }
+        }
+        eprintln!("{name}: {known} known micro-triangles, {checked} points");
+        if name == "AlphaBlendModeTest" {
+            assert!(known > 0, "{name}: the plane's alpha is 0 or 1 somewhere");
+        }
+    }
+}
+
+/// With a 4-state micromap method, a blended hit on a known micro-triangle reads no texture:
+/// on AlphaBlendModeTest every 4-state method draws the texture method's image pixel for
+/// pixel, with the same layers, fewer texture look-ups and some blended any-hits decided by
+/// the map; 2-state methods carry no coverage map (a 2-state map cannot say "partly
+/// covered"), so theirs all read the texture.
+#[test]
+fn blend_maps_cut_texture_reads_and_keep_the_image() {
+    let scene = shared("AlphaBlendModeTest");
+    let effects = TraceEffects::of(&scene);
+    let texture = flatten(&scene, Method::Texture, effects);
+    let frame = texture.frame(&texture.default_camera(), 96, 72).unwrap();
+    let (want, t) = texture.render_cpu(&frame);
+    assert_eq!(t.layer_known, 0);
+    for method in [Method::RAW4, Method::TREE4, Method::TREE4_LO, Method::TREE4_CR] {
+        let flat = flatten(&scene, method, effects);
+        assert!(flat.memory.blend_maps > 0, "{method} packs the blend maps");
+        let (got, c) = flat.render_cpu(&frame);
+        assert_eq!(got, want, "{method}: the texture method's image");
+        assert_eq!(c.layers, t.layers, "{method}");
+        assert!(c.layer_known > 0, "{method}: {c:?}");
+        assert!(c.texture_tests < t.texture_tests, "{method}: {c:?} vs {t:?}");
+    }
+    let two = flatten(&scene, Method::RAW2, effects);
+    assert_eq!(two.memory.blend_maps, 0);
+    assert_eq!(two.render_cpu(&frame).1.layer_known, 0);
 }

@@ -30,6 +30,7 @@ var<private> c_fallbacks: u32;
 var<private> c_texture_tests: u32;
 var<private> c_layers: u32;
 var<private> c_layer_any_hits: u32;
+var<private> c_layer_known: u32;
 // What a shadow ray still carries after the layered surfaces it crossed.
 var<private> c_shadow: vec3<f32>;
 
@@ -193,12 +194,27 @@ fn layer_hit(k: u32, u0: f32, v0: f32, shadow: bool) -> bool {
     c_any_hits += 1u;
     c_layer_any_hits += 1u;
     let uv = hit_uv(shade, b.x, b.y);
+    // A blended triangle's coverage map (4-state methods) knows where alpha is 0 or 1.
+    var known = false;
+    var a = 1.0;
     if (BLEND) {
-        if ((flags & TRIANGLE_BLEND) != 0u && (m.flags & MATERIAL_ALPHA_TEXTURE) != 0u) {
-            c_texture_tests += 1u;
+        if ((flags & TRIANGLE_BLEND) != 0u) {
+            if (reads_four_state() && shade.omm != OMM_NONE) {
+                let state = omm_state(shade.omm, b.x, b.y);
+                if (state < 2u) {
+                    c_layer_known += 1u;
+                    known = true;
+                    a = f32(state);
+                }
+            }
+            if (!known && (m.flags & MATERIAL_ALPHA_TEXTURE) != 0u) {
+                c_texture_tests += 1u;
+            }
         }
     }
-    let a = layer_alpha(m, flags, uv);
+    if (!known) {
+        a = layer_alpha(m, flags, uv);
+    }
     if (!shadow) {
         if (a <= 0.0) {
             c_skipped |= SKIP_TESTED;

@@ -25,7 +25,8 @@ struct Frame {
 @group(1) @binding(0) var<storage, read> frame: Frame;
 // Packed RGBA8 (red in the low byte), row 0 at the top.
 @group(1) @binding(1) var<storage, read_write> image: array<u32>;
-// rays, any-hits, fallbacks, texture tests, layers, layer any-hits, 2 unused
+// rays, any-hits, fallbacks, texture tests, layers, layer any-hits, layer any-hits a map
+// decided, 1 unused
 // (`trace::layout::Counters`).
 @group(1) @binding(2) var<storage, read_write> counters: array<atomic<u32>, 8>;
 
@@ -237,4 +238,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     atomicAdd(&counters[3], c_texture_tests);
     atomicAdd(&counters[4], c_layers);
     atomicAdd(&counters[5], c_layer_any_hits);
+    atomicAdd(&counters[6], c_layer_known);
 }

@@ -26,7 +26,7 @@ const PARALLEL_MIN_LEVEL: u32 = 9;
 const PARALLEL_SPLIT_DEPTH: u32 = 3;
 
 /// Absolute error allowed for the f32 bilinear blend of values in `[0, 1]`: `2^-20`.
-const ALPHA_ERROR: f64 = 1.0 / (1u64 << 20) as f64;
+pub const ALPHA_ERROR: f64 = 1.0 / (1u64 << 20) as f64;
 
 /// The most work spent classifying one micro-triangle exactly, in units of one texel square
 /// visited or one sub-triangle classified by its O(1) box counts (two more O(1) counts, the
