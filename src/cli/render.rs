@@ -190,13 +190,7 @@ fn print_counters(c: &Counters) {
     println!(
         "counters: rays {}, any-hits {} ({} on layered surfaces, {} of them decided by a \
          coverage map), texture fallbacks {}, texture look-ups {}, layers composited {}",
-        c.rays,
-        c.any_hits,
-        c.layer_any_hits,
-        c.layer_known,
-        c.fallbacks,
-        c.texture_tests,
-        c.layers
+        c.rays, c.any_hits, c.layer_any_hits, c.layer_known, c.fallbacks, c.texture_tests, c.layers
     );
 }
 

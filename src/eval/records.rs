@@ -10,7 +10,7 @@ use crate::trace::Method;
 use super::{EvalError, Options};
 
 /// The CSV's columns, in order (the first twelve are the issue's).
-pub const CSV_COLUMNS: [&str; 19] = [
+pub const CSV_COLUMNS: [&str; 21] = [
     "level",
     "format",
     "mode",
@@ -30,6 +30,8 @@ pub const CSV_COLUMNS: [&str; 19] = [
     "micromap_bytes",
     "method_bytes",
     "mean_level",
+    "blend_anyhit_per_frame",
+    "blend_known_per_frame",
 ];
 
 /// One point of the sweep. Fields that do not apply are `None` (empty in the CSV, `null` in
@@ -76,6 +78,11 @@ pub struct Point {
     pub method_bytes: u64,
     /// Mean subdivision level over the masked triangles (tells what `auto` chose).
     pub mean_level: Option<f64>,
+    /// Any-hits per frame on BLEND (and transmissive) surfaces, within `anyhit_per_frame`.
+    pub blend_anyhit_per_frame: Option<f64>,
+    /// Of those, the ones a coverage map decided (no texture read): the any-hits blend maps
+    /// save.
+    pub blend_known_per_frame: Option<f64>,
 }
 
 /// A method that was not measured, and why.
@@ -158,6 +165,8 @@ pub fn csv(report: &Report) -> String {
             cell(&p.micromap_bytes),
             p.method_bytes.to_string(),
             num(p.mean_level),
+            num(p.blend_anyhit_per_frame),
+            num(p.blend_known_per_frame),
         ];
         let _ = writeln!(out, "{}", cells.join(","));
     }

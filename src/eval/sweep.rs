@@ -11,6 +11,7 @@ use crate::scene::Scene;
 use crate::scene::bake::{BakeSettings, micromaps_for};
 use std::sync::Arc;
 
+use crate::trace::TraceEffects;
 use crate::trace::{Camera, Method, TraceGeometry, TraceScene};
 use crate::tracer::{Device, FramePlan, FrameStats, Tracer, Traversal};
 
@@ -210,6 +211,8 @@ pub fn run_with_stop(
             pixel_error: Some(pixel_error(pixels, &reference)),
             microtri_error: None,
             fallbacks_per_frame: Some(frame.counters.fallbacks),
+            blend_anyhit_per_frame: Some(frame.counters.layer_any_hits),
+            blend_known_per_frame: Some(frame.counters.layer_known),
             microtri_made_unknown: None,
             microtri_forced: None,
             lossy_changed: None,
@@ -280,8 +283,15 @@ pub fn run_with_stop(
                     let acc = compare(&truth.micromaps, set)?;
                     let mut measured = Vec::new();
                     for method in of_format(format) {
-                        let flat =
-                            TraceScene::with_geometry(geometry.clone(), scene, method, Some(set))?;
+                        // The blend maps are lossless and the bake's own in every set.
+                        let flat = TraceScene::with_effects(
+                            geometry.clone(),
+                            scene,
+                            method,
+                            Some(set),
+                            Some(&b.blend_micromaps),
+                            TraceEffects::of(scene),
+                        )?;
                         let method_bytes = flat.memory.total();
                         let frame = frames_of(
                             &tracer_device,
@@ -337,6 +347,8 @@ pub fn run_with_stop(
                             pixel_error: Some(m.pixel_error),
                             microtri_error: Some(acc.error_fraction()),
                             fallbacks_per_frame: Some(m.frame.counters.fallbacks),
+                            blend_anyhit_per_frame: Some(m.frame.counters.layer_any_hits),
+                            blend_known_per_frame: Some(m.frame.counters.layer_known),
                             microtri_made_unknown: Some(acc.made_unknown_fraction()),
                             microtri_forced: Some(acc.forced_fraction()),
                             lossy_changed: r.lossy.as_ref().map(|l| l.1 as f64 / total_micro),

@@ -89,8 +89,10 @@ pub fn bake_blend(scene: &Scene, settings: &BakeSettings) -> Result<Micromaps, B
                     cutoff,
                 },
             };
-            Some([transparent_cutoff, opaque_cutoff]
-                .map(|c| TriangleBaker::new(test(c), uv_magnitude[m])))
+            Some(
+                [transparent_cutoff, opaque_cutoff]
+                    .map(|c| TriangleBaker::new(test(c), uv_magnitude[m])),
+            )
         })
         .collect();
     for (m, pair) in bakers.iter().enumerate() {
@@ -143,7 +145,10 @@ pub fn bake_blend(scene: &Scene, settings: &BakeSettings) -> Result<Micromaps, B
                 Some([zero, one]) => {
                     let z = zero.bake(uvs, level, Format::FourState, Mode::Exact);
                     let o = one.bake(uvs, level, Format::FourState, Mode::Exact);
-                    z.iter().zip(&o).map(|(&z, &o)| coverage_state(z, o)).collect()
+                    z.iter()
+                        .zip(&o)
+                        .map(|(&z, &o)| coverage_state(z, o))
+                        .collect()
                 }
                 None => Vec::new(),
             };

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use super::bake::Bake;
 use super::{AlphaMode, Scene};
-use crate::micromap::micromaps::OmmIndex;
+use crate::micromap::micromaps::{Micromaps, OmmIndex};
 use crate::micromap::state::OpacityState;
 
 /// Counts by opacity state.
@@ -115,6 +115,8 @@ pub struct Stats {
     /// What the scene calls for beyond opaque shading (counts of the materials triangles use,
     /// and of its lights): [`super::effects::Effects`].
     pub effects: super::effects::EffectCounts,
+    /// The coverage maps of the BLEND triangles.
+    pub blend: BlendMapStats,
     /// Load warnings.
     pub warnings: Vec<String>,
 }
@@ -155,39 +157,87 @@ fn zstd_yardstick(
     }
 }
 
+/// The `BLEND` triangles' coverage maps ([`super::blend_bake`]): where a blended hit needs
+/// no texture read (alpha exactly 0: state transparent; exactly 1: opaque).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct BlendMapStats {
+    /// Triangles under BLEND materials.
+    pub triangles: usize,
+    /// Micro-triangle states over the blended triangles that hold a map.
+    pub micro_triangles: StateCounts,
+    /// Blended triangles stored as special indices, by state.
+    pub special_triangles: StateCounts,
+    /// Distinct maps.
+    pub unique_micromaps: usize,
+    /// Bytes of the unique maps (4-state, Vulkan packed layout).
+    pub raw_bytes: usize,
+    /// Share of the mapped micro-triangles whose alpha is known (0 or 1): a blended any-hit
+    /// there reads no texture.
+    pub known_share: f64,
+    /// Wall time of their bake (within `bake_seconds`), seconds.
+    pub bake_seconds: f64,
+}
+
+/// Per-entry state counts of `mm`: the micro-triangles of the entries with a map (a reused
+/// map counts once per entry), the entries that are special indices, the entries with a map
+/// per level, and the entries that reuse a map stored first.
+fn count_states(mm: &Micromaps) -> (StateCounts, StateCounts, BTreeMap<u32, usize>, usize) {
+    let mut per_map = vec![StateCounts::default(); mm.maps.len()];
+    for (counts, map) in per_map.iter_mut().zip(&mm.maps) {
+        for i in 0..map.level().micro_triangle_count() {
+            if let Some(s) = map.get(i) {
+                counts.add(s, 1);
+            }
+        }
+    }
+    let mut micro = StateCounts::default();
+    let mut special = StateCounts::default();
+    let mut levels = BTreeMap::new();
+    let mut seen = vec![false; mm.maps.len()];
+    let mut reused = 0;
+    for e in &mm.entries {
+        match e.index {
+            OmmIndex::Special(s) => special.add(s.0, 1),
+            OmmIndex::Map(m) => {
+                *levels.entry(e.level.get()).or_insert(0) += 1;
+                let c = per_map[m as usize];
+                micro.opaque += c.opaque;
+                micro.transparent += c.transparent;
+                micro.unknown_opaque += c.unknown_opaque;
+                micro.unknown_transparent += c.unknown_transparent;
+                if std::mem::replace(&mut seen[m as usize], true) {
+                    reused += 1;
+                }
+            }
+        }
+    }
+    (micro, special, levels, reused)
+}
+
 impl Stats {
     /// Counts everything. O(triangles + unique map sizes).
     pub fn new(scene: &Scene, bake: &Bake) -> Stats {
         let mm = &bake.micromaps;
-        let mut per_map = vec![StateCounts::default(); mm.maps.len()];
-        for (counts, map) in per_map.iter_mut().zip(&mm.maps) {
-            for i in 0..map.level().micro_triangle_count() {
-                if let Some(s) = map.get(i) {
-                    counts.add(s, 1);
-                }
+        let (micro, special, levels, reused) = count_states(mm);
+        let blend = {
+            let b = &bake.blend_micromaps;
+            let (micro, special, _, _) = count_states(b);
+            let known = micro.opaque + micro.transparent;
+            let all = known + micro.unknown_opaque + micro.unknown_transparent;
+            BlendMapStats {
+                triangles: b.entries.len(),
+                micro_triangles: micro,
+                special_triangles: special,
+                unique_micromaps: b.maps.len(),
+                raw_bytes: b.raw_bytes(),
+                known_share: if all > 0 {
+                    known as f64 / all as f64
+                } else {
+                    0.0
+                },
+                bake_seconds: bake.blend_seconds,
             }
-        }
-        let mut micro = StateCounts::default();
-        let mut special = StateCounts::default();
-        let mut levels = BTreeMap::new();
-        let mut seen = vec![false; mm.maps.len()];
-        let mut reused = 0;
-        for e in &mm.entries {
-            match e.index {
-                OmmIndex::Special(s) => special.add(s.0, 1),
-                OmmIndex::Map(m) => {
-                    *levels.entry(e.level.get()).or_insert(0) += 1;
-                    let c = per_map[m as usize];
-                    micro.opaque += c.opaque;
-                    micro.transparent += c.transparent;
-                    micro.unknown_opaque += c.unknown_opaque;
-                    micro.unknown_transparent += c.unknown_transparent;
-                    if std::mem::replace(&mut seen[m as usize], true) {
-                        reused += 1;
-                    }
-                }
-            }
-        }
+        };
         let mut per_material = vec![0usize; scene.materials.len()];
         for t in &scene.triangles {
             per_material[t.material as usize] += 1;
@@ -250,6 +300,7 @@ impl Stats {
             },
             materials,
             effects: super::effects::Effects::of(scene).counts(),
+            blend,
             warnings: scene.warnings.clone(),
         }
     }
@@ -302,6 +353,31 @@ impl Stats {
             },
             if e.shadows == 1 { "yes" } else { "none" }
         );
+        let b = &self.blend;
+        if b.triangles > 0 {
+            out += &format!(
+                "blend maps          {} blended triangles: {} with a map ({} maps, {} bytes; alpha \
+                 known, 0 or 1, on {:.1}% of their micro-triangles: {} transparent, {} opaque, {} \
+                 partly covered), special indices {} transparent, {} opaque, {} partly covered; \
+                 {:.2} s\n",
+                b.triangles,
+                b.triangles as u64
+                    - (b.special_triangles.opaque
+                        + b.special_triangles.transparent
+                        + b.special_triangles.unknown_opaque
+                        + b.special_triangles.unknown_transparent),
+                b.unique_micromaps,
+                b.raw_bytes,
+                100.0 * b.known_share,
+                b.micro_triangles.transparent,
+                b.micro_triangles.opaque,
+                b.micro_triangles.unknown_opaque + b.micro_triangles.unknown_transparent,
+                b.special_triangles.transparent,
+                b.special_triangles.opaque,
+                b.special_triangles.unknown_opaque + b.special_triangles.unknown_transparent,
+                b.bake_seconds
+            );
+        }
         let levels: Vec<String> = self
             .levels
             .iter()

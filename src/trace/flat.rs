@@ -417,7 +417,12 @@ impl TraceScene {
             memory.micromaps = 4 * (blob.len() - table_at) as u64;
             // The blend maps' indices follow the MASK maps'.
             let blend_entries = blend.entries.iter().map(|e| (e, maps.maps.len(), blend));
-            for (entry, first, maps) in maps.entries.iter().map(|e| (e, 0, maps)).chain(blend_entries) {
+            for (entry, first, maps) in maps
+                .entries
+                .iter()
+                .map(|e| (e, 0, maps))
+                .chain(blend_entries)
+            {
                 let slot = omm_of_triangle
                     .get_mut(entry.triangle as usize)
                     .ok_or_else(|| {
@@ -428,7 +433,9 @@ impl TraceScene {
                         ))
                     })?;
                 *slot = match entry.index {
-                    OmmIndex::Map(m) if (m as usize) < maps.maps.len() => (first + m as usize) as i32,
+                    OmmIndex::Map(m) if (m as usize) < maps.maps.len() => {
+                        (first + m as usize) as i32
+                    }
                     OmmIndex::Map(m) => {
                         return Err(needs(format!("map {m}, which the bake lacks")));
                     }

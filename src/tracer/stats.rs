@@ -157,6 +157,12 @@ pub struct MeanCounters {
     pub fallbacks: f64,
     /// Texture (or bitmask) look-ups per frame.
     pub texture_tests: f64,
+    /// Layered surfaces composited by primary rays, per frame.
+    pub layers: f64,
+    /// Any-hits on layered surfaces per frame.
+    pub layer_any_hits: f64,
+    /// Of those on BLEND surfaces, the ones a coverage map decided, per frame.
+    pub layer_known: f64,
 }
 
 impl MeanCounters {
@@ -169,6 +175,9 @@ impl MeanCounters {
             any_hits: sum(|c| c.any_hits),
             fallbacks: sum(|c| c.fallbacks),
             texture_tests: sum(|c| c.texture_tests),
+            layers: sum(|c| c.layers),
+            layer_any_hits: sum(|c| c.layer_any_hits),
+            layer_known: sum(|c| c.layer_known),
         }
     }
 }

@@ -624,14 +624,22 @@ fn blend_maps_cut_texture_reads_and_keep_the_image() {
     let frame = texture.frame(&texture.default_camera(), 96, 72).unwrap();
     let (want, t) = texture.render_cpu(&frame);
     assert_eq!(t.layer_known, 0);
-    for method in [Method::RAW4, Method::TREE4, Method::TREE4_LO, Method::TREE4_CR] {
+    for method in [
+        Method::RAW4,
+        Method::TREE4,
+        Method::TREE4_LO,
+        Method::TREE4_CR,
+    ] {
         let flat = flatten(&scene, method, effects);
         assert!(flat.memory.blend_maps > 0, "{method} packs the blend maps");
         let (got, c) = flat.render_cpu(&frame);
         assert_eq!(got, want, "{method}: the texture method's image");
         assert_eq!(c.layers, t.layers, "{method}");
         assert!(c.layer_known > 0, "{method}: {c:?}");
-        assert!(c.texture_tests < t.texture_tests, "{method}: {c:?} vs {t:?}");
+        assert!(
+            c.texture_tests < t.texture_tests,
+            "{method}: {c:?} vs {t:?}"
+        );
     }
     let two = flatten(&scene, Method::RAW2, effects);
     assert_eq!(two.memory.blend_maps, 0);

@@ -74,7 +74,8 @@ pub mod polygon;
 mod triangle;
 
 pub use triangle::{
-    ALPHA_ERROR, GridCache, MICRO_TRIANGLE_WORK_BOUND, TRIANGLE_WORK_BUDGET, TriangleBaker, leaf_work_bound,
+    ALPHA_ERROR, GridCache, MICRO_TRIANGLE_WORK_BOUND, TRIANGLE_WORK_BUDGET, TriangleBaker,
+    leaf_work_bound,
 };
 
 use crate::micromap::index::Level;
