@@ -101,6 +101,9 @@ pub fn constants() -> String {
          const TRIANGLE_BLEND: u32 = {TRIANGLE_BLEND}u;\n\
          const TRIANGLE_TRANSMIT: u32 = {TRIANGLE_TRANSMIT}u;\n\
          const MAX_LAYERS: u32 = {MAX_LAYERS}u;\n\
+         const LIGHT_WORDS: u32 = {LIGHT_WORDS}u;\n\
+         const LIGHT_DIRECTIONAL: u32 = {LIGHT_DIRECTIONAL}u;\n\
+         const LIGHT_SPOT: u32 = {LIGHT_SPOT}u;\n\
          const COVERED: f32 = {COVERED:?};\n\
          const RANK_BLOCK_BITS: u32 = {}u;\n\
          const CR_LEAF_SHIFT: u32 = {}u;\n\

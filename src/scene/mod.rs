@@ -242,6 +242,8 @@ pub struct Light {
     pub color: Vec3,
     /// glTF intensity (lux for directional lights, candela otherwise).
     pub intensity: f32,
+    /// `range`: where a point or spot light's influence ends (`None`: infinite).
+    pub range: Option<f32>,
 }
 
 /// Where a light is.
@@ -263,6 +265,10 @@ pub enum LightKind {
         position: Vec3,
         /// Direction the light travels.
         direction: Vec3,
+        /// `innerConeAngle`, radians: full intensity inside it.
+        inner_cone_angle: f32,
+        /// `outerConeAngle`, radians: no light outside it.
+        outer_cone_angle: f32,
     },
 }
 

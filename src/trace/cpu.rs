@@ -12,7 +12,9 @@ use rayon::prelude::*;
 
 use super::TraceScene;
 use super::bvh::STACK_SIZE;
-use super::effects::{COVERED, EFFECT_ALPHA_TEST, EFFECT_BLEND, EFFECT_TRANSMISSION, MAX_LAYERS};
+use super::effects::{
+    COVERED, EFFECT_ALPHA_TEST, EFFECT_BLEND, EFFECT_LIGHTS, EFFECT_TRANSMISSION, MAX_LAYERS,
+};
 use super::layout::*;
 use super::method::{Encoding, Method, TreeLayout};
 use crate::micromap::index::{Level, MAX_LEVEL, exact};
@@ -868,8 +870,20 @@ impl TraceScene {
         if dot(n, d) > 0.0 {
             n = [-n[0], -n[1], -n[2]];
         }
-        let ndotl = dot(n, frame.to_sun);
         let mut light = [frame.ambient; 3];
+        if self.effects.has(EFFECT_LIGHTS) {
+            light = self.punctual_lights(frame, ray, d, t, n, light, c);
+            return (
+                [
+                    albedo[0] * light[0],
+                    albedo[1] * light[1],
+                    albedo[2] * light[2],
+                ],
+                m,
+                albedo,
+            );
+        }
+        let ndotl = dot(n, frame.to_sun);
         if ndotl > 0.0 {
             let p = [
                 ray.o[0] + d[0] * t + n[0] * frame.ray_offset,
@@ -896,6 +910,80 @@ impl TraceScene {
             m,
             albedo,
         )
+    }
+
+    /// `light` plus what every light of the frame's table adds at the hit `t` along `ray`
+    /// (direction `d`) with normal `n`, a shadow ray each (shade.wgsl's `punctual_lights`;
+    /// the model is [`super::lights`]'s).
+    #[allow(clippy::too_many_arguments)]
+    fn punctual_lights(
+        &self,
+        frame: &GpuFrame,
+        ray: &Ray,
+        d: V3,
+        t: f32,
+        n: V3,
+        mut light: V3,
+        c: &mut Tally,
+    ) -> V3 {
+        let x = [
+            ray.o[0] + d[0] * t,
+            ray.o[1] + d[1] * t,
+            ray.o[2] + d[2] * t,
+        ];
+        let p = [
+            x[0] + n[0] * frame.ray_offset,
+            x[1] + n[1] * frame.ray_offset,
+            x[2] + n[2] * frame.ray_offset,
+        ];
+        let f = |w: u32| f32::from_bits(self.word(w));
+        for i in 0..frame.light_count {
+            let base = frame.lights + LIGHT_WORDS * i;
+            let kind = self.word(base + 3);
+            let lp = [f(base), f(base + 1), f(base + 2)];
+            let color = [f(base + 4), f(base + 5), f(base + 6)];
+            let range = f(base + 7);
+            let dir = [f(base + 8), f(base + 9), f(base + 10)];
+            let (scale, offset) = (f(base + 11), f(base + 12));
+            let mut l = lp;
+            let mut dist = MISS;
+            let mut atten = 1.0f32;
+            if kind != LIGHT_DIRECTIONAL {
+                let v = sub(lp, x);
+                let d2 = dot(v, v);
+                if d2 > 0.0 {
+                    dist = d2.sqrt();
+                    l = [v[0] / dist, v[1] / dist, v[2] / dist];
+                    atten = 1.0 / d2;
+                    if range > 0.0 {
+                        let q = dist / range;
+                        let q2 = q * q;
+                        atten *= fmin(fmax(1.0 - q2 * q2, 0.0), 1.0);
+                    }
+                    if kind == LIGHT_SPOT {
+                        let cd = -dot(dir, l);
+                        let s = fmin(fmax(cd * scale + offset, 0.0), 1.0);
+                        atten *= s * s;
+                    }
+                } else {
+                    atten = 0.0;
+                }
+            }
+            let ndotl = dot(n, l);
+            if ndotl > 0.0 && atten > 0.0 {
+                let shadow = make_ray(p, l);
+                c.shadow = [1.0; 3];
+                if self.trace(frame, &shadow, 0.0, dist, true, c).is_none() {
+                    let k = atten * ndotl;
+                    light = [
+                        light[0] + color[0] * k * c.shadow[0],
+                        light[1] + color[1] * k * c.shadow[1],
+                        light[2] + color[2] * k * c.shadow[2],
+                    ];
+                }
+            }
+        }
+        light
     }
 
     /// The shaded colour of primary ray `d` (shade.wgsl's `radiance`): front to back, each

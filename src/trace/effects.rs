@@ -13,6 +13,7 @@
 //! | `alpha-test` | 1 | `MASK`: the method's any-hit code on every candidate | `MASK` triangles are opaque |
 //! | `blend` | 2 | `BLEND`: primary rays composite the surface by its alpha, front to back, and go on behind it; shadow rays pass `1 − α` | `BLEND` triangles are opaque |
 //! | `transmission` | 4 | `KHR_materials_transmission` (+ `KHR_materials_volume`): the transmitted share passes, tinted by albedo × the volume's attenuation | transmissive triangles are opaque |
+//! | `lights` | 8 | every `KHR_lights_punctual` light (directional, point, spot: intensity, colour, range, cones), a shadow ray each ([`super::lights`]) | one white sun: the first directional light, or the default sun |
 //!
 //! `blend` and `transmission` are the *layered* effects: a primary ray that meets such a
 //! surface shades it, weighs it, and is traced on from the same origin beyond it, up to
@@ -34,12 +35,15 @@ pub const EFFECT_ALPHA_TEST: u32 = 1;
 pub const EFFECT_BLEND: u32 = 2;
 /// `EFFECTS` bit: transmission.
 pub const EFFECT_TRANSMISSION: u32 = 4;
+/// `EFFECTS` bit: the scene's punctual lights, a shadow ray each.
+pub const EFFECT_LIGHTS: u32 = 8;
 
 /// The effects, with their names on the command line and in JSON.
-pub const EFFECT_NAMES: [(&str, u32); 3] = [
+pub const EFFECT_NAMES: [(&str, u32); 4] = [
     ("alpha-test", EFFECT_ALPHA_TEST),
     ("blend", EFFECT_BLEND),
     ("transmission", EFFECT_TRANSMISSION),
+    ("lights", EFFECT_LIGHTS),
 ];
 
 /// A set of effects (`EFFECT_*` bits).
@@ -53,14 +57,17 @@ impl TraceEffects {
     pub const ALPHA_TEST: TraceEffects = TraceEffects(EFFECT_ALPHA_TEST);
     /// Every effect.
     pub const ALL: TraceEffects =
-        TraceEffects(EFFECT_ALPHA_TEST | EFFECT_BLEND | EFFECT_TRANSMISSION);
+        TraceEffects(EFFECT_ALPHA_TEST | EFFECT_BLEND | EFFECT_TRANSMISSION | EFFECT_LIGHTS);
 
     /// The set of `bits` (unknown bits dropped).
     pub const fn from_bits(bits: u32) -> TraceEffects {
         TraceEffects(bits & TraceEffects::ALL.0)
     }
 
-    /// What `scene` calls for: the effects of the materials its triangles use.
+    /// What `scene` calls for: the effects of the materials its triangles use, and `lights`
+    /// where it has point or spot lights or more than one directional light. A single
+    /// directional light is the sun path's sun: white, at the exposure's strength (its colour
+    /// shows with `lights` asked for).
     pub fn of(scene: &Scene) -> TraceEffects {
         TraceEffects::calls_for(&Effects::of(scene))
     }
@@ -76,6 +83,10 @@ impl TraceEffects {
         }
         if !effects.transmission.is_empty() {
             bits |= EFFECT_TRANSMISSION;
+        }
+        let l = effects.lights;
+        if l.point + l.spot > 0 || l.directional > 1 {
+            bits |= EFFECT_LIGHTS;
         }
         TraceEffects(bits)
     }
@@ -123,8 +134,7 @@ impl TraceEffects {
     }
 
     /// Parses `auto` (what `scene` calls for), `none`, or a comma list of
-    /// `alpha-test,blend,transmission` (`lights` is named in the issue but not yet simulated:
-    /// an error says so).
+    /// `alpha-test,blend,transmission,lights`.
     pub fn parse(s: &str, scene: &Scene) -> Result<TraceEffects, String> {
         match EffectsChoice::parse(s)? {
             EffectsChoice::Auto => Ok(TraceEffects::of(scene)),
@@ -174,14 +184,6 @@ impl EffectsChoice {
         for name in s.split(',').map(str::trim) {
             match EFFECT_NAMES.iter().find(|(n, _)| *n == name) {
                 Some((_, b)) => bits |= b,
-                None if name == "lights" => {
-                    return Err(
-                        "effect 'lights' (KHR_lights_punctual) is not simulated yet: \
-                                the tracer lights every scene by its first directional light \
-                                or the default sun"
-                            .to_owned(),
-                    );
-                }
                 None => {
                     return Err(format!(
                         "unknown effect '{name}': auto, none, or a comma list of {}",

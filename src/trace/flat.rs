@@ -24,7 +24,7 @@ use glam::Vec3;
 
 use super::bvh::{Bvh, BvhStats, STACK_SIZE};
 use super::camera::{Camera, DEFAULT_SUN_DIRECTION};
-use super::effects::{EFFECT_BLEND, TraceEffects};
+use super::effects::{EFFECT_BLEND, EFFECT_LIGHTS, TraceEffects};
 use super::layout::*;
 use super::method::Method;
 use super::{TraceError, check_size};
@@ -104,6 +104,10 @@ pub struct TraceScene {
     pub srgb_to_linear: u32,
     /// Word offset of the linear → sRGB table.
     pub linear_to_srgb: u32,
+    /// Word offset of the light table (`lights` effect), 0 without.
+    pub light_table: u32,
+    /// Lights in it.
+    pub light_count: u32,
     /// What the method reads.
     pub memory: MethodMemory,
 }
@@ -446,6 +450,15 @@ impl TraceScene {
             memory.blend_maps = blend.maps.iter().map(|m| m.as_bytes().len() as u64).sum();
         }
 
+        // The light table, for the lights effect.
+        let (mut light_table, mut light_count) = (0, 0);
+        if effects.has(EFFECT_LIGHTS) {
+            let lights = super::lights::light_table(scene);
+            light_table = offset(&blob)?;
+            light_count = lights.len() as u32;
+            blob.extend_from_slice(bytemuck::cast_slice(&lights));
+        }
+
         let shades = geometry
             .shades
             .iter()
@@ -469,6 +482,8 @@ impl TraceScene {
             map_table,
             srgb_to_linear: srgb_to_linear_at,
             linear_to_srgb: linear_to_srgb_at,
+            light_table,
+            light_count,
             memory,
         })
     }
@@ -497,12 +512,13 @@ impl TraceScene {
             to_sun: self.geometry.to_sun.to_array(),
             ray_offset: (diagonal * 1e-4).max(1e-5),
             sky: [0.45, 0.62, 0.9],
-            sun_strength: 0.85,
+            sun_strength: super::lights::BRIGHTEST as f32,
             ground: [0.18, 0.16, 0.14],
             ambient: 0.22,
             map_table: self.map_table,
             overlay: OVERLAY_OFF,
-            pad: [0; 2],
+            lights: self.light_table,
+            light_count: self.light_count,
         })
     }
 

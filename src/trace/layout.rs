@@ -183,7 +183,7 @@ const _: () = assert!(std::mem::size_of::<GpuMaterial>() == 64);
 /// struct Frame { origin: vec3<f32>, width: u32, corner: vec3<f32>, height: u32,
 ///                du: vec3<f32>, srgb_to_linear: u32, dv: vec3<f32>, linear_to_srgb: u32,
 ///                to_sun: vec3<f32>, ray_offset: f32, sky: vec3<f32>, sun_strength: f32,
-///                ground: vec3<f32>, ambient: f32, map_table: u32, overlay: u32, pad1: u32, pad2: u32 }
+///                ground: vec3<f32>, ambient: f32, map_table: u32, overlay: u32, lights: u32, light_count: u32 }
 /// ```
 ///
 /// Pixel `(x, y)` (row 0 at the top) shoots from `origin` along the unnormalised
@@ -230,8 +230,11 @@ pub struct GpuFrame {
     pub map_table: u32,
     /// [`OVERLAY_OFF`] or [`OVERLAY_STATES`].
     pub overlay: u32,
-    /// Zero.
-    pub pad: [u32; 2],
+    /// Word offset of the light table ([`GpuLight`] records) in the blob, where the
+    /// effects hold `lights` (else 0, and the sun above lights the frame).
+    pub lights: u32,
+    /// Lights in the table.
+    pub light_count: u32,
 }
 const _: () = assert!(std::mem::size_of::<GpuFrame>() == 128);
 
@@ -406,3 +409,52 @@ pub struct Counters {
     pub pad: u32,
 }
 const _: () = assert!(std::mem::size_of::<Counters>() == 32);
+
+/// [`GpuLight::kind`]: a directional light (`position` holds the unit vector toward it).
+pub const LIGHT_DIRECTIONAL: u32 = 0;
+/// [`GpuLight::kind`]: a point light.
+pub const LIGHT_POINT: u32 = 1;
+/// [`GpuLight::kind`]: a spot light.
+pub const LIGHT_SPOT: u32 = 2;
+/// Words per [`GpuLight`] in the blob.
+pub const LIGHT_WORDS: u32 = 16;
+
+/// One `KHR_lights_punctual` light as both tracers read it, 64 bytes = 16 blob words at
+/// `frame.lights + 16·i` (read word by word, `bitcast<f32>` for the floats):
+///
+/// ```wgsl
+/// // position: vec3 (words 0-2), kind (3), color: vec3 (4-6), range (7),
+/// // direction: vec3 (8-10), spot_scale (11), spot_offset (12), 3 zero words
+/// ```
+///
+/// - `position`: a point or spot light's world position; for a directional light the unit
+///   vector toward it (minus the direction it shines).
+/// - `color`: linear RGB × intensity × the exposure (`trace::lights`): what the light adds
+///   at normal incidence at 1 m (any distance for a directional light).
+/// - `range`: glTF's `range` (0: infinite); the influence fades as
+///   `clamp(1 - (d / range)^4, 0, 1)` times the inverse square `1 / d²`.
+/// - `direction`: the unit direction a spot light shines.
+/// - `spot_scale`, `spot_offset`: glTF's cone terms, `1 / max(0.001, cos inner - cos outer)`
+///   and `-cos outer · scale`, computed in f64; the cone factor is
+///   `clamp(cos θ · scale + offset, 0, 1)²`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuLight {
+    /// Position, or the unit vector toward a directional light.
+    pub position: [f32; 3],
+    /// [`LIGHT_DIRECTIONAL`], [`LIGHT_POINT`] or [`LIGHT_SPOT`].
+    pub kind: u32,
+    /// Colour × intensity × exposure.
+    pub color: [f32; 3],
+    /// Range, 0 for infinite.
+    pub range: f32,
+    /// A spot light's direction.
+    pub direction: [f32; 3],
+    /// Cone scale.
+    pub spot_scale: f32,
+    /// Cone offset.
+    pub spot_offset: f32,
+    /// Zero.
+    pub pad: [u32; 3],
+}
+const _: () = assert!(std::mem::size_of::<GpuLight>() == 4 * LIGHT_WORDS as usize);

@@ -6,7 +6,8 @@
 //! | [`bvh`] | binned-SAH BVH build, flattened into [`layout::GpuNode`]s |
 //! | [`layout`] | the `#[repr(C)]` structs shared with WGSL, with their WGSL decode |
 //! | [`method`] | the alpha-test methods and which of them run here |
-//! | [`effects`] | [`TraceEffects`]: what a frame simulates (alpha test, blend, transmission) |
+//! | [`effects`] | [`TraceEffects`]: what a frame simulates (alpha test, blend, transmission, lights) |
+//! | [`lights`] | the light table of the `lights` effect, and its model |
 //! | [`camera`] | the pinhole camera, the default framing and the default sun |
 //! | [`flat`] | [`TraceScene`]: a scene + method (+ micromaps) as the arrays both tracers read |
 //! | [`trees`] | the bake's succinct trees packed into the blob for the `tree*` methods |
@@ -38,6 +39,7 @@ pub mod cpu;
 pub mod effects;
 pub mod flat;
 pub mod layout;
+pub mod lights;
 pub mod method;
 pub mod trees;
 

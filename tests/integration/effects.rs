@@ -9,7 +9,9 @@ use ommscope::micromap::bake::LevelChoice;
 use ommscope::scene::bake::{BakeSettings, bake_scene};
 use ommscope::scene::generate::known_answer as ka;
 use ommscope::scene::{Scene, load};
-use ommscope::trace::effects::{EFFECT_ALPHA_TEST, EFFECT_BLEND, EFFECT_TRANSMISSION};
+use ommscope::trace::effects::{
+    EFFECT_ALPHA_TEST, EFFECT_BLEND, EFFECT_LIGHTS, EFFECT_TRANSMISSION,
+};
 use ommscope::trace::layout::GpuFrame;
 use ommscope::trace::{Camera, EffectsChoice, Method, TraceEffects, TraceGeometry, TraceScene};
 
@@ -60,7 +62,10 @@ fn each_scene_calls_for_its_effects_and_the_list_parses() {
     let builtin = load::open("builtin").unwrap();
     assert_eq!(TraceEffects::of(&builtin), TraceEffects::ALPHA_TEST);
     let vase = shared("GlassVaseFlowers");
-    assert_eq!(TraceEffects::of(&vase), TraceEffects::ALL);
+    assert_eq!(
+        TraceEffects::of(&vase),
+        TraceEffects::ALL.with(EFFECT_LIGHTS, false)
+    );
     let lamp = shared("StainedGlassLamp");
     assert!(TraceEffects::of(&lamp).has(EFFECT_BLEND));
     assert!(!TraceEffects::of(&lamp).has(EFFECT_TRANSMISSION));
@@ -83,15 +88,20 @@ fn each_scene_calls_for_its_effects_and_the_list_parses() {
         set(" blend , alpha-test ").bits(),
         EFFECT_BLEND | EFFECT_ALPHA_TEST
     );
-    assert_eq!(set("alpha-test,blend,transmission"), TraceEffects::ALL);
+    assert_eq!(
+        set("alpha-test,blend,transmission,lights"),
+        TraceEffects::ALL
+    );
     assert_eq!(
         TraceEffects::ALL.to_string(),
-        "alpha-test,blend,transmission"
+        "alpha-test,blend,transmission,lights"
     );
+    assert_eq!(set("lights").bits(), EFFECT_LIGHTS);
     let err = EffectsChoice::parse("alpha-test,glow").unwrap_err();
     assert!(err.contains("unknown effect 'glow'"), "{err}");
-    let err = EffectsChoice::parse("lights").unwrap_err();
-    assert!(err.contains("not simulated yet"), "{err}");
+    // One sun needs no light loop; a spot light does.
+    assert!(!TraceEffects::of(&builtin).has(EFFECT_LIGHTS));
+    assert_eq!(TraceEffects::of(&ka::spot_scene()).bits(), EFFECT_LIGHTS);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -236,7 +246,8 @@ fn reachable(method: Method, effects: TraceEffects) -> HashSet<String> {
 }
 
 /// Each effect's code (the method's any-hit for alpha-test, `blend_alpha` for blend,
-/// `transmitted` for transmission, `layer_hit` for either layered one) is reachable from the
+/// `transmitted` for transmission, `layer_hit` for either layered one, `punctual_lights` for
+/// lights) is reachable from the
 /// pipeline's entry point exactly when its effect is compiled in: what is built for builtin
 /// holds no blend or transmission path, what is built for GlassVaseFlowers holds both.
 #[test]
@@ -248,7 +259,9 @@ fn a_pipeline_holds_no_code_for_an_effect_it_lacks() {
         builtin,
         TraceEffects::from_bits(EFFECT_BLEND),
         TraceEffects::from_bits(EFFECT_TRANSMISSION),
+        TraceEffects::from_bits(EFFECT_LIGHTS),
         vase,
+        TraceEffects::ALL,
     ];
     // The function that only each effect's paths call.
     let marks = [
@@ -256,6 +269,7 @@ fn a_pipeline_holds_no_code_for_an_effect_it_lacks() {
         (EFFECT_BLEND, "blend_alpha"),
         (EFFECT_TRANSMISSION, "transmitted"),
         (EFFECT_BLEND | EFFECT_TRANSMISSION, "layer_hit"),
+        (EFFECT_LIGHTS, "punctual_lights"),
     ];
     for method in [Method::Texture, Method::RAW4] {
         for set in sets {
@@ -644,4 +658,61 @@ fn blend_maps_cut_texture_reads_and_keep_the_image() {
     let two = flatten(&scene, Method::RAW2, effects);
     assert_eq!(two.memory.blend_maps, 0);
     assert_eq!(two.render_cpu(&frame).1.layer_known, 0);
+}
+
+/// A spot light [`ka::SPOT_HEIGHT`] above a white floor, shining down with a 10° / 20° cone:
+/// under it the floor gets ambient + 0.85 · cone · cos / d² (the spot is the brightest light,
+/// so the exposure makes it 0.85 at 1 m), full inside the inner cone, the glTF smooth falloff
+/// between, ambient alone outside the outer cone; on the CPU and the GPU, within 2/255.
+#[test]
+fn the_spot_light_lights_its_cone_as_the_model_says() {
+    let scene = ka::spot_scene();
+    let flat = flatten(&scene, Method::Texture, TraceEffects::of(&scene));
+    assert_eq!(flat.light_count, 1);
+    let frame = known_answer_frame(&flat);
+    let (cpu, _) = flat.render_cpu(&frame);
+    let h = ka::SPOT_HEIGHT as f64;
+    let (cos_in, cos_out) = (
+        (ka::SPOT_INNER_DEGREES as f64).to_radians().cos(),
+        (ka::SPOT_OUTER_DEGREES as f64).to_radians().cos(),
+    );
+    let expect = |r: f64| -> [f32; 3] {
+        let d2 = h * h + r * r;
+        let cos = h / d2.sqrt();
+        let cone = ((cos - cos_out) / (cos_in - cos_out))
+            .clamp(0.0, 1.0)
+            .powi(2);
+        let light = frame.ambient as f64 + 0.85 * cone * cos / d2;
+        ka::FLOOR.map(|c| (c as f64 * light) as f32)
+    };
+    let probes = [
+        ("centre", 0.0),
+        ("inside the inner cone", h * 5f64.to_radians().tan()),
+        ("in the falloff", h * 15f64.to_radians().tan()),
+        ("outside the outer cone", h * 30f64.to_radians().tan()),
+    ];
+    let check = |who: &str, pixels: &[u32]| {
+        for (name, r) in probes {
+            let (px, py) = pixel_of(&frame, r as f32, 0.0, 0.0);
+            let got = pixels[(py * frame.width + px) as usize].to_le_bytes();
+            let want = expect(r);
+            for c in 0..3 {
+                assert!(
+                    (got[c] as i32 - srgb8(want[c])).abs() <= TOLERANCE,
+                    "{who}, {name} (r = {r:.3}): channel {c} got {}, want {} ({want:?})",
+                    got[c],
+                    srgb8(want[c])
+                );
+            }
+        }
+    };
+    check("cpu", &cpu);
+    // The falloff lies between the full cone's value and the ambient alone.
+    let falloff = expect(h * 15f64.to_radians().tan())[0];
+    assert!(falloff < expect(0.0)[0] && falloff > expect(h)[0]);
+    let Some(ctx) = adapter_or_skip() else { return };
+    let renderer = Renderer::new(&ctx, &flat, frame.width, frame.height).unwrap();
+    let gpu = renderer.render(&frame, true).unwrap().pixels.unwrap();
+    check("gpu", &gpu);
+    assert_eq!(gpu, cpu, "the GPU image is the CPU's");
 }

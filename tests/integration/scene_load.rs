@@ -1445,8 +1445,8 @@ fn lights_are_placed_in_world_space() {
         "extensionsUsed": ["KHR_lights_punctual"],
         "extensions": { "KHR_lights_punctual": { "lights": [
             { "type": "directional", "color": [1, 0.9, 0.8], "intensity": 3 },
-            { "type": "point", "intensity": 20 },
-            { "type": "spot", "spot": { "outerConeAngle": 0.5 } },
+            { "type": "point", "intensity": 20, "range": 7.5 },
+            { "type": "spot", "spot": { "innerConeAngle": 0.25, "outerConeAngle": 0.5 } },
         ] } },
         "meshes": [{ "primitives": [prim] }],
         "nodes": [
@@ -1482,9 +1482,13 @@ fn lights_are_placed_in_world_space() {
         scene.lights[2].kind,
         LightKind::Spot {
             position: Vec3::new(0., 1., 0.),
-            direction: Vec3::NEG_Z
+            direction: Vec3::NEG_Z,
+            inner_cone_angle: 0.25,
+            outer_cone_angle: 0.5,
         }
     );
+    assert_eq!(scene.lights[0].range, None);
+    assert_eq!(scene.lights[1].range, Some(7.5));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1630,8 +1634,8 @@ fn effects_list_what_the_scene_calls_for_and_count_only_used_materials() {
         "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_transmission",
                            "KHR_materials_volume", "KHR_materials_emissive_strength"],
         "extensions": { "KHR_lights_punctual": { "lights": [
-            { "type": "point", "intensity": 20 },
-            { "type": "spot", "spot": { "outerConeAngle": 0.5 } },
+            { "type": "point", "intensity": 20, "range": 7.5 },
+            { "type": "spot", "spot": { "innerConeAngle": 0.25, "outerConeAngle": 0.5 } },
         ] } },
         "materials": [
             { "name": "leaf", "alphaMode": "MASK" },

@@ -22,6 +22,7 @@ override BLEND: bool = (EFFECTS & 2u) != 0u;
 override TRANSMISSION: bool = (EFFECTS & 4u) != 0u;
 override LAYERED: bool = (EFFECTS & 6u) != 0u;
 override LAYERED_FLAGS: u32 = EFFECTS & 6u;
+override LIGHTS: bool = (EFFECTS & 8u) != 0u;
 // Whether MASK candidates run the method's any-hit code.
 override RUNS_ANY_HIT: bool = ALPHA_TEST && METHOD != METHOD_OPAQUE;
 

@@ -19,7 +19,7 @@ struct Frame {
     to_sun: vec3<f32>, ray_offset: f32,
     sky: vec3<f32>, sun_strength: f32,
     ground: vec3<f32>, ambient: f32,
-    map_table: u32, overlay: u32, pad1: u32, pad2: u32,
+    map_table: u32, overlay: u32, lights: u32, light_count: u32,
 }
 
 @group(1) @binding(0) var<storage, read> frame: Frame;
@@ -134,6 +134,67 @@ fn mix_half(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
 
 struct Lit { color: vec3<f32>, albedo: vec3<f32>, m: Material }
 
+fn light_word(w: u32) -> f32 {
+    return bitcast<f32>(blob[w]);
+}
+
+// `light` plus what every light of the table adds at hit t along the ray (direction d) with
+// normal n, a shadow ray each (`trace::lights` has the model, `trace::layout::GpuLight` the
+// record).
+fn punctual_lights(ray: Ray, d: vec3<f32>, t: f32, n: vec3<f32>, light0: vec3<f32>) -> vec3<f32> {
+    var light = light0;
+    let x = ray.o + d * t;
+    let p = x + n * frame.ray_offset;
+    for (var i = 0u; i < frame.light_count; i++) {
+        let base = frame.lights + LIGHT_WORDS * i;
+        let kind = blob[base + 3u];
+        let lp = vec3<f32>(light_word(base), light_word(base + 1u), light_word(base + 2u));
+        let color = vec3<f32>(light_word(base + 4u), light_word(base + 5u), light_word(base + 6u));
+        let range = light_word(base + 7u);
+        let dir = vec3<f32>(light_word(base + 8u), light_word(base + 9u), light_word(base + 10u));
+        let scale = light_word(base + 11u);
+        let offset = light_word(base + 12u);
+        var l = lp;
+        var dist = MISS;
+        var atten = 1.0;
+        if (kind != LIGHT_DIRECTIONAL) {
+            let v = lp - x;
+            let d2 = dot3(v, v);
+            if (d2 > 0.0) {
+                dist = sqrt(d2);
+                l = vec3<f32>(v.x / dist, v.y / dist, v.z / dist);
+                atten = 1.0 / d2;
+                if (range > 0.0) {
+                    let q = dist / range;
+                    let q2 = q * q;
+                    atten = atten * fmin(fmax(1.0 - q2 * q2, 0.0), 1.0);
+                }
+                if (kind == LIGHT_SPOT) {
+                    let cd = -dot3(dir, l);
+                    let s = fmin(fmax(cd * scale + offset, 0.0), 1.0);
+                    atten = atten * (s * s);
+                }
+            } else {
+                atten = 0.0;
+            }
+        }
+        let ndotl = dot3(n, l);
+        if (ndotl > 0.0 && atten > 0.0) {
+            let shadow = make_ray(p, l);
+            c_shadow = vec3<f32>(1.0, 1.0, 1.0);
+            if (!trace(shadow, 0.0, dist, true).found) {
+                let k = atten * ndotl;
+                light = vec3<f32>(
+                    light.x + color.x * k * c_shadow.x,
+                    light.y + color.y * k * c_shadow.y,
+                    light.z + color.z * k * c_shadow.z,
+                );
+            }
+        }
+    }
+    return light;
+}
+
 // The lit colour of hit `hit` of `ray` (direction d): albedo × (ambient + the sun where its
 // shadow ray gets through, times what that ray still carries).
 fn shade_hit(ray: Ray, d: vec3<f32>, hit: Hit) -> Lit {
@@ -145,8 +206,12 @@ fn shade_hit(ray: Ray, d: vec3<f32>, hit: Hit) -> Lit {
     if (dot3(n, d) > 0.0) {
         n = -n;
     }
-    let ndotl = dot3(n, frame.to_sun);
     var light = vec3<f32>(frame.ambient, frame.ambient, frame.ambient);
+    if (LIGHTS) {
+        light = punctual_lights(ray, d, hit.t, n, light);
+        return Lit(vec3<f32>(a.x * light.x, a.y * light.y, a.z * light.z), a, m);
+    }
+    let ndotl = dot3(n, frame.to_sun);
     if (ndotl > 0.0) {
         let p = ray.o + d * hit.t + n * frame.ray_offset;
         let shadow = make_ray(p, frame.to_sun);

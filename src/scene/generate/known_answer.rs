@@ -113,6 +113,41 @@ pub fn scene() -> Scene {
             },
             color: Vec3::ONE,
             intensity: 1.0,
+            range: None,
+        }],
+        ..Scene::default()
+    }
+}
+
+/// The spot light's height above the floor of [`spot_scene`].
+pub const SPOT_HEIGHT: f32 = 4.0;
+/// Its inner cone angle, degrees.
+pub const SPOT_INNER_DEGREES: f32 = 10.0;
+/// Its outer cone angle, degrees.
+pub const SPOT_OUTER_DEGREES: f32 = 20.0;
+/// Its intensity, candela (the exposure scales it away: it is the scene's brightest light).
+pub const SPOT_INTENSITY: f32 = 16.0;
+/// The floor's colour.
+pub const FLOOR: [f32; 3] = [0.9, 0.9, 0.9];
+
+/// The lights' known-answer scene: a white floor at z = 0 (x, y in −4 … 4, facing +z), lit
+/// only by one spot light [`SPOT_HEIGHT`] above its centre shining straight down, with a
+/// [`SPOT_INNER_DEGREES`] / [`SPOT_OUTER_DEGREES`] cone; the camera as in [`scene`].
+pub fn spot_scene() -> Scene {
+    Scene {
+        name: "lights known-answer".to_owned(),
+        triangles: quad((-4.0, 4.0), (-4.0, 4.0), 0.0, 0).to_vec(),
+        materials: vec![material("floor", FLOOR, 1.0, AlphaMode::Opaque)],
+        lights: vec![Light {
+            kind: LightKind::Spot {
+                position: Vec3::new(0.0, 0.0, SPOT_HEIGHT),
+                direction: Vec3::new(0.0, 0.0, -1.0),
+                inner_cone_angle: SPOT_INNER_DEGREES.to_radians(),
+                outer_cone_angle: SPOT_OUTER_DEGREES.to_radians(),
+            },
+            color: Vec3::ONE,
+            intensity: SPOT_INTENSITY,
+            range: None,
         }],
         ..Scene::default()
     }

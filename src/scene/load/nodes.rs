@@ -222,15 +222,21 @@ pub(super) fn lights(
         let kind = match light.kind() {
             gltf::khr_lights_punctual::Kind::Directional => LightKind::Directional { direction },
             gltf::khr_lights_punctual::Kind::Point => LightKind::Point { position },
-            gltf::khr_lights_punctual::Kind::Spot { .. } => LightKind::Spot {
+            gltf::khr_lights_punctual::Kind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            } => LightKind::Spot {
                 position,
                 direction,
+                inner_cone_angle,
+                outer_cone_angle,
             },
         };
         out.push(Light {
             kind,
             color: Vec3::from(light.color()),
             intensity: light.intensity(),
+            range: light.range(),
         });
     }
     out
