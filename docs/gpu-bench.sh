@@ -42,14 +42,17 @@ for scene in builtin "$FLOWERS"; do
   "$BIN" bench "$scene" --methods all --frames 60 --warmup 5 --size 640x360 \
     --traversal both --json >"$OUT_DIR/bench-$name.json"
 done
+# What the glass costs: the alpha test alone against what the scene calls for.
+"$BIN" bench "$FLOWERS" --methods texture,raw4,tree4-cr --frames 60 --warmup 5 --size 640x360 \
+  --effects 'alpha-test;auto' --json >"$OUT_DIR/bench-effects-GlassVaseFlowers.json"
 "$BIN" eval builtin --quick --out "$OUT_DIR/eval-builtin" >"$OUT_DIR/eval-builtin.log"
 
 # The table: method, traversal, p50 and p95 per scene.
 python3 - "$OUT_DIR" <<'PY'
 import json, os, sys
 out = sys.argv[1]
-lines = ["| scene | method | traversal | p50 ms | p95 ms | outliers | × texture |",
-         "|---|---|---|---:|---:|---:|---:|"]
+lines = ["| scene | method | effects | traversal | p50 ms | p95 ms | outliers | × texture |",
+         "|---|---|---|---|---:|---:|---:|---:|"]
 for f in sorted(os.listdir(out)):
     if not (f.startswith("bench-") and f.endswith(".json")):
         continue
@@ -58,7 +61,8 @@ for f in sorted(os.listdir(out)):
         if not r["available"]:
             continue
         ratio = r["ratio_to_texture"]
-        lines.append(f"| {doc['scene']} | {r['method']} | {r['traversal']} | {r['median_ms']:.3f} "
+        effects = ",".join(r.get("effects", [])) or "none"
+        lines.append(f"| {doc['scene']} | {r['method']} | {effects} | {r['traversal']} | {r['median_ms']:.3f} "
                      f"| {r['p95_ms']:.3f} | {r['outliers']} | "
                      f"{'—' if ratio is None else f'{ratio:.2f}'} |")
 open(os.path.join(out, "table.md"), "w").write("\n".join(lines) + "\n")

@@ -7,10 +7,9 @@
 //! transmission texture; `KHR_materials_volume` adds a thickness and an attenuation. It emits
 //! when its emissive factor (times `KHR_materials_emissive_strength`) is not black.
 //!
-//! What the tracer does with each effect today: MASK is alpha-tested (with micromaps); BLEND and
-//! transmission are traced as opaque; the first directional light (or the default sun) casts
-//! the one shadow ray per pixel. The effects are recorded so that the renderer can compile in
-//! exactly these and nothing else.
+//! What the tracer does with them: [`crate::trace::TraceEffects::of`] turns them into the set of
+//! effects a frame simulates (alpha test, blend, transmission, lights), and each pipeline is
+//! compiled with exactly that set (`trace::effects`). Emission is recorded but not simulated.
 //!
 //! Cost: O(triangles + materials + lights), once per scene.
 

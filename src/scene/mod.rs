@@ -12,10 +12,11 @@
 //!
 //! - `OPAQUE`: no alpha test at all, no micromap; the renderer runs no any-hit code for it.
 //! - `MASK`: an alpha test `alpha >= alphaCutoff` (default 0.5) with
-//!   `alpha = baseColorFactor.a × texture alpha`; only these triangles get micromaps.
-//! - `BLEND`: traced as opaque, with no micromap. Blending needs ordered compositing of every
-//!   layer along the ray, not a binary test, and an opacity micromap can only describe a binary
-//!   test; treating BLEND as a MASK would invent a cutoff the asset never asked for.
+//!   `alpha = baseColorFactor.a × texture alpha`; these triangles get the alpha-test micromaps.
+//! - `BLEND`: composited front to back by that alpha under the tracer's `blend` effect
+//!   (`trace::effects`), traced as opaque without it. Its micromap is not an alpha test (that
+//!   would invent a cutoff the asset never asked for) but a coverage map: transparent where the
+//!   alpha is exactly 0, opaque where exactly 1, unknown between ([`blend_bake`]).
 
 pub mod bake;
 pub mod blend_bake;
@@ -115,7 +116,7 @@ pub enum AlphaMode {
         /// `alphaCutoff`.
         cutoff: f32,
     },
-    /// Alpha blending (traced as opaque, see the module docs).
+    /// Alpha blending (composited under the `blend` effect, see the module docs).
     Blend,
 }
 
