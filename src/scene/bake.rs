@@ -394,28 +394,11 @@ fn bake_from(
     // Stage 1, choose levels, and find the triangles whose bake inputs are identical
     // (same material, level and UV corners, bit for bit): foliage cards that share a texture
     // region are baked once. Reuse of identical *outputs* is found again by the builder.
-    let mut jobs: Vec<(u32, Level)> = Vec::new();
-    let mut job_of_input: HashMap<(u32, u32, [[u32; 2]; 3]), usize> = HashMap::new();
-    let mut job_of_triangle: Vec<Option<usize>> = Vec::with_capacity(masked.len());
-    for &t in &masked {
-        let tri = &scene.triangles[t as usize];
-        let Some(baker) = bakers[tri.material as usize].as_ref() else {
-            job_of_triangle.push(None);
-            continue;
-        };
-        let uvs = tri.uvs.map(|p| [p.x, p.y]);
-        let level = match baker.test().texture {
-            Some(tex) => settings.level.level_for(uvs, tex.width, tex.height),
-            // No texture: one state everywhere; level 0 is exact.
-            None => Level::new(0).unwrap_or(Level::MAX),
-        };
-        let key = (tri.material, level.get(), uvs.map(|p| p.map(f32::to_bits)));
-        let job = *job_of_input.entry(key).or_insert_with(|| {
-            jobs.push((t, level));
-            jobs.len() - 1
-        });
-        job_of_triangle.push(Some(job));
-    }
+    let (jobs, job_of_triangle) = distinct_jobs(scene, &masked, settings, |m| {
+        bakers[m as usize]
+            .as_ref()
+            .map(|b| b.test().texture.map(|t| (t.width, t.height)))
+    });
     let estimated_work = check_work(scene, settings, &bakers, &jobs)?;
 
     // Stage 2, classify each distinct input, in parallel.
@@ -465,6 +448,41 @@ fn bake_from(
         blend_seconds: 0.0,
     };
     with_blend(scene, settings, bake)
+}
+
+/// The distinct bake inputs among `triangles`, and each triangle's: triangles with the same
+/// material, level and UV corners (bit for bit) share one job `(first triangle, level)`.
+/// `texture_of(material)` is `None` for a material that is not baked (its triangles get no
+/// job), `Some(None)` for one without a texture (level 0: one state everywhere is exact), and
+/// `Some(Some((width, height)))` otherwise (the level from `settings.level`).
+pub(crate) fn distinct_jobs(
+    scene: &Scene,
+    triangles: &[u32],
+    settings: &BakeSettings,
+    texture_of: impl Fn(u32) -> Option<Option<(u32, u32)>>,
+) -> (Vec<(u32, Level)>, Vec<Option<usize>>) {
+    let mut jobs: Vec<(u32, Level)> = Vec::new();
+    let mut job_of_input: HashMap<(u32, u32, [[u32; 2]; 3]), usize> = HashMap::new();
+    let mut job_of_triangle = Vec::with_capacity(triangles.len());
+    for &t in triangles {
+        let tri = &scene.triangles[t as usize];
+        let Some(texture) = texture_of(tri.material) else {
+            job_of_triangle.push(None);
+            continue;
+        };
+        let uvs = tri.uvs.map(|p| [p.x, p.y]);
+        let level = match texture {
+            Some((w, h)) => settings.level.level_for(uvs, w, h),
+            None => Level::new(0).unwrap_or(Level::MAX),
+        };
+        let key = (tri.material, level.get(), uvs.map(|p| p.map(f32::to_bits)));
+        let job = *job_of_input.entry(key).or_insert_with(|| {
+            jobs.push((t, level));
+            jobs.len() - 1
+        });
+        job_of_triangle.push(Some(job));
+    }
+    (jobs, job_of_triangle)
 }
 
 /// Sums the work estimates of the distinct inputs `jobs` (triangle, level) and refuses the

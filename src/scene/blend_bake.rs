@@ -19,15 +19,12 @@
 //! alpha is one constant). Cost: two bakes of each distinct blended triangle; the textures'
 //! square grids are built for the two cutoffs (O(texels) each).
 
-use std::collections::HashMap;
-
 use rayon::prelude::*;
 
-use super::bake::{BakeError, BakeSettings, check_work_by};
+use super::bake::{BakeError, BakeSettings, check_work_by, distinct_jobs};
 use super::{AlphaMode, Scene};
 use crate::micromap::alpha::AlphaTest;
 use crate::micromap::bake::{ALPHA_ERROR, Mode, TriangleBaker};
-use crate::micromap::index::Level;
 use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
 use crate::micromap::state::{Format, OpacityState};
@@ -106,27 +103,11 @@ pub fn bake_blend(scene: &Scene, settings: &BakeSettings) -> Result<Micromaps, B
         }
     }
     // Distinct inputs (material, level, UVs), as for MASK.
-    let mut jobs: Vec<(u32, Level)> = Vec::new();
-    let mut job_of_input: HashMap<(u32, u32, [[u32; 2]; 3]), usize> = HashMap::new();
-    let mut job_of_triangle = Vec::with_capacity(blended.len());
-    for &t in &blended {
-        let tri = &scene.triangles[t as usize];
-        let Some([zero, _]) = bakers[tri.material as usize].as_ref() else {
-            job_of_triangle.push(None);
-            continue;
-        };
-        let uvs = tri.uvs.map(|p| [p.x, p.y]);
-        let level = match zero.test().texture {
-            Some(tex) => settings.level.level_for(uvs, tex.width, tex.height),
-            None => Level::new(0).unwrap_or(Level::MAX),
-        };
-        let key = (tri.material, level.get(), uvs.map(|p| p.map(f32::to_bits)));
-        let job = *job_of_input.entry(key).or_insert_with(|| {
-            jobs.push((t, level));
-            jobs.len() - 1
-        });
-        job_of_triangle.push(Some(job));
-    }
+    let (jobs, job_of_triangle) = distinct_jobs(scene, &blended, settings, |m| {
+        bakers[m as usize]
+            .as_ref()
+            .map(|[zero, _]| zero.test().texture.map(|t| (t.width, t.height)))
+    });
     check_work_by(scene, settings, &jobs, |&(t, level)| {
         let tri = &scene.triangles[t as usize];
         let uvs = tri.uvs.map(|p| [p.x, p.y]);

@@ -565,11 +565,7 @@ impl TraceScene {
     /// `(1 - a) + (a·τ)·(albedo·tint)`, `τ` the transmission under `transmission` (else 0)
     /// (`layer_pass`).
     fn layer_pass(&self, m: &GpuMaterial, flags: u32, a: f32, albedo: V3) -> V3 {
-        let tau = if self.effects.has(EFFECT_TRANSMISSION) && flags & TRIANGLE_TRANSMIT != 0 {
-            m.transmission
-        } else {
-            0.0
-        };
+        let tau = self.layer_transmission(m, flags);
         let s = a * tau;
         let open = 1.0 - a;
         [
@@ -581,12 +577,17 @@ impl TraceScene {
 
     /// The weight of a layered surface's own shading: `a·(1 - τ)` (`layer_weight`).
     fn layer_weight(&self, m: &GpuMaterial, flags: u32, a: f32) -> f32 {
-        let tau = if self.effects.has(EFFECT_TRANSMISSION) && flags & TRIANGLE_TRANSMIT != 0 {
+        a * (1.0 - self.layer_transmission(m, flags))
+    }
+
+    /// The transmission factor of a layered surface under `transmission`, else 0
+    /// (`layer_transmission`).
+    fn layer_transmission(&self, m: &GpuMaterial, flags: u32) -> f32 {
+        if self.effects.has(EFFECT_TRANSMISSION) && flags & TRIANGLE_TRANSMIT != 0 {
             m.transmission
         } else {
             0.0
-        };
-        a * (1.0 - tau)
+        }
     }
 
     /// The any-hit of a candidate on a layered triangle `k` (anyhit.wgsl's `layer_hit`): a
@@ -693,13 +694,13 @@ impl TraceScene {
             if n.count > 0 {
                 for k in n.first as usize..(n.first + n.count) as usize {
                     let tri = &self.geometry.triangles[k];
-                    if let Some((t, u, v)) = intersect(tri, ray, tmin, t_best) {
-                        if self.candidate(frame, k, u, v, shadow, c) {
-                            t_best = t;
-                            best = Some((t, u, v, k));
-                            if shadow {
-                                return best;
-                            }
+                    if let Some((t, u, v)) = intersect(tri, ray, tmin, t_best)
+                        && self.candidate(frame, k, u, v, shadow, c)
+                    {
+                        t_best = t;
+                        best = Some((t, u, v, k));
+                        if shadow {
+                            return best;
                         }
                     }
                 }

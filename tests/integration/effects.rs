@@ -322,7 +322,10 @@ fn pixel_of(frame: &GpuFrame, x: f32, y: f32, z: f32) -> (u32, u32) {
 
 /// The known answers, linear RGB, from the model by hand: every surface is lit at normal
 /// incidence, so a surface of albedo `c` whose sun ray passes `s` shows `c·(A + S·s)`.
-fn known_answers(frame: &GpuFrame) -> Vec<(&'static str, (f32, f32, f32), [f32; 3])> {
+/// A probe: its name, a world point, the expected linear RGB there.
+type Probe = (&'static str, (f32, f32, f32), [f32; 3]);
+
+fn known_answers(frame: &GpuFrame) -> Vec<Probe> {
     let (ambient, sun) = (frame.ambient, frame.sun_strength);
     let lit = |c: [f32; 3], pass: [f32; 3]| -> [f32; 3] {
         std::array::from_fn(|i| c[i] * (ambient + sun * pass[i]))
