@@ -102,6 +102,8 @@ pub fn constants() -> String {
          const TRIANGLE_TRANSMIT: u32 = {TRIANGLE_TRANSMIT}u;\n\
          const MAX_LAYERS: u32 = {MAX_LAYERS}u;\n\
          const LIGHT_WORDS: u32 = {LIGHT_WORDS}u;\n\
+         const MAP_LEVEL_MASK: u32 = {MAP_LEVEL_MASK}u;\n\
+         const MAP_FOUR_STATE: u32 = {MAP_FOUR_STATE}u;\n\
          const LIGHT_DIRECTIONAL: u32 = {LIGHT_DIRECTIONAL}u;\n\
          const LIGHT_SPOT: u32 = {LIGHT_SPOT}u;\n\
          const COVERED: f32 = {COVERED:?};\n\

@@ -15,7 +15,8 @@
 //! The map says transparent (state 0) where the first bake does, opaque (1) where the second
 //! does, unknown-opaque (3) elsewhere. A blended hit on a known micro-triangle then takes
 //! alpha 0 or 1 without a texture read, which is what the texture gives, so the image is the
-//! texture method's pixel for pixel. Materials without a texture get a special index (their
+//! texture method's pixel for pixel. The maps are 4-state in every method's table (2-state
+//! methods included: `trace::flat` marks them). Materials without a texture get a special index (their
 //! alpha is one constant). Cost: two bakes of each distinct blended triangle; the textures'
 //! square grids are built for the two cutoffs (O(texels) each).
 

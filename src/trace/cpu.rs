@@ -320,10 +320,16 @@ impl TraceScene {
         }
         let entry = self.map_table + 2 * omm as u32; // twin reads frame.map_table
         let words = self.word(entry);
-        let level_bits = self.word(entry + 1).min(MAX_LEVEL);
+        let level_word = self.word(entry + 1);
+        let level_bits = (level_word & MAP_LEVEL_MASK).min(MAX_LEVEL);
         let level = Level::new(level_bits).unwrap_or(Level::MAX);
         let index = exact::uv2index(u, v, level);
-        let b = if self.reads_two_state() { 1 } else { 2 };
+        // 2 bits a state for 4-state methods and for 4-state entries (BLEND coverage maps).
+        let b = if self.reads_two_state() && level_word & MAP_FOUR_STATE == 0 {
+            1
+        } else {
+            2
+        };
         let bit = index * b;
         (self.word(words + bit / 32) >> (bit % 32)) & ((1 << b) - 1)
     }
@@ -618,7 +624,7 @@ impl TraceScene {
         // where the alpha is exactly 0 or 1: no texture read there.
         let mut known = None;
         if self.blends(flags) {
-            if self.reads_four_state() && shade.omm != OMM_NONE {
+            if self.method.micromap_format().is_some() && shade.omm != OMM_NONE {
                 let state = self.omm_state(shade.omm, u, v);
                 if state < 2 {
                     c.counters.layer_known += 1;

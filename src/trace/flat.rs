@@ -285,8 +285,9 @@ impl TraceScene {
     /// for. A layered effect uploads what it reads: the alpha texels of the `BLEND`
     /// materials for `blend`. `blend_maps`, the bake's coverage maps of the `BLEND` triangles
     /// ([`crate::scene::blend_bake`]), are packed after the `MASK` maps when the method reads
-    /// 4-state micromaps and the effects blend: a blended hit on a known micro-triangle then
-    /// reads no texture.
+    /// micromaps and the effects blend (4-state maps in every method's table: a tree entry
+    /// carries its bits per state, a raw entry of a 2-state table is marked
+    /// [`MAP_FOUR_STATE`]): a blended hit on a known micro-triangle then reads no texture.
     pub fn with_effects(
         geometry: Arc<TraceGeometry>,
         scene: &Scene,
@@ -387,7 +388,7 @@ impl TraceScene {
             }
             let empty = Micromaps::default();
             let blend = match blend_maps {
-                Some(b) if format == Format::FourState && effects.has(EFFECT_BLEND) => b,
+                Some(b) if effects.has(EFFECT_BLEND) => b,
                 _ => &empty,
             };
             if let Some(got) = blend.format().filter(|&f| f != Format::FourState) {
@@ -409,7 +410,10 @@ impl TraceScene {
                 for (i, map) in all.iter().enumerate() {
                     let at = offset(&blob)?;
                     blob[table_at + 2 * i] = at;
-                    blob[table_at + 2 * i + 1] = map.level().get();
+                    // A 4-state map (a blend map) in a 2-state table says so.
+                    let four = map.format() == Format::FourState && format == Format::TwoState;
+                    blob[table_at + 2 * i + 1] =
+                        map.level().get() | if four { MAP_FOUR_STATE } else { 0 };
                     let bytes = map.as_bytes();
                     blob.extend(bytes.chunks(4).map(|c| {
                         let mut w = [0u8; 4];

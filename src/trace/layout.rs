@@ -246,7 +246,9 @@ const _: () = assert!(std::mem::size_of::<GpuFrame>() == 128);
 /// ```
 ///
 /// The map's states are packed as in `micromap::raw`: micro-triangle `k` at bits
-/// `[k·b, k·b + b)` of the map, bit `j` at bit `j % 32` of word `word_offset + j / 32`.
+/// `[k·b, k·b + b)` of the map, bit `j` at bit `j % 32` of word `word_offset + j / 32`, with
+/// `b` the method's bits per state, or 2 where the level word has [`MAP_FOUR_STATE`] (a BLEND
+/// coverage map in a 2-state method's table). The level is `level & MAP_LEVEL_MASK`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct GpuMapEntry {
@@ -256,6 +258,12 @@ pub struct GpuMapEntry {
     pub level: u32,
 }
 const _: () = assert!(std::mem::size_of::<GpuMapEntry>() == 8);
+
+/// [`GpuMapEntry::level`]: the bits that hold the level.
+pub const MAP_LEVEL_MASK: u32 = 0xffff;
+/// [`GpuMapEntry::level`]: the map holds 4-state states whatever the method's format (a BLEND
+/// coverage map, `crate::scene::blend_bake`).
+pub const MAP_FOUR_STATE: u32 = 1 << 16;
 
 /// [`GpuFrame::overlay`]: shaded image (Lambert, sun shadow rays).
 pub const OVERLAY_OFF: u32 = 0;

@@ -440,8 +440,9 @@ fn the_known_answer_scene_shows_the_expected_colours() {
 }
 
 /// On the shared scenes' glass (BLEND, transmission, both with MASK), the GPU's layered
-/// frames equal the CPU twin's bit for bit, counters included, with the texture method and a
-/// micromap method, and differ from the frames traced with the alpha test alone.
+/// frames equal the CPU twin's bit for bit, counters included, with the texture method and
+/// 4- and 2-state micromap methods (raw and a tree, blend maps included), and differ from the
+/// frames traced with the alpha test alone.
 #[test]
 fn layered_frames_equal_the_cpu_twin_on_the_shared_scenes() {
     let ctx = adapter_or_skip();
@@ -454,7 +455,12 @@ fn layered_frames_equal_the_cpu_twin_on_the_shared_scenes() {
         let scene = shared(name);
         let effects = TraceEffects::of(&scene);
         assert!(effects.layered(), "{name} calls for a layered effect");
-        for method in [Method::Texture, Method::RAW4] {
+        for method in [
+            Method::Texture,
+            Method::RAW4,
+            Method::RAW2,
+            Method::TREE2_CR,
+        ] {
             let flat = flatten(&scene, method, effects);
             let (w, h) = (64, 48);
             let frame = flat.frame(&flat.default_camera(), w, h).unwrap();
@@ -628,39 +634,70 @@ fn blend_maps_know_alpha_0_and_1_exactly() {
     }
 }
 
-/// With a 4-state micromap method, a blended hit on a known micro-triangle reads no texture:
-/// on AlphaBlendModeTest every 4-state method draws the texture method's image pixel for
-/// pixel, with the same layers, fewer texture look-ups and some blended any-hits decided by
-/// the map; 2-state methods carry no coverage map (a 2-state map cannot say "partly
-/// covered"), so theirs all read the texture.
+/// With any micromap method, a blended hit on a known micro-triangle reads no texture: on
+/// AlphaBlendModeTest every micromap method (2- and 4-state, raw and every tree; the blend maps
+/// are 4-state in each) draws the image it draws without blend maps pixel for pixel, with the
+/// same layers, fewer texture look-ups and some blended any-hits decided by the map; the
+/// 4-state methods' image is the texture method's.
 #[test]
 fn blend_maps_cut_texture_reads_and_keep_the_image() {
     let scene = shared("AlphaBlendModeTest");
     let effects = TraceEffects::of(&scene);
     let texture = flatten(&scene, Method::Texture, effects);
     let frame = texture.frame(&texture.default_camera(), 96, 72).unwrap();
-    let (want, t) = texture.render_cpu(&frame);
+    let (reference, t) = texture.render_cpu(&frame);
     assert_eq!(t.layer_known, 0);
-    for method in [
-        Method::RAW4,
-        Method::TREE4,
-        Method::TREE4_LO,
-        Method::TREE4_CR,
-    ] {
-        let flat = flatten(&scene, method, effects);
-        assert!(flat.memory.blend_maps > 0, "{method} packs the blend maps");
-        let (got, c) = flat.render_cpu(&frame);
-        assert_eq!(got, want, "{method}: the texture method's image");
-        assert_eq!(c.layers, t.layers, "{method}");
-        assert!(c.layer_known > 0, "{method}: {c:?}");
-        assert!(
-            c.texture_tests < t.texture_tests,
-            "{method}: {c:?} vs {t:?}"
+    let methods: Vec<Method> = Method::available()
+        .filter(|m| m.micromap_format().is_some())
+        .collect();
+    assert_eq!(methods.len(), 8, "{methods:?}");
+    let differ = |a: &[u32], b: &[u32]| a.iter().zip(b).filter(|(x, y)| x != y).count();
+    for method in methods {
+        let format = method.micromap_format().unwrap();
+        let settings = BakeSettings {
+            format,
+            ..BakeSettings::default()
+        };
+        let bake = bake_scene(&scene, &settings, &|_, _| {}).unwrap();
+        let geometry = TraceGeometry::new(&scene).unwrap();
+        let with = |blend| {
+            TraceScene::with_effects(
+                geometry.clone(),
+                &scene,
+                method,
+                Some(&bake.micromaps),
+                blend,
+                effects,
+            )
+            .unwrap()
+        };
+        let (maps, none) = (with(Some(&bake.blend_micromaps)), with(None));
+        assert!(maps.memory.blend_maps > 0, "{method} packs the blend maps");
+        assert_eq!(none.memory.blend_maps, 0);
+        let (got, c) = maps.render_cpu(&frame);
+        let (want, w) = none.render_cpu(&frame);
+        assert_eq!(
+            differ(&got, &want),
+            0,
+            "{method}: the image without blend maps"
         );
+        assert_eq!(c.layers, w.layers, "{method}");
+        assert!(
+            c.layer_known > 0 && w.layer_known == 0,
+            "{method}: {c:?} {w:?}"
+        );
+        assert!(
+            c.texture_tests < w.texture_tests,
+            "{method}: {c:?} vs {w:?}"
+        );
+        if format == ommscope::micromap::state::Format::FourState {
+            assert_eq!(
+                differ(&got, &reference),
+                0,
+                "{method}: the texture method's image"
+            );
+        }
     }
-    let two = flatten(&scene, Method::RAW2, effects);
-    assert_eq!(two.memory.blend_maps, 0);
-    assert_eq!(two.render_cpu(&frame).1.layer_known, 0);
 }
 
 /// A spot light [`ka::SPOT_HEIGHT`] above a white floor, shining down with a 10° / 20° cone:

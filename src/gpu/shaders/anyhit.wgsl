@@ -84,9 +84,11 @@ fn omm_state(omm: i32, u: f32, v: f32) -> u32 {
     }
     let entry = frame.map_table + 2u * u32(omm);
     let words = blob[entry];
-    let level = min(blob[entry + 1u], MAX_LEVEL);
+    let level_word = blob[entry + 1u];
+    let level = min(level_word & MAP_LEVEL_MASK, MAX_LEVEL);
     let index = uv2index_exact(u, v, level);
-    let b = select(2u, 1u, reads_two_state());
+    // 2 bits a state for 4-state methods and for 4-state entries (BLEND coverage maps).
+    let b = select(2u, 1u, reads_two_state() && (level_word & MAP_FOUR_STATE) == 0u);
     let bit = index * b;
     return (blob[words + bit / 32u] >> (bit % 32u)) & ((1u << b) - 1u);
 }
@@ -200,7 +202,7 @@ fn layer_hit(k: u32, u0: f32, v0: f32, shadow: bool) -> bool {
     var a = 1.0;
     if (BLEND) {
         if ((flags & TRIANGLE_BLEND) != 0u) {
-            if (reads_four_state() && shade.omm != OMM_NONE) {
+            if (method_reads_micromap(METHOD) && shade.omm != OMM_NONE) {
                 let state = omm_state(shade.omm, b.x, b.y);
                 if (state < 2u) {
                     c_layer_known += 1u;
