@@ -26,7 +26,7 @@ use crate::micromap::state::Format;
 use crate::micromap::succinct::{RankDirectory, child_rank};
 use crate::trace::Method;
 use crate::trace::bvh::STACK_SIZE;
-use crate::trace::effects::{COVERED, EFFECT_BLEND, EFFECT_TRANSMISSION, MAX_LAYERS};
+use crate::trace::effects::{COVERED, EFFECT_BLEND, EFFECT_TRANSMISSION, LAYER_GAP, MAX_LAYERS};
 use crate::trace::layout::*;
 use crate::trace::method::ENCODINGS;
 
@@ -107,6 +107,7 @@ pub fn constants() -> String {
          const LIGHT_DIRECTIONAL: u32 = {LIGHT_DIRECTIONAL}u;\n\
          const LIGHT_SPOT: u32 = {LIGHT_SPOT}u;\n\
          const COVERED: f32 = {COVERED:?};\n\
+         const LAYER_GAP: f32 = {LAYER_GAP:?};\n\
          const RANK_BLOCK_BITS: u32 = {}u;\n\
          const CR_LEAF_SHIFT: u32 = {}u;\n\
          const CR_RANK_SHIFT: u32 = {}u;\n\

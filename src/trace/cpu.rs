@@ -13,7 +13,8 @@ use rayon::prelude::*;
 use super::TraceScene;
 use super::bvh::STACK_SIZE;
 use super::effects::{
-    COVERED, EFFECT_ALPHA_TEST, EFFECT_BLEND, EFFECT_LIGHTS, EFFECT_TRANSMISSION, MAX_LAYERS,
+    COVERED, EFFECT_ALPHA_TEST, EFFECT_BLEND, EFFECT_LIGHTS, EFFECT_TRANSMISSION, LAYER_GAP,
+    MAX_LAYERS,
 };
 use super::layout::*;
 use super::method::{Encoding, Method, TreeLayout};
@@ -995,7 +996,8 @@ impl TraceScene {
 
     /// The shaded colour of primary ray `d` (shade.wgsl's `radiance`): front to back, each
     /// layered surface adds its shading weighted by `a·(1 - τ)` times what still passes, and
-    /// the ray goes on behind it (`tmin` = its `t`, the same origin) with what it passes; an
+    /// the ray goes on behind it (`tmin` = its `t` plus [`LAYER_GAP`] of it, the same origin)
+    /// with what it passes; an
     /// opaque surface, the sky or the ground ends it, as does the [`MAX_LAYERS`]-th layer's
     /// successor (shaded as opaque) or a pass below [`COVERED`] on every channel.
     fn radiance(
@@ -1044,7 +1046,7 @@ impl TraceScene {
             if fmax(fmax(through[0], through[1]), through[2]) < COVERED {
                 return color;
             }
-            hit = self.trace(frame, ray, h.0, MISS, false, c);
+            hit = self.trace(frame, ray, h.0 + h.0 * LAYER_GAP, MISS, false, c);
         }
     }
 

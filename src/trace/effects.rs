@@ -25,6 +25,12 @@ use crate::scene::effects::Effects;
 /// Layered surfaces a primary ray composites at most (then the rest of the pixel is black).
 pub const MAX_LAYERS: u32 = 8;
 
+/// A continued primary ray starts this share of `t` beyond the surface it composited
+/// (`tmin = t + t·2^-20`): Möller–Trumbore can hit both triangles of a shared edge at `t`s an
+/// ulp apart, which would composite one wall twice; a driver's watertight test hits one.
+/// About a micrometre at a metre, far below any wall's thickness.
+pub const LAYER_GAP: f32 = 1.0 / (1u32 << 20) as f32;
+
 /// A primary ray stops when every channel of what still passes is below this: the pixel is
 /// covered (1/1024, under a quarter of the last 8-bit step).
 pub const COVERED: f32 = 1.0 / 1024.0;

@@ -329,7 +329,9 @@ fn opaque_geometry_runs_no_any_hit() {
 }
 
 /// The shared glTF scenes, `texture`: the same rays, the same pixels with retested
-/// barycentrics, at most [`DRIVER_ARITHMETIC_PPM`] differing with the driver's.
+/// barycentrics, at most [`DRIVER_ARITHMETIC_PPM`] differing with the driver's. Scenes whose
+/// glass is composited (layered effects) keep the bound with retested barycentrics too, and
+/// their rays within 0.1 %: a continued ray meets the walls the edge tests let it meet.
 #[test]
 fn ray_query_on_the_shared_scenes() {
     let Some(ctx) = ray_query_or_skip() else {
@@ -352,12 +354,25 @@ fn ray_query_on_the_shared_scenes() {
             bvh.len(),
             differences(&bvh, &rq, size.0)
         );
-        assert_eq!(differ(&bvh, &retested), 0, "{name}, retested");
+        let r = differ(&bvh, &retested);
+        if flat.effects.layered() {
+            // A layered ray goes on behind each surface: where Möller–Trumbore and the driver's
+            // watertight test disagree on an edge of the glass (one hits a wall, the other its
+            // neighbour, or both), the walls composited differ too, whatever the barycentrics.
+            assert!(
+                r * 1_000_000 <= DRIVER_ARITHMETIC_PPM * bvh.len(),
+                "{name}, retested: {r}"
+            );
+            let rays = bc.rays.abs_diff(rc.rays) as usize;
+            assert!(rays * 1000 <= bc.rays as usize, "{name}: {bc:?} {rc:?}");
+        } else {
+            assert_eq!(r, 0, "{name}, retested");
+            assert_eq!(bc.rays, rc.rays, "{name}");
+        }
         assert!(
             d * 1_000_000 <= DRIVER_ARITHMETIC_PPM * bvh.len(),
             "{name}: {d}"
         );
-        assert_eq!(bc.rays, rc.rays, "{name}");
     }
 }
 

@@ -264,7 +264,7 @@ fn radiance(ray: Ray, d: vec3<f32>, first: Hit) -> vec3<f32> {
         if (fmax(fmax(through.x, through.y), through.z) < COVERED) {
             return color;
         }
-        hit = trace(ray, hit.t, MISS, false);
+        hit = trace(ray, hit.t + hit.t * LAYER_GAP, MISS, false);
     }
     return color;
 }

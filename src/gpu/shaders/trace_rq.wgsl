@@ -18,7 +18,9 @@
 // A candidate of a non-opaque triangle runs `any_hit` (anyhit.wgsl) with the driver's
 // barycentrics and is confirmed when it passes. `opaque` (METHOD 0) traces with
 // RAY_FLAG_FORCE_OPAQUE: no candidate comes back at all. Shadow rays end at the first
-// committed hit (RAY_FLAG_TERMINATE_ON_FIRST_HIT). The ray's interval is [0, tmax]; the
+// committed hit (RAY_FLAG_TERMINATE_ON_FIRST_HIT). The ray's interval is [tmin, tmax] (a
+// layered primary ray goes on with tmin = the t of the surface it composited, which is then
+// skipped: our BVH's interval is open at tmin); the
 // committed hit's `t` and barycentrics are the driver's, so they can differ from
 // shade.wgsl's Möller–Trumbore by a few ulps: an alpha test or a nearest colour texel then
 // flips on a rare pixel (README, "The driver's BVH"; RETEST_HITS below measures it).
@@ -42,18 +44,29 @@ fn trace(ray: Ray, tmin: f32, tmax: f32, shadow: bool) -> Hit {
     if ((METHOD == METHOD_OPAQUE || !ALPHA_TEST) && !LAYERED) {
         flags = flags | RAY_FLAG_FORCE_OPAQUE;
     }
+    // A continued ray asks the driver from a little before tmin: the driver's t of a surface
+    // just behind the composited one can round below tmin where ours does not; the exact test
+    // against tmin is ours, below.
     var rq: ray_query;
-    rayQueryInitialize(&rq, tlas, RayDesc(flags, 0xFFu, tmin, tmax, ray.o, ray.d));
+    let driver_tmin = select(0.0, tmin - tmin * 1.0e-5, tmin > 0.0);
+    rayQueryInitialize(&rq, tlas, RayDesc(flags, 0xFFu, driver_tmin, tmax, ray.o, ray.d));
     while (rayQueryProceed(&rq)) {
         let c = rayQueryGetCandidateIntersection(&rq);
         if (c.kind == RAY_QUERY_INTERSECTION_TRIANGLE) {
             let k = rq_triangle(c.geometry_index, c.primitive_index);
             var b = c.barycentrics;
+            var t = c.t;
             if (RETEST_HITS == 1u) {
                 let ours = intersect(triangles[k], ray, 0.0, MISS);
                 if (ours.found) {
                     b = vec2<f32>(ours.u, ours.v);
+                    t = ours.t;
                 }
+            }
+            // A layered ray goes on from the surface it composited (tmin = its t): our BVH's
+            // interval is open at tmin, so that surface (and anything before it) is skipped.
+            if (tmin > 0.0 && t <= tmin) {
+                continue;
             }
             if (candidate(k, b.x, b.y, shadow)) {
                 rayQueryConfirmIntersection(&rq);
