@@ -639,7 +639,11 @@ impl TraceScene {
         let a = known.unwrap_or_else(|| self.layer_alpha(&m, flags, uv));
         if !shadow {
             if a <= 0.0 {
-                c.skipped |= SKIP_TESTED;
+                c.skipped |= if known.is_some() {
+                    SKIP_TRANSPARENT
+                } else {
+                    SKIP_TESTED
+                };
                 return false;
             }
             return true;
@@ -782,8 +786,10 @@ impl TraceScene {
         let mut c = OVERLAY_MISS;
         if let Some((_, u, v, k)) = hit {
             c = OVERLAY_GEOMETRY;
-            if self.geometry.triangles[k].flags & TRIANGLE_MASKED != 0
+            let flags = self.geometry.triangles[k].flags;
+            if flags & TRIANGLE_MASKED != 0
                 && self.method != Method::Opaque
+                && self.effects.has(EFFECT_ALPHA_TEST)
             {
                 let (u, v) = clamp_barycentrics(u, v);
                 if self.reads_two_state() || self.reads_four_state() {
@@ -794,6 +800,23 @@ impl TraceScene {
                         OVERLAY_FALLBACK
                     };
                 } else {
+                    c = OVERLAY_TESTED;
+                }
+            } else if self.blends(flags) {
+                // A blended hit: what its coverage map knew, or that the texture was read.
+                let shade = &self.shades[k];
+                let (u, v) = clamp_barycentrics(u, v);
+                let textured = self
+                    .materials
+                    .get(shade.material as usize)
+                    .is_some_and(|m| m.flags & MATERIAL_ALPHA_TEXTURE != 0);
+                if self.method.micromap_format().is_some() && shade.omm != OMM_NONE {
+                    c = if self.omm_state(shade.omm, u, v) < 2 {
+                        OVERLAY_KNOWN_OPAQUE
+                    } else {
+                        OVERLAY_FALLBACK
+                    };
+                } else if textured {
                     c = OVERLAY_TESTED;
                 }
             }

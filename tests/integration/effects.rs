@@ -756,3 +756,69 @@ fn the_spot_light_lights_its_cone_as_the_model_says() {
     check("gpu", &gpu);
     assert_eq!(gpu, cpu, "the GPU image is the CPU's");
 }
+
+/// The OMM overlay colours a blended hit by what decided it: under a micromap method, green
+/// where its coverage map knew the plane is fully there, yellow where the texture had to be
+/// read; under `texture`, white (the texture was read). The GPU's overlay is the CPU's.
+#[test]
+fn the_overlay_shows_what_decided_a_blended_hit() {
+    use ommscope::scene::AlphaMode;
+    use ommscope::trace::layout::{
+        OVERLAY_FALLBACK, OVERLAY_KNOWN_OPAQUE, OVERLAY_SKIPPED_TESTED,
+        OVERLAY_SKIPPED_TRANSPARENT, OVERLAY_TESTED,
+    };
+    let scene = shared("AlphaBlendModeTest");
+    let effects = TraceEffects::of(&scene);
+    let mix =
+        |a: [f32; 3], b: [f32; 3]| -> [f32; 3] { std::array::from_fn(|i| 0.5 * a[i] + 0.5 * b[i]) };
+    // Each palette colour with the tints the overlay may add.
+    let tinted = |c: [f32; 3]| {
+        let blue = mix(c, OVERLAY_SKIPPED_TRANSPARENT);
+        [
+            c,
+            blue,
+            mix(c, OVERLAY_SKIPPED_TESTED),
+            mix(blue, OVERLAY_SKIPPED_TESTED),
+        ]
+    };
+    let ctx = adapter_or_skip();
+    for method in [Method::Texture, Method::RAW4] {
+        let flat = flatten(&scene, method, effects);
+        let frame = View::OmmStates.apply(&flat.frame(&flat.default_camera(), 96, 72).unwrap());
+        let (pixels, _) = flat.render_cpu(&frame);
+        let colours = |c: [f32; 3]| tinted(c).map(|rgb| flat.encode_rgb(&frame, rgb));
+        let (mut known, mut fallback, mut tested, mut blended) = (0, 0, 0, 0);
+        for y in 0..frame.height {
+            for x in 0..frame.width {
+                let Some(hit) = flat.primary_hit(&frame, x, y) else {
+                    continue;
+                };
+                let m = scene.triangles[hit.scene_triangle as usize].material as usize;
+                if scene.materials[m].alpha_mode != AlphaMode::Blend {
+                    continue;
+                }
+                blended += 1;
+                let p = pixels[(y * frame.width + x) as usize];
+                known += colours(OVERLAY_KNOWN_OPAQUE).contains(&p) as usize;
+                fallback += colours(OVERLAY_FALLBACK).contains(&p) as usize;
+                tested += colours(OVERLAY_TESTED).contains(&p) as usize;
+            }
+        }
+        eprintln!(
+            "{method}: {blended} blended hits: {known} known, {fallback} fallback, {tested} tested"
+        );
+        assert!(blended > 0);
+        match method {
+            Method::Texture => assert_eq!((known, fallback, tested), (0, 0, blended)),
+            _ => {
+                assert!(known > 0 && fallback > 0, "{method}");
+                assert_eq!((known + fallback, tested), (blended, 0), "{method}");
+            }
+        }
+        let Some(ctx) = &ctx else { continue };
+        let mut renderer = Renderer::new(ctx, &flat, frame.width, frame.height).unwrap();
+        renderer.set_view(View::OmmStates);
+        let gpu = renderer.render(&frame, true).unwrap().pixels.unwrap();
+        assert!(gpu == pixels, "{method}: the GPU's overlay is the CPU's");
+    }
+}

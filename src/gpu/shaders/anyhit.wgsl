@@ -220,7 +220,7 @@ fn layer_hit(k: u32, u0: f32, v0: f32, shadow: bool) -> bool {
     }
     if (!shadow) {
         if (a <= 0.0) {
-            c_skipped |= SKIP_TESTED;
+            c_skipped |= select(SKIP_TESTED, SKIP_TRANSPARENT, known);
             return false;
         }
         return true;

@@ -105,7 +105,7 @@ fn overlay_color(hit: Hit, skipped: u32) -> vec3<f32> {
     if (hit.found) {
         c = OVERLAY_GEOMETRY;
         let tri = triangles[hit.k];
-        if ((tri.flags & TRIANGLE_MASKED) != 0u && METHOD != METHOD_OPAQUE) {
+        if ((tri.flags & TRIANGLE_MASKED) != 0u && RUNS_ANY_HIT) {
             let b = clamp_barycentrics(hit.u, hit.v);
             if (reads_two_state() || reads_four_state()) {
                 let state = omm_state(shades[hit.k].omm, b.x, b.y);
@@ -117,6 +117,20 @@ fn overlay_color(hit: Hit, skipped: u32) -> vec3<f32> {
             } else {
                 c = OVERLAY_TESTED;
             }
+        } else if (overlay_blends(tri.flags)) {
+            // A blended hit: what its coverage map knew, or that the texture was read.
+            let shade = shades[hit.k];
+            let b = clamp_barycentrics(hit.u, hit.v);
+            let textured = (materials[shade.material].flags & MATERIAL_ALPHA_TEXTURE) != 0u;
+            if (method_reads_micromap(METHOD) && shade.omm != OMM_NONE) {
+                if (omm_state(shade.omm, b.x, b.y) < 2u) {
+                    c = OVERLAY_KNOWN_OPAQUE;
+                } else {
+                    c = OVERLAY_FALLBACK;
+                }
+            } else if (textured) {
+                c = OVERLAY_TESTED;
+            }
         }
     }
     if ((skipped & SKIP_TRANSPARENT) != 0u) {
@@ -126,6 +140,14 @@ fn overlay_color(hit: Hit, skipped: u32) -> vec3<f32> {
         c = mix_half(c, OVERLAY_SKIPPED_TESTED);
     }
     return c;
+}
+
+// Whether a hit's triangle is composited by its alpha (BLEND under blend).
+fn overlay_blends(flags: u32) -> bool {
+    if (BLEND) {
+        return (flags & TRIANGLE_BLEND) != 0u;
+    }
+    return false;
 }
 
 fn mix_half(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
