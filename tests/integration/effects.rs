@@ -125,31 +125,19 @@ fn constant_bool(
             op: U::LogicalNot,
             expr,
         } => constant_bool(module, f, expr).map(|b| !b),
+        // `a && b` is false as soon as one side is (`||`: true); else known when both are.
         E::Binary {
-            op: B::LogicalAnd,
+            op: op @ (B::LogicalAnd | B::LogicalOr),
             left,
             right,
         } => {
+            let decides = op == B::LogicalOr;
             match (
                 constant_bool(module, f, left),
                 constant_bool(module, f, right),
             ) {
-                (Some(false), _) | (_, Some(false)) => Some(false),
-                (Some(true), Some(true)) => Some(true),
-                _ => None,
-            }
-        }
-        E::Binary {
-            op: B::LogicalOr,
-            left,
-            right,
-        } => {
-            match (
-                constant_bool(module, f, left),
-                constant_bool(module, f, right),
-            ) {
-                (Some(true), _) | (_, Some(true)) => Some(true),
-                (Some(false), Some(false)) => Some(false),
+                (Some(x), _) | (_, Some(x)) if x == decides => Some(decides),
+                (Some(_), Some(_)) => Some(!decides),
                 _ => None,
             }
         }
