@@ -298,12 +298,132 @@ pub struct SquareGrid {
     /// pair of codes, 2 bits per pair (0 while unknown, else the class + 1), filled in as
     /// squares are classified: 16 KiB that turn most squares' margin arithmetic into a look-up.
     pair_classes: Option<Arc<[AtomicU64]>>,
+    /// For 8-bit texels whose values follow their codes and whose classes do not depend on
+    /// a square's spread: a square's class by two thresholds on its corner codes (then
+    /// `pair_classes` is not needed), and a tile's range class by its lowest and highest code.
+    thresholds: Option<CodeThresholds>,
     /// Whether at least half of the image's texels pass the alpha test, on first need.
     leans_opaque: OnceLock<bool>,
     /// Whether every square is surely opaque, or every one surely transparent, on first need.
     uniform: OnceLock<bool>,
     /// Whether every texel lies strictly within the widest margin of the cutoff.
     undecidable: bool,
+}
+
+/// A square's class by thresholds on its corner codes, for 8-bit texels whose values follow
+/// their codes and where no code's value lies in the part of the margin that grows with the
+/// spread (`cutoff + error ..= cutoff + error + per_spread`, or its mirror below the cutoff):
+/// then whether a corner passes or fails with margin does not depend on the other corners, a
+/// square is opaque when every corner code is `>= opaque_from` and transparent when every one
+/// is `< transparent_below`, and the tile's range, its lowest and highest code, says the same
+/// of a tile: opaque, transparent or mixed, never open. Every 8-bit texture at UV magnitudes
+/// below about 10³ qualifies (the margin's spread term is then below the half step between
+/// codes around 0.5), so its square classes are a few compares per texel row, bit-parallel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct CodeThresholds {
+    /// Codes `>= opaque_from` pass with margin whatever the square's spread (256: none do).
+    opaque_from: u16,
+    /// Codes `< transparent_below` fail with margin whatever the spread (0: none do).
+    transparent_below: u16,
+}
+
+impl CodeThresholds {
+    /// The thresholds of `values` (which follow their codes) against `cutoff ± margin`, when
+    /// every code's class is the same at every spread its squares can have: checked at the
+    /// least and the greatest (the margin grows with the spread, and the arithmetic is
+    /// monotone), 256 codes × 4 class evaluations.
+    fn new(values: &[f32; 256], cutoff: f64, margin: AlphaMargin) -> Option<CodeThresholds> {
+        let class = |lo: f32, hi: f32| square_class_of(cutoff, margin, lo, hi);
+        let (least, greatest) = (values[0], values[255]);
+        let (mut opaque, mut transparent) = ([false; 256], [false; 256]);
+        for (c, &v) in values.iter().enumerate() {
+            let alone = class(v, v);
+            opaque[c] = alone == SquareClass::Opaque;
+            transparent[c] = alone == SquareClass::Transparent;
+            if opaque[c] != (class(v, greatest) == SquareClass::Opaque)
+                || transparent[c] != (class(least, v) == SquareClass::Transparent)
+            {
+                return None;
+            }
+        }
+        let opaque_from = opaque.iter().position(|&o| o).unwrap_or(256);
+        let transparent_below = transparent.iter().position(|&t| !t).unwrap_or(256);
+        let thresholds_hold = opaque
+            .iter()
+            .enumerate()
+            .all(|(c, &o)| o == (c >= opaque_from))
+            && transparent
+                .iter()
+                .enumerate()
+                .all(|(c, &t)| t == (c < transparent_below));
+        thresholds_hold.then_some(CodeThresholds {
+            opaque_from: opaque_from as u16,
+            transparent_below: transparent_below as u16,
+        })
+    }
+
+    /// The range class of a tile or node whose codes span `lo..=hi`: what
+    /// [`SquareGrid::range_class`] says of their values.
+    #[inline]
+    fn range_class(self, lo: u8, hi: u8) -> RangeClass {
+        if lo as u16 >= self.opaque_from {
+            RangeClass::Opaque
+        } else if (hi as u16) < self.transparent_below {
+            RangeClass::Transparent
+        } else {
+            RangeClass::Mixed
+        }
+    }
+
+    /// [`bits`](Self::bits) of nine codes, eight of them at once (SWAR: a per-byte
+    /// `>=` on one `u64`, its high bits gathered by one multiplication).
+    #[inline]
+    fn bits_of_nine(self, codes: &[u8; 9]) -> (u16, u16) {
+        const HIGH: u64 = 0x8080_8080_8080_8080;
+        let [a, b, c, d, e, f, g, h, last] = *codes;
+        let x = u64::from_le_bytes([a, b, c, d, e, f, g, h]);
+        // High bit of byte k: whether byte k of `x` is `>= t` (none when `t` is 256).
+        let at_least = |t: u16| -> u64 {
+            if t > 255 {
+                return 0;
+            }
+            let t = t as u64 * 0x0101_0101_0101_0101;
+            let low_bits = (x | HIGH) - (t & !HIGH);
+            ((x & !t) | (!(x ^ t) & low_bits)) & HIGH
+        };
+        // Bit k: the high bit of byte k (no two partial products meet in the top byte).
+        let gather = |m: u64| ((m >> 7).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u16;
+        let passes =
+            gather(at_least(self.opaque_from)) | ((last as u16 >= self.opaque_from) as u16) << 8;
+        let fails = gather(!at_least(self.transparent_below) & HIGH)
+            | (((last as u16) < self.transparent_below) as u16) << 8;
+        (passes, fails)
+    }
+
+    /// Bits `k` of `(passes, fails)`: whether `codes[k]` passes (fails) with margin.
+    #[inline]
+    fn bits(self, codes: &[u8]) -> (u16, u16) {
+        let (mut passes, mut fails) = (0u16, 0u16);
+        for (k, &code) in codes.iter().enumerate() {
+            passes |= ((code as u16 >= self.opaque_from) as u16) << k;
+            fails |= (((code as u16) < self.transparent_below) as u16) << k;
+        }
+        (passes, fails)
+    }
+}
+
+/// The class of a square whose corners span `lo..=hi` against `cutoff ± margin`.
+#[inline]
+fn square_class_of(cutoff: f64, margin: AlphaMargin, lo: f32, hi: f32) -> SquareClass {
+    let (lo, hi) = (lo as f64, hi as f64);
+    let m = margin.at(hi - lo);
+    if lo >= cutoff + m {
+        SquareClass::Opaque
+    } else if hi <= cutoff - m {
+        SquareClass::Transparent
+    } else {
+        SquareClass::Mixed
+    }
 }
 
 /// The texel indices in `0..n` that the corners of grid columns `g0..g1` read, sorted, each
@@ -383,6 +503,57 @@ fn tile_ranges<T: Copy + PartialOrd + Send + Sync>(
     per_row.into_iter().flatten().collect()
 }
 
+/// The pyramid over `tw × th` tiles of ranges `ranges` (row-major): each level's classes by
+/// `class_of` on its nodes' ranges, each next level `FAN × FAN` nodes of the one below, up to
+/// a single node; and that node's range (the whole period's). O(tiles).
+fn pyramid<T: Copy + PartialOrd>(
+    mut ranges: Vec<(T, T)>,
+    tw: usize,
+    th: usize,
+    class_of: impl Fn((T, T)) -> RangeClass,
+) -> (Vec<PyramidLevel>, (T, T)) {
+    let (mut nx, mut ny, mut side) = (tw, th, TILE);
+    let mut levels = Vec::new();
+    loop {
+        // Neighbouring nodes mostly share their range (flat regions): one class per run.
+        let mut last: Option<((T, T), RangeClass)> = None;
+        let class = ranges
+            .iter()
+            .map(|&range| match last {
+                Some((r, c)) if r == range => c,
+                _ => {
+                    let c = class_of(range);
+                    last = Some((range, c));
+                    c
+                }
+            })
+            .collect();
+        levels.push(PyramidLevel {
+            nx,
+            ny,
+            side,
+            class,
+        });
+        if nx == 1 && ny == 1 {
+            return (levels, ranges[0]);
+        }
+        let (px, py) = (nx.div_ceil(FAN), ny.div_ceil(FAN));
+        let mut parent: Vec<(T, T)> = Vec::with_capacity(px * py);
+        for y in (0..ny).step_by(FAN) {
+            for x in (0..nx).step_by(FAN) {
+                let mut range = ranges[y * nx + x];
+                for row in ranges[y * nx..].chunks(nx).take(FAN.min(ny - y)) {
+                    for &(l, h) in &row[x..(x + FAN).min(nx)] {
+                        range = (low(range.0, l), high(range.1, h));
+                    }
+                }
+                parent.push(range);
+            }
+        }
+        (ranges, nx, ny, side) = (parent, px, py, side * FAN);
+    }
+}
+
 /// The lower of two values (`b` when `b < a`): a plain compare, so that element-wise passes
 /// vectorise (texel values are never NaN).
 #[inline]
@@ -456,16 +627,25 @@ impl SquareGrid {
             levels: Vec::new(),
             square_slot: Vec::new(),
             squares: Vec::new(),
-            pair_classes: match texture.texels {
-                Texels::Unorm8 { values, .. } if values.windows(2).all(|p| p[0] <= p[1]) => {
-                    Some((0..256 * 256 / 32).map(|_| AtomicU64::new(0)).collect())
-                }
-                _ => None,
-            },
+            pair_classes: None,
+            thresholds: None,
             leans_opaque: OnceLock::new(),
             uniform: OnceLock::new(),
             undecidable: false,
         };
+        // 8-bit codes whose values follow them: a tile's range is that of its codes.
+        let ordered_codes = match texture.texels {
+            Texels::Unorm8 { codes, values } if values.windows(2).all(|p| p[0] <= p[1]) => {
+                Some((codes, values))
+            }
+            _ => None,
+        };
+        if let Some((_, values)) = ordered_codes {
+            grid.thresholds = CodeThresholds::new(values, cutoff, margin);
+            if grid.thresholds.is_none() {
+                grid.pair_classes = Some((0..256 * 256 / 32).map(|_| AtomicU64::new(0)).collect());
+            }
+        }
         // 1. Each tile's range, from the texel codes where the values follow them.
         let tile_columns: Vec<Vec<u32>> = (0..tw)
             .map(|tx| corner_set(&grid.x0, &grid.x1, tx * TILE, ((tx + 1) * TILE).min(gw)))
@@ -473,56 +653,37 @@ impl SquareGrid {
         let tile_rows: Vec<Vec<u32>> = (0..th)
             .map(|ty| corner_set(&grid.y0, &grid.y1, ty * TILE, ((ty + 1) * TILE).min(gh)))
             .collect();
-        let mut ranges: Vec<(f32, f32)> = match texture.texels {
-            Texels::F32(v) => tile_ranges(v, w, &tile_rows, &tile_columns),
-            Texels::Unorm8 { codes, values } if grid.pair_classes.is_some() => {
-                tile_ranges(codes, w, &tile_rows, &tile_columns)
+        // 2. The pyramid, up to a single node: by code thresholds, or by values.
+        let (lo, hi) = match (ordered_codes, grid.thresholds) {
+            (Some((codes, values)), Some(thresholds)) => {
+                let ranges = tile_ranges(codes, w, &tile_rows, &tile_columns);
+                let (levels, (lo, hi)) =
+                    pyramid(ranges, tw, th, |(lo, hi)| thresholds.range_class(lo, hi));
+                grid.levels = levels;
+                (values[lo as usize], values[hi as usize])
+            }
+            (Some((codes, values)), None) => {
+                let ranges = tile_ranges(codes, w, &tile_rows, &tile_columns)
                     .into_iter()
                     .map(|(lo, hi)| (values[lo as usize], values[hi as usize]))
-                    .collect()
+                    .collect();
+                let (levels, range) = pyramid(ranges, tw, th, |(lo, hi)| grid.range_class(lo, hi));
+                grid.levels = levels;
+                range
             }
-            other => {
-                let v: Vec<f32> = other.iter().collect();
-                tile_ranges(&v, w, &tile_rows, &tile_columns)
+            (None, _) => {
+                let ranges = match texture.texels {
+                    Texels::F32(v) => tile_ranges(v, w, &tile_rows, &tile_columns),
+                    other => {
+                        let v: Vec<f32> = other.iter().collect();
+                        tile_ranges(&v, w, &tile_rows, &tile_columns)
+                    }
+                };
+                let (levels, range) = pyramid(ranges, tw, th, |(lo, hi)| grid.range_class(lo, hi));
+                grid.levels = levels;
+                range
             }
         };
-        // 2. The pyramid, up to a single node.
-        let (mut nx, mut ny, mut side) = (tw, th, TILE);
-        loop {
-            // Neighbouring nodes mostly share their range (flat regions): one class per run.
-            let mut last: Option<((f32, f32), RangeClass)> = None;
-            let class = ranges
-                .iter()
-                .map(|&range| match last {
-                    Some((r, c)) if r == range => c,
-                    _ => {
-                        let c = grid.range_class(range.0, range.1);
-                        last = Some((range, c));
-                        c
-                    }
-                })
-                .collect();
-            grid.levels.push(PyramidLevel {
-                nx,
-                ny,
-                side,
-                class,
-            });
-            if nx == 1 && ny == 1 {
-                break;
-            }
-            let (px, py) = (nx.div_ceil(FAN), ny.div_ceil(FAN));
-            let mut parent = vec![(f32::INFINITY, f32::NEG_INFINITY); px * py];
-            for y in 0..ny {
-                for x in 0..nx {
-                    let (l, h) = ranges[y * nx + x];
-                    let p = &mut parent[(y / FAN) * px + x / FAN];
-                    p.0 = low(p.0, l);
-                    p.1 = high(p.1, h);
-                }
-            }
-            (ranges, nx, ny, side) = (parent, px, py, side * FAN);
-        }
         // 3. A slot for the square classes of each tile its range does not decide.
         let classes = &grid.levels[0].class;
         let mut slots = table(u32::MAX, classes.len()).ok_or(too_large)?;
@@ -538,7 +699,6 @@ impl SquareGrid {
             .try_reserve_exact(open as usize)
             .map_err(|_| too_large)?;
         grid.squares.resize_with(open as usize, OnceLock::new);
-        let (lo, hi) = ranges[0];
         let widest = margin.widest();
         grid.undecidable = cutoff - widest < lo as f64 && (hi as f64) < cutoff + widest;
         Ok(grid)
@@ -578,21 +738,16 @@ impl SquareGrid {
     /// The class of a square whose corners span `lo..=hi`.
     #[inline]
     fn range_square_class(&self, lo: f32, hi: f32) -> SquareClass {
-        let (lo, hi) = (lo as f64, hi as f64);
-        let m = self.margin.at(hi - lo);
-        if lo >= self.cutoff + m {
-            SquareClass::Opaque
-        } else if hi <= self.cutoff - m {
-            SquareClass::Transparent
-        } else {
-            SquareClass::Mixed
-        }
+        square_class_of(self.cutoff, self.margin, lo, hi)
     }
 
     /// Tile `t`'s opaque and transparent square masks (bit `8·row + column`).
     fn tile_squares(&self, texels: Texels<'_>, t: usize) -> [u64; 2] {
         *self.squares[self.square_slot[t] as usize].get_or_init(|| {
             match (texels, &self.pair_classes) {
+                (Texels::Unorm8 { codes, .. }, _) if self.thresholds.is_some() => {
+                    self.classify_tile_by_thresholds(codes, t)
+                }
                 (Texels::Unorm8 { codes, values }, Some(pairs)) => {
                     self.classify_tile_by_codes(codes, values, pairs, t)
                 }
@@ -646,6 +801,72 @@ impl SquareGrid {
                     _ => {}
                 }
             }
+        }
+        masks
+    }
+
+    /// [`classify_tile`](Self::classify_tile) by [`CodeThresholds`]: per texel row of the
+    /// tile's corners, which corners pass and which fail, as bits; a square row's opaque
+    /// squares are those whose four corners pass (an AND of four bit rows), its transparent
+    /// ones those whose four fail. Nine texel rows of nine codes where the tile's corner
+    /// columns are one run (everywhere but at clamped and mirrored borders).
+    fn classify_tile_by_thresholds(&self, codes: &[u8], t: usize) -> [u64; 2] {
+        let Some(th) = self.thresholds else {
+            return [0; 2];
+        };
+        let w = self.width;
+        let tw = self.levels[0].nx;
+        let (gx0, gy0) = ((t % tw) * TILE, (t / tw) * TILE);
+        let (columns, rows) = (TILE.min(self.gw - gx0), TILE.min(self.gh - gy0));
+        let (xa, xb) = (&self.x0[gx0..gx0 + columns], &self.x1[gx0..gx0 + columns]);
+        let first = xa[0] as usize;
+        let run = columns == TILE
+            && (0..TILE).all(|c| xa[c] as usize == first + c && xb[c] as usize == first + c + 1);
+        // Per texel row: which squares' left corners pass, right corners pass, left fail,
+        // right fail (bit c: square column c).
+        let corner_bits = |y: u32| -> [u8; 4] {
+            let row = &codes[y as usize * w..][..w];
+            let nine = run.then(|| <&[u8; 9]>::try_from(&row[first..first + TILE + 1]).ok());
+            if let Some(Some(nine)) = nine {
+                let (passes, fails) = th.bits_of_nine(nine);
+                [
+                    passes as u8,
+                    (passes >> 1) as u8,
+                    fails as u8,
+                    (fails >> 1) as u8,
+                ]
+            } else {
+                let mut bits = [0u8; 4];
+                for c in 0..columns {
+                    let (a, b) = (row[xa[c] as usize], row[xb[c] as usize]);
+                    let (pa, fa) = th.bits(&[a]);
+                    let (pb, fb) = th.bits(&[b]);
+                    bits[0] |= (pa as u8) << c;
+                    bits[1] |= (pb as u8) << c;
+                    bits[2] |= (fa as u8) << c;
+                    bits[3] |= (fb as u8) << c;
+                }
+                bits
+            }
+        };
+        let mut masks = [0u64; 2];
+        let mut last: Option<(u32, [u8; 4])> = None;
+        for r in 0..rows {
+            let (top_y, bottom_y) = (self.y0[gy0 + r], self.y1[gy0 + r]);
+            let top = match last {
+                Some((y, bits)) if y == top_y => bits,
+                _ => corner_bits(top_y),
+            };
+            let bottom = if bottom_y == top_y {
+                top
+            } else {
+                corner_bits(bottom_y)
+            };
+            last = Some((bottom_y, bottom));
+            let opaque = top[0] & top[1] & bottom[0] & bottom[1];
+            let transparent = top[2] & top[3] & bottom[2] & bottom[3];
+            masks[0] |= (opaque as u64) << (TILE * r);
+            masks[1] |= (transparent as u64) << (TILE * r);
         }
         masks
     }
@@ -1026,11 +1247,30 @@ mod tests {
     /// untouched.
     #[test]
     fn the_tiled_grid_equals_the_naive_squares() {
+        // A spread term wide enough to hold codes 127 and 128 (squares classed by their pair
+        // of codes), and one too narrow to hold any (classed by code thresholds).
+        for (margin, by_thresholds) in [
+            (
+                AlphaMargin {
+                    error: 1e-6,
+                    per_spread: 0.004,
+                },
+                false,
+            ),
+            (
+                AlphaMargin {
+                    error: 1e-6,
+                    per_spread: 1e-4,
+                },
+                true,
+            ),
+        ] {
+            tiled_grid_equals_naive_squares(margin, by_thresholds);
+        }
+    }
+
+    fn tiled_grid_equals_naive_squares(margin: AlphaMargin, by_thresholds: bool) {
         let mut rng = SmallRng::seed_from_u64(21);
-        let margin = AlphaMargin {
-            error: 1e-6,
-            per_spread: 0.004,
-        };
         // Blobs of 0 and 255 with a ramp through the cutoff and flat 127/128 near it; gentle
         // ramps away from the cutoff that start at 128 (and 127), where every square is decided
         // but a tile's range is not; and stripes of transparent texel rows, where one square row
@@ -1081,6 +1321,11 @@ mod tests {
                         let grid = SquareGrid::new(&t, 0.5, margin).unwrap();
                         let view = grid.view(&t);
                         let what = format!("{w}×{h} {wrap_s:?}/{wrap_t:?} {filter:?}");
+                        assert_eq!(
+                            grid.thresholds.is_some(),
+                            by_thresholds && matches!(texels, Texels::Unorm8 { .. }),
+                            "{what} {margin:?}"
+                        );
                         // A small query first: it computes few tiles' classes.
                         view.verdict((3, 5), (2, 4));
                         assert!(grid.tiles_classified() <= 4, "{what}");
@@ -1130,6 +1375,82 @@ mod tests {
 
     /// A texture that is opaque (or transparent) everywhere is uniform and decides every
     /// rectangle from the top of the pyramid, without computing any tile's square classes.
+    #[test]
+    fn code_thresholds_class_every_pair_of_codes_as_their_values_do() {
+        // Against the naive class of every pair of codes (lowest, highest corner), for
+        // cutoffs on, between and away from codes, and margins with and without a spread
+        // term that reaches a code.
+        let values = &UNORM8_VALUES;
+        let mut held = 0;
+        for cutoff in [0.5, 0.0, 1.0, 0.25, 100.0 / 255.0, 0.999] {
+            for (error, per_spread) in [(1e-6, 0.0), (1e-6, 1e-4), (1e-6, 0.004), (0.01, 0.0)] {
+                let margin = AlphaMargin { error, per_spread };
+                let Some(th) = CodeThresholds::new(values, cutoff, margin) else {
+                    // Refused: some pair must then depend on its spread.
+                    let depends = (0..256).any(|lo| {
+                        let alone = square_class_of(cutoff, margin, values[lo], values[lo]);
+                        (lo..256).any(|hi| {
+                            let pair = square_class_of(cutoff, margin, values[lo], values[hi]);
+                            let top = square_class_of(cutoff, margin, values[hi], values[hi]);
+                            (alone == SquareClass::Opaque) != (pair == SquareClass::Opaque)
+                                || (top == SquareClass::Transparent)
+                                    != (pair == SquareClass::Transparent)
+                        })
+                    });
+                    assert!(depends, "cutoff {cutoff} {margin:?} refused for nothing");
+                    continue;
+                };
+                held += 1;
+                for lo in 0..256usize {
+                    for hi in lo..256 {
+                        let want = square_class_of(cutoff, margin, values[lo], values[hi]);
+                        let (passes, fails) = th.bits(&[lo as u8, hi as u8]);
+                        let got = match (passes, fails) {
+                            (0b11, _) => SquareClass::Opaque,
+                            (_, 0b11) => SquareClass::Transparent,
+                            _ => SquareClass::Mixed,
+                        };
+                        assert_eq!(got, want, "cutoff {cutoff} {margin:?} codes {lo}..={hi}");
+                        let range = match want {
+                            SquareClass::Opaque => RangeClass::Opaque,
+                            SquareClass::Transparent => RangeClass::Transparent,
+                            SquareClass::Mixed => RangeClass::Mixed,
+                        };
+                        assert_eq!(th.range_class(lo as u8, hi as u8), range);
+                    }
+                }
+            }
+        }
+        assert!(held >= 12, "thresholds held for only {held} of 24 cases");
+    }
+
+    #[test]
+    fn nine_codes_at_once_are_nine_codes_one_by_one() {
+        let mut rng = SmallRng::seed_from_u64(9);
+        for opaque_from in [0u16, 1, 127, 128, 129, 200, 255, 256] {
+            for transparent_below in [0u16, 1, 127, 128, 255, 256] {
+                let th = CodeThresholds {
+                    opaque_from,
+                    transparent_below,
+                };
+                for _ in 0..500 {
+                    let mut codes = [0u8; 9];
+                    for c in &mut codes {
+                        // Around the thresholds as often as anywhere.
+                        *c = match rng.random_range(0..3) {
+                            0 => rng.random(),
+                            1 => opaque_from.saturating_sub(rng.random_range(0..2)).min(255) as u8,
+                            _ => transparent_below
+                                .saturating_sub(rng.random_range(0..2))
+                                .min(255) as u8,
+                        };
+                    }
+                    assert_eq!(th.bits_of_nine(&codes), th.bits(&codes), "{th:?} {codes:?}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn a_uniform_texture_needs_no_square_classes() {
         for code in [0u8, 255] {
