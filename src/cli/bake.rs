@@ -12,6 +12,7 @@ use ommscope::micromap::state::Format;
 use ommscope::output;
 use ommscope::scene::Scene;
 use ommscope::scene::bake::{Bake, BakeSettings, DEFAULT_MAX_WORK, micromaps_for};
+use ommscope::scene::size_bake;
 use ommscope::scene::stats::Stats;
 use ommscope::scene::write::{self, GltfKind};
 
@@ -96,6 +97,11 @@ pub struct StatsArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+    /// Count every layout's bytes map by map as the bake goes and keep no map: for scenes
+    /// whose raw maps do not fit in memory (a million leaf cards at level 10). Prints the
+    /// counts, each layout's bytes and the peak memory, not the full stats.
+    #[arg(long)]
+    sizes_only: bool,
 }
 
 /// `bake --out` as a clap value parser: the container or glTF.
@@ -103,6 +109,39 @@ fn bake_out(s: &str) -> Result<PathBuf, String> {
     let path = PathBuf::from(s);
     output::check_extension(&path, &["omm", "glb", "gltf"]).map_err(|e| e.to_string())?;
     Ok(path)
+}
+
+/// `stats --sizes-only`: [`size_bake::bake_sizes`] with a progress bar.
+fn run_sizes_only(args: &StatsArgs) -> Result<ExitCode> {
+    let scene = args.options.load.open(&args.scene)?;
+    if scene.file_micromaps.is_some() {
+        anyhow::bail!(
+            "--sizes-only bakes the scene: it carries micromaps (EXT_mesh_opacity_micromap); \
+             load with --rebake to bake it anyway"
+        );
+    }
+    let bar = ProgressBar::new(0).with_style(
+        ProgressStyle::with_template("baking {bar:40} {pos}/{len} distinct inputs, {eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let sizes = size_bake::bake_sizes(
+        &scene,
+        &args.options.settings(),
+        &|done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+        &never,
+    );
+    bar.finish_and_clear();
+    let sizes = sizes.with_context(|| format!("baking scene '{}'", args.scene))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&sizes)?);
+    } else {
+        print!("{}", sizes.table());
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Loads and bakes with a progress bar on standard error.
@@ -170,6 +209,9 @@ pub fn run_bake(args: BakeArgs) -> Result<ExitCode> {
 }
 
 pub fn run_stats(args: StatsArgs) -> Result<ExitCode> {
+    if args.sizes_only {
+        return run_sizes_only(&args);
+    }
     let (scene, bake) = load_and_bake(&args.scene, &args.options)?;
     let stats = Stats::new(&scene, &bake);
     if args.json {

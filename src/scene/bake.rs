@@ -358,36 +358,7 @@ fn bake_from(
     start: Instant,
 ) -> Result<Bake, BakeError> {
     let masked = scene.masked_triangles();
-    let bakers: Vec<Option<TriangleBaker<'_>>> = prepared
-        .materials
-        .iter()
-        .zip(&prepared.grids)
-        .map(|(m, grid)| {
-            m.as_ref()
-                .map(|m| TriangleBaker::with_grid_cache(m.test(), m.uv_magnitude, grid))
-        })
-        .collect();
-    if settings.mode == Mode::Exact {
-        // The grids not yet built, in parallel (one per material).
-        let errors: Vec<Option<usize>> = bakers
-            .par_iter()
-            .enumerate()
-            .map(
-                |(m, baker)| match baker.as_ref().map(TriangleBaker::prepare) {
-                    Some(Err(_)) => Some(m),
-                    _ => None,
-                },
-            )
-            .collect();
-        if let Some(m) = errors.into_iter().flatten().next()
-            && let Some(Err(grid)) = bakers[m].as_ref().map(TriangleBaker::prepare)
-        {
-            return Err(BakeError::GridTooLarge {
-                material: scene.materials[m].name.clone(),
-                grid,
-            });
-        }
-    }
+    let bakers = prepared_bakers(scene, prepared, settings)?;
     let prepare_seconds = start.elapsed().as_secs_f64();
     let classify_start = Instant::now();
 
@@ -450,6 +421,46 @@ fn bake_from(
     with_blend(scene, settings, bake)
 }
 
+/// One baker per material of `prepared` (`None` for those that are not MASK), each with its
+/// square grid built now for an exact bake (in parallel, one per material).
+pub(crate) fn prepared_bakers<'p>(
+    scene: &Scene,
+    prepared: &'p PreparedScene,
+    settings: &BakeSettings,
+) -> Result<Vec<Option<TriangleBaker<'p>>>, BakeError> {
+    let bakers: Vec<Option<TriangleBaker<'_>>> = prepared
+        .materials
+        .iter()
+        .zip(&prepared.grids)
+        .map(|(m, grid)| {
+            m.as_ref()
+                .map(|m| TriangleBaker::with_grid_cache(m.test(), m.uv_magnitude, grid))
+        })
+        .collect();
+    if settings.mode == Mode::Exact {
+        // The grids not yet built, in parallel (one per material).
+        let errors: Vec<Option<usize>> = bakers
+            .par_iter()
+            .enumerate()
+            .map(
+                |(m, baker)| match baker.as_ref().map(TriangleBaker::prepare) {
+                    Some(Err(_)) => Some(m),
+                    _ => None,
+                },
+            )
+            .collect();
+        if let Some(m) = errors.into_iter().flatten().next()
+            && let Some(Err(grid)) = bakers[m].as_ref().map(TriangleBaker::prepare)
+        {
+            return Err(BakeError::GridTooLarge {
+                material: scene.materials[m].name.clone(),
+                grid,
+            });
+        }
+    }
+    Ok(bakers)
+}
+
 /// The distinct bake inputs among `triangles`, and each triangle's: triangles with the same
 /// material, level and UV corners (bit for bit) share one job `(first triangle, level)`.
 /// `texture_of(material)` is `None` for a material that is not baked (its triangles get no
@@ -487,7 +498,7 @@ pub(crate) fn distinct_jobs(
 
 /// Sums the work estimates of the distinct inputs `jobs` (triangle, level) and refuses the
 /// bake when the sum is past the limit, naming the costliest one; returns the sum.
-fn check_work(
+pub(crate) fn check_work(
     scene: &Scene,
     settings: &BakeSettings,
     bakers: &[Option<TriangleBaker<'_>>],

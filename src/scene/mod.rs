@@ -23,6 +23,7 @@ pub mod blend_bake;
 pub mod effects;
 pub mod generate;
 pub mod load;
+pub mod size_bake;
 pub mod stats;
 pub mod write;
 

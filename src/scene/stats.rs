@@ -119,6 +119,9 @@ pub struct Stats {
     pub blend: BlendMapStats,
     /// Load warnings.
     pub warnings: Vec<String>,
+    /// The process's peak resident memory when the stats were made, bytes (Linux; `None`
+    /// elsewhere): load, bake and the layouts' encodings included.
+    pub peak_rss_bytes: Option<u64>,
 }
 
 /// The raw arrays compressed with zstd (ruzstd's `Fastest`, about zstd level 1), as a
@@ -302,6 +305,7 @@ impl Stats {
             effects: super::effects::Effects::of(scene).counts(),
             blend,
             warnings: scene.warnings.clone(),
+            peak_rss_bytes: super::size_bake::peak_rss_bytes(),
         }
     }
 

@@ -42,6 +42,7 @@ mod raw_layout;
 mod scene_generate;
 mod scene_hostile;
 mod scene_load;
+mod size_bake;
 mod succinct_baked;
 mod succinct_child_rank;
 mod succinct_cli;

@@ -508,6 +508,66 @@ impl OpacityTree for Dag {
     }
 }
 
+/// A [`SceneDag`]'s size counted as maps are added, without the dag itself: its node table
+/// only (16 bytes a node, plus the hash map's), for bakes too large to keep their maps
+/// (`scene::size_bake`). [`SceneDagCounter::bits`] equals [`SceneDag::bits`] of the same maps
+/// added in the same order.
+pub struct SceneDagCounter {
+    format: Format,
+    interner: Interner,
+    maps: u64,
+}
+
+impl SceneDagCounter {
+    /// An empty dag of `format` maps.
+    pub fn new(format: Format) -> SceneDagCounter {
+        SceneDagCounter {
+            format,
+            interner: Interner::new(format),
+            maps: 0,
+        }
+    }
+
+    /// Adds one unique map (its states, `4^level` of them in curve order). O(4^L), one hash
+    /// look-up per mixed node.
+    pub fn add(
+        &mut self,
+        states: &[OpacityState],
+        level: Level,
+        format: Format,
+    ) -> Result<(), SuccinctError> {
+        if format != self.format {
+            return Err(SuccinctError::MixedFormats {
+                map: self.maps as usize,
+                got: format,
+                expected: self.format,
+            });
+        }
+        check_states(states, level, format)?;
+        self.interner.add(states, level);
+        self.maps += 1;
+        Ok(())
+    }
+
+    /// Distinct nodes so far.
+    pub fn nodes(&self) -> usize {
+        self.interner.nodes.len()
+    }
+
+    /// Total bits with `roots` roots (the unique maps, or every entry that uses one):
+    /// `64 + w·(roots + 4·nodes)`.
+    pub fn bits(&self, roots: u64) -> u64 {
+        let nodes = self.nodes() as u64;
+        let width = ref_width(self.format, nodes) as u64;
+        64 + width * (roots + 4 * nodes)
+    }
+
+    /// Unique maps added.
+    pub fn maps(&self) -> u64 {
+        self.maps
+    }
+}
+
 /// All the unique maps of a scene in one dag (module docs): subtrees shared within and across
 /// maps.
 #[derive(Clone, Debug, PartialEq, Eq)]

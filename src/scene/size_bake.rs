@@ -1,0 +1,356 @@
+//! A bake that keeps only sizes: every layout's bytes of a scene's micromaps, counted map by
+//! map as the maps are baked, with none of them kept. What `ommscope stats --sizes-only` and
+//! `eval --scale`'s memory table measure at production scale (10⁵–10⁶ leaf cards, level 10),
+//! where the raw maps alone would not fit in memory (2 · 10⁶ distinct level-10 maps are
+//! 512 GiB in 4-state).
+//!
+//! ## Pipeline
+//!
+//! The distinct bake inputs (material, level, UVs: [`super::bake::distinct_jobs`]) are baked a
+//! batch at a time, in parallel within a batch. Each baked map is then, in input order:
+//!
+//! 1. a **special index** when uniform (no bytes in any layout);
+//! 2. else looked up among the distinct maps seen so far by its **compact encoding**, which
+//!    is lossless (equal encodings are equal maps, so reuse is found exactly, as
+//!    [`MicromapsBuilder`](crate::micromap::micromaps::MicromapsBuilder) finds it on the raw
+//!    bytes);
+//! 3. a new map has its bytes counted in every lossless layout ([`Layout::LOSSLESS`], each map
+//!    rounded up to whole bytes as `stats` does) and its nodes interned in the scene-wide dag
+//!    ([`SceneDagCounter`]); a repeat adds its bytes to the totals without reuse only.
+//!
+//! The numbers equal those of a full bake's `stats` ([`crate::micromap::succinct::scene_sizes`])
+//! for the same scene and settings (tested).
+//!
+//! ## Memory
+//!
+//! One batch of baked states (`batch · 4^L` bytes: 64 MiB for 64 level-10 maps), the compact
+//! encoding of every distinct map (the compact layout's own total), and the scene dag's node
+//! table (16 bytes a node plus its hash map): bounded by what the bake outputs, not by the
+//! raw size. [`peak_rss_bytes`] reports the process's high-water mark.
+//!
+//! ## Cost
+//!
+//! Per distinct input: the bake, five encodings and one interning, each O(4^L). The batch's
+//! bakes and encodings run in parallel; the look-up and interning are sequential, O(4^L) per
+//! distinct map.
+
+use std::collections::{BTreeMap, HashMap};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::Scene;
+use super::bake::{
+    BakeError, BakeSettings, PreparedScene, check_work, distinct_jobs, prepared_bakers,
+};
+use super::stats::StateCounts;
+use crate::micromap::index::Level;
+use crate::micromap::raw::RawMicromap;
+use crate::micromap::state::OpacityState;
+use crate::micromap::succinct::{
+    Layout, OpacityTree, SceneDag, SceneDagCounter, SceneSize, SuccinctError,
+};
+
+/// Distinct inputs baked per batch, per thread: enough to keep every thread busy, few enough
+/// that a batch of level-10 maps stays within tens of MiB.
+pub const BATCH_PER_THREAD: usize = 16;
+
+/// What a size-only bake counted (the JSON object of `stats --sizes-only --json`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SizeBake {
+    /// Scene name.
+    pub scene: String,
+    /// The bake's settings.
+    pub settings: BakeSettings,
+    /// Triangles under MASK materials.
+    pub masked_triangles: usize,
+    /// Distinct bake inputs (material, level, UVs) classified.
+    pub distinct_inputs: usize,
+    /// Masked triangles stored as special indices, by state.
+    pub special_triangles: StateCounts,
+    /// Masked triangles that hold a map (not a special index).
+    pub map_triangles: usize,
+    /// Distinct maps.
+    pub unique_micromaps: usize,
+    /// Masked triangles that hold a map, per subdivision level.
+    pub levels: BTreeMap<u32, usize>,
+    /// Micro-triangles classified (`4^level` per distinct input).
+    pub micro_triangles: u64,
+    /// Bytes per layout (`raw`, the lossless layouts, `dag-scene`), with and without reuse.
+    pub layouts: Vec<SceneSize>,
+    /// Distinct nodes of the scene-wide dag.
+    pub dag_scene_nodes: usize,
+    /// Wall time, seconds: preparation, then baking and counting.
+    pub seconds: f64,
+    /// Of which the preparation (premultiplied texels, square grids), seconds.
+    pub prepare_seconds: f64,
+    /// Threads of the rayon pool it ran in.
+    pub threads: usize,
+    /// The process's peak resident memory after the bake, bytes (Linux; `None` elsewhere).
+    pub peak_rss_bytes: Option<u64>,
+}
+
+impl SizeBake {
+    /// A table for people: the counts, then each layout's bytes and its ratio to raw with
+    /// reuse and to raw without.
+    pub fn table(&self) -> String {
+        let s = &self.special_triangles;
+        let mut out = String::new();
+        out += &format!("scene               {}\n", self.scene);
+        out += &format!(
+            "masked triangles    {} ({} distinct inputs), {} hold a map, {} special \
+             ({} opaque, {} transparent, {} unknown)\n",
+            self.masked_triangles,
+            self.distinct_inputs,
+            self.map_triangles,
+            s.total(),
+            s.opaque,
+            s.transparent,
+            s.unknown_opaque + s.unknown_transparent
+        );
+        out += &format!("unique micromaps    {}\n", self.unique_micromaps);
+        let levels: Vec<String> = self
+            .levels
+            .iter()
+            .map(|(l, n)| format!("L{l}: {n}"))
+            .collect();
+        out += &format!("levels              {}\n", levels.join(", "));
+        out += &format!(
+            "bake                {:.2} s ({:.2} s preparing), {} thread(s), {} micro-triangles\n",
+            self.seconds, self.prepare_seconds, self.threads, self.micro_triangles
+        );
+        if let Some(rss) = self.peak_rss_bytes {
+            out += &format!(
+                "peak memory         {:.1} MiB\n",
+                rss as f64 / (1u64 << 20) as f64
+            );
+        }
+        let raw = self.layout("raw");
+        let (raw_reuse, raw_every) = raw.map_or((0, 0), |r| (r.bytes, r.bytes_without_reuse));
+        out += "\n| layout | bytes | raw + reuse / bytes | raw / bytes | bytes without reuse |\n";
+        out += "|---|---:|---:|---:|---:|\n";
+        for row in &self.layouts {
+            let ratio = |x: u64| {
+                if row.bytes == 0 {
+                    "-".to_owned()
+                } else {
+                    format!("{:.1}", x as f64 / row.bytes as f64)
+                }
+            };
+            out += &format!(
+                "| {} | {} | {} | {} | {} |\n",
+                row.layout,
+                row.bytes,
+                ratio(raw_reuse),
+                ratio(raw_every),
+                row.bytes_without_reuse
+            );
+        }
+        out
+    }
+
+    /// The row of `layout` (`raw`, `talk`, ..., `dag-scene`).
+    pub fn layout(&self, layout: &str) -> Option<&SceneSize> {
+        self.layouts.iter().find(|s| s.layout == layout)
+    }
+}
+
+/// Why a size-only bake stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum SizeBakeError {
+    /// The bake itself was refused.
+    #[error(transparent)]
+    Bake(#[from] BakeError),
+    /// A map could not be encoded (a bug: the baker's maps are always valid).
+    #[error("encoding a baked map: {0}")]
+    Encode(#[from] SuccinctError),
+    /// `cancel` was set.
+    #[error("cancelled after {done} of {total} distinct inputs")]
+    Cancelled {
+        /// Inputs baked when it stopped.
+        done: usize,
+        /// Inputs in all.
+        total: usize,
+    },
+}
+
+/// One baked input, as the sequential pass takes it.
+enum Baked {
+    Special(OpacityState),
+    Map {
+        level: Level,
+        /// The compact encoding's words and bit length: the map's identity.
+        key: (Vec<u64>, usize),
+        /// Bytes in raw and in each of [`Layout::LOSSLESS`].
+        bytes: [u64; 6],
+        states: Vec<OpacityState>,
+    },
+}
+
+/// What is kept per distinct map: its bytes in each layout.
+struct Seen {
+    bytes: [u64; 6],
+}
+
+/// Bakes every masked triangle of `scene` and counts its micromaps' bytes in every layout,
+/// keeping no map (module docs). `progress(done, total)` is called after each batch, over
+/// distinct inputs; `cancel` is checked between batches.
+pub fn bake_sizes(
+    scene: &Scene,
+    settings: &BakeSettings,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancel: &AtomicBool,
+) -> Result<SizeBake, SizeBakeError> {
+    let start = Instant::now();
+    let prepared = PreparedScene::new(scene);
+    let bakers = prepared_bakers(scene, &prepared, settings)?;
+    let prepare_seconds = start.elapsed().as_secs_f64();
+    let masked = scene.masked_triangles();
+    let (jobs, job_of_triangle) = distinct_jobs(scene, &masked, settings, |m| {
+        bakers[m as usize]
+            .as_ref()
+            .map(|b| b.test().texture.map(|t| (t.width, t.height)))
+    });
+    check_work(scene, settings, &bakers, &jobs)?;
+    // How many triangles use each input: a repeat's bytes count once per use without reuse.
+    let mut uses = vec![0u64; jobs.len()];
+    for &job in job_of_triangle.iter().flatten() {
+        uses[job] += 1;
+    }
+
+    let lossless = Layout::LOSSLESS;
+    let mut unique = [0u64; 6];
+    let mut every = [0u64; 6];
+    let mut special = StateCounts::default();
+    let mut levels: BTreeMap<u32, usize> = BTreeMap::new();
+    let mut map_triangles = 0usize;
+    let mut seen: HashMap<(u32, (Vec<u64>, usize)), Seen> = HashMap::new();
+    let mut dag = SceneDagCounter::new(settings.format);
+    let threads = rayon::current_num_threads();
+    let batch = (threads * BATCH_PER_THREAD).max(1);
+    let done = AtomicUsize::new(0);
+    for (b, chunk) in jobs.chunks(batch).enumerate() {
+        if cancel.load(Ordering::Relaxed) {
+            return Err(SizeBakeError::Cancelled {
+                done: b * batch,
+                total: jobs.len(),
+            });
+        }
+        let baked: Vec<Baked> = chunk
+            .par_iter()
+            .map(|&(t, level)| -> Result<Baked, SuccinctError> {
+                let tri = &scene.triangles[t as usize];
+                let uvs = tri.uvs.map(|p| [p.x, p.y]);
+                let states = match bakers[tri.material as usize].as_ref() {
+                    Some(baker) => baker.bake(uvs, level, settings.format, settings.mode),
+                    None => vec![OpacityState::Transparent; level.micro_triangle_count() as usize],
+                };
+                if let Some(&first) = states.first()
+                    && states.iter().all(|&s| s == first)
+                {
+                    return Ok(Baked::Special(first));
+                }
+                let mut bytes = [0u64; 6];
+                bytes[0] = RawMicromap::byte_len(level, settings.format) as u64;
+                let mut key = (Vec::new(), 0);
+                for (k, layout) in lossless.iter().enumerate() {
+                    let encoded = layout.build(&states, level, settings.format)?;
+                    bytes[k + 1] = encoded.bits().div_ceil(8);
+                    if *layout == Layout::Compact {
+                        let bits = encoded.to_bits();
+                        key = (bits.words().to_vec(), bits.len());
+                    }
+                }
+                Ok(Baked::Map {
+                    level,
+                    key,
+                    bytes,
+                    states,
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        for (k, baked) in baked.into_iter().enumerate() {
+            let job = b * batch + k;
+            let n = uses[job];
+            match baked {
+                Baked::Special(state) => special.add(state, n),
+                Baked::Map {
+                    level,
+                    key,
+                    bytes,
+                    states,
+                } => {
+                    map_triangles += n as usize;
+                    *levels.entry(level.get()).or_default() += n as usize;
+                    let entry = seen.entry((level.get(), key));
+                    let bytes = match entry {
+                        std::collections::hash_map::Entry::Occupied(e) => e.get().bytes,
+                        std::collections::hash_map::Entry::Vacant(e) => {
+                            dag.add(&states, level, settings.format)?;
+                            for (u, b) in unique.iter_mut().zip(bytes) {
+                                *u += b;
+                            }
+                            e.insert(Seen { bytes }).bytes
+                        }
+                    };
+                    for (e, b) in every.iter_mut().zip(bytes) {
+                        *e += b * n;
+                    }
+                }
+            }
+        }
+        let finished = done.fetch_add(chunk.len(), Ordering::Relaxed) + chunk.len();
+        progress(finished, jobs.len());
+    }
+
+    let mut layouts: Vec<SceneSize> = std::iter::once("raw".to_owned())
+        .chain(lossless.iter().map(|l| l.to_string()))
+        .enumerate()
+        .map(|(k, layout)| SceneSize {
+            layout,
+            bytes: unique[k],
+            bytes_without_reuse: every[k],
+        })
+        .collect();
+    layouts.push(SceneSize {
+        layout: SceneDag::NAME.to_owned(),
+        bytes: dag.bits(dag.maps()).div_ceil(8),
+        bytes_without_reuse: dag.bits(map_triangles as u64).div_ceil(8),
+    });
+    Ok(SizeBake {
+        scene: scene.name.clone(),
+        settings: *settings,
+        masked_triangles: masked.len(),
+        distinct_inputs: jobs.len(),
+        special_triangles: special,
+        map_triangles,
+        unique_micromaps: seen.len(),
+        levels,
+        micro_triangles: jobs
+            .iter()
+            .map(|(_, l)| l.micro_triangle_count() as u64)
+            .sum(),
+        layouts,
+        dag_scene_nodes: dag.nodes(),
+        seconds: start.elapsed().as_secs_f64(),
+        prepare_seconds,
+        threads,
+        peak_rss_bytes: peak_rss_bytes(),
+    })
+}
+
+/// The process's peak resident set size so far, bytes: `VmHWM` of `/proc/self/status`
+/// (Linux); `None` where that cannot be read.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line
+        .trim_start_matches("VmHWM:")
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kib * 1024)
+}
