@@ -306,6 +306,31 @@ fn forest_is_deterministic_per_seed_and_differs_between_seeds() {
     assert!(a != b, "another seed gives another forest");
 }
 
+/// FNV-1a, 64 bits: enough to notice any change to a file's bytes.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// The forest without `--variety` is the forest of before varied forests existed, byte for
+/// byte: (cards, seed, length, FNV-1a) of files written by commit 60f9f13.
+#[test]
+fn forest_without_variety_keeps_its_bytes() {
+    for (cards, seed, len, hash) in [
+        (50, 1, 37_480, 0xa45c_0ce6_744a_7fbb),
+        (1000, 7, 200_964, 0xc66c_c1fc_68b2_6e1c),
+        (20_000, 3, 3_716_584, 0x98b1_3809_ab75_4397),
+    ] {
+        let bytes = forest_glb(cards, seed);
+        assert_eq!(
+            (bytes.len(), fnv1a(&bytes)),
+            (len, hash),
+            "forest of {cards} cards, seed {seed}"
+        );
+    }
+}
+
 #[test]
 fn forest_sizes_and_u32_indices() {
     // Few cards: one trunk; the remainder of cards is spread over the trees.
