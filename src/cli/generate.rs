@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use ommscope::output;
-use ommscope::scene::generate::{self, MAX_FOREST_CARDS};
+use ommscope::scene::generate::{self, FOREST_ATLAS_SIZE, MAX_FOREST_CARDS, MAX_FOREST_VARIETY};
 
 /// Arguments of `ommscope generate`.
 #[derive(Debug, clap::Args)]
@@ -25,10 +25,17 @@ enum What {
         out: PathBuf,
     },
     /// A forest of leaf cards, one trunk per 20 cards, at constant density: DIR/forest.glb.
+    /// Every card carries the one 256² leaf texture whole, unless --variety is given.
     Forest {
         /// Number of leaf cards (2 triangles each), 1 to 10000000.
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=MAX_FOREST_CARDS as u64))]
         cards: u64,
+        /// Distinct leaf sprites, 1 to 4096: procedural leaves, compound leaves and needle
+        /// sprays in 2048² atlases of 64 (at least 2 atlases from 2 sprites, one MASK
+        /// material each); each card shows a random part of one sprite, turned or mirrored,
+        /// so the cards' micromaps differ.
+        #[arg(long, value_name = "V", value_parser = clap::value_parser!(u64).range(1..=MAX_FOREST_VARIETY as u64))]
+        variety: Option<u64>,
         /// Seed of the layout: the same seed gives the same file.
         #[arg(long, value_name = "S", default_value_t = 1)]
         seed: u64,
@@ -74,18 +81,39 @@ pub fn run(args: GenerateArgs) -> Result<ExitCode> {
                 start.elapsed().as_secs_f64()
             );
         }
-        What::Forest { cards, seed, out } => {
+        What::Forest {
+            cards,
+            variety,
+            seed,
+            out,
+        } => {
             let cards = cards as usize;
             if out.is_file() {
                 anyhow::bail!("--out {}: is a file, not a directory", out.display());
             }
             let path = out.join("forest.glb");
             prepare(&path)?;
-            let bytes = generate::forest_glb(cards, seed);
+            let (bytes, leaves) = match variety {
+                None => (generate::forest_glb(cards, seed), String::new()),
+                Some(variety) => {
+                    let variety = variety as usize;
+                    let layout = generate::ForestAtlases::new(variety)
+                        .with_context(|| format!("--variety {variety}"))?;
+                    let bytes = generate::varied_forest_glb(cards, variety, seed)
+                        .with_context(|| format!("--cards {cards} --variety {variety}"))?;
+                    let atlases = match layout.atlases {
+                        1 => "1 atlas".to_owned(),
+                        n => format!("{n} atlases"),
+                    };
+                    let leaves =
+                        format!(", {variety} leaf sprites in {atlases} of {FOREST_ATLAS_SIZE}²");
+                    (bytes, leaves)
+                }
+            };
             output::write_bytes_atomic(&path, &bytes)?;
             let counts = generate::forest_counts(cards);
             println!(
-                "wrote {}: {} cards, {} trunks, {} triangles ({} MASK), {} bytes, seed {}, in {:.2} s",
+                "wrote {}: {} cards, {} trunks, {} triangles ({} MASK){leaves}, {} bytes, seed {}, in {:.2} s",
                 path.display(),
                 counts.cards,
                 counts.trunks,

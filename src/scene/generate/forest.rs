@@ -1,14 +1,23 @@
 //! Forests of leaf cards (see the module above).
 
+use image::codecs::png::CompressionType;
+use rayon::prelude::*;
 use serde_json::{Map, Value, json};
 
 use super::glb::Glb;
 use super::math::{Rng, V3};
 use super::mesh::Mesh;
 use super::parts::{self, *};
-use super::textures;
-use super::tree::Tree;
-use super::{FOREST_CARDS_PER_TRUNK, FOREST_CELL_METRES, ForestCounts, forest_counts};
+use super::tree::{CardFrame, Tree};
+use super::{
+    FOREST_ATLAS_SIZE, FOREST_CARDS_PER_TRUNK, FOREST_CELL_METRES, FOREST_SPRITE_CELL,
+    ForestAtlases, ForestCounts, forest_counts,
+};
+use super::{sprites, textures};
+
+/// How the atlases of a varied forest are compressed: `fdeflate` (fast and deterministic);
+/// the mostly transparent atlases compress about as well as with `Best`, many times faster.
+const ATLAS_COMPRESSION: CompressionType = CompressionType::Fast;
 
 /// Bytes of the binary chunk for `counts` (vertices, indices, the leaf PNG, slack).
 fn bin_estimate(counts: &ForestCounts) -> usize {
@@ -18,25 +27,108 @@ fn bin_estimate(counts: &ForestCounts) -> usize {
     card_bytes + trunk_bytes + 256 * 1024
 }
 
-pub(crate) fn glb(cards: usize, seed: u64) -> Vec<u8> {
+/// Texels kept clear between a card's UVs and its cell's edge, so that bilinear filtering
+/// never reads the neighbouring cell.
+const CARD_MARGIN: f64 = 1.0;
+
+/// The UVs (bottom left, bottom right, top right, top left) and `[width, length]` in texels
+/// of a card of a varied forest on sprite `sprite`: a sub-rectangle of the sprite's cell, each
+/// side 0.5–1 of the cell less its margins, at a random place, under dihedral turn `turn`
+/// (`turn mod 4` quarter turns counter-clockwise on the card, mirrored across the card's
+/// axis when `turn ≥ 4`).
+fn card_uvs(
+    layout: &ForestAtlases,
+    sprite: usize,
+    rng: &mut Rng,
+) -> (usize, [[f64; 2]; 4], [f64; 2]) {
+    let (atlas, origin) = layout.cell(sprite);
+    let room = f64::from(FOREST_SPRITE_CELL) - 2.0 * CARD_MARGIN;
+    let w = room * rng.range(0.5, 1.0);
+    let h = room * rng.range(0.5, 1.0);
+    let u0 = f64::from(origin[0]) + CARD_MARGIN + rng.unit() * (room - w);
+    let v0 = f64::from(origin[1]) + CARD_MARGIN + rng.unit() * (room - h);
+    let turn = rng.next_u64() % 8;
+    let texels = f64::from(FOREST_ATLAS_SIZE);
+    // Card corners (across, along) in [-1/2, 1/2]², mirrored, then turned, are the rectangle's
+    // (x right, y up) coordinates.
+    let uvs = [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]].map(|[a, b]: [f64; 2]| {
+        let mut p = if turn >= 4 { [-a, b] } else { [a, b] };
+        for _ in 0..turn % 4 {
+            p = [-p[1], p[0]];
+        }
+        [
+            (u0 + (p[0] + 0.5) * w) / texels,
+            (v0 + (0.5 - p[1]) * h) / texels,
+        ]
+    });
+    let size = if turn % 2 == 1 { [h, w] } else { [w, h] };
+    (atlas, uvs, size)
+}
+
+/// The leaf atlases of `layout` as PNG files, drawn and encoded in parallel (the same bytes
+/// whatever the thread count).
+fn atlas_pngs(layout: &ForestAtlases, seed: u64) -> Vec<Vec<u8>> {
+    let seeds = sprites::sprite_seeds(layout.variety, seed);
+    (0..layout.atlases)
+        .into_par_iter()
+        .map(|a| sprites::atlas(layout, a, &seeds).png_with(ATLAS_COMPRESSION))
+        .collect()
+}
+
+/// The forest; `varied` gives the leaf atlases of a varied forest, `None` the one leaf
+/// texture.
+pub(crate) fn glb(cards: usize, seed: u64, varied: Option<ForestAtlases>) -> Vec<u8> {
     let counts = forest_counts(cards);
-    let mut glb = Glb::with_capacity(bin_estimate(&counts));
     let mut rng = Rng::new(seed);
 
-    let images = vec![png_image(&mut glb, "leaf", &textures::leaf())];
-    let samplers = vec![sampler(
-        "leaf",
-        LINEAR,
-        LINEAR_MIPMAP_LINEAR,
-        CLAMP_TO_EDGE,
-        CLAMP_TO_EDGE,
-    )];
-    let textures_json = vec![json!({ "name": "leaf", "sampler": 0, "source": 0 })];
-    let materials = vec![
-        opaque("ground", [0.22, 0.28, 0.12], 0.0, 1.0),
-        opaque("bark", [0.23, 0.15, 0.09], 0.0, 0.9),
-        masked("leaf", 0, 0.0, 0.7),
-    ];
+    let mut glb;
+    let (images, samplers, textures_json, mut materials);
+    match &varied {
+        None => {
+            glb = Glb::with_capacity(bin_estimate(&counts));
+            images = vec![png_image(&mut glb, "leaf", &textures::leaf())];
+            samplers = vec![sampler(
+                "leaf",
+                LINEAR,
+                LINEAR_MIPMAP_LINEAR,
+                CLAMP_TO_EDGE,
+                CLAMP_TO_EDGE,
+            )];
+            textures_json = vec![json!({ "name": "leaf", "sampler": 0, "source": 0 })];
+            materials = vec![
+                opaque("ground", [0.22, 0.28, 0.12], 0.0, 1.0),
+                opaque("bark", [0.23, 0.15, 0.09], 0.0, 0.9),
+                masked("leaf", 0, 0.0, 0.7),
+            ];
+        }
+        Some(layout) => {
+            let pngs = atlas_pngs(layout, seed);
+            glb = Glb::with_capacity(
+                bin_estimate(&counts) + pngs.iter().map(Vec::len).sum::<usize>(),
+            );
+            let name = |a: usize| format!("leaf atlas {}", a + 1);
+            images = pngs
+                .iter()
+                .enumerate()
+                .map(|(a, png)| png_bytes_image(&mut glb, &name(a), png))
+                .collect();
+            samplers = vec![sampler(
+                "leaf atlas",
+                LINEAR,
+                LINEAR_MIPMAP_LINEAR,
+                CLAMP_TO_EDGE,
+                CLAMP_TO_EDGE,
+            )];
+            textures_json = (0..layout.atlases)
+                .map(|a| json!({ "name": name(a), "sampler": 0, "source": a }))
+                .collect();
+            materials = vec![
+                opaque("ground", [0.22, 0.28, 0.12], 0.0, 1.0),
+                opaque("bark", [0.23, 0.15, 0.09], 0.0, 0.9),
+            ];
+            materials.extend((0..layout.atlases).map(|a| masked(&name(a), a, 0.0, 0.7)));
+        }
+    }
 
     // Trees on a jittered square grid, row by row, centred on the origin.
     let trees = counts.trunks;
@@ -65,7 +157,16 @@ pub(crate) fn glb(cards: usize, seed: u64) -> Vec<u8> {
 
     if trees > 0 {
         let mut trunks = Mesh::with_capacity(6 * trees);
-        let mut leaves = Mesh::with_capacity(cards);
+        let atlases = varied.map_or(1, |l| l.atlases);
+        let per_mesh = cards / atlases
+            + if atlases > 1 {
+                cards / atlases / 16 + 16
+            } else {
+                0
+            };
+        let mut leaves: Vec<Mesh> = (0..atlases)
+            .map(|_| Mesh::with_capacity(per_mesh))
+            .collect();
         for i in 0..trees {
             let (ix, iz) = (i % columns, i / columns);
             let foot: V3 = [
@@ -84,16 +185,44 @@ pub(crate) fn glb(cards: usize, seed: u64) -> Vec<u8> {
             };
             tree.trunk(&mut trunks);
             let n = cards / trees + usize::from(i < cards % trees);
-            tree.crown(&mut leaves, n, &mut rng);
+            match &varied {
+                None => tree.crown(&mut leaves[0], n, &mut rng),
+                Some(layout) => tree.crown_with(n, &mut rng, |rng, card: CardFrame| {
+                    let sprite =
+                        ((rng.unit() * layout.variety as f64) as usize).min(layout.variety - 1);
+                    let (atlas, uvs, texels) = card_uvs(layout, sprite, rng);
+                    // Texels keep the size they have on a whole-cell card.
+                    let metres = card.size / f64::from(FOREST_SPRITE_CELL);
+                    leaves[atlas].card_with_uvs(
+                        card.base,
+                        card.side,
+                        card.axis,
+                        [metres * texels[0], metres * texels[1]],
+                        uvs,
+                    );
+                }),
+            }
         }
-        debug_assert_eq!(leaves.triangle_count(), counts.masked_triangles);
+        debug_assert_eq!(
+            leaves.iter().map(Mesh::triangle_count).sum::<usize>(),
+            counts.masked_triangles
+        );
         debug_assert_eq!(trunks.triangle_count(), 12 * trees);
         let (attributes, indices) = glb.mesh_accessors(trunks, false);
         meshes.push(parts::mesh("trunks", attributes, indices, 1));
         nodes.push(json!({ "name": "trunks", "mesh": 1 }));
-        let (attributes, indices) = glb.mesh_accessors(leaves, true);
-        meshes.push(parts::mesh("leaf cards", attributes, indices, 2));
-        nodes.push(json!({ "name": "leaf cards", "mesh": 2 }));
+        for (a, mesh) in leaves.into_iter().enumerate() {
+            if mesh.triangle_count() == 0 {
+                continue; // an atlas no card drew
+            }
+            let name = match varied {
+                None => "leaf cards".to_owned(),
+                Some(_) => format!("leaf cards {}", a + 1),
+            };
+            let (attributes, indices) = glb.mesh_accessors(mesh, true);
+            nodes.push(json!({ "name": name, "mesh": meshes.len() }));
+            meshes.push(parts::mesh(&name, attributes, indices, 2 + a));
+        }
     }
     nodes.push(sun_node());
 
@@ -114,12 +243,24 @@ pub(crate) fn glb(cards: usize, seed: u64) -> Vec<u8> {
     root.insert("images".into(), Value::Array(images));
     root.insert(
         "extras".into(),
-        json!({
-            "cards": counts.cards,
-            "trunks": counts.trunks,
-            "seed": seed.to_string(),
-            "cardsPerTrunk": FOREST_CARDS_PER_TRUNK,
-        }),
+        match varied {
+            None => json!({
+                "cards": counts.cards,
+                "trunks": counts.trunks,
+                "seed": seed.to_string(),
+                "cardsPerTrunk": FOREST_CARDS_PER_TRUNK,
+            }),
+            Some(layout) => json!({
+                "cards": counts.cards,
+                "trunks": counts.trunks,
+                "seed": seed.to_string(),
+                "cardsPerTrunk": FOREST_CARDS_PER_TRUNK,
+                "variety": layout.variety,
+                "atlases": layout.atlases,
+                "atlasSize": FOREST_ATLAS_SIZE,
+                "spriteCell": FOREST_SPRITE_CELL,
+            }),
+        },
     );
     glb.finish(root)
 }

@@ -93,15 +93,31 @@ impl Mesh {
         length: f64,
         mirror: bool,
     ) {
-        let hs = math::scale(side, 0.5 * width);
-        let up = math::scale(axis, length);
-        let bl = math::sub(base, hs);
-        let br = math::add(base, hs);
         let (u0, u1) = if mirror { (1.0, 0.0) } else { (0.0, 1.0) };
-        self.quad(
-            [bl, br, math::add(br, up), math::add(bl, up)],
+        self.card_with_uvs(
+            base,
+            side,
+            axis,
+            [width, length],
             [[u0, 1.0], [u1, 1.0], [u1, 0.0], [u0, 0.0]],
         );
+    }
+
+    /// A leaf card as [`card`](Self::card), `size` = `[width, length]`, with the UVs `uvs` of
+    /// its corners bottom left, bottom right, top right, top left (bottom = at `base`).
+    pub(crate) fn card_with_uvs(
+        &mut self,
+        base: V3,
+        side: V3,
+        axis: V3,
+        size: [f64; 2],
+        uvs: [[f64; 2]; 4],
+    ) {
+        let hs = math::scale(side, 0.5 * size[0]);
+        let up = math::scale(axis, size[1]);
+        let bl = math::sub(base, hs);
+        let br = math::add(base, hs);
+        self.quad([bl, br, math::add(br, up), math::add(bl, up)], uvs);
     }
 }
 

@@ -72,6 +72,7 @@ pub mod known_answer;
 mod math;
 mod mesh;
 mod parts;
+mod sprites;
 mod textures;
 mod tree;
 
@@ -95,6 +96,92 @@ pub const FOREST_CELL_METRES: f64 = 4.5;
 /// The most cards [`forest_glb`] accepts: 10⁷ cards make a file of about 1.9 GB (a `.glb`
 /// must stay under 4 GiB) and take about twice that in memory while being written.
 pub const MAX_FOREST_CARDS: usize = 10_000_000;
+
+/// The most distinct leaf sprites a varied forest ([`varied_forest_glb`]) may have: 64
+/// atlases of 2048² texels (a 4096-sprite forest decodes to 1 GiB of RGBA, and an exact bake
+/// prepares about 21 bytes per texel, 5.6 GB).
+pub const MAX_FOREST_VARIETY: usize = 4096;
+
+/// Side of every leaf atlas of a varied forest, texels.
+pub const FOREST_ATLAS_SIZE: u32 = 2048;
+
+/// Side of a sprite's cell in a leaf atlas, texels: 8 × 8 cells per atlas.
+pub const FOREST_SPRITE_CELL: u32 = 256;
+
+/// Sprite cells per leaf atlas.
+pub const FOREST_CELLS_PER_ATLAS: usize =
+    ((FOREST_ATLAS_SIZE / FOREST_SPRITE_CELL) * (FOREST_ATLAS_SIZE / FOREST_SPRITE_CELL)) as usize;
+
+/// Fully transparent texels around each sprite inside its cell (on every side).
+pub const FOREST_SPRITE_BORDER: u32 = sprites::BORDER;
+
+/// The names of the sprite families (see [`ForestAtlases::family`]).
+pub const FOREST_SPRITE_FAMILIES: [&str; 5] = sprites::FAMILIES;
+
+/// A forest that cannot be made from the arguments given.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ForestError {
+    /// More cards than [`MAX_FOREST_CARDS`].
+    #[error("a forest holds at most {MAX_FOREST_CARDS} cards, not {0}")]
+    TooManyCards(usize),
+    /// A variety outside `1..=`[`MAX_FOREST_VARIETY`].
+    #[error("a varied forest has 1 to {MAX_FOREST_VARIETY} distinct leaf sprites, not {0}")]
+    Variety(usize),
+}
+
+/// How a varied forest's sprites are packed into its leaf atlases (the rule in the module
+/// docs, "Varied forests").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ForestAtlases {
+    /// Distinct sprites.
+    pub variety: usize,
+    /// Atlases, each [`FOREST_ATLAS_SIZE`]² texels: 1 for one sprite, else
+    /// `max(2, ceil(variety / 64))`.
+    pub atlases: usize,
+}
+
+impl ForestAtlases {
+    /// The packing of `variety` sprites.
+    ///
+    /// # Errors
+    ///
+    /// [`ForestError::Variety`] outside `1..=`[`MAX_FOREST_VARIETY`].
+    pub fn new(variety: usize) -> Result<ForestAtlases, ForestError> {
+        if !(1..=MAX_FOREST_VARIETY).contains(&variety) {
+            return Err(ForestError::Variety(variety));
+        }
+        let atlases = if variety == 1 {
+            1
+        } else {
+            variety.div_ceil(FOREST_CELLS_PER_ATLAS).max(2)
+        };
+        Ok(ForestAtlases { variety, atlases })
+    }
+
+    /// The atlas holding sprite `sprite` (`sprite mod atlases`) and the top-left texel of its
+    /// cell (cell `sprite div atlases`, row by row, 8 to a row).
+    pub fn cell(&self, sprite: usize) -> (usize, [u32; 2]) {
+        let per_row = (FOREST_ATLAS_SIZE / FOREST_SPRITE_CELL) as usize;
+        let c = sprite / self.atlases;
+        let (x, y) = (c % per_row, c / per_row);
+        (
+            sprite % self.atlases,
+            [x as u32 * FOREST_SPRITE_CELL, y as u32 * FOREST_SPRITE_CELL],
+        )
+    }
+
+    /// The family of sprite `sprite` (an index into [`FOREST_SPRITE_FAMILIES`]): `(atlas +
+    /// cell) mod 5`: each atlas cycles through the families cell by cell, and each family
+    /// spreads over all the atlases.
+    pub fn family(&self, sprite: usize) -> usize {
+        (sprite % self.atlases + sprite / self.atlases) % FOREST_SPRITE_FAMILIES.len()
+    }
+
+    /// Sprites in atlas `atlas`: `ceil((variety - atlas) / atlases)`.
+    pub fn sprites_in(&self, atlas: usize) -> usize {
+        self.variety.saturating_sub(atlas).div_ceil(self.atlases)
+    }
+}
 
 /// The built-in default scene as a `.glb` file (about 85 KB; contents in the module docs),
 /// generated afresh. Same bytes on every run and machine; equal to [`builtin_glb_bytes`].
@@ -146,5 +233,23 @@ pub fn forest_glb(cards: usize, seed: u64) -> Vec<u8> {
         cards <= MAX_FOREST_CARDS,
         "a forest holds at most {MAX_FOREST_CARDS} cards, not {cards}"
     );
-    forest::glb(cards, seed)
+    forest::glb(cards, seed, None)
+}
+
+/// A varied forest: [`forest_glb`]'s layout of `cards` cards, whose leaves are `variety`
+/// distinct procedural sprites in several 2048² atlases, each card a random sub-rectangle of
+/// one sprite's cell under one of the 8 dihedral turns (contents in the module docs, "Varied
+/// forests"). The same bytes for the same arguments on every machine; another seed gives
+/// other sprites and another layout. Linear in `cards` and in the atlases' texels.
+///
+/// # Errors
+///
+/// [`ForestError`] when `cards` exceeds [`MAX_FOREST_CARDS`] or `variety` is outside
+/// `1..=`[`MAX_FOREST_VARIETY`].
+pub fn varied_forest_glb(cards: usize, variety: usize, seed: u64) -> Result<Vec<u8>, ForestError> {
+    if cards > MAX_FOREST_CARDS {
+        return Err(ForestError::TooManyCards(cards));
+    }
+    let layout = ForestAtlases::new(variety)?;
+    Ok(forest::glb(cards, seed, Some(layout)))
 }

@@ -51,7 +51,12 @@ pub(crate) fn sampler(name: &str, mag: u32, min: u32, wrap_s: u32, wrap_t: u32) 
 
 /// An image stored in the binary chunk as a PNG.
 pub(crate) fn png_image(glb: &mut Glb, name: &str, image: &textures::Rgba) -> Value {
-    let view = glb.image(&image.png());
+    png_bytes_image(glb, name, &image.png())
+}
+
+/// A PNG file stored in the binary chunk as an image.
+pub(crate) fn png_bytes_image(glb: &mut Glb, name: &str, png: &[u8]) -> Value {
+    let view = glb.image(png);
     json!({ "name": name, "bufferView": view, "mimeType": "image/png" })
 }
 

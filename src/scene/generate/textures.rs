@@ -22,8 +22,14 @@ impl Rgba {
     /// The image as a PNG file (best compression, adaptive filters: deterministic, as both the
     /// `png` crate's filters and `miniz_oxide`'s deflate are).
     pub(crate) fn png(&self) -> Vec<u8> {
+        self.png_with(CompressionType::Best)
+    }
+
+    /// The image as a PNG file with adaptive filters and `compression`: deterministic for each
+    /// setting (the `png` crate's filters, `fdeflate` for `Fast`, `miniz_oxide` otherwise).
+    pub(crate) fn png_with(&self, compression: CompressionType) -> Vec<u8> {
         let mut out = Vec::new();
-        PngEncoder::new_with_quality(&mut out, CompressionType::Best, FilterType::Adaptive)
+        PngEncoder::new_with_quality(&mut out, compression, FilterType::Adaptive)
             .write_image(
                 self.texels.as_flattened(),
                 self.width,
@@ -41,15 +47,15 @@ pub(crate) const EDGE_TEXELS: f64 = 2.5;
 
 /// Coverage `[0, 1]` of a texel whose centre lies at signed distance `d` (texels, negative
 /// inside) from an outline, with a linear ramp `ramp` texels wide.
-fn coverage(d: f64, ramp: f64) -> f64 {
+pub(crate) fn coverage(d: f64, ramp: f64) -> f64 {
     (0.5 - d / ramp).clamp(0.0, 1.0)
 }
 
-fn to_u8(x: f64) -> u8 {
+pub(crate) fn to_u8(x: f64) -> u8 {
     (x.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
 }
 
-fn mix(a: [f64; 3], b: [f64; 3], t: f64) -> [f64; 3] {
+pub(crate) fn mix(a: [f64; 3], b: [f64; 3], t: f64) -> [f64; 3] {
     [
         a[0] + (b[0] - a[0]) * t,
         a[1] + (b[1] - a[1]) * t,
@@ -57,8 +63,9 @@ fn mix(a: [f64; 3], b: [f64; 3], t: f64) -> [f64; 3] {
     ]
 }
 
-/// Distance from `p` to the segment `a b` (2D).
-fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
+/// Distance from `p` to the segment `a b` (2D), and the parameter `[0, 1]` of the nearest
+/// point.
+pub(crate) fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
     let ab = [b[0] - a[0], b[1] - a[1]];
     let ap = [p[0] - a[0], p[1] - a[1]];
     let t = ((ap[0] * ab[0] + ap[1] * ab[1]) / (ab[0] * ab[0] + ab[1] * ab[1])).clamp(0.0, 1.0);

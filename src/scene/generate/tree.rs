@@ -39,8 +39,25 @@ impl Tree {
 
     /// `cards` leaf cards around the crown centre, each square, 0.55–0.8 crown radii on a
     /// side, its stalk end 0.15–0.7 radii from the centre and its tip pointing outwards (and
-    /// a little upwards), turned at random about its own axis (2 triangles each).
+    /// a little upwards), turned at random about its own axis (2 triangles each), the whole
+    /// leaf texture on each, mirrored at random.
     pub(crate) fn crown(&self, mesh: &mut Mesh, cards: usize, rng: &mut Rng) {
+        self.crown_with(cards, rng, |rng, card| {
+            let mirror = rng.next_u64() & 1 == 1;
+            mesh.card(
+                card.base, card.side, card.axis, card.size, card.size, mirror,
+            );
+        });
+    }
+
+    /// The frames of [`crown`](Self::crown)'s `cards` cards, each handed to `place` with the
+    /// generator (which `place` may draw from) as soon as it is drawn.
+    pub(crate) fn crown_with(
+        &self,
+        cards: usize,
+        rng: &mut Rng,
+        mut place: impl FnMut(&mut Rng, CardFrame),
+    ) {
         let centre = self.crown_centre();
         let r = self.crown_radius;
         for _ in 0..cards {
@@ -57,8 +74,28 @@ impl Tree {
                 math::normalize_or(math::cross([0.0, 1.0, 0.0], axis), [1.0, 0.0, 0.0]),
             );
             let size = r * rng.range(0.55, 0.8);
-            let mirror = rng.next_u64() & 1 == 1;
-            mesh.card(base, side, axis, size, size, mirror);
+            place(
+                rng,
+                CardFrame {
+                    base,
+                    side,
+                    axis,
+                    size,
+                },
+            );
         }
     }
+}
+
+/// Where a leaf card of a crown goes (see [`Mesh::card`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CardFrame {
+    /// The middle of its bottom edge (metres).
+    pub base: V3,
+    /// Unit vector along its width.
+    pub side: V3,
+    /// Unit vector along its length, perpendicular to `side`.
+    pub axis: V3,
+    /// The side of the square the whole leaf texture would cover (metres).
+    pub size: f64,
 }
