@@ -5,10 +5,17 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use gltf::material::AlphaMode;
+use ommscope::micromap::bake::{LevelChoice, Mode};
+use ommscope::micromap::index::Level;
+use ommscope::micromap::micromaps::OmmIndex;
+use ommscope::micromap::state::Format;
+use ommscope::scene::bake::{BakeSettings, bake_scene};
 use ommscope::scene::generate::{
-    BUILTIN_LEAF_CARDS, BUILTIN_MASKED_TRIANGLES, BUILTIN_TRIANGLES, builtin_glb,
-    builtin_glb_bytes, forest_counts, forest_glb,
+    BUILTIN_LEAF_CARDS, BUILTIN_MASKED_TRIANGLES, BUILTIN_TRIANGLES, FOREST_ATLAS_SIZE,
+    FOREST_CELLS_PER_ATLAS, FOREST_SPRITE_BORDER, FOREST_SPRITE_CELL, ForestAtlases, builtin_glb,
+    builtin_glb_bytes, forest_counts, forest_glb, varied_forest_glb,
 };
+use ommscope::scene::{AlphaMode as SceneAlpha, Scene, load};
 
 /// What a test wants to know about a parsed file.
 #[derive(Debug, Default)]
@@ -352,6 +359,243 @@ fn forest_sizes_and_u32_indices() {
     assert_eq!(indices.count(), 6 * cards);
 }
 
+#[test]
+fn varied_forest_is_deterministic_per_seed_and_differs_between_seeds() {
+    let a = varied_forest_glb(120, 16, 7).unwrap();
+    assert!(
+        a == varied_forest_glb(120, 16, 7).unwrap(),
+        "same arguments, same bytes"
+    );
+    assert!(
+        a != varied_forest_glb(120, 16, 8).unwrap(),
+        "another seed, another file"
+    );
+    assert!(
+        a != varied_forest_glb(120, 17, 7).unwrap(),
+        "another variety, another file"
+    );
+}
+
+/// A texture's alpha over a `FOREST_SPRITE_CELL`² cell at `origin`, row by row.
+fn cell_alpha(scene: &Scene, texture: usize, origin: [u32; 2]) -> Vec<u8> {
+    let t = &scene.textures[texture];
+    let n = FOREST_SPRITE_CELL;
+    (0..n * n)
+        .map(|i| {
+            let (x, y) = (origin[0] + i % n, origin[1] + i / n);
+            t.rgba8[(y * t.width + x) as usize][3]
+        })
+        .collect()
+}
+
+#[test]
+fn varied_forest_loads_with_its_atlases_sprites_and_cards_inside_their_cells() {
+    let (cards, variety) = (200, 16);
+    let bytes = varied_forest_glb(cards, variety, 3).unwrap();
+    let layout = ForestAtlases::new(variety).unwrap();
+    assert_eq!(layout.atlases, 2);
+
+    // The gltf crate: valid, counts as stated, the extras.
+    let s = summarise(&bytes);
+    assert_eq!(s.masked, 2 * cards);
+    assert_eq!(s.triangles, forest_counts(cards).triangles);
+    assert_eq!(s.mask_materials, layout.atlases);
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let extras = &doc["extras"];
+    assert_eq!(extras["variety"], variety);
+    assert_eq!(extras["atlases"], layout.atlases);
+    assert_eq!(extras["atlasSize"], FOREST_ATLAS_SIZE);
+    assert_eq!(extras["cards"], cards);
+
+    // The project's loader: one MASK material per atlas, each on its own 2048² texture,
+    // clamped and bilinear.
+    let scene = load::load_slice(&bytes, None, "forest").unwrap();
+    let atlas_textures: Vec<usize> = scene
+        .materials
+        .iter()
+        .filter(|m| matches!(m.alpha_mode, SceneAlpha::Mask { cutoff } if cutoff == 0.5))
+        .map(|m| {
+            assert!(m.double_sided);
+            let binding = m.base_color_texture.as_ref().unwrap();
+            assert_eq!(
+                binding.sampler.wrap_s,
+                ommscope::micromap::alpha::Wrap::ClampToEdge
+            );
+            assert_eq!(
+                binding.sampler.wrap_t,
+                ommscope::micromap::alpha::Wrap::ClampToEdge
+            );
+            assert_eq!(
+                binding.sampler.filter,
+                ommscope::micromap::alpha::Filter::Bilinear
+            );
+            binding.texture
+        })
+        .collect();
+    assert_eq!(atlas_textures.len(), layout.atlases);
+    for &t in &atlas_textures {
+        let texture = &scene.textures[t];
+        assert!(
+            texture.width >= 2048 && texture.height >= 2048,
+            "{}",
+            texture.name
+        );
+    }
+    let mut distinct = atlas_textures.clone();
+    distinct.dedup();
+    assert_eq!(distinct.len(), layout.atlases, "one texture per atlas");
+
+    // V distinct sprites, each with opaque, transparent and partial texels and a clear
+    // border; the cells that hold none are empty.
+    let n = FOREST_SPRITE_CELL as usize;
+    let b = FOREST_SPRITE_BORDER as usize;
+    let mut sprites = std::collections::HashSet::new();
+    for sprite in 0..variety {
+        let (atlas, origin) = layout.cell(sprite);
+        let alpha = cell_alpha(&scene, atlas_textures[atlas], origin);
+        let full = alpha.iter().filter(|&&a| a == 255).count();
+        let zero = alpha.iter().filter(|&&a| a == 0).count();
+        assert!(
+            full > 1000 && zero > 10_000 && full + zero < n * n,
+            "sprite {sprite}"
+        );
+        for (i, &a) in alpha.iter().enumerate() {
+            let (x, y) = (i % n, i / n);
+            if x < b || y < b || x >= n - b || y >= n - b {
+                assert_eq!(a, 0, "sprite {sprite}: border texel ({x}, {y})");
+            }
+        }
+        sprites.insert(alpha);
+    }
+    assert_eq!(sprites.len(), variety, "the sprites are distinct");
+    for (atlas, &texture) in atlas_textures.iter().enumerate() {
+        let per_row = (FOREST_ATLAS_SIZE / FOREST_SPRITE_CELL) as usize;
+        for cell in layout.sprites_in(atlas)..FOREST_CELLS_PER_ATLAS {
+            let origin =
+                [(cell % per_row) as u32, (cell / per_row) as u32].map(|c| c * FOREST_SPRITE_CELL);
+            let alpha = cell_alpha(&scene, texture, origin);
+            assert!(
+                alpha.iter().all(|&a| a == 0),
+                "atlas {atlas} cell {cell} is empty"
+            );
+        }
+    }
+
+    // Every card's UVs lie inside one sprite's cell, a texel clear of its edges, on its own
+    // material's atlas; the cards take all 8 dihedral turns and many sprites.
+    let size = f64::from(FOREST_ATLAS_SIZE);
+    let cell = f64::from(FOREST_SPRITE_CELL);
+    let mut turns = std::collections::HashSet::new();
+    let mut used = std::collections::HashSet::new();
+    for pair in scene.triangles.chunks(2).filter(|p| {
+        matches!(
+            scene.materials[p[0].material as usize].alpha_mode,
+            SceneAlpha::Mask { .. }
+        )
+    }) {
+        let atlas = atlas_textures
+            .iter()
+            .position(|&t| {
+                scene.materials[pair[0].material as usize]
+                    .base_color_texture
+                    .as_ref()
+                    .unwrap()
+                    .texture
+                    == t
+            })
+            .unwrap();
+        let texels: Vec<[f64; 2]> = pair
+            .iter()
+            .flat_map(|t| t.uvs)
+            .map(|uv| [f64::from(uv.x) * size, f64::from(uv.y) * size])
+            .collect();
+        let lo = [0, 1].map(|k| texels.iter().map(|t| t[k]).fold(f64::INFINITY, f64::min));
+        let hi = [0, 1].map(|k| {
+            texels
+                .iter()
+                .map(|t| t[k])
+                .fold(f64::NEG_INFINITY, f64::max)
+        });
+        let origin = lo.map(|x| (x / cell).floor() * cell);
+        for k in 0..2 {
+            assert!(
+                lo[k] >= origin[k] + 0.999 && hi[k] <= origin[k] + cell - 0.999,
+                "card UVs {lo:?}..{hi:?} leave their cell"
+            );
+        }
+        let c = (origin[1] / cell) as usize * 8 + (origin[0] / cell) as usize;
+        assert!(
+            c < layout.sprites_in(atlas),
+            "card on empty cell {c} of atlas {atlas}"
+        );
+        used.insert((atlas, c));
+        // Triangle 0 1 2 of a card is bottom left, bottom right, top right: the directions
+        // of its bottom and right edges in UV space name the turn.
+        let t = pair[0].uvs;
+        let dir = |a: glam::Vec2, b: glam::Vec2| {
+            let d = b - a;
+            if d.x.abs() > d.y.abs() {
+                (d.x > 0.0) as u8
+            } else {
+                2 + (d.y > 0.0) as u8
+            }
+        };
+        turns.insert((dir(t[0], t[1]), dir(t[1], t[2])));
+    }
+    assert_eq!(turns.len(), 8, "all 8 dihedral turns: {turns:?}");
+    assert!(used.len() >= 14, "cards on {} of 16 sprites", used.len());
+}
+
+/// Distinct micromaps, non-uniform triangles and all masked triangles of `bytes` baked at
+/// level 4, 4-state, exact.
+fn distinct_maps(bytes: &[u8]) -> (usize, usize, usize) {
+    let scene = load::load_slice(bytes, None, "forest").unwrap();
+    let bake = bake_scene(
+        &scene,
+        &BakeSettings {
+            level: LevelChoice::Fixed(Level::new(4).unwrap()),
+            format: Format::FourState,
+            mode: Mode::Exact,
+            ..BakeSettings::default()
+        },
+        &|_, _| {},
+    )
+    .unwrap();
+    let maps = bake.micromaps.maps.len();
+    let non_uniform = bake
+        .micromaps
+        .entries
+        .iter()
+        .filter(|e| matches!(e.index, OmmIndex::Map(_)))
+        .count();
+    (maps, non_uniform, bake.micromaps.entries.len())
+}
+
+#[test]
+fn varied_forest_maps_differ_where_the_default_forest_repeats_a_few() {
+    let cards = 150;
+    let (maps, non_uniform, masked) = distinct_maps(&varied_forest_glb(cards, 16, 1).unwrap());
+    eprintln!("varied: {maps} distinct maps, {non_uniform} non-uniform of {masked} triangles");
+    assert_eq!(masked, 2 * cards);
+    assert!(
+        non_uniform > masked / 2,
+        "{non_uniform} of {masked} non-uniform"
+    );
+    assert!(
+        maps * 10 > non_uniform * 9,
+        "{maps} distinct maps for {non_uniform} non-uniform triangles"
+    );
+    let (maps, non_uniform, masked) = distinct_maps(&forest_glb(cards, 1));
+    eprintln!("default: {maps} distinct maps, {non_uniform} non-uniform of {masked} triangles");
+    assert_eq!(masked, 2 * cards);
+    assert!(non_uniform > masked / 2);
+    assert!(
+        maps <= 4,
+        "the default forest's cards share 4 bake inputs, not {maps} maps"
+    );
+}
+
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("ommscope-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -389,6 +633,53 @@ fn cli_writes_a_loadable_forest() {
     assert_eq!(s.masked, 100);
     super::gltf_validator::assert_valid(&[&path]);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn cli_writes_a_varied_forest() {
+    let dir = temp_dir("varied-forest");
+    let out = Command::new(env!("CARGO_BIN_EXE_ommscope"))
+        .args([
+            "generate",
+            "forest",
+            "--cards",
+            "40",
+            "--variety",
+            "3",
+            "--seed",
+            "2",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("40 cards") && stdout.contains("3 leaf sprites in 2 atlases of 2048²"),
+        "{stdout}"
+    );
+    let path = dir.join("forest.glb");
+    assert!(std::fs::read(&path).unwrap() == varied_forest_glb(40, 3, 2).unwrap());
+    super::gltf_validator::assert_valid(&[&path]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn cli_refuses_a_variety_out_of_range_naming_it() {
+    for bad in ["0", "4097", "-1", "many"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_ommscope"))
+            .args(["generate", "forest", "--cards", "10", "--variety", bad])
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "--variety {bad} should fail");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains("--variety"), "--variety {bad}: {stderr}");
+    }
 }
 
 #[test]

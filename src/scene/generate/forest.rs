@@ -264,3 +264,58 @@ pub(crate) fn glb(cards: usize, seed: u64, varied: Option<ForestAtlases>) -> Vec
     );
     glb.finish(root)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn card_uvs_stay_in_their_cell_and_take_every_turn() {
+        let layout = ForestAtlases::new(200).unwrap();
+        let mut rng = Rng::new(5);
+        let mut turns = std::collections::HashSet::new();
+        let size = f64::from(FOREST_ATLAS_SIZE);
+        let cell = f64::from(FOREST_SPRITE_CELL);
+        for i in 0..2000 {
+            let sprite = i % layout.variety;
+            let (atlas, uvs, texels) = card_uvs(&layout, sprite, &mut rng);
+            let (want_atlas, origin) = layout.cell(sprite);
+            assert_eq!(atlas, want_atlas);
+            let t = uvs.map(|[u, v]| [u * size, v * size]);
+            for [x, y] in t {
+                for (c, o) in [(x, origin[0]), (y, origin[1])] {
+                    let o = f64::from(o);
+                    assert!(
+                        c >= o + CARD_MARGIN && c <= o + cell - CARD_MARGIN,
+                        "{c} {o}"
+                    );
+                }
+            }
+            let dist =
+                |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+            // A rectangle: bottom and top, left and right edges alike; the card's size in
+            // texels is its width (bottom edge) and length (left edge).
+            assert!((dist(t[0], t[1]) - texels[0]).abs() < 1e-9);
+            assert!((dist(t[3], t[2]) - texels[0]).abs() < 1e-9);
+            assert!((dist(t[0], t[3]) - texels[1]).abs() < 1e-9);
+            assert!((dist(t[1], t[2]) - texels[1]).abs() < 1e-9);
+            assert!(
+                texels
+                    .iter()
+                    .all(|&s| s >= 0.5 * (cell - 2.0) && s <= cell - 2.0)
+            );
+            // The turn: which way the bottom and the left edges run in the image.
+            let way = |a: [f64; 2], b: [f64; 2]| {
+                let d = [b[0] - a[0], b[1] - a[1]];
+                if d[0].abs() > d[1].abs() {
+                    d[0] > 0.0
+                } else {
+                    d[1] > 0.0
+                }
+            };
+            let axis = (t[1][0] - t[0][0]).abs() > (t[1][1] - t[0][1]).abs();
+            turns.insert((axis, way(t[0], t[1]), way(t[0], t[3])));
+        }
+        assert_eq!(turns.len(), 8, "{turns:?}");
+    }
+}

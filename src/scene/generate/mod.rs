@@ -253,3 +253,67 @@ pub fn varied_forest_glb(cards: usize, variety: usize, seed: u64) -> Result<Vec<
     let layout = ForestAtlases::new(variety)?;
     Ok(forest::glb(cards, seed, Some(layout)))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn atlases_follow_the_packing_rule() {
+        let atlases = |v| ForestAtlases::new(v).unwrap().atlases;
+        assert_eq!(atlases(1), 1);
+        assert_eq!(atlases(2), 2);
+        assert_eq!(atlases(128), 2);
+        assert_eq!(atlases(129), 3);
+        assert_eq!(atlases(4096), 64);
+        assert_eq!(ForestAtlases::new(0), Err(ForestError::Variety(0)));
+        assert_eq!(
+            ForestAtlases::new(MAX_FOREST_VARIETY + 1),
+            Err(ForestError::Variety(MAX_FOREST_VARIETY + 1))
+        );
+        assert!(
+            ForestError::Variety(0).to_string().contains("1 to 4096"),
+            "{}",
+            ForestError::Variety(0)
+        );
+    }
+
+    #[test]
+    fn every_sprite_has_its_own_cell_and_every_atlas_its_sprites_and_families() {
+        for variety in 1..=MAX_FOREST_VARIETY {
+            let layout = ForestAtlases::new(variety).unwrap();
+            let mut cells = std::collections::HashSet::new();
+            let mut families = vec![std::collections::HashSet::new(); layout.atlases];
+            for sprite in 0..variety {
+                let (atlas, origin) = layout.cell(sprite);
+                assert!(atlas < layout.atlases);
+                assert!(origin[0] + FOREST_SPRITE_CELL <= FOREST_ATLAS_SIZE);
+                assert!(origin[1] + FOREST_SPRITE_CELL <= FOREST_ATLAS_SIZE);
+                assert!(
+                    cells.insert((atlas, origin)),
+                    "{variety}: sprite {sprite} shares"
+                );
+                families[atlas].insert(layout.family(sprite));
+            }
+            for (atlas, families) in families.iter().enumerate() {
+                let n = layout.sprites_in(atlas);
+                assert!(
+                    (1..=FOREST_CELLS_PER_ATLAS).contains(&n),
+                    "{variety}: atlas {atlas}"
+                );
+                assert_eq!(families.len(), n.min(5), "{variety}: atlas {atlas}");
+            }
+            let total: usize = (0..layout.atlases).map(|a| layout.sprites_in(a)).sum();
+            assert_eq!(total, variety);
+        }
+    }
+
+    #[test]
+    fn varied_forests_refuse_bad_arguments() {
+        assert_eq!(varied_forest_glb(10, 0, 1), Err(ForestError::Variety(0)));
+        assert_eq!(
+            varied_forest_glb(MAX_FOREST_CARDS + 1, 4, 1),
+            Err(ForestError::TooManyCards(MAX_FOREST_CARDS + 1))
+        );
+    }
+}
