@@ -455,10 +455,12 @@ fn varied_forest_loads_with_its_atlases_sprites_and_cards_inside_their_cells() {
         let (atlas, origin) = layout.cell(sprite);
         let alpha = cell_alpha(&scene, atlas_textures[atlas], origin);
         let full = alpha.iter().filter(|&&a| a == 255).count();
+        let passing = alpha.iter().filter(|&&a| a >= 128).count();
         let zero = alpha.iter().filter(|&&a| a == 0).count();
+        // Needle sprays are thin: few texels fully opaque, many past the cutoff.
         assert!(
-            full > 1000 && zero > 10_000 && full + zero < n * n,
-            "sprite {sprite}"
+            full > 200 && passing > 2000 && zero > 10_000 && full + zero < n * n,
+            "sprite {sprite}: {full} opaque, {passing} past 0.5, {zero} transparent"
         );
         for (i, &a) in alpha.iter().enumerate() {
             let (x, y) = (i % n, i / n);
@@ -673,7 +675,8 @@ fn cli_writes_a_varied_forest() {
 fn cli_refuses_a_variety_out_of_range_naming_it() {
     for bad in ["0", "4097", "-1", "many"] {
         let out = Command::new(env!("CARGO_BIN_EXE_ommscope"))
-            .args(["generate", "forest", "--cards", "10", "--variety", bad])
+            .args(["generate", "forest", "--cards", "10"])
+            .arg(format!("--variety={bad}"))
             .output()
             .unwrap();
         assert!(!out.status.success(), "--variety {bad} should fail");
