@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use ommscope::eval::{self, Options, Progress, scale};
+use ommscope::eval::{self, Options, Progress, layout_scale, scale};
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
 use ommscope::tracer::Backend;
@@ -29,6 +29,21 @@ pub struct EvalArgs {
     /// With --scale, add a forest of 10^6 cards (about 2.6 M triangles; several GB).
     #[arg(long, requires = "scale")]
     huge: bool,
+    /// With --scale: instead of frames, every layout's bytes, the bake time and the peak
+    /// memory over forests, levels and thread counts, by the size-only bake (no raw map kept):
+    /// layout_scale.json, layout_scale.csv, layout_scale_*.png, and a table on stdout.
+    #[arg(long, requires = "scale")]
+    layouts: bool,
+    /// With --scale --layouts: comma-separated card counts (default 1000,10000).
+    #[arg(long, requires = "layouts")]
+    cards: Option<String>,
+    /// With --scale --layouts: distinct leaf sprites of the forests (`generate forest
+    /// --variety`; default 256), or 0 for the default forest (one leaf for every card).
+    #[arg(long, requires = "layouts")]
+    variety: Option<usize>,
+    /// With --scale --layouts: comma-separated thread counts, each a run (default 1,2).
+    #[arg(long, requires = "layouts")]
+    threads: Option<String>,
     /// Frame size, WIDTHxHEIGHT, each side 1..=16384 (default 320x240, --quick 200x150).
     #[arg(long, value_parser = super::render::size_arg)]
     size: Option<(u32, u32)>,
@@ -46,6 +61,64 @@ pub struct EvalArgs {
     cpu: bool,
     #[command(flatten)]
     load: super::load_options::LoadOptions,
+}
+
+/// A comma-separated list of counts for `flag`.
+fn parse_counts(flag: &str, s: &str) -> Result<Vec<usize>> {
+    s.split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<usize>()
+                .map_err(|e| anyhow::anyhow!("{flag}: '{t}' is not a count: {e}"))
+        })
+        .collect()
+}
+
+/// `eval --scale --layouts`.
+fn run_layout_scale(
+    args: &EvalArgs,
+    bar: &ProgressBar,
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> Result<ExitCode> {
+    prepare_out(&args.out)?;
+    let mut options = layout_scale::LayoutScaleOptions::new();
+    if let Some(c) = &args.cards {
+        options.cards = parse_counts("--cards", c)?;
+    }
+    if let Some(t) = &args.threads {
+        options.threads = parse_counts("--threads", t)?;
+    }
+    if let Some(l) = &args.levels {
+        options.levels = parse_levels(l)?;
+    }
+    if let Some(v) = args.variety {
+        options.variety = (v > 0).then_some(v);
+    }
+    let report = layout_scale::run_layout_scale(&options, progress)?;
+    bar.finish_and_clear();
+    let written = layout_scale::write_layout_scale_outputs(&report, &args.out)?;
+    println!(
+        "layouts over {:?} cards (variety {}), levels {:?}, threads {:?}, on {}, in {:.1} s",
+        report.options.cards,
+        report
+            .options
+            .variety
+            .map_or("none".to_owned(), |v| v.to_string()),
+        report
+            .options
+            .levels
+            .iter()
+            .map(layout_scale::level_name)
+            .collect::<Vec<_>>(),
+        report.options.threads,
+        report.machine,
+        report.seconds
+    );
+    print!("{}", layout_scale::table(&report));
+    for w in written {
+        println!("wrote {}", w.display());
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Parses `--levels`.
@@ -109,6 +182,12 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         bar.set_position(p.done as u64);
         bar.set_message(p.label.clone());
     };
+    if args.scale && args.layouts {
+        if args.scene.is_some() {
+            bail!("--scale generates its own forests: give no SCENE");
+        }
+        return run_layout_scale(&args, &bar, &progress);
+    }
     if args.scale {
         if args.scene.is_some() {
             bail!("--scale generates its own forests: give no SCENE");

@@ -47,6 +47,7 @@
 //! `warmup + frames` frames. [`run`] is `run_with_stop` with a flag nobody sets.
 
 mod accuracy;
+pub mod layout_scale;
 mod layouts;
 pub mod plots;
 mod records;

@@ -340,6 +340,13 @@ pub fn bake_sizes(
     })
 }
 
+/// Resets the process's peak resident set size to its current one (Linux ≥ 4.0: writing `5`
+/// to `/proc/self/clear_refs`), so that [`peak_rss_bytes`] measures from here; does nothing
+/// where that cannot be done.
+pub fn reset_peak_rss() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
 /// The process's peak resident set size so far, bytes: `VmHWM` of `/proc/self/status`
 /// (Linux); `None` where that cannot be read.
 pub fn peak_rss_bytes() -> Option<u64> {

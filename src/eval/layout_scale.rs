@@ -1,0 +1,410 @@
+//! `ommscope eval --scale --layouts`: every layout's bytes, the bake's time and its peak
+//! memory over generated forests of many leaf cards, at several subdivision levels and thread
+//! counts. Measured with the size-only bake ([`crate::scene::size_bake`]), which keeps no raw
+//! map, so that forests whose raw maps would not fit in memory can be measured.
+//!
+//! Per (forest, level, threads): generate the forest, load it, bake it size-only in a rayon
+//! pool of that many threads. The peak memory is the process's high-water mark over that
+//! point alone (reset before it where Linux allows: `/proc/self/clear_refs`), generation and
+//! loading included.
+//!
+//! Outputs: `layout_scale.json` (the report), `layout_scale.csv` (one row per point and
+//! layout), `layout_scale_memory.png` (bytes against cards, a panel per level, a line per
+//! layout) and `layout_scale_bake.png` (bake seconds and peak memory against cards, a line per
+//! level and thread count).
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use crate::micromap::bake::{LevelChoice, Mode};
+use crate::micromap::index::Level;
+use crate::micromap::state::Format;
+use crate::micromap::succinct::SceneSize;
+use crate::scene::bake::BakeSettings;
+use crate::scene::generate::{MAX_FOREST_CARDS, forest_glb, varied_forest_glb};
+use crate::scene::load::load_slice;
+use crate::scene::size_bake::{bake_sizes, peak_rss_bytes, reset_peak_rss};
+
+use super::plots::{Corner, Panel, Series, draw};
+use super::records::write_file;
+use super::{EvalError, Progress};
+
+/// What to measure.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LayoutScaleOptions {
+    /// Leaf cards per forest.
+    pub cards: Vec<usize>,
+    /// Level choices (fixed levels, or auto).
+    pub levels: Vec<LevelChoice>,
+    /// Distinct leaf sprites (`generate forest --variety`); `None`: the default forest.
+    pub variety: Option<usize>,
+    /// Forest seed.
+    pub seed: u64,
+    /// Thread counts, each a run of its own.
+    pub threads: Vec<usize>,
+    /// Micromap format.
+    pub format: Format,
+}
+
+impl LayoutScaleOptions {
+    /// 10^3 and 10^4 cards, levels 8 and 10 and auto, variety 256, 1 and 2 threads, 4-state.
+    pub fn new() -> LayoutScaleOptions {
+        LayoutScaleOptions {
+            cards: vec![1_000, 10_000],
+            levels: vec![
+                LevelChoice::Fixed(Level::new(8).unwrap_or(Level::MAX)),
+                LevelChoice::Fixed(Level::new(10).unwrap_or(Level::MAX)),
+                LevelChoice::default(),
+            ],
+            variety: Some(256),
+            seed: 1,
+            threads: vec![1, 2],
+            format: Format::FourState,
+        }
+    }
+}
+
+impl Default for LayoutScaleOptions {
+    fn default() -> LayoutScaleOptions {
+        LayoutScaleOptions::new()
+    }
+}
+
+/// The name of a level choice in tables and CSV: `auto` or the level.
+pub fn level_name(level: &LevelChoice) -> String {
+    match level {
+        LevelChoice::Fixed(l) => l.get().to_string(),
+        LevelChoice::Auto { .. } => "auto".to_owned(),
+    }
+}
+
+/// One (forest, level, threads) measurement.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LayoutScalePoint {
+    /// Leaf cards.
+    pub cards: usize,
+    /// `auto` or the fixed level.
+    pub level: String,
+    /// Threads of the bake.
+    pub threads: usize,
+    /// Triangles under MASK.
+    pub masked_triangles: usize,
+    /// Distinct bake inputs.
+    pub distinct_inputs: usize,
+    /// Distinct maps.
+    pub unique_micromaps: usize,
+    /// Masked triangles that hold a map.
+    pub map_triangles: usize,
+    /// Size-only bake wall time, seconds (preparation included; generation and loading not).
+    pub bake_seconds: f64,
+    /// Generation and loading, seconds.
+    pub load_seconds: f64,
+    /// Peak resident memory over this point, bytes (`None` where it cannot be read).
+    pub peak_rss_bytes: Option<u64>,
+    /// Bytes per layout, with and without reuse.
+    pub layouts: Vec<SceneSize>,
+}
+
+impl LayoutScalePoint {
+    /// Bytes of `layout` with reuse.
+    pub fn bytes(&self, layout: &str) -> Option<u64> {
+        self.layouts
+            .iter()
+            .find(|l| l.layout == layout)
+            .map(|l| l.bytes)
+    }
+}
+
+/// A finished run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LayoutScaleReport {
+    /// The machine, in words.
+    pub machine: String,
+    /// The options.
+    pub options: LayoutScaleOptions,
+    /// The points, in cards, level, threads order.
+    pub points: Vec<LayoutScalePoint>,
+    /// Wall time, seconds.
+    pub seconds: f64,
+}
+
+/// Runs the measurement. Errors: a card count past the generator's maximum, a thread pool
+/// that cannot be made, a refused bake.
+pub fn run_layout_scale(
+    options: &LayoutScaleOptions,
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> Result<LayoutScaleReport, EvalError> {
+    if let Some(&c) = options
+        .cards
+        .iter()
+        .find(|&&c| c == 0 || c > MAX_FOREST_CARDS)
+    {
+        return Err(EvalError::Options(format!(
+            "a forest has 1..={MAX_FOREST_CARDS} cards, not {c}"
+        )));
+    }
+    if let Some(&t) = options.threads.iter().find(|&&t| t == 0 || t > 1024) {
+        return Err(EvalError::Options(format!(
+            "threads must be 1..=1024, not {t}"
+        )));
+    }
+    let start = Instant::now();
+    let total = options.cards.len() * options.levels.len() * options.threads.len();
+    let mut points = Vec::new();
+    let never = AtomicBool::new(false);
+    for &cards in &options.cards {
+        for level in &options.levels {
+            for &threads in &options.threads {
+                progress(&Progress {
+                    done: points.len(),
+                    total,
+                    label: format!(
+                        "{cards} cards, level {}, {threads} thread(s)",
+                        level_name(level)
+                    ),
+                });
+                reset_peak_rss();
+                let loaded = Instant::now();
+                let glb = match options.variety {
+                    Some(v) => varied_forest_glb(cards, v, options.seed)
+                        .map_err(|e| EvalError::Options(e.to_string()))?,
+                    None => forest_glb(cards, options.seed),
+                };
+                let scene = load_slice(&glb, None, &format!("forest-{cards}"))?;
+                drop(glb);
+                let load_seconds = loaded.elapsed().as_secs_f64();
+                let settings = BakeSettings {
+                    level: *level,
+                    format: options.format,
+                    mode: Mode::Exact,
+                    ..BakeSettings::default()
+                };
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .map_err(|e| EvalError::Options(format!("a pool of {threads}: {e}")))?;
+                let sizes = pool
+                    .install(|| bake_sizes(&scene, &settings, &|_, _| {}, &never))
+                    .map_err(|e| EvalError::Mismatch(format!("{cards} cards: {e}")))?;
+                drop(scene);
+                points.push(LayoutScalePoint {
+                    cards,
+                    level: level_name(level),
+                    threads,
+                    masked_triangles: sizes.masked_triangles,
+                    distinct_inputs: sizes.distinct_inputs,
+                    unique_micromaps: sizes.unique_micromaps,
+                    map_triangles: sizes.map_triangles,
+                    bake_seconds: sizes.seconds,
+                    load_seconds,
+                    peak_rss_bytes: peak_rss_bytes(),
+                    layouts: sizes.layouts,
+                });
+            }
+        }
+    }
+    Ok(LayoutScaleReport {
+        machine: machine(),
+        options: options.clone(),
+        points,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// This machine in words: CPU model and core count.
+fn machine() -> String {
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_owned())
+        })
+        .unwrap_or_else(|| "unknown CPU".to_owned());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!("{model}, {cores} cores")
+}
+
+/// The memory table: one row per (cards, level) at the first thread count, each layout's
+/// bytes and its ratio to raw with reuse, then raw's ratio to raw with reuse; then the bake
+/// time per thread count and the peak memory.
+pub fn table(report: &LayoutScaleReport) -> String {
+    let layouts: Vec<String> = report
+        .points
+        .first()
+        .map(|p| p.layouts.iter().map(|l| l.layout.clone()).collect())
+        .unwrap_or_default();
+    let mut out = String::from("| cards | level | unique maps |");
+    for l in &layouts {
+        out += &format!(" {l} |");
+    }
+    out += " raw (no reuse) | bake s by threads | peak MiB |\n|---:|---|---:|";
+    out += &"---:|".repeat(layouts.len() + 3);
+    out += "\n";
+    let first_threads = report.options.threads.first().copied().unwrap_or(1);
+    for p in report.points.iter().filter(|p| p.threads == first_threads) {
+        let reuse = p.bytes("raw").unwrap_or(0);
+        out += &format!("| {} | {} | {} |", p.cards, p.level, p.unique_micromaps);
+        for l in &p.layouts {
+            let ratio = if l.bytes > 0 {
+                format!(" ({:.0}×)", reuse as f64 / l.bytes as f64)
+            } else {
+                String::new()
+            };
+            out += &format!(" {}{ratio} |", mib(l.bytes));
+        }
+        let raw_every = p.layouts.first().map_or(0, |l| l.bytes_without_reuse);
+        let times: Vec<String> = report
+            .points
+            .iter()
+            .filter(|q| q.cards == p.cards && q.level == p.level)
+            .map(|q| format!("{:.1} ({})", q.bake_seconds, q.threads))
+            .collect();
+        let peak = report
+            .points
+            .iter()
+            .filter(|q| q.cards == p.cards && q.level == p.level)
+            .filter_map(|q| q.peak_rss_bytes)
+            .max()
+            .map_or("—".to_owned(), |b| format!("{:.0}", b as f64 / MIB));
+        out += &format!(" {} | {} | {peak} |\n", mib(raw_every), times.join(", "));
+    }
+    out
+}
+
+const MIB: f64 = (1u64 << 20) as f64;
+
+/// Bytes as MiB with three significant digits (KiB below one MiB).
+fn mib(bytes: u64) -> String {
+    let m = bytes as f64 / MIB;
+    if m >= 100.0 {
+        format!("{m:.0} MiB")
+    } else if m >= 1.0 {
+        format!("{m:.2} MiB")
+    } else {
+        format!("{:.1} KiB", bytes as f64 / 1024.0)
+    }
+}
+
+/// Writes `layout_scale.json`, `layout_scale.csv` and the two plots into `dir`; returns the
+/// paths.
+pub fn write_layout_scale_outputs(
+    report: &LayoutScaleReport,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, EvalError> {
+    let json = serde_json::to_string_pretty(report)
+        .map_err(|e| EvalError::Mismatch(format!("serialising the report: {e}")))?;
+    let json_path = dir.join("layout_scale.json");
+    write_file(&json_path, json.as_bytes())?;
+    let mut csv = String::from(
+        "cards,level,threads,masked_triangles,unique_micromaps,bake_seconds,peak_rss_bytes,layout,bytes,bytes_without_reuse\n",
+    );
+    for p in &report.points {
+        for l in &p.layouts {
+            csv += &format!(
+                "{},{},{},{},{},{},{},{},{},{}\n",
+                p.cards,
+                p.level,
+                p.threads,
+                p.masked_triangles,
+                p.unique_micromaps,
+                p.bake_seconds,
+                p.peak_rss_bytes.map_or_else(String::new, |b| b.to_string()),
+                l.layout,
+                l.bytes,
+                l.bytes_without_reuse
+            );
+        }
+    }
+    let csv_path = dir.join("layout_scale.csv");
+    write_file(&csv_path, csv.as_bytes())?;
+    let mut written = vec![json_path, csv_path];
+    for (file, panels) in plot_panels(report) {
+        let path = dir.join(&file);
+        let size = (700 * panels.len().max(1) as u32, 560);
+        draw(&path, size, &panels)?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// The panels of the two plots, grouped by file.
+fn plot_panels(report: &LayoutScaleReport) -> Vec<(String, Vec<Panel>)> {
+    let first_threads = report.options.threads.first().copied().unwrap_or(1);
+    let levels: Vec<String> = report.options.levels.iter().map(level_name).collect();
+    let memory: Vec<Panel> = levels
+        .iter()
+        .map(|level| {
+            let mut series: Vec<Series> = Vec::new();
+            for p in report
+                .points
+                .iter()
+                .filter(|p| &p.level == level && p.threads == first_threads)
+            {
+                for l in &p.layouts {
+                    let point = (p.cards as f64, l.bytes as f64);
+                    match series.iter_mut().find(|s| s.name == l.layout) {
+                        Some(s) => s.points.push(point),
+                        None => series.push(Series {
+                            name: l.layout.clone(),
+                            points: vec![point],
+                        }),
+                    }
+                }
+            }
+            Panel {
+                file: "layout_scale_memory.png".to_owned(),
+                title: format!("bytes with reuse, level {level}"),
+                x: "leaf cards".to_owned(),
+                y: "bytes".to_owned(),
+                x_log: true,
+                y_log: true,
+                legend: Corner::UpperLeft,
+                series,
+            }
+        })
+        .collect();
+    let per_run = |y: &dyn Fn(&LayoutScalePoint) -> Option<f64>| -> Vec<Series> {
+        let mut series: Vec<Series> = Vec::new();
+        for p in &report.points {
+            let Some(value) = y(p) else { continue };
+            let name = format!("level {}, {} thread(s)", p.level, p.threads);
+            match series.iter_mut().find(|s| s.name == name) {
+                Some(s) => s.points.push((p.cards as f64, value)),
+                None => series.push(Series {
+                    name,
+                    points: vec![(p.cards as f64, value)],
+                }),
+            }
+        }
+        series
+    };
+    let bake = vec![
+        Panel {
+            file: "layout_scale_bake.png".to_owned(),
+            title: "size-only bake time".to_owned(),
+            x: "leaf cards".to_owned(),
+            y: "seconds".to_owned(),
+            x_log: true,
+            y_log: true,
+            legend: Corner::UpperLeft,
+            series: per_run(&|p| Some(p.bake_seconds)),
+        },
+        Panel {
+            file: "layout_scale_bake.png".to_owned(),
+            title: "peak memory (generation, load and bake)".to_owned(),
+            x: "leaf cards".to_owned(),
+            y: "bytes".to_owned(),
+            x_log: true,
+            y_log: true,
+            legend: Corner::UpperLeft,
+            series: per_run(&|p| p.peak_rss_bytes.map(|b| b as f64)),
+        },
+    ];
+    vec![
+        ("layout_scale_memory.png".to_owned(), memory),
+        ("layout_scale_bake.png".to_owned(), bake),
+    ]
+}
