@@ -7,7 +7,7 @@ use ommscope::micromap::bake::{LevelChoice, Mode};
 use ommscope::micromap::index::Level;
 use ommscope::micromap::state::Format;
 use ommscope::scene::bake::{BakeSettings, bake_scene};
-use ommscope::scene::generate::forest_glb;
+use ommscope::scene::generate::{forest_glb, varied_forest_glb};
 use ommscope::scene::size_bake::{SizeBakeError, bake_sizes};
 use ommscope::scene::stats::Stats;
 use ommscope::scene::{Scene, load};
@@ -58,6 +58,9 @@ fn a_size_only_bake_counts_what_the_full_bake_stores() {
     agrees_with_the_full_bake(&builtin, &settings(level(5), Format::TwoState));
     let forest = load::load_slice(&forest_glb(300, 7), None, "forest").unwrap();
     agrees_with_the_full_bake(&forest, &settings(level(6), Format::FourState));
+    // A varied forest: every card its own sub-rectangle of one of 8 sprites in 2 atlases.
+    let varied = load::load_slice(&varied_forest_glb(40, 8, 3).unwrap(), None, "varied").unwrap();
+    agrees_with_the_full_bake(&varied, &settings(level(6), Format::FourState));
     let vase = load::open(&shared("GlassVaseFlowers")).unwrap();
     agrees_with_the_full_bake(&vase, &settings(level(4), Format::FourState));
 }
