@@ -36,7 +36,8 @@ enum What {
         /// so the cards' micromaps differ.
         #[arg(long, value_name = "V", value_parser = clap::value_parser!(u64).range(1..=MAX_FOREST_VARIETY as u64))]
         variety: Option<u64>,
-        /// Seed of the layout: the same seed gives the same file.
+        /// Seed of the layout (and of the sprites, with --variety): the same seed gives the
+        /// same file.
         #[arg(long, value_name = "S", default_value_t = 1)]
         seed: u64,
         /// Directory to write forest.glb into (created if missing; the file is written

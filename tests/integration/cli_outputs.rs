@@ -424,7 +424,7 @@ fn bake_never_writes_over_its_input_scene() {
 fn counts_and_sizes_outside_their_ranges_are_refused_naming_the_range() {
     let d = folder("ranges");
     let png = d.join("x.png");
-    let cases: [(Vec<&str>, &str); 10] = [
+    let cases: [(Vec<&str>, &str); 11] = [
         (
             vec!["bench", "index", "--points", "1000000000000"],
             "1..=268435456",
@@ -461,6 +461,10 @@ fn counts_and_sizes_outside_their_ranges_are_refused_naming_the_range() {
             "height",
         ),
         (vec!["generate", "forest", "--cards", "0"], "1..=10000000"),
+        (
+            vec!["generate", "forest", "--cards", "10", "--variety", "0"],
+            "1..=4096",
+        ),
     ];
     for (args, range) in cases {
         let run = run_capped(&args, DEADLINE);
@@ -511,7 +515,10 @@ fn help_states_the_ranges() {
             &["1..=16384", "--camera=-0.5", ".jpg"],
         ),
         (&["bake", "--help"], &["FILE.omm", "0..=12"]),
-        (&["generate", "forest", "--help"], &["1 to 10000000"]),
+        (
+            &["generate", "forest", "--help"],
+            &["1 to 10000000", "1 to 4096"],
+        ),
     ] {
         let run = run_capped(args, DEADLINE);
         run.assert_success();

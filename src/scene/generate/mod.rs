@@ -63,7 +63,73 @@
 //! Nodes `ground`, `trunks`, `leaf cards` (all world space, one primitive each) and `sun`;
 //! materials `ground`, `bark` and `leaf` (the leaf texture and sampler above). The document's
 //! `extras` record `cards`, `trunks`, `seed` and `cardsPerTrunk`. See [`forest_counts`] for
-//! the triangle counts. About 190 bytes per card: 10⁶ cards make a 190 MB file.
+//! the triangle counts. About 190 bytes per card: 10⁶ cards make a 190 MB file. Every card
+//! carries the one leaf texture whole, so a bake finds at most 4 distinct micromaps (2 UV
+//! sets, mirrored or not, × 2 triangles) however many cards there are.
+//!
+//! ## Varied forests ([`varied_forest_glb`], `generate forest --variety V`)
+//!
+//! The same trees, trunks, ground, sun and card frames as [`forest_glb`], but the leaves are
+//! `V` distinct procedural sprites (1 ≤ `V` ≤ [`MAX_FOREST_VARIETY`]) and each card shows its
+//! own part of one, so neighbouring cards bake to different micromaps.
+//!
+//! **Atlases** ([`ForestAtlases`]). `A` = 1 atlas for one sprite, else `max(2, ⌈V / 64⌉)`,
+//! each [`FOREST_ATLAS_SIZE`]² = 2048² RGBA texels cut into 8 × 8 cells of
+//! [`FOREST_SPRITE_CELL`]² = 256² (the built-in leaf texture's size, so a whole-cell card has
+//! its texel density). Sprite `s` lies in atlas `s mod A`, cell `c = s div A`, cells row by
+//! row, 8 to a row; the cells past the last sprite are fully transparent. Each atlas is one
+//! image, one texture, and one material `leaf atlas k` (MASK, cutoff 0.5, double-sided, like
+//! `leaf`); all share one sampler `leaf atlas` (LINEAR / LINEAR_MIPMAP_LINEAR, CLAMP_TO_EDGE
+//! both ways).
+//!
+//! **Sprites** (`sprites.rs`). A union of tapered stalks and blades (half width
+//! `τ^(a/2) (1-τ)^(b/2)` along the blade for one of 8 exponent pairs, optionally with rounded
+//! lobes and triangular teeth), with round holes and edge bites cut out; alpha is 255 inside,
+//! 0 outside, the built-in leaf's 2.5-texel linear ramp across every outline; transparent
+//! texels carry the sprite's mean colour, darkened. Sprite `s` is of family
+//! `(s mod A + s div A) mod 5`: a single leaf on a petiole (any profile, often lobed or
+//! toothed, 0–3 holes), a leafy twig (3–9 leaves, alternate or opposite), a pinnate compound
+//! leaf (2–6 pairs of leaflets), a palmate leaf (3–9 blades fanning out: maples, chestnuts) or
+//! a needle spray (a bottle brush, or bundles of 2–5 needles); sizes, angles, counts and
+//! colours (greens, one in six autumnal) are drawn from the sprite's own generator, seeded in
+//! turn from the forest's seed. Each sprite is scaled and centred to stay
+//! [`FOREST_SPRITE_BORDER`] + 2 texels inside its cell: two sprites' outlines are at least 20
+//! texels apart, so bilinear filtering never mixes them (nor do mip levels down to 1/8).
+//! Only `+ - × ÷ √` and our sine (no `powf`), so the same bits everywhere.
+//!
+//! **Cards.** Each card draws a sprite uniformly, then a sub-rectangle of its cell: each
+//! side 0.5–1 of the cell less a 1-texel margin (254 texels), at a uniformly random place
+//! within the margin, all continuous (not snapped to texels); then one of the 8 dihedral turns
+//! (0, 90, 180, 270° and each mirrored). Its UVs stay inside the cell, 1 texel clear of its
+//! edges, so no card reads another sprite; and as every side covers at least half the cell,
+//! every card covers the cell's centre. The card keeps the texels' size: width and length are
+//! the rectangle's sides (swapped by a quarter turn) times `size / 256`, `size` the square
+//! card's side of the plain forest. The cards of atlas `k` form mesh and node
+//! `leaf cards k` (one primitive, material `leaf atlas k`; an atlas no card uses has none).
+//! The document's `extras` add `variety`, `atlases`, `atlasSize` (2048) and `spriteCell`
+//! (256).
+//!
+//! **Sizes and costs.** The atlases are drawn once, O(their texels) and in parallel, and
+//! stored as PNGs compressed with `fdeflate` (`CompressionType::Fast`, deterministic): about
+//! 1.6 MB per full atlas of 64 sprites. `Best` saved 9 % of their bytes at 3.6 times the time
+//! (V = 256: 6.10 MB in 3.4 s against 6.68 MB in 0.95 s), so it is not used. The cards cost
+//! what they cost in the plain forest, about 190 bytes each. Measured with
+//! `/usr/bin/time -v ommscope generate forest --cards N --variety V --out DIR` (release build,
+//! the project's 2-core Xeon):
+//!
+//! | cards | V | atlases | file | time | peak RSS |
+//! | ---: | ---: | ---: | ---: | ---: | ---: |
+//! | 10⁴ | 16 | 2 | 2.1 MB | 0.05 s | 42 MB |
+//! | 10⁴ | 256 | 4 | 6.7 MB | 0.46 s | 63 MB |
+//! | 10⁶ | 256 | 4 | 193 MB | 1.8 s | 431 MB |
+//! | 10⁴ | 4096 | 64 | 82 MB | 7.9 s | 253 MB |
+//! | 10⁶ | plain | — | 188 MB | 1.5 s | 376 MB |
+//!
+//! Reading one back costs more than writing it: each atlas decodes to 16 MB of RGBA and an
+//! exact bake prepares about 21 bytes per texel (88 MB per atlas). The maps really differ:
+//! `ommscope stats` at `--level 5` finds 19 995 unique maps for the 19 995 non-uniform
+//! triangles of 10⁴ cards with V = 256 (5.1 MB of raw maps), and 4 for the plain forest of
+//! 10⁴ cards (1 KB).
 
 mod builtin;
 mod forest;
@@ -240,7 +306,9 @@ pub fn forest_glb(cards: usize, seed: u64) -> Vec<u8> {
 /// distinct procedural sprites in several 2048² atlases, each card a random sub-rectangle of
 /// one sprite's cell under one of the 8 dihedral turns (contents in the module docs, "Varied
 /// forests"). The same bytes for the same arguments on every machine; another seed gives
-/// other sprites and another layout. Linear in `cards` and in the atlases' texels.
+/// other sprites and another layout. Linear in `cards` and in the atlases' texels: in an
+/// optimised build 10⁶ cards with `variety` 256 (4 atlases, a 193 MB file) take about 2 s,
+/// written to disk, and 0.43 GB of memory.
 ///
 /// # Errors
 ///
