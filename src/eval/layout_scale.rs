@@ -174,19 +174,18 @@ pub fn run_layout_scale(
                 let scene = load_slice(&glb, None, &format!("forest-{cards}"))?;
                 drop(glb);
                 let load_seconds = loaded.elapsed().as_secs_f64();
+                // The forests are our own and their size is the point: no work limit.
                 let settings = BakeSettings {
                     level: *level,
                     format: options.format,
                     mode: Mode::Exact,
-                    ..BakeSettings::default()
+                    max_work: u64::MAX,
                 };
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
                     .build()
                     .map_err(|e| EvalError::Options(format!("a pool of {threads}: {e}")))?;
-                let sizes = pool
-                    .install(|| bake_sizes(&scene, &settings, &|_, _| {}, &never))
-                    .map_err(|e| EvalError::Mismatch(format!("{cards} cards: {e}")))?;
+                let sizes = pool.install(|| bake_sizes(&scene, &settings, &|_, _| {}, &never))?;
                 drop(scene);
                 points.push(LayoutScalePoint {
                     cards,
@@ -260,7 +259,7 @@ pub fn table(report: &LayoutScaleReport) -> String {
             .points
             .iter()
             .filter(|q| q.cards == p.cards && q.level == p.level)
-            .map(|q| format!("{:.1} ({})", q.bake_seconds, q.threads))
+            .map(|q| format!("{} ({})", seconds(q.bake_seconds), q.threads))
             .collect();
         let peak = report
             .points
@@ -275,6 +274,17 @@ pub fn table(report: &LayoutScaleReport) -> String {
 }
 
 const MIB: f64 = (1u64 << 20) as f64;
+
+/// Seconds with three significant digits.
+fn seconds(s: f64) -> String {
+    if s >= 100.0 {
+        format!("{s:.0}")
+    } else if s >= 10.0 {
+        format!("{s:.1}")
+    } else {
+        format!("{s:.2}")
+    }
+}
 
 /// Bytes as MiB with three significant digits (KiB below one MiB).
 fn mib(bytes: u64) -> String {

@@ -85,6 +85,9 @@ pub enum EvalError {
     /// A bake refused by its work estimate.
     #[error(transparent)]
     Bake(#[from] crate::scene::bake::BakeError),
+    /// A size-only bake stopped (`crate::scene::size_bake`).
+    #[error(transparent)]
+    SizeBake(#[from] crate::scene::size_bake::SizeBakeError),
     /// Two bakes that should line up do not (a bug, reported instead of a panic).
     #[error("bakes do not line up: {0}")]
     Mismatch(String),
