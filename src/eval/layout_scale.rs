@@ -19,12 +19,16 @@ use std::time::Instant;
 
 use crate::micromap::bake::{LevelChoice, Mode};
 use crate::micromap::index::Level;
+use crate::micromap::micromaps::Micromaps;
 use crate::micromap::state::Format;
+use crate::micromap::succinct::Layout;
 use crate::micromap::succinct::SceneSize;
 use crate::scene::bake::BakeSettings;
 use crate::scene::generate::{MAX_FOREST_CARDS, forest_glb, varied_forest_glb};
 use crate::scene::load::load_slice;
-use crate::scene::size_bake::{bake_sizes, peak_rss_bytes, reset_peak_rss};
+use crate::scene::size_bake::{bake_sizes_sampled, peak_rss_bytes, reset_peak_rss};
+
+use super::layouts::{EvalLayout, lookup_points, measure};
 
 use super::plots::{Corner, Panel, Series, draw};
 use super::records::write_file;
@@ -104,7 +108,19 @@ pub struct LayoutScalePoint {
     pub peak_rss_bytes: Option<u64>,
     /// Bytes per layout, with and without reuse.
     pub layouts: Vec<SceneSize>,
+    /// CPU look-up time per layout (`raw` and the lossless layouts), nanoseconds per `(u, v)`
+    /// query, exact index included, over [`LOOKUP_SAMPLE`] of the forest's distinct maps.
+    pub lookup_ns: Vec<(String, Option<f64>)>,
 }
+
+/// Distinct maps kept per point for the look-up timings (spread over the forest).
+pub const LOOKUP_SAMPLE: usize = 256;
+
+/// Queries per layout (time-boxed to [`LOOKUP_BUDGET`]).
+const LOOKUP_QUERIES: usize = 1 << 18;
+
+/// The most time one layout's look-ups take per point.
+const LOOKUP_BUDGET: std::time::Duration = std::time::Duration::from_millis(300);
 
 impl LayoutScalePoint {
     /// Bytes of `layout` with reuse.
@@ -185,8 +201,11 @@ pub fn run_layout_scale(
                     .num_threads(threads)
                     .build()
                     .map_err(|e| EvalError::Options(format!("a pool of {threads}: {e}")))?;
-                let sizes = pool.install(|| bake_sizes(&scene, &settings, &|_, _| {}, &never))?;
+                let sizes = pool.install(|| {
+                    bake_sizes_sampled(&scene, &settings, LOOKUP_SAMPLE, &|_, _| {}, &never)
+                })?;
                 drop(scene);
+                let lookup_ns = lookup_times(&sizes.sample)?;
                 points.push(LayoutScalePoint {
                     cards,
                     level: level_name(level),
@@ -199,6 +218,7 @@ pub fn run_layout_scale(
                     load_seconds,
                     peak_rss_bytes: peak_rss_bytes(),
                     layouts: sizes.layouts,
+                    lookup_ns,
                 });
             }
         }
@@ -209,6 +229,19 @@ pub fn run_layout_scale(
         points,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// Look-up time per layout over `sample` (raw first, then [`Layout::LOSSLESS`]), on this
+/// thread, the same query points for each.
+fn lookup_times(sample: &Micromaps) -> Result<Vec<(String, Option<f64>)>, EvalError> {
+    let points = lookup_points(sample, LOOKUP_QUERIES, 7);
+    std::iter::once(EvalLayout::Raw)
+        .chain(Layout::LOSSLESS.into_iter().map(EvalLayout::Tree))
+        .map(|layout| {
+            let result = measure(sample, layout, &points, LOOKUP_BUDGET)?;
+            Ok((layout.label(), result.lookup_ns))
+        })
+        .collect()
 }
 
 /// This machine in words: CPU model and core count.
@@ -269,6 +302,33 @@ pub fn table(report: &LayoutScaleReport) -> String {
             .max()
             .map_or("—".to_owned(), |b| format!("{:.0}", b as f64 / MIB));
         out += &format!(" {} | {} | {peak} |\n", mib(raw_every), times.join(", "));
+    }
+    // Look-ups: ns per query, and × raw.
+    let names: Vec<String> = report
+        .points
+        .first()
+        .map(|p| p.lookup_ns.iter().map(|(n, _)| n.clone()).collect())
+        .unwrap_or_default();
+    if !names.is_empty() {
+        out += "\nCPU look-up, ns per (u, v) query (× raw), one thread:\n\n| cards | level |";
+        for n in &names {
+            out += &format!(" {n} |");
+        }
+        out += "\n|---:|---|";
+        out += &"---:|".repeat(names.len());
+        out += "\n";
+        for p in report.points.iter().filter(|p| p.threads == first_threads) {
+            let raw = p.lookup_ns.first().and_then(|(_, t)| *t);
+            out += &format!("| {} | {} |", p.cards, p.level);
+            for (_, t) in &p.lookup_ns {
+                out += &match (t, raw) {
+                    (Some(t), Some(r)) if r > 0.0 => format!(" {t:.0} ({:.1}×) |", t / r),
+                    (Some(t), _) => format!(" {t:.0} |"),
+                    _ => " — |".to_owned(),
+                };
+            }
+            out += "\n";
+        }
     }
     out
 }

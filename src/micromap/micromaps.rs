@@ -94,6 +94,16 @@ impl MicromapsBuilder {
         });
     }
 
+    /// Entries added so far.
+    pub fn len(&self) -> usize {
+        self.out.entries.len()
+    }
+
+    /// Whether no entry has been added.
+    pub fn is_empty(&self) -> bool {
+        self.out.entries.is_empty()
+    }
+
     /// The finished set.
     pub fn finish(self) -> Micromaps {
         self.out

@@ -46,6 +46,7 @@ use super::bake::{
 };
 use super::stats::StateCounts;
 use crate::micromap::index::Level;
+use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
 use crate::micromap::state::OpacityState;
 use crate::micromap::succinct::{
@@ -89,6 +90,10 @@ pub struct SizeBake {
     pub threads: usize,
     /// The process's peak resident memory after the bake, bytes (Linux; `None` elsewhere).
     pub peak_rss_bytes: Option<u64>,
+    /// Up to the `sample` distinct maps asked for, spread evenly over the inputs (one entry
+    /// each), for timing look-ups at scale; not in the JSON.
+    #[serde(skip)]
+    pub sample: Micromaps,
 }
 
 impl SizeBake {
@@ -165,6 +170,9 @@ pub enum SizeBakeError {
     /// A map could not be encoded (a bug: the baker's maps are always valid).
     #[error("encoding a baked map: {0}")]
     Encode(#[from] SuccinctError),
+    /// A sampled map could not be packed (a bug, as above).
+    #[error("packing a baked map: {0}")]
+    Raw(#[from] crate::micromap::raw::RawError),
     /// `cancel` was set.
     #[error("cancelled after {done} of {total} distinct inputs")]
     Cancelled {
@@ -202,6 +210,19 @@ pub fn bake_sizes(
     progress: &(dyn Fn(usize, usize) + Sync),
     cancel: &AtomicBool,
 ) -> Result<SizeBake, SizeBakeError> {
+    bake_sizes_sampled(scene, settings, 0, progress, cancel)
+}
+
+/// [`bake_sizes`], keeping up to `sample` of the distinct maps (the first new map at or after
+/// every `inputs / sample`-th input) in [`SizeBake::sample`]: at most `sample · 4^L / 4`
+/// bytes more.
+pub fn bake_sizes_sampled(
+    scene: &Scene,
+    settings: &BakeSettings,
+    sample: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancel: &AtomicBool,
+) -> Result<SizeBake, SizeBakeError> {
     let start = Instant::now();
     let prepared = PreparedScene::new(scene);
     let bakers = prepared_bakers(scene, &prepared, settings)?;
@@ -230,6 +251,9 @@ pub fn bake_sizes(
     let threads = rayon::current_num_threads();
     let batch = (threads * BATCH_PER_THREAD).max(1);
     let done = AtomicUsize::new(0);
+    let stride = jobs.len().div_ceil(sample.max(1)).max(1);
+    let mut sampled = MicromapsBuilder::new();
+    let mut next_sample = 0usize;
     for (b, chunk) in jobs.chunks(batch).enumerate() {
         if cancel.load(Ordering::Relaxed) {
             return Err(SizeBakeError::Cancelled {
@@ -288,6 +312,13 @@ pub fn bake_sizes(
                         std::collections::hash_map::Entry::Occupied(e) => e.get().bytes,
                         std::collections::hash_map::Entry::Vacant(e) => {
                             dag.add(&states, level, settings.format)?;
+                            if sample > 0 && job >= next_sample && sampled.len() < sample {
+                                let raw =
+                                    RawMicromap::from_states(&states, level, settings.format)?;
+                                let index = sampled.intern(&raw);
+                                sampled.push(jobs[job].0, level, index);
+                                next_sample = job + stride;
+                            }
                             for (u, b) in unique.iter_mut().zip(bytes) {
                                 *u += b;
                             }
@@ -337,6 +368,7 @@ pub fn bake_sizes(
         prepare_seconds,
         threads,
         peak_rss_bytes: peak_rss_bytes(),
+        sample: sampled.finish(),
     })
 }
 
