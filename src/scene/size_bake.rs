@@ -30,9 +30,9 @@
 //!
 //! ## Cost
 //!
-//! Per distinct input: the bake, five encodings and one interning, each O(4^L). The batch's
-//! bakes and encodings run in parallel; the look-up and interning are sequential, O(4^L) per
-//! distinct map.
+//! Per distinct input: the bake, five encodings and the scene dag's bottom-up reduction
+//! ([`SceneDagCounter::local_nodes`]), each O(4^L), in parallel within a batch; then, on one
+//! thread, the reuse look-up and the interning of the map's mixed nodes, O(those nodes).
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -50,7 +50,7 @@ use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
 use crate::micromap::state::OpacityState;
 use crate::micromap::succinct::{
-    Layout, OpacityTree, SceneDag, SceneDagCounter, SceneSize, SuccinctError,
+    Layout, LocalNodes, OpacityTree, SceneDag, SceneDagCounter, SceneSize, SuccinctError,
 };
 
 /// Distinct inputs baked per batch, per thread: enough to keep every thread busy, few enough
@@ -192,7 +192,10 @@ enum Baked {
         key: (Vec<u64>, usize),
         /// Bytes in raw and in each of [`Layout::LOSSLESS`].
         bytes: [u64; 6],
-        states: Vec<OpacityState>,
+        /// The map's nodes for the scene dag.
+        nodes: LocalNodes,
+        /// The states, only when the sample may want them.
+        states: Option<Vec<OpacityState>>,
     },
 }
 
@@ -286,11 +289,13 @@ pub fn bake_sizes_sampled(
                         key = (bits.words().to_vec(), bits.len());
                     }
                 }
+                let nodes = SceneDagCounter::local_nodes(settings.format, &states, level)?;
                 Ok(Baked::Map {
                     level,
                     key,
                     bytes,
-                    states,
+                    nodes,
+                    states: (sample > 0).then_some(states),
                 })
             })
             .collect::<Result<_, _>>()?;
@@ -303,6 +308,7 @@ pub fn bake_sizes_sampled(
                     level,
                     key,
                     bytes,
+                    nodes,
                     states,
                 } => {
                     map_triangles += n as usize;
@@ -311,10 +317,12 @@ pub fn bake_sizes_sampled(
                     let bytes = match entry {
                         std::collections::hash_map::Entry::Occupied(e) => e.get().bytes,
                         std::collections::hash_map::Entry::Vacant(e) => {
-                            dag.add(&states, level, settings.format)?;
-                            if sample > 0 && job >= next_sample && sampled.len() < sample {
-                                let raw =
-                                    RawMicromap::from_states(&states, level, settings.format)?;
+                            dag.add_local(&nodes);
+                            if let Some(states) = states
+                                .as_ref()
+                                .filter(|_| job >= next_sample && sampled.len() < sample)
+                            {
+                                let raw = RawMicromap::from_states(states, level, settings.format)?;
                                 let index = sampled.intern(&raw);
                                 sampled.push(jobs[job].0, level, index);
                                 next_sample = job + stride;

@@ -92,29 +92,29 @@ impl Interner {
         }
     }
 
-    /// Adds a checked map bottom-up and returns its root reference. O(4^L) hash look-ups at
-    /// most (one per mixed node).
+    /// Adds a checked map bottom-up and returns its root reference. O(4^L), one hash look-up
+    /// per mixed node.
     fn add(&mut self, states: &[OpacityState], level: Level) -> u32 {
+        self.add_local(&LocalNodes::new(states, level, self.states))
+    }
+
+    /// Adds a map's [`LocalNodes`] (made with this interner's leaf count): each node, children
+    /// first, interned with its children's global references. The same references, in the
+    /// same order, as [`add`](Self::add) of its states. O(nodes).
+    fn add_local(&mut self, local: &LocalNodes) -> u32 {
         let s = self.states;
-        let mut refs: Vec<u32> = states.iter().map(|x| x.bits() as u32).collect();
-        for _ in 0..level.get() {
-            refs = refs
-                .chunks_exact(4)
-                .map(|c| {
-                    if c[0] < s && c.iter().all(|&x| x == c[0]) {
-                        return c[0];
-                    }
-                    let key = [c[0], c[1], c[2], c[3]];
-                    let next = self.nodes.len() as u32;
-                    let id = *self.ids.entry(key).or_insert(next);
-                    if id == next {
-                        self.nodes.push(key);
-                    }
-                    s + id
-                })
-                .collect();
+        let mut global: Vec<u32> = Vec::with_capacity(local.nodes.len());
+        let map = |r: u32, global: &[u32]| if r < s { r } else { global[(r - s) as usize] };
+        for node in &local.nodes {
+            let key = node.map(|r| map(r, &global));
+            let next = self.nodes.len() as u32;
+            let id = *self.ids.entry(key).or_insert(next);
+            if id == next {
+                self.nodes.push(key);
+            }
+            global.push(s + id);
         }
-        refs[0]
+        map(local.root, &global)
     }
 
     fn finish(self, format: Format) -> Pool {
@@ -508,6 +508,40 @@ impl OpacityTree for Dag {
     }
 }
 
+/// One map's mixed nodes bottom-up (depth `L - 1` first, curve order within a depth), each
+/// child a leaf state (`< S`, the format's leaf count) or `S + i` for the map's own node `i`,
+/// which comes earlier: what interning a map needs, made without the shared table, so that
+/// many maps' can be made in parallel and interned after ([`SceneDagCounter::add_local`]).
+/// O(4^L) to make.
+pub struct LocalNodes {
+    nodes: Vec<[u32; 4]>,
+    root: u32,
+}
+
+impl LocalNodes {
+    fn new(states: &[OpacityState], level: Level, leaf_count: u32) -> LocalNodes {
+        let s = leaf_count;
+        let mut nodes = Vec::new();
+        let mut refs: Vec<u32> = states.iter().map(|x| x.bits() as u32).collect();
+        for _ in 0..level.get() {
+            refs = refs
+                .chunks_exact(4)
+                .map(|c| {
+                    if c[0] < s && c.iter().all(|&x| x == c[0]) {
+                        return c[0];
+                    }
+                    nodes.push([c[0], c[1], c[2], c[3]]);
+                    s + nodes.len() as u32 - 1
+                })
+                .collect();
+        }
+        LocalNodes {
+            nodes,
+            root: refs.first().copied().unwrap_or(0),
+        }
+    }
+}
+
 /// A [`SceneDag`]'s size counted as maps are added, without the dag itself: its node table
 /// only (16 bytes a node, plus the hash map's), for bakes too large to keep their maps
 /// (`scene::size_bake`). [`SceneDagCounter::bits`] equals [`SceneDag::bits`] of the same maps
@@ -547,6 +581,25 @@ impl SceneDagCounter {
         self.interner.add(states, level);
         self.maps += 1;
         Ok(())
+    }
+
+    /// A checked map's [`LocalNodes`] for [`add_local`](Self::add_local): the O(4^L) part of
+    /// [`add`](Self::add), which needs no `&mut self` (make them in parallel).
+    pub fn local_nodes(
+        format: Format,
+        states: &[OpacityState],
+        level: Level,
+    ) -> Result<LocalNodes, SuccinctError> {
+        check_states(states, level, format)?;
+        Ok(LocalNodes::new(states, level, leaf_refs(format) as u32))
+    }
+
+    /// Adds one unique map from its [`LocalNodes`] (made by
+    /// [`local_nodes`](Self::local_nodes) with this counter's format): the same as
+    /// [`add`](Self::add) of its states. O(its mixed nodes).
+    pub fn add_local(&mut self, local: &LocalNodes) {
+        self.interner.add_local(local);
+        self.maps += 1;
     }
 
     /// Distinct nodes so far.

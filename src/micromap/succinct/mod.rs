@@ -79,7 +79,7 @@ pub mod tree;
 pub use bits::{BitVec, RankDirectory};
 pub use child_rank::ChildRank;
 pub use compact::Compact;
-pub use dag::{Dag, SceneDag, SceneDagCounter, SceneDagStats};
+pub use dag::{Dag, LocalNodes, SceneDag, SceneDagCounter, SceneDagStats};
 pub use error::SuccinctError;
 pub use layout::{Encoded, Layout};
 pub use level_order::LevelOrder;
