@@ -52,7 +52,11 @@ fn main() {
     let codes: Vec<u8> = (0..SIDE * SIDE)
         .map(|k| {
             let (x, y) = ((k % SIDE) as f64 + 0.5, (k / SIDE) as f64 + 0.5);
-            if (x - 512.0).hypot(y - 512.0) < 384.0 { 255 } else { 0 }
+            if (x - 512.0).hypot(y - 512.0) < 384.0 {
+                255
+            } else {
+                0
+            }
         })
         .collect();
     let (mut lo, mut hi) = (vec![0u8; SIDE], vec![0u8; SIDE]);
