@@ -3,7 +3,7 @@
 use std::process::ExitCode;
 
 use anyhow::Result;
-use ommscope::bench::{bake, index};
+use ommscope::bench::{bake, index, machine_description};
 use ommscope::gpu::ray_query::Traversal;
 use ommscope::scene::load;
 
@@ -188,11 +188,11 @@ mod peer {
     use std::process::ExitCode;
 
     use anyhow::{Context, Result};
-    use ommscope::bench::bake_peer;
+    use ommscope::bench::{bake_peer, machine_description};
     use ommscope::micromap::index::Level;
     use ommscope::scene::load;
 
-    use super::{BenchArgs, machine_description};
+    use super::BenchArgs;
 
     pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         match args.peer.as_deref() {
@@ -261,19 +261,4 @@ mod peer {
              `peer-meshopt` (on by default; it needs a C++ toolchain)"
         )
     }
-}
-
-/// CPU model and core count, for the tables' provenance.
-fn machine_description() -> String {
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_owned())
-        })
-        .unwrap_or_else(|| "unknown CPU".to_owned());
-    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    format!("{model}, {cores} cores")
 }

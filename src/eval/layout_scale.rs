@@ -24,7 +24,7 @@ use crate::micromap::state::Format;
 use crate::micromap::succinct::Layout;
 use crate::micromap::succinct::SceneSize;
 use crate::scene::bake::BakeSettings;
-use crate::scene::generate::{MAX_FOREST_CARDS, forest_glb, varied_forest_glb};
+use crate::scene::generate::{forest_glb, varied_forest_glb};
 use crate::scene::load::load_slice;
 use crate::scene::size_bake::{bake_sizes_sampled, peak_rss_bytes, reset_peak_rss};
 
@@ -151,15 +151,7 @@ pub fn run_layout_scale(
     options: &LayoutScaleOptions,
     progress: &(dyn Fn(&Progress) + Sync),
 ) -> Result<LayoutScaleReport, EvalError> {
-    if let Some(&c) = options
-        .cards
-        .iter()
-        .find(|&&c| c == 0 || c > MAX_FOREST_CARDS)
-    {
-        return Err(EvalError::Options(format!(
-            "a forest has 1..={MAX_FOREST_CARDS} cards, not {c}"
-        )));
-    }
+    super::scale::check_cards(&options.cards)?;
     if let Some(&t) = options.threads.iter().find(|&&t| t == 0 || t > 1024) {
         return Err(EvalError::Options(format!(
             "threads must be 1..=1024, not {t}"
@@ -224,7 +216,7 @@ pub fn run_layout_scale(
         }
     }
     Ok(LayoutScaleReport {
-        machine: machine(),
+        machine: crate::bench::machine_description(),
         options: options.clone(),
         points,
         seconds: start.elapsed().as_secs_f64(),
@@ -242,21 +234,6 @@ fn lookup_times(sample: &Micromaps) -> Result<Vec<(String, Option<f64>)>, EvalEr
             Ok((layout.label(), result.lookup_ns))
         })
         .collect()
-}
-
-/// This machine in words: CPU model and core count.
-fn machine() -> String {
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_owned())
-        })
-        .unwrap_or_else(|| "unknown CPU".to_owned());
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    format!("{model}, {cores} cores")
 }
 
 /// The memory table: one row per (cards, level) at the first thread count, each layout's

@@ -96,21 +96,24 @@ pub struct ScaleReport {
     pub seconds: f64,
 }
 
+/// Refuses a card count that the forest generator does not take (0, or past
+/// [`MAX_FOREST_CARDS`]).
+pub(crate) fn check_cards(cards: &[usize]) -> Result<(), EvalError> {
+    match cards.iter().find(|&&c| c == 0 || c > MAX_FOREST_CARDS) {
+        Some(&c) => Err(EvalError::Options(format!(
+            "a forest has 1..={MAX_FOREST_CARDS} cards, not {c}"
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// Runs the scaling measurement. Errors: a card count past the generator's maximum, no GPU
 /// with the GPU tracer, a GPU failure.
 pub fn run_scale(
     options: &ScaleOptions,
     progress: &(dyn Fn(&Progress) + Sync),
 ) -> Result<ScaleReport, EvalError> {
-    if let Some(&c) = options
-        .cards
-        .iter()
-        .find(|&&c| c == 0 || c > MAX_FOREST_CARDS)
-    {
-        return Err(EvalError::Options(format!(
-            "a forest has 1..={MAX_FOREST_CARDS} cards, not {c}"
-        )));
-    }
+    check_cards(&options.cards)?;
     crate::trace::check_size(options.size.0, options.size.1)?;
     let start = Instant::now();
     let tracer_device = Device::open(options.tracer)?;
