@@ -34,12 +34,14 @@ pub struct EvalArgs {
     /// layout_scale.json, layout_scale.csv, layout_scale_*.png, and a table on stdout.
     #[arg(long, requires = "scale")]
     layouts: bool,
-    /// With --scale --layouts: comma-separated card counts (default 1000,10000).
-    #[arg(long, requires = "layouts")]
+    /// With --scale: comma-separated card counts (default 1000,10000 with --layouts, else
+    /// 1000,10000,100000).
+    #[arg(long, requires = "scale")]
     cards: Option<String>,
-    /// With --scale --layouts: distinct leaf sprites of the forests (`generate forest
-    /// --variety`; default 256), or 0 for the default forest (one leaf for every card).
-    #[arg(long, requires = "layouts")]
+    /// With --scale: distinct leaf sprites of the forests (`generate forest --variety`: every
+    /// card its own maps), or 0 for the plain forest (one leaf for every card). Default: 256
+    /// with --layouts, the plain forest without.
+    #[arg(long, requires = "scale")]
     variety: Option<usize>,
     /// With --scale --layouts: comma-separated thread counts, each a run (default 1,2).
     #[arg(long, requires = "layouts")]
@@ -195,6 +197,10 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         prepare_out(&args.out)?;
         let mut options = scale::ScaleOptions::new(args.huge);
         options.tracer = tracer;
+        options.variety = args.variety.filter(|&v| v > 0);
+        if let Some(c) = &args.cards {
+            options.cards = parse_counts("--cards", c)?;
+        }
         if let Some(s) = size {
             options.size = s;
         }

@@ -12,7 +12,7 @@ use std::time::Instant;
 use crate::micromap::bake::Mode;
 use crate::micromap::state::Format;
 use crate::scene::bake::{BakeSettings, bake_scene};
-use crate::scene::generate::{MAX_FOREST_CARDS, forest_glb};
+use crate::scene::generate::{MAX_FOREST_CARDS, forest_glb, varied_forest_glb};
 use crate::scene::load::load_slice;
 use crate::trace::{Method, TraceGeometry, TraceScene};
 use crate::tracer::{Backend, Device};
@@ -28,6 +28,9 @@ pub struct ScaleOptions {
     pub cards: Vec<usize>,
     /// Forest seed.
     pub seed: u64,
+    /// Distinct leaf sprites (`generate forest --variety`): every card its own maps; `None`,
+    /// the plain forest (one leaf for every card, 4 distinct maps).
+    pub variety: Option<usize>,
     /// Image size.
     pub size: (u32, u32),
     /// Timed frames (median reported).
@@ -48,6 +51,7 @@ impl ScaleOptions {
         ScaleOptions {
             cards,
             seed: 1,
+            variety: None,
             size: (320, 240),
             frames: 3,
             warmup: 1,
@@ -128,7 +132,11 @@ pub fn run_scale(
     let mut points = Vec::new();
     for &cards in &options.cards {
         let scene = load_slice(
-            &forest_glb(cards, options.seed),
+            &match options.variety {
+                Some(v) => varied_forest_glb(cards, v, options.seed)
+                    .map_err(|e| EvalError::Options(e.to_string()))?,
+                None => forest_glb(cards, options.seed),
+            },
             None,
             &format!("forest-{cards}"),
         )?;
