@@ -82,3 +82,94 @@ fn a_size_only_bake_stops_when_cancelled_and_reports_its_memory() {
         assert!(rss > 1 << 20, "peak RSS {rss} bytes");
     }
 }
+
+#[test]
+fn the_layout_scale_run_measures_each_point_and_writes_its_outputs() {
+    use ommscope::eval::layout_scale::{
+        LayoutScaleOptions, run_layout_scale, table, write_layout_scale_outputs,
+    };
+    let options = LayoutScaleOptions {
+        cards: vec![20],
+        levels: vec![
+            LevelChoice::Fixed(Level::new(4).unwrap()),
+            LevelChoice::default(),
+        ],
+        variety: Some(8),
+        seed: 2,
+        threads: vec![1, 2],
+        format: Format::FourState,
+    };
+    let report = run_layout_scale(&options, &|_| {}).unwrap();
+    assert_eq!(
+        report.points.len(),
+        4,
+        "one point per level and thread count"
+    );
+    for pair in report.points.chunks(2) {
+        // The thread count changes the time, never the bytes.
+        assert_eq!(
+            pair[0].layouts, pair[1].layouts,
+            "{} vs {}",
+            pair[0].threads, pair[1].threads
+        );
+        assert_eq!((pair[0].threads, pair[1].threads), (1, 2));
+    }
+    let fixed = &report.points[0];
+    assert_eq!(fixed.level, "4");
+    assert_eq!(fixed.masked_triangles, 40);
+    let level = Level::new(4).unwrap();
+    let raw = ommscope::micromap::raw::RawMicromap::byte_len(level, Format::FourState) as u64;
+    assert_eq!(
+        fixed.bytes("raw"),
+        Some(fixed.unique_micromaps as u64 * raw)
+    );
+    assert!(
+        fixed.unique_micromaps > 30,
+        "{} maps: the forest is not varied",
+        fixed.unique_micromaps
+    );
+    assert_eq!(
+        fixed.lookup_ns.len(),
+        6,
+        "raw and the five lossless layouts"
+    );
+    assert!(
+        fixed
+            .lookup_ns
+            .iter()
+            .all(|(_, t)| t.is_some_and(|t| t > 0.0))
+    );
+    let text = table(&report);
+    assert_eq!(
+        text.matches("\n| 20 |").count(),
+        4,
+        "two memory rows, two look-up rows:\n{text}"
+    );
+    let dir = std::env::temp_dir().join(format!("ommscope-layout-scale-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let written = write_layout_scale_outputs(&report, &dir).unwrap();
+    assert_eq!(written.len(), 4);
+    for path in &written {
+        assert!(
+            std::fs::metadata(path).unwrap().len() > 0,
+            "{}",
+            path.display()
+        );
+    }
+    let csv = std::fs::read_to_string(dir.join("layout_scale.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4 * 7, "a row per point and layout");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_layout_scale_run_refuses_bad_counts() {
+    use ommscope::eval::layout_scale::{LayoutScaleOptions, run_layout_scale};
+    let mut options = LayoutScaleOptions::new();
+    options.cards = vec![0];
+    let err = run_layout_scale(&options, &|_| {}).unwrap_err().to_string();
+    assert!(err.contains("cards, not 0"), "{err}");
+    options.cards = vec![10];
+    options.threads = vec![0];
+    let err = run_layout_scale(&options, &|_| {}).unwrap_err().to_string();
+    assert!(err.contains("threads must be 1..=1024, not 0"), "{err}");
+}
