@@ -13,7 +13,9 @@
 use std::fmt;
 
 /// The opacity of one micro-triangle.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, bytemuck::NoUninit,
+)]
 #[repr(u8)]
 pub enum OpacityState {
     /// Every ray passes.

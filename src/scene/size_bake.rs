@@ -50,7 +50,7 @@ use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
 use crate::micromap::state::OpacityState;
 use crate::micromap::succinct::{
-    Layout, LocalNodes, OpacityTree, SceneDag, SceneDagCounter, SceneSize, SuccinctError,
+    Layout, LocalNodes, OpacityTree, Pyramid, SceneDag, SceneDagCounter, SceneSize, SuccinctError,
 };
 
 /// Distinct inputs baked per batch, per thread: enough to keep every thread busy, few enough
@@ -281,15 +281,17 @@ pub fn bake_sizes_sampled(
                 let mut bytes = [0u64; 6];
                 bytes[0] = RawMicromap::byte_len(level, settings.format) as u64;
                 let mut key = (Vec::new(), 0);
+                // One tree for every layout and the scene dag.
+                let pyramid = Pyramid::from_states(&states, level, settings.format)?;
                 for (k, layout) in lossless.iter().enumerate() {
-                    let encoded = layout.build(&states, level, settings.format)?;
+                    let encoded = layout.build_from(&pyramid, &states, level, settings.format)?;
                     bytes[k + 1] = encoded.bits().div_ceil(8);
                     if *layout == Layout::Compact {
                         let bits = encoded.to_bits();
                         key = (bits.words().to_vec(), bits.len());
                     }
                 }
-                let nodes = SceneDagCounter::local_nodes(settings.format, &states, level)?;
+                let nodes = SceneDagCounter::local_nodes_of(settings.format, &pyramid, level);
                 Ok(Baked::Map {
                     level,
                     key,

@@ -37,7 +37,7 @@ impl Polygon {
             if keep_above { d } else { -d }
         };
         for k in 0..n {
-            let (a, b) = (self.pts[k], self.pts[(k + 1) % n]);
+            let (a, b) = (self.pts[k], self.pts[if k + 1 == n { 0 } else { k + 1 }]);
             let (da, db) = (side(a), side(b));
             if da >= 0.0 {
                 out.push(a);
@@ -66,7 +66,7 @@ impl Polygon {
             });
         };
         for k in 0..n {
-            let (a, b) = (above.pts[k], above.pts[(k + 1) % n]);
+            let (a, b) = (above.pts[k], above.pts[if k + 1 == n { 0 } else { k + 1 }]);
             let (da, db) = (-(a.y - yb), -(b.y - yb));
             if da >= 0.0 {
                 add(a.x);
@@ -100,12 +100,26 @@ impl Polygon {
         }))
     }
 
-    /// The part inside the unit square `[i, i+1] × [j, j+1]`.
+    /// The part inside the unit square `[i, i+1] × [j, j+1]`: the four clips of
+    /// [`clip`](Self::clip) in turn, each skipped where every vertex already lies on its kept
+    /// side (a clip that keeps every vertex and crosses no edge returns the polygon itself).
     pub fn clip_to_square(&self, i: f64, j: f64) -> Polygon {
-        self.clip(0, i, true)
-            .clip(0, i + 1.0, false)
-            .clip(1, j, true)
-            .clip(1, j + 1.0, false)
+        let mut part = *self;
+        for (axis, bound, keep_above) in [
+            (0, i, true),
+            (0, i + 1.0, false),
+            (1, j, true),
+            (1, j + 1.0, false),
+        ] {
+            let inside = part.points().iter().all(|p| {
+                let d = p[axis] - bound;
+                (if keep_above { d } else { -d }) >= 0.0
+            });
+            if !inside {
+                part = part.clip(axis, bound, keep_above);
+            }
+        }
+        part
     }
 }
 
@@ -167,5 +181,54 @@ impl Bilinear {
             }
         }
         (lo, hi)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The four clips one after another, none skipped: what `clip_to_square` was.
+    fn four_clips(t: &Polygon, i: f64, j: f64) -> Polygon {
+        t.clip(0, i, true)
+            .clip(0, i + 1.0, false)
+            .clip(1, j, true)
+            .clip(1, j + 1.0, false)
+    }
+
+    #[test]
+    fn a_clip_to_a_square_equals_the_four_clips_bit_for_bit() {
+        // Triangles of every size around the square (0, 0), corners on and off its edges.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let coords = [-1.0, -0.25, 0.0, 0.125, 0.5, 1.0, 1.5, 2.0];
+        for _ in 0..20_000 {
+            let mut pick = || {
+                let r = next();
+                if r % 3 == 0 {
+                    coords[(r >> 8) as usize % coords.len()]
+                } else {
+                    ((r >> 11) as f64 / (1u64 << 53) as f64) * 3.0 - 1.0
+                }
+            };
+            let t = Polygon::triangle(&[
+                DVec2::new(pick(), pick()),
+                DVec2::new(pick(), pick()),
+                DVec2::new(pick(), pick()),
+            ]);
+            let (a, b) = (t.clip_to_square(0.0, 0.0), four_clips(&t, 0.0, 0.0));
+            let bits = |p: &Polygon| -> Vec<[u64; 2]> {
+                p.points()
+                    .iter()
+                    .map(|q| [q.x.to_bits(), q.y.to_bits()])
+                    .collect()
+            };
+            assert_eq!(bits(&a), bits(&b), "triangle {:?}", t.points());
+        }
     }
 }

@@ -197,7 +197,17 @@ impl ChildRank {
         format: Format,
     ) -> Result<ChildRank, SuccinctError> {
         check_states(states, level, format)?;
-        let pyramid = Pyramid::build(states, level);
+        Self::from_pyramid(&Pyramid::build(states, level), states, level, format)
+    }
+
+    /// [`build`](Self::build) from the map's [`Pyramid`] and its states (checked; the raw
+    /// fallback reads them). O(nodes + 4^top), or O(4^L) for the raw fallback.
+    pub fn from_pyramid(
+        pyramid: &Pyramid,
+        states: &[OpacityState],
+        level: Level,
+        format: Format,
+    ) -> Result<ChildRank, SuccinctError> {
         let l = level.get();
         let make = |form| ChildRank {
             level,
@@ -208,13 +218,7 @@ impl ChildRank {
             return Ok(make(Form::Uniform(s)));
         }
         // Internal nodes per depth.
-        let internal: Vec<usize> = (0..l)
-            .map(|d| {
-                (0..1u32 << (2 * d))
-                    .filter(|&i| pyramid.node(d, i).is_none())
-                    .count()
-            })
-            .collect();
+        let internal: Vec<usize> = (0..l).map(|d| pyramid.internal_at(d)).collect();
         let total: usize = internal.iter().sum();
         // Records for top depth t: 4^t + the internal nodes below t.
         let records =
@@ -234,7 +238,7 @@ impl ChildRank {
         } else {
             return Ok(make(Form::Raw(raw_form(states, level, format))));
         };
-        Ok(Self::tree(&pyramid, level, format, top))
+        Ok(Self::tree(pyramid, level, format, top))
     }
 
     /// Builds the tree form with the top records at depth `top` (`top < L`), whatever its
@@ -276,29 +280,29 @@ impl ChildRank {
     /// The tree form of a mixed map's pyramid, top records at depth `top < L`.
     fn tree(pyramid: &Pyramid, level: Level, format: Format, top: u32) -> ChildRank {
         let l = level.get();
-        let record = |d: u32, i: u32| -> u32 {
+        let record = |children: [Option<OpacityState>; 4]| -> u32 {
             let mut rec = 0u32;
-            for c in 0..4 {
-                match pyramid.node(d + 1, 4 * i + c) {
+            for (c, child) in (0u32..).zip(children) {
+                match child {
                     None => rec |= 1 << c,
                     Some(s) => rec |= (s.bits() as u32) << (LEAF_SHIFT + 2 * c),
                 }
             }
             rec
         };
-        let mut top_records: Vec<u32> = (0..1u32 << (2 * top))
-            .map(|i| match pyramid.node(top, i) {
-                None => record(top, i),
-                Some(s) => uniform_record(s.bits() as u32),
-            })
+        // Depth `top` whole: uniform records where a node is a leaf (or under one), the mixed
+        // ones' records from their children.
+        let mut top_records: Vec<u32> = pyramid
+            .dense(top)
+            .into_iter()
+            .map(|node| node.map_or(0, |s| uniform_record(s.bits() as u32)))
             .collect();
+        for (i, children) in pyramid.internal(top) {
+            top_records[i as usize] = record(children);
+        }
         let mut deep = Vec::new();
         for d in top + 1..l {
-            for i in 0..1u32 << (2 * d) {
-                if pyramid.node(d, i).is_none() {
-                    deep.push(record(d, i));
-                }
-            }
+            deep.extend(pyramid.internal(d).map(|(_, children)| record(children)));
         }
         let mut rank = 0u32;
         for rec in top_records.iter_mut().chain(deep.iter_mut()) {

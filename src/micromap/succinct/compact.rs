@@ -66,10 +66,20 @@ impl Compact {
         format: Format,
     ) -> Result<Compact, SuccinctError> {
         check_states(states, level, format)?;
-        let pyramid = Pyramid::build(states, level);
+        Self::from_pyramid(&Pyramid::build(states, level), states, level, format)
+    }
+
+    /// [`build`](Self::build) from the map's [`Pyramid`] and its states (checked; the raw
+    /// fallback reads them). O(nodes), or O(4^L) for the raw fallback.
+    pub fn from_pyramid(
+        pyramid: &Pyramid,
+        states: &[OpacityState],
+        level: Level,
+        format: Format,
+    ) -> Result<Compact, SuccinctError> {
         let mut tree = BitVec::new();
         tree.push(false);
-        preorder::write(&pyramid, level, format, true, &mut tree);
+        preorder::write(pyramid, level, format, true, &mut tree);
         let bits = if tree.len() as u64 > raw_bits(level, format) {
             let mut raw = BitVec::with_capacity(1 + raw_bits(level, format) as usize);
             raw.push(true);

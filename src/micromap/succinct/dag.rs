@@ -49,7 +49,7 @@
 //! `tree` = every serialized bit (header, root, nodes); `values` = the inline leaf states in the
 //! order their references appear (the root's first, then node 0's children, ...).
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 use crate::micromap::index::Level;
 use crate::micromap::micromaps::{Micromaps, OmmIndex};
@@ -57,7 +57,7 @@ use crate::micromap::state::{Format, OpacityState};
 
 use super::bits::BitVec;
 use super::error::SuccinctError;
-use super::pyramid::check_states;
+use super::pyramid::{Pyramid, check_states};
 use super::stepper::digit;
 use super::trace::{LeafRead, Read, Trace, TraceStep};
 use super::tree::{Listing, OpacityTree, TreeStats, mask_index};
@@ -80,7 +80,7 @@ pub const fn ref_width(format: Format, n: u64) -> u32 {
 struct Interner {
     states: u32,
     nodes: Vec<[u32; 4]>,
-    ids: HashMap<[u32; 4], u32>,
+    ids: FxHashMap<[u32; 4], u32>,
 }
 
 impl Interner {
@@ -88,14 +88,15 @@ impl Interner {
         Interner {
             states: leaf_refs(format) as u32,
             nodes: Vec::new(),
-            ids: HashMap::new(),
+            ids: FxHashMap::default(),
         }
     }
 
-    /// Adds a checked map bottom-up and returns its root reference. O(4^L), one hash look-up
-    /// per mixed node.
+    /// Adds a checked map bottom-up and returns its root reference. O(4^L) to find its tree,
+    /// then one hash look-up per mixed node.
     fn add(&mut self, states: &[OpacityState], level: Level) -> u32 {
-        self.add_local(&LocalNodes::new(states, level, self.states))
+        let local = LocalNodes::new(&Pyramid::build(states, level), level, self.states);
+        self.add_local(&local)
     }
 
     /// Adds a map's [`LocalNodes`] (made with this interner's leaf count): each node, children
@@ -307,14 +308,25 @@ impl Dag {
         format: Format,
     ) -> Result<Dag, SuccinctError> {
         check_states(states, level, format)?;
+        Ok(Self::from_pyramid(
+            &Pyramid::build(states, level),
+            level,
+            format,
+        ))
+    }
+
+    /// [`build`](Self::build) from the map's [`Pyramid`] (made with the same level and
+    /// format). O(nodes) hash look-ups.
+    pub fn from_pyramid(pyramid: &Pyramid, level: Level, format: Format) -> Dag {
         let mut interner = Interner::new(format);
-        let root = interner.add(states, level) as u64;
-        Ok(Dag {
+        let local = LocalNodes::new(pyramid, level, interner.states);
+        let root = interner.add_local(&local) as u64;
+        Dag {
             level,
             format,
             pool: interner.finish(format),
             root,
-        })
+        }
     }
 
     /// Loads a serialized dag, checking it: the node count fits the level, the length is
@@ -512,32 +524,40 @@ impl OpacityTree for Dag {
 /// child a leaf state (`< S`, the format's leaf count) or `S + i` for the map's own node `i`,
 /// which comes earlier: what interning a map needs, made without the shared table, so that
 /// many maps' can be made in parallel and interned after ([`SceneDagCounter::add_local`]).
-/// O(4^L) to make.
+/// O(nodes) to make from the map's [`Pyramid`].
 pub struct LocalNodes {
     nodes: Vec<[u32; 4]>,
     root: u32,
 }
 
 impl LocalNodes {
-    fn new(states: &[OpacityState], level: Level, leaf_count: u32) -> LocalNodes {
+    /// Depth `L - 1` up to the root: the `k`-th mixed node of a depth has its children at
+    /// entries `4k .. 4k + 4` of the next depth's list ([`Pyramid`]), whose mixed ones were
+    /// numbered just before.
+    fn new(pyramid: &Pyramid, level: Level, leaf_count: u32) -> LocalNodes {
         let s = leaf_count;
         let mut nodes = Vec::new();
-        let mut refs: Vec<u32> = states.iter().map(|x| x.bits() as u32).collect();
-        for _ in 0..level.get() {
-            refs = refs
-                .chunks_exact(4)
-                .map(|c| {
-                    if c[0] < s && c.iter().all(|&x| x == c[0]) {
-                        return c[0];
+        // refs[k]: the reference of entry k of the depth below.
+        let mut below: Vec<u32> = Vec::new();
+        for d in (0..=level.get()).rev() {
+            let mut here = Vec::new();
+            let mut mixed = 0usize;
+            for (_, node) in pyramid.depth(d) {
+                here.push(match node {
+                    Some(state) => state.bits() as u32,
+                    None => {
+                        let c = &below[4 * mixed..4 * mixed + 4];
+                        mixed += 1;
+                        nodes.push([c[0], c[1], c[2], c[3]]);
+                        s + nodes.len() as u32 - 1
                     }
-                    nodes.push([c[0], c[1], c[2], c[3]]);
-                    s + nodes.len() as u32 - 1
-                })
-                .collect();
+                });
+            }
+            below = here;
         }
         LocalNodes {
             nodes,
-            root: refs.first().copied().unwrap_or(0),
+            root: below.first().copied().unwrap_or(0),
         }
     }
 }
@@ -590,8 +610,16 @@ impl SceneDagCounter {
         states: &[OpacityState],
         level: Level,
     ) -> Result<LocalNodes, SuccinctError> {
-        check_states(states, level, format)?;
-        Ok(LocalNodes::new(states, level, leaf_refs(format) as u32))
+        Ok(Self::local_nodes_of(
+            format,
+            &Pyramid::from_states(states, level, format)?,
+            level,
+        ))
+    }
+
+    /// [`local_nodes`](Self::local_nodes) from the map's [`Pyramid`]: O(nodes).
+    pub fn local_nodes_of(format: Format, pyramid: &Pyramid, level: Level) -> LocalNodes {
+        LocalNodes::new(pyramid, level, leaf_refs(format) as u32)
     }
 
     /// Adds one unique map from its [`LocalNodes`] (made by

@@ -14,6 +14,7 @@ use super::dag::Dag;
 use super::error::SuccinctError;
 use super::level_order::LevelOrder;
 use super::lossy::{self, LossyBudget, LossyMode, LossyReport};
+use super::pyramid::Pyramid;
 use super::talk::Talk;
 use super::trace::Trace;
 use super::tree::{Listing, OpacityTree, TreeStats};
@@ -86,6 +87,34 @@ impl Layout {
             Layout::ChildRank => Encoded::ChildRank(ChildRank::build(states, level, format)?),
             Layout::Unknown { max_changed } => lossy(LossyMode::UnknownCollapse, max_changed)?,
             Layout::Majority { max_changed } => lossy(LossyMode::Majority, max_changed)?,
+        })
+    }
+
+    /// A lossless layout's encoding of the map whose (checked) `states` gave `pyramid`
+    /// ([`Pyramid::from_states`]): one tree for every layout, O(nodes) each (the raw fallbacks
+    /// O(4^L)). A lossy layout collapses `states` first, as [`build`](Self::build).
+    pub fn build_from(
+        self,
+        pyramid: &Pyramid,
+        states: &[OpacityState],
+        level: Level,
+        format: Format,
+    ) -> Result<Encoded, SuccinctError> {
+        Ok(match self {
+            Layout::Talk => Encoded::Talk(Talk::from_pyramid(pyramid, level, format)?),
+            Layout::Compact => {
+                Encoded::Compact(Compact::from_pyramid(pyramid, states, level, format)?)
+            }
+            Layout::LevelOrder => {
+                Encoded::LevelOrder(LevelOrder::from_pyramid(pyramid, states, level, format)?)
+            }
+            Layout::Dag => Encoded::Dag(Dag::from_pyramid(pyramid, level, format)),
+            Layout::ChildRank => {
+                Encoded::ChildRank(ChildRank::from_pyramid(pyramid, states, level, format)?)
+            }
+            Layout::Unknown { .. } | Layout::Majority { .. } => {
+                self.build(states, level, format)?
+            }
         })
     }
 

@@ -125,7 +125,17 @@ impl LevelOrder {
         format: Format,
     ) -> Result<LevelOrder, SuccinctError> {
         check_states(states, level, format)?;
-        let pyramid = Pyramid::build(states, level);
+        Self::from_pyramid(&Pyramid::build(states, level), states, level, format)
+    }
+
+    /// [`build`](Self::build) from the map's [`Pyramid`] and its states (checked; the raw
+    /// fallback reads them). O(nodes), or O(4^L) for the raw fallback.
+    pub fn from_pyramid(
+        pyramid: &Pyramid,
+        states: &[OpacityState],
+        level: Level,
+        format: Format,
+    ) -> Result<LevelOrder, SuccinctError> {
         let b = format.bits_per_state();
         let full = (0..level.get())
             .take_while(|&d| (0..1u32 << (2 * d)).all(|i| pyramid.node(d, i).is_none()))

@@ -50,6 +50,8 @@
 //!
 //! - [`bits`]: the bit vector and the rank directory.
 //! - [`stepper`]: the child digit per depth (the talk's `step()`), interleaved with the walk.
+//! - [`Pyramid`]: the tree of a map before any layout, built once and encoded by every
+//!   lossless layout's `from_pyramid`.
 //! - [`tree`]: [`OpacityTree`], what every layout offers; [`TreeStats`]; [`Listing`].
 //! - [`trace`]: a look-up as data.
 //! - [`talk`], [`compact`], [`level_order`], [`dag`], [`child_rank`]: the layouts; [`lossy`]:
@@ -84,6 +86,7 @@ pub use error::SuccinctError;
 pub use layout::{Encoded, Layout};
 pub use level_order::LevelOrder;
 pub use lossy::{Lossy, LossyBudget, LossyMode, LossyReport, collapse};
+pub use pyramid::Pyramid;
 pub use scene::{SceneSize, scene_size, scene_sizes};
 pub use stepper::{DigitStepper, ExactStepper, IndexDigits, RecursiveStepper};
 pub use talk::Talk;

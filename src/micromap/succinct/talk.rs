@@ -70,9 +70,18 @@ impl Talk {
         format: Format,
     ) -> Result<Talk, SuccinctError> {
         check_states(states, level, format)?;
-        let pyramid = Pyramid::build(states, level);
+        Self::from_pyramid(&Pyramid::build(states, level), level, format)
+    }
+
+    /// [`build`](Self::build) from the map's [`Pyramid`] (made with the same level and
+    /// format). O(nodes).
+    pub fn from_pyramid(
+        pyramid: &Pyramid,
+        level: Level,
+        format: Format,
+    ) -> Result<Talk, SuccinctError> {
         let mut bits = BitVec::new();
-        preorder::write(&pyramid, level, format, false, &mut bits);
+        preorder::write(pyramid, level, format, false, &mut bits);
         Talk::from_bits(bits, level, format)
     }
 
