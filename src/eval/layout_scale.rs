@@ -24,7 +24,6 @@ use crate::micromap::state::Format;
 use crate::micromap::succinct::Layout;
 use crate::micromap::succinct::SceneSize;
 use crate::scene::bake::BakeSettings;
-use crate::scene::generate::{forest_glb, varied_forest_glb};
 use crate::scene::load::load_slice;
 use crate::scene::size_bake::{bake_sizes_sampled, peak_rss_bytes, reset_peak_rss};
 
@@ -174,11 +173,8 @@ pub fn run_layout_scale(
                 });
                 reset_peak_rss();
                 let loaded = Instant::now();
-                let glb = match options.variety {
-                    Some(v) => varied_forest_glb(cards, v, options.seed)
-                        .map_err(|e| EvalError::Options(e.to_string()))?,
-                    None => forest_glb(cards, options.seed),
-                };
+                // Generated again for each point, so that its peak memory includes it.
+                let glb = super::scale::forest_bytes(cards, options.variety, options.seed)?;
                 let scene = load_slice(&glb, None, &format!("forest-{cards}"))?;
                 drop(glb);
                 let load_seconds = loaded.elapsed().as_secs_f64();

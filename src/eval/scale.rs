@@ -111,6 +111,19 @@ pub(crate) fn check_cards(cards: &[usize]) -> Result<(), EvalError> {
     }
 }
 
+/// The `.glb` bytes of the forest of `cards` cards both scale modes measure: the varied forest
+/// of `variety` sprites (`generate forest --variety`), or the default one without.
+pub(crate) fn forest_bytes(
+    cards: usize,
+    variety: Option<usize>,
+    seed: u64,
+) -> Result<Vec<u8>, EvalError> {
+    match variety {
+        Some(v) => varied_forest_glb(cards, v, seed).map_err(|e| EvalError::Options(e.to_string())),
+        None => Ok(forest_glb(cards, seed)),
+    }
+}
+
 /// Runs the scaling measurement. Errors: a card count past the generator's maximum, no GPU
 /// with the GPU tracer, a GPU failure.
 pub fn run_scale(
@@ -132,11 +145,7 @@ pub fn run_scale(
     let mut points = Vec::new();
     for &cards in &options.cards {
         let scene = load_slice(
-            &match options.variety {
-                Some(v) => varied_forest_glb(cards, v, options.seed)
-                    .map_err(|e| EvalError::Options(e.to_string()))?,
-                None => forest_glb(cards, options.seed),
-            },
+            &forest_bytes(cards, options.variety, options.seed)?,
             None,
             &format!("forest-{cards}"),
         )?;

@@ -127,6 +127,17 @@ impl<'a> Texels<'a> {
         }
     }
 
+    /// The values of texels `i, i + 1, i + row, i + row + 1` (a 2 × 2 block of a row-major
+    /// image `row` texels wide): one match for four reads. Panics past the end.
+    #[inline]
+    pub fn get_block(&self, i: usize, row: usize) -> [f32; 4] {
+        let at = [i, i + 1, i + row, i + row + 1];
+        match self {
+            Texels::F32(v) => at.map(|k| v[k]),
+            Texels::Unorm8 { codes, values } => at.map(|k| values[codes[k] as usize]),
+        }
+    }
+
     /// Every value, in order.
     pub fn iter(&self) -> impl Iterator<Item = f32> + 'a {
         let texels = *self;
@@ -224,6 +235,25 @@ impl AlphaTexture<'_> {
             .get((j as usize) * self.width as usize + i as usize)
     }
 
+    /// The values of texels `(x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1)` after wrapping (a
+    /// bilinear footprint): [`texel`](Self::texel) four times, with one index for all four
+    /// where the block lies inside the image (no wrap to apply).
+    #[inline]
+    pub fn texel_block(&self, x: i64, y: i64) -> [f32; 4] {
+        let (w, h) = (self.width as i64, self.height as i64);
+        if x >= 0 && y >= 0 && x + 1 < w && y + 1 < h {
+            return self
+                .texels
+                .get_block((y * w + x) as usize, self.width as usize);
+        }
+        [
+            self.texel(x, y),
+            self.texel(x + 1, y),
+            self.texel(x, y + 1),
+            self.texel(x + 1, y + 1),
+        ]
+    }
+
     /// The filtered alpha at `uv`. Never panics; non-finite `uv` reads some texel.
     #[inline]
     pub fn alpha_at(&self, uv: [f32; 2]) -> f32 {
@@ -235,10 +265,7 @@ impl AlphaTexture<'_> {
                 let y = uv[1] * h - 0.5;
                 let (i, j) = (floor_to_int(x), floor_to_int(y));
                 let (fx, fy) = (x - i as f32, y - j as f32);
-                let a00 = self.texel(i, j);
-                let a10 = self.texel(i + 1, j);
-                let a01 = self.texel(i, j + 1);
-                let a11 = self.texel(i + 1, j + 1);
+                let [a00, a10, a01, a11] = self.texel_block(i, j);
                 let top = a00 + (a10 - a00) * fx;
                 let bottom = a01 + (a11 - a01) * fx;
                 top + (bottom - top) * fy

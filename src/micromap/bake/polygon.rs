@@ -3,18 +3,18 @@
 
 use glam::DVec2;
 
-/// A convex polygon of at most 10 vertices (a triangle clipped by four half-planes has at most
+/// A convex polygon of at most 8 vertices (a triangle clipped by four half-planes has at most
 /// seven).
 #[derive(Clone, Copy, Debug)]
 pub struct Polygon {
-    pts: [DVec2; 10],
+    pts: [DVec2; 8],
     len: usize,
 }
 
 impl Polygon {
     /// The triangle `t`.
     pub fn triangle(t: &[DVec2; 3]) -> Polygon {
-        let mut pts = [DVec2::ZERO; 10];
+        let mut pts = [DVec2::ZERO; 8];
         pts[..3].copy_from_slice(t);
         Polygon { pts, len: 3 }
     }
@@ -28,7 +28,7 @@ impl Polygon {
     /// Sutherland–Hodgman against one axis-aligned half-plane.
     pub fn clip(&self, axis: usize, bound: f64, keep_above: bool) -> Polygon {
         let mut out = Polygon {
-            pts: [DVec2::ZERO; 10],
+            pts: [DVec2::ZERO; 8],
             len: 0,
         };
         let n = self.len;
@@ -56,7 +56,14 @@ impl Polygon {
     /// `self.clip(1, ya, true).clip(1, yb, false).extent(0)`, the same arithmetic without
     /// building the second polygon (the baker asks this once per row of squares it walks).
     pub fn strip_extent(&self, ya: f64, yb: f64) -> Option<(f64, f64)> {
-        let above = self.clip(1, ya, true);
+        // The first clip keeps the polygon itself where every vertex is on its kept side.
+        let clipped;
+        let above = if self.points().iter().all(|p| p.y - ya >= 0.0) {
+            self
+        } else {
+            clipped = self.clip(1, ya, true);
+            &clipped
+        };
         let n = above.len;
         let mut extent: Option<(f64, f64)> = None;
         let mut add = |x: f64| {
@@ -189,6 +196,11 @@ mod tests {
     use super::*;
 
     /// The four clips one after another, none skipped: what `clip_to_square` was.
+    /// The strip extent as its docs define it, from two full clips.
+    fn strip_by_clips(t: &Polygon, ya: f64, yb: f64) -> Option<(f64, f64)> {
+        t.clip(1, ya, true).clip(1, yb, false).extent(0)
+    }
+
     fn four_clips(t: &Polygon, i: f64, j: f64) -> Polygon {
         t.clip(0, i, true)
             .clip(0, i + 1.0, false)
@@ -197,7 +209,7 @@ mod tests {
     }
 
     #[test]
-    fn a_clip_to_a_square_equals_the_four_clips_bit_for_bit() {
+    fn a_clip_to_a_square_and_a_strip_extent_equal_the_full_clips_bit_for_bit() {
         // Triangles of every size around the square (0, 0), corners on and off its edges.
         let mut state = 0x9e37_79b9_7f4a_7c15u64;
         let mut next = || {
@@ -221,6 +233,13 @@ mod tests {
                 DVec2::new(pick(), pick()),
                 DVec2::new(pick(), pick()),
             ]);
+            let strip = |e: Option<(f64, f64)>| e.map(|(lo, hi)| [lo.to_bits(), hi.to_bits()]);
+            assert_eq!(
+                strip(t.strip_extent(0.0, 1.0)),
+                strip(strip_by_clips(&t, 0.0, 1.0)),
+                "strip of triangle {:?}",
+                t.points()
+            );
             let (a, b) = (t.clip_to_square(0.0, 0.0), four_clips(&t, 0.0, 0.0));
             let bits = |p: &Polygon| -> Vec<[u64; 2]> {
                 p.points()

@@ -783,12 +783,7 @@ impl<'a> TriangleBaker<'a> {
     /// The four corner texels of square `(i, j)` (bilinear: texels `(i..=i+1, j..=j+1)`, in
     /// the order of [`Bilinear::new`]) and the alpha margin for their spread.
     fn square_corners(&self, texture: &AlphaTexture, i: i64, j: i64) -> ([f64; 4], f64) {
-        let corners = [
-            texture.texel(i, j) as f64,
-            texture.texel(i + 1, j) as f64,
-            texture.texel(i, j + 1) as f64,
-            texture.texel(i + 1, j + 1) as f64,
-        ];
+        let corners = texture.texel_block(i, j).map(f64::from);
         let spread = corners.iter().copied().fold(f64::NEG_INFINITY, f64::max)
             - corners.iter().copied().fold(f64::INFINITY, f64::min);
         (corners, self.margin.at(spread))
