@@ -30,15 +30,18 @@
 //!
 //! ## Cost
 //!
-//! Per distinct input: the bake, five encodings and the scene dag's bottom-up reduction
-//! ([`SceneDagCounter::local_nodes`]), each O(4^L), in parallel within a batch; then, on one
-//! thread, the reuse look-up and the interning of the map's mixed nodes, O(those nodes).
+//! Per distinct input: the bake, the map's tree ([`Pyramid`], O(4^L) byte compares) and from
+//! it the five encodings and the scene dag's local nodes (O(nodes) each), in parallel within a
+//! batch; then, on one thread, the reuse look-up and the interning of the map's mixed nodes,
+//! O(those nodes), while the next batch is baked on the other threads (and on this one once it
+//! is done counting).
 
-use std::collections::{BTreeMap, HashMap};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
+use rustc_hash::FxHashMap;
 
 use super::Scene;
 use super::bake::{
@@ -48,7 +51,7 @@ use super::stats::StateCounts;
 use crate::micromap::index::Level;
 use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
-use crate::micromap::state::OpacityState;
+use crate::micromap::state::{Format, OpacityState};
 use crate::micromap::succinct::{
     Layout, LocalNodes, OpacityTree, Pyramid, SceneDag, SceneDagCounter, SceneSize, SuccinctError,
 };
@@ -204,6 +207,79 @@ struct Seen {
     bytes: [u64; 6],
 }
 
+/// What the one-thread part of the size-only bake keeps while it counts the batches.
+struct Tally {
+    format: Format,
+    /// Bytes per layout (raw, then [`Layout::LOSSLESS`]) over the distinct maps.
+    unique: [u64; 6],
+    /// The same over every triangle that holds a map.
+    every: [u64; 6],
+    special: StateCounts,
+    levels: BTreeMap<u32, usize>,
+    map_triangles: usize,
+    /// The distinct maps by level and compact encoding.
+    seen: FxHashMap<(u32, (Vec<u64>, usize)), Seen>,
+    dag: SceneDagCounter,
+    sampled: MicromapsBuilder,
+    /// Maps to keep, and every how many inputs.
+    sample: usize,
+    stride: usize,
+    next_sample: usize,
+}
+
+impl Tally {
+    /// Counts one baked batch whose first input is `first` (inputs in order): a special
+    /// index, a repeat, or a new map (its bytes, its nodes interned in the scene dag, and
+    /// kept when the sample wants it).
+    fn count(
+        &mut self,
+        first: usize,
+        baked: Vec<Baked>,
+        uses: &[u64],
+        jobs: &[(u32, Level)],
+    ) -> Result<(), SizeBakeError> {
+        for (k, baked) in baked.into_iter().enumerate() {
+            let job = first + k;
+            let n = uses[job];
+            match baked {
+                Baked::Special(state) => self.special.add(state, n),
+                Baked::Map {
+                    level,
+                    key,
+                    bytes,
+                    nodes,
+                    states,
+                } => {
+                    self.map_triangles += n as usize;
+                    *self.levels.entry(level.get()).or_default() += n as usize;
+                    let bytes = match self.seen.entry((level.get(), key)) {
+                        std::collections::hash_map::Entry::Occupied(e) => e.get().bytes,
+                        std::collections::hash_map::Entry::Vacant(e) => {
+                            self.dag.add_local(&nodes);
+                            if let Some(states) = states.as_ref().filter(|_| {
+                                job >= self.next_sample && self.sampled.len() < self.sample
+                            }) {
+                                let raw = RawMicromap::from_states(states, level, self.format)?;
+                                let index = self.sampled.intern(&raw);
+                                self.sampled.push(jobs[job].0, level, index);
+                                self.next_sample = job + self.stride;
+                            }
+                            for (u, b) in self.unique.iter_mut().zip(bytes) {
+                                *u += b;
+                            }
+                            e.insert(Seen { bytes }).bytes
+                        }
+                    };
+                    for (e, b) in self.every.iter_mut().zip(bytes) {
+                        *e += b * n;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Bakes every masked triangle of `scene` and counts its micromaps' bytes in every layout,
 /// keeping no map (module docs). `progress(done, total)` is called after each batch, over
 /// distinct inputs; `cancel` is checked between batches.
@@ -244,27 +320,24 @@ pub fn bake_sizes_sampled(
     }
 
     let lossless = Layout::LOSSLESS;
-    let mut unique = [0u64; 6];
-    let mut every = [0u64; 6];
-    let mut special = StateCounts::default();
-    let mut levels: BTreeMap<u32, usize> = BTreeMap::new();
-    let mut map_triangles = 0usize;
-    let mut seen: HashMap<(u32, (Vec<u64>, usize)), Seen> = HashMap::new();
-    let mut dag = SceneDagCounter::new(settings.format);
     let threads = rayon::current_num_threads();
     let batch = (threads * BATCH_PER_THREAD).max(1);
-    let done = AtomicUsize::new(0);
-    let stride = jobs.len().div_ceil(sample.max(1)).max(1);
-    let mut sampled = MicromapsBuilder::new();
-    let mut next_sample = 0usize;
-    for (b, chunk) in jobs.chunks(batch).enumerate() {
-        if cancel.load(Ordering::Relaxed) {
-            return Err(SizeBakeError::Cancelled {
-                done: b * batch,
-                total: jobs.len(),
-            });
-        }
-        let baked: Vec<Baked> = chunk
+    let mut tally = Tally {
+        format: settings.format,
+        unique: [0; 6],
+        every: [0; 6],
+        special: StateCounts::default(),
+        levels: BTreeMap::new(),
+        map_triangles: 0,
+        seen: FxHashMap::default(),
+        dag: SceneDagCounter::new(settings.format),
+        sampled: MicromapsBuilder::new(),
+        sample,
+        stride: jobs.len().div_ceil(sample.max(1)).max(1),
+        next_sample: 0,
+    };
+    let bake_batch = |chunk: &[(u32, Level)]| -> Result<Vec<Baked>, SuccinctError> {
+        chunk
             .par_iter()
             .map(|&(t, level)| -> Result<Baked, SuccinctError> {
                 let tri = &scene.triangles[t as usize];
@@ -300,50 +373,46 @@ pub fn bake_sizes_sampled(
                     states: (sample > 0).then_some(states),
                 })
             })
-            .collect::<Result<_, _>>()?;
-        for (k, baked) in baked.into_iter().enumerate() {
-            let job = b * batch + k;
-            let n = uses[job];
-            match baked {
-                Baked::Special(state) => special.add(state, n),
-                Baked::Map {
-                    level,
-                    key,
-                    bytes,
-                    nodes,
-                    states,
-                } => {
-                    map_triangles += n as usize;
-                    *levels.entry(level.get()).or_default() += n as usize;
-                    let entry = seen.entry((level.get(), key));
-                    let bytes = match entry {
-                        std::collections::hash_map::Entry::Occupied(e) => e.get().bytes,
-                        std::collections::hash_map::Entry::Vacant(e) => {
-                            dag.add_local(&nodes);
-                            if let Some(states) = states
-                                .as_ref()
-                                .filter(|_| job >= next_sample && sampled.len() < sample)
-                            {
-                                let raw = RawMicromap::from_states(states, level, settings.format)?;
-                                let index = sampled.intern(&raw);
-                                sampled.push(jobs[job].0, level, index);
-                                next_sample = job + stride;
-                            }
-                            for (u, b) in unique.iter_mut().zip(bytes) {
-                                *u += b;
-                            }
-                            e.insert(Seen { bytes }).bytes
-                        }
-                    };
-                    for (e, b) in every.iter_mut().zip(bytes) {
-                        *e += b * n;
-                    }
-                }
-            }
+            .collect()
+    };
+    // Batch `b + 1` is baked while batch `b` is counted (rayon::join: the counting thread
+    // joins the bake when it is done), so the one-thread part costs no wall time while it is
+    // shorter than a batch's bake. Batches are counted in order: the result is the same as
+    // counting each as it comes.
+    let mut pending: Option<(usize, Vec<Baked>)> = None;
+    for (b, chunk) in jobs.chunks(batch).enumerate() {
+        if cancel.load(Ordering::Relaxed) {
+            return Err(SizeBakeError::Cancelled {
+                done: b * batch,
+                total: jobs.len(),
+            });
         }
-        let finished = done.fetch_add(chunk.len(), Ordering::Relaxed) + chunk.len();
-        progress(finished, jobs.len());
+        let previous = pending.take();
+        let (baked, counted) = rayon::join(
+            || bake_batch(chunk),
+            || previous.map(|(first, baked)| tally.count(first, baked, &uses, &jobs)),
+        );
+        if let Some(counted) = counted {
+            counted?;
+            progress(b * batch, jobs.len());
+        }
+        pending = Some((b * batch, baked?));
     }
+    if let Some((first, baked)) = pending {
+        tally.count(first, baked, &uses, &jobs)?;
+        progress(jobs.len(), jobs.len());
+    }
+    let Tally {
+        unique,
+        every,
+        special,
+        levels,
+        map_triangles,
+        seen,
+        dag,
+        sampled,
+        ..
+    } = tally;
 
     let mut layouts: Vec<SceneSize> = std::iter::once("raw".to_owned())
         .chain(lossless.iter().map(|l| l.to_string()))
