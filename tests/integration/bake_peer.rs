@@ -626,3 +626,24 @@ fn shared_scene_disagreements_are_explained_too() {
         }
     }
 }
+
+#[test]
+fn generated_forest_disagreements_are_explained_too() {
+    // A varied forest (`generate forest --variety`): procedural sprites with soft alpha
+    // boundaries in 2048² atlases, every card a random sub-rectangle of one sprite's cell, the
+    // case `docs/bake-peer.md` measures. 12 cards of 8 sprites, levels 4 and 6.
+    let glb = ommscope::scene::generate::varied_forest_glb(12, 8, 3).unwrap();
+    let scene = ommscope::scene::load::load_slice(&glb, None, "forest").unwrap();
+    let (cases, left_out) = scene_cases(&scene, &[level(4), level(6)]);
+    assert!(left_out.is_empty(), "left out: {:?}", left_out.len());
+    assert!(!cases.is_empty(), "the forest: nothing covered");
+    let mut triangles = 0;
+    for case in &cases {
+        triangles += case.triangles.len();
+        for &l in &case.levels {
+            let f = compare(case, l);
+            eprintln!("{}", summary_line(&case.name, l.get(), &f));
+        }
+    }
+    assert_eq!(triangles, 24, "every card's two triangles, each distinct");
+}
