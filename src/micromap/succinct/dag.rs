@@ -42,7 +42,8 @@
 //! `r = root; for each depth: if r < S return state r; r = child(r - S, digit)`: at most `L`
 //! reads of one `w`-bit field each (~2 word loads), no scan, no rank. Measured on a 2-core Xeon
 //! (blobby 4-state maps, release, `benches/succinct.rs`): ~40 ns per `(u, v)` look-up at levels
-//! 6 to 10, against ~11 ns for the raw array. Build: O(4^L) hash look-ups, ~85 µs at level 8.
+//! 6 to 10, against ~11 ns for the raw array. Build: the map's [`super::Pyramid`] (O(4^L) byte
+//! compares), then one hash look-up per mixed node.
 //!
 //! ## `tree encode` listing
 //!
