@@ -218,7 +218,21 @@ mod tests {
             state ^= state << 17;
             state
         };
-        let coords = [-1.0, -0.25, 0.0, 0.125, 0.5, 1.0, 1.5, 2.0];
+        // On the square's edges, and a hair either side of them.
+        let coords = [
+            -1.0,
+            -0.25,
+            -1e-12,
+            0.0,
+            1e-12,
+            0.125,
+            0.5,
+            1.0 - 1e-12,
+            1.0,
+            1.0 + 1e-12,
+            1.5,
+            2.0,
+        ];
         for _ in 0..20_000 {
             let mut pick = || {
                 let r = next();
