@@ -165,7 +165,11 @@ impl Bilinear {
     /// A bilinear function is harmonic, so its extremes over a polygon lie on the boundary;
     /// along each edge it is a quadratic, whose extreme is at an end or at its vertex.
     pub fn range(&self, poly: &Polygon) -> (f64, f64) {
-        let pts = poly.points();
+        self.range_of(poly.points())
+    }
+
+    /// [`range`](Self::range) over the polygon with vertices `pts`, in order.
+    pub fn range_of(&self, pts: &[DVec2]) -> (f64, f64) {
         let mut lo = f64::INFINITY;
         let mut hi = f64::NEG_INFINITY;
         for k in 0..pts.len() {

@@ -526,6 +526,68 @@ impl<'a> TriangleBaker<'a> {
     /// split. `leaf` forces a decision.
     fn classify(&self, grid: &GridView, q: &[DVec2; 3], leaf: bool, bound: u32) -> Option<Verdict> {
         let (columns, rows) = self.grown_box(q);
+        let (wide, tall) = (
+            columns.1.saturating_sub(columns.0),
+            rows.1.saturating_sub(rows.0),
+        );
+        if matches!((wide, tall), (0, 0) | (1, 0) | (0, 1)) && q.iter().all(|p| p.is_finite()) {
+            return Some(self.classify_small(grid, q, (columns, rows)));
+        }
+        self.classify_general(grid, q, (columns, rows), leaf, bound)
+    }
+
+    /// [`classify`](Self::classify) of a triangle `q` whose grown box is one square or two
+    /// side by side (at deep levels, most of the nodes a walk visits: on a level-10 forest
+    /// 97 % of the leaves and over half of the inner nodes): the squares' classes, and on a
+    /// mixed square the patch's range over the part of `q` inside it.
+    ///
+    /// The same verdict as the general path, which queries the box and then walks the squares
+    /// that `q`'s rows overlap: in a box of one row, that row's run is `q`'s whole x-extent; in
+    /// a box of one column, `q` reaches into both rows (its box does, grown by the margin, and
+    /// each row's strip is grown by it too). So the walk visits every square of the box, in
+    /// this order, and a box whose squares are all surely opaque (transparent) is what the box
+    /// query decides. Without the box query, the strips and, where `q` lies inside a square,
+    /// the clip.
+    fn classify_small(
+        &self,
+        grid: &GridView,
+        q: &[DVec2; 3],
+        (columns, rows): ((i64, i64), (i64, i64)),
+    ) -> Verdict {
+        let (mut opaque, mut transparent) = (false, false);
+        for j in rows.0..=rows.1 {
+            for i in columns.0..=columns.1 {
+                match grid.class(i, j) {
+                    SquareClass::Opaque => opaque = true,
+                    SquareClass::Transparent => transparent = true,
+                    SquareClass::Mixed => match self.mixed_square_of_triangle(q, i, j) {
+                        Some(Verdict::Opaque) => opaque = true,
+                        Some(Verdict::Transparent) => transparent = true,
+                        Some(Verdict::Mixed) => return Verdict::Mixed,
+                        None => {}
+                    },
+                }
+                if opaque && transparent {
+                    return Verdict::Mixed;
+                }
+            }
+        }
+        match (opaque, transparent) {
+            (true, false) => Verdict::Opaque,
+            (false, true) => Verdict::Transparent,
+            _ => Verdict::Mixed,
+        }
+    }
+
+    /// [`classify`](Self::classify) by the box query, then the walk over the squares.
+    fn classify_general(
+        &self,
+        grid: &GridView,
+        q: &[DVec2; 3],
+        (columns, rows): ((i64, i64), (i64, i64)),
+        leaf: bool,
+        bound: u32,
+    ) -> Option<Verdict> {
         if let v @ (Verdict::Opaque | Verdict::Transparent) = grid.verdict(columns, rows) {
             return Some(v);
         }
@@ -802,15 +864,40 @@ impl<'a> TriangleBaker<'a> {
         if part.is_empty() {
             return None;
         }
+        Some(self.patch_verdict(texture, part.points(), i, j))
+    }
+
+    /// [`mixed_square`](Self::mixed_square) of the triangle `q`, without building or clipping
+    /// a polygon where `q` lies inside the square (the clip would keep it whole, in order).
+    fn mixed_square_of_triangle(&self, q: &[DVec2; 3], i: i64, j: i64) -> Option<Verdict> {
+        let texture = self.test.texture.as_ref()?;
+        if texture.filter == Filter::Nearest {
+            return Some(Verdict::Mixed);
+        }
+        let (x0, y0) = (i as f64, j as f64);
+        let inside = q
+            .iter()
+            .all(|p| p.x - x0 >= 0.0 && -(p.x - (x0 + 1.0)) >= 0.0)
+            && q.iter()
+                .all(|p| p.y - y0 >= 0.0 && -(p.y - (y0 + 1.0)) >= 0.0);
+        if inside {
+            Some(self.patch_verdict(texture, q, i, j))
+        } else {
+            self.mixed_square(&Polygon::triangle(q), i, j)
+        }
+    }
+
+    /// The verdict of square `(i, j)`'s patch over the convex polygon `part` inside it.
+    fn patch_verdict(&self, texture: &AlphaTexture, part: &[DVec2], i: i64, j: i64) -> Verdict {
         let (corners, m) = self.square_corners(texture, i, j);
-        let (lo, hi) = Bilinear::new(i as f64, j as f64, corners).range(&part);
-        Some(if lo >= self.cutoff + m {
+        let (lo, hi) = Bilinear::new(i as f64, j as f64, corners).range_of(part);
+        if lo >= self.cutoff + m {
             Verdict::Opaque
         } else if hi <= self.cutoff - m {
             Verdict::Transparent
         } else {
             Verdict::Mixed
-        })
+        }
     }
 }
 
@@ -1019,6 +1106,91 @@ mod tests {
                 assert!(
                     mixed > 1000 && proven * 3 > mixed,
                     "{filter:?}: {proven} of {mixed} mixed triangles proven by samples"
+                );
+            }
+        }
+    }
+
+    /// The small-box path (a grown box of one square, or two side by side) gives the general
+    /// path's verdict (box query, then the walk over the squares), for leaves and inner nodes,
+    /// under both filters and at the texture's edges under every wrap: on sub-texel triangles
+    /// across a soft alpha edge, with corners on the squares' edges and a hair either side of
+    /// them, where the margins decide, and on a NaN corner. And it is taken: most of
+    /// these triangles go through it.
+    #[test]
+    fn the_small_box_path_agrees_with_the_general_walk() {
+        use crate::micromap::alpha::{AlphaTexture, UNORM8_VALUES, Wrap};
+        let n = 16u32;
+        let codes: Vec<u8> = (0..n * n)
+            .map(|i| {
+                let (x, y) = ((i % n) as f32, (i / n) as f32);
+                let edge = 8.0 + 3.0 * (y / 3.0).sin();
+                (128.0 + (x - edge) * 16.0).clamp(0.0, 255.0) as u8
+            })
+            .collect();
+        let mut rng = SmallRng::seed_from_u64(15);
+        let hairs = [0.0, 1e-12, -1e-12, 1e-4, -1e-4];
+        for filter in [Filter::Bilinear, Filter::Nearest] {
+            for wrap in [Wrap::Repeat, Wrap::ClampToEdge, Wrap::MirroredRepeat] {
+                let test = AlphaTest {
+                    texture: Some(AlphaTexture {
+                        width: n,
+                        height: n,
+                        texels: Texels::Unorm8 {
+                            codes: &codes,
+                            values: &UNORM8_VALUES,
+                        },
+                        wrap_s: wrap,
+                        wrap_t: wrap,
+                        filter,
+                    }),
+                    constant: 1.0,
+                    cutoff: 0.5,
+                };
+                // A large UV magnitude, so the position margin is wide enough to matter.
+                let baker = TriangleBaker::new(test, 3000.0);
+                let grid = baker.grid_view().unwrap();
+                let (mut small, mut verdicts) = (0, [0u32; 3]);
+                for k in 0..30_000 {
+                    let mut coordinate = |range: std::ops::Range<f64>| {
+                        let x: f64 = rng.random_range(range);
+                        if rng.random_range(0..3) == 0 {
+                            x.round() + hairs[rng.random_range(0..hairs.len())]
+                        } else {
+                            x
+                        }
+                    };
+                    let c = DVec2::new(coordinate(-2.0..18.0), coordinate(-2.0..18.0));
+                    let size = rng.random_range(0.01..0.8);
+                    let mut q = [0, 1, 2].map(|_| {
+                        c + DVec2::new(rng.random_range(-size..size), rng.random_range(-size..size))
+                    });
+                    if k % 1000 == 0 {
+                        q[k / 1000 % 3].x = f64::NAN;
+                    }
+                    let (columns, rows) = baker.grown_box(&q);
+                    let extent = (
+                        columns.1.saturating_sub(columns.0),
+                        rows.1.saturating_sub(rows.0),
+                    );
+                    let is_small = matches!(extent, (0, 0) | (1, 0) | (0, 1));
+                    for leaf in [true, false] {
+                        let bound = MICRO_TRIANGLE_WORK_BOUND;
+                        let general =
+                            baker.classify_general(&grid, &q, (columns, rows), leaf, bound);
+                        let got = baker.classify(&grid, &q, leaf, bound);
+                        assert_eq!(got, general, "{filter:?} {wrap:?} leaf {leaf}: {q:?}");
+                    }
+                    if is_small && q.iter().all(|p| p.is_finite()) {
+                        small += 1;
+                        let v = baker.classify(&grid, &q, true, MICRO_TRIANGLE_WORK_BOUND);
+                        verdicts[v.map_or(2, |v| v as usize)] += 1;
+                    }
+                }
+                assert!(small > 15_000, "{filter:?} {wrap:?}: {small} small boxes");
+                assert!(
+                    verdicts.iter().all(|&v| v > 300),
+                    "{filter:?} {wrap:?}: verdicts {verdicts:?}"
                 );
             }
         }
