@@ -83,11 +83,14 @@ impl GpuContext {
         queue: wgpu::Queue,
     ) -> GpuContext {
         let timestamps = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let blob_part_shift =
+            super::device::blob_part_shift_for(device.limits().max_storage_buffer_binding_size);
         GpuContext {
             device,
             queue,
             info: adapter.get_info(),
             timestamps,
+            blob_part_shift,
         }
     }
 }

@@ -23,6 +23,25 @@ pub struct GpuContext {
     pub info: wgpu::AdapterInfo,
     /// Whether compute passes can write timestamps (`TIMESTAMP_QUERY`).
     pub timestamps: bool,
+    /// Each of the blob's [`BLOB_PARTS`] storage bindings holds `2^blob_part_shift` words
+    /// ([`blob_part_shift_for`] of the device's binding limit; smaller through
+    /// [`GpuContext::with_blob_part_shift`]). Scene buffers and every pipeline that reads a
+    /// scene take it from the context, so both must come from contexts that agree.
+    pub blob_part_shift: u32,
+}
+
+/// The storage bindings the blob is split over (`shaders/scene.wgsl`'s `blob0` … `blob3`).
+pub const BLOB_PARTS: usize = 4;
+
+/// The largest part shift (words per part `2^30`, 4 GiB): the whole blob is indexed by `u32`.
+pub const MAX_BLOB_PART_SHIFT: u32 = 30;
+
+/// The blob part shift for a device whose storage bindings hold at most `max_binding` bytes:
+/// the largest power of two of words that fits, at most [`MAX_BLOB_PART_SHIFT`]. (At least
+/// 2, 16 bytes: every device allows more.)
+pub fn blob_part_shift_for(max_binding: u64) -> u32 {
+    let words = (max_binding / 4).max(4);
+    (63 - words.leading_zeros()).min(MAX_BLOB_PART_SHIFT)
 }
 
 impl GpuContext {
@@ -84,11 +103,13 @@ impl GpuContext {
         device.on_uncaptured_error(Arc::new(|e: wgpu::Error| {
             eprintln!("wgpu error outside an error scope: {e}");
         }));
+        let blob_part_shift = blob_part_shift_for(device.limits().max_storage_buffer_binding_size);
         Ok(GpuContext {
             device,
             queue,
             info,
             timestamps,
+            blob_part_shift,
         })
     }
 
@@ -113,6 +134,21 @@ impl GpuContext {
     /// The largest storage buffer binding the device allows, bytes.
     pub fn max_storage_binding(&self) -> u64 {
         self.device.limits().max_storage_buffer_binding_size
+    }
+
+    /// This context with the blob split at `2^shift` words per binding (at most the device's
+    /// own shift, which it keeps where `shift` is larger): what the tests use to split a small
+    /// scene's blob over all [`BLOB_PARTS`] bindings. The same device and queue.
+    pub fn with_blob_part_shift(&self, shift: u32) -> GpuContext {
+        GpuContext {
+            blob_part_shift: shift.clamp(2, self.blob_part_shift),
+            ..self.clone()
+        }
+    }
+
+    /// The words one blob binding holds: `2^blob_part_shift`.
+    pub fn blob_part_words(&self) -> u64 {
+        1 << self.blob_part_shift
     }
 
     /// Waits until the queue is idle.

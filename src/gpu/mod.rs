@@ -72,6 +72,19 @@ pub enum GpuError {
         /// The limit.
         limit: u64,
     },
+    /// A blob past all the storage bindings it may be split over.
+    #[error(
+        "the blob takes {bytes} bytes, past its {parts} storage bindings of {part_bytes} bytes \
+         each (the device's storage binding limit, rounded down to a power of two)"
+    )]
+    BlobTooLarge {
+        /// Its size.
+        bytes: u64,
+        /// The bindings it may take.
+        parts: usize,
+        /// The bytes each holds.
+        part_bytes: u64,
+    },
     /// Preparing the scene failed.
     #[error(transparent)]
     Trace(#[from] crate::trace::TraceError),

@@ -64,6 +64,7 @@ impl ProbePipeline {
                         immediate_size: 0,
                     });
             let pipeline_label = format!("{name} pipeline");
+            let blob_constants = [("BLOB_PART_SHIFT", ctx.blob_part_shift as f64)];
             let pipeline = ctx
                 .device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -71,7 +72,14 @@ impl ProbePipeline {
                     layout: Some(&pipeline_layout),
                     module: &module,
                     entry_point: Some("main"),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    // A module that reads a scene reads its blob (`scene.wgsl`).
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: match scene_layout {
+                            Some(_) => &blob_constants,
+                            None => &[],
+                        },
+                        ..Default::default()
+                    },
                     cache: None,
                 });
             (layout, pipeline)

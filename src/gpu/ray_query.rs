@@ -417,6 +417,7 @@ impl RqPipeline {
                         constants: &[
                             ("METHOD", method.code() as f64),
                             ("EFFECTS", effects.bits() as f64),
+                            ("BLOB_PART_SHIFT", ctx.blob_part_shift as f64),
                             (
                                 "RETEST_HITS",
                                 match barycentrics {

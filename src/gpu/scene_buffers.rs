@@ -6,12 +6,18 @@
 //! | 1 | `triangles` | `GpuTriangle`, 48 B |
 //! | 2 | `shades` | `GpuShade`, 48 B |
 //! | 3 | `materials` | `GpuMaterial`, 48 B |
-//! | 4 | `blob` | `u32` |
+//! | 4–7 | `blob0` … `blob3`: the blob, `2^s` words per binding | `u32` |
 //!
-//! Declared in `shaders/scene.wgsl`; the trace pipeline and the alpha probe share it.
+//! Declared in `shaders/scene.wgsl`; the trace pipelines and the scene probes share it. The
+//! blob (textures, maps and trees of every method) is the one array that grows with the
+//! scene past a storage binding (lavapipe's is 128 MiB): it is cut into [`BLOB_PARTS`]
+//! bindings of `2^s` words, `s` = [`GpuContext::blob_part_shift`] (the largest power of two
+//! the device's binding holds), and the shaders read word `i` from binding `i >> s`. A blob
+//! that fits one binding leaves the other three bound to 16 zero bytes.
 
 use wgpu::util::DeviceExt;
 
+use super::device::BLOB_PARTS;
 use super::{GpuContext, GpuError};
 use crate::trace::TraceScene;
 
@@ -23,8 +29,8 @@ pub const BINDING_TRIANGLES: u32 = 1;
 pub const BINDING_SHADES: u32 = 2;
 /// Binding of the materials.
 pub const BINDING_MATERIALS: u32 = 3;
-/// Binding of the blob.
-pub const BINDING_BLOB: u32 = 4;
+/// Bindings of the blob's parts, in order.
+pub const BINDING_BLOB: [u32; BLOB_PARTS] = [4, 5, 6, 7];
 
 /// The uploaded scene: its buffers, layout and bind group.
 #[derive(Debug)]
@@ -35,7 +41,27 @@ pub struct SceneBuffers {
     pub bind_group: wgpu::BindGroup,
     /// Bytes uploaded in all.
     pub bytes: u64,
+    /// The blob bindings that hold some of it (1 to [`BLOB_PARTS`]; 0 for an empty blob).
+    pub blob_bindings: usize,
     buffers: Vec<wgpu::Buffer>,
+}
+
+/// `blob` cut into [`BLOB_PARTS`] runs of at most `2^ctx.blob_part_shift` words (the empty
+/// ones past its end). An error when it needs more.
+fn blob_parts<'b>(ctx: &GpuContext, blob: &'b [u32]) -> Result<[&'b [u32]; BLOB_PARTS], GpuError> {
+    let words = ctx.blob_part_words() as usize;
+    if blob.len() > BLOB_PARTS * words {
+        return Err(GpuError::BlobTooLarge {
+            bytes: 4 * blob.len() as u64,
+            parts: BLOB_PARTS,
+            part_bytes: 4 * words as u64,
+        });
+    }
+    let mut parts: [&[u32]; BLOB_PARTS] = [&[]; BLOB_PARTS];
+    for (part, chunk) in parts.iter_mut().zip(blob.chunks(words)) {
+        *part = chunk;
+    }
+    Ok(parts)
 }
 
 /// The layout entry of a uniform buffer visible to compute.
@@ -95,16 +121,20 @@ pub fn storage_buffer(
 }
 
 /// Group 0's bindings, in the order of [`SceneBuffers::buffers`].
-const SCENE_BINDINGS: [u32; 5] = [
+const SCENE_BINDINGS: [u32; 8] = [
     BINDING_NODES,
     BINDING_TRIANGLES,
     BINDING_SHADES,
     BINDING_MATERIALS,
-    BINDING_BLOB,
+    BINDING_BLOB[0],
+    BINDING_BLOB[1],
+    BINDING_BLOB[2],
+    BINDING_BLOB[3],
 ];
 
-/// Group 0's layout: five read-only storage buffers. One layout serves every scene and
-/// method, so a pipeline compiled once runs any [`SceneBuffers`] made with it.
+/// Group 0's layout: eight read-only storage buffers (four arrays and the blob's four
+/// parts). One layout serves every scene and method, so a pipeline compiled once runs any
+/// [`SceneBuffers`] made with it (on a context with the same blob part shift).
 pub fn scene_layout(ctx: &GpuContext) -> Result<wgpu::BindGroupLayout, GpuError> {
     ctx.scoped("scene layout", || {
         let entries: Vec<_> = SCENE_BINDINGS
@@ -133,13 +163,18 @@ impl SceneBuffers {
         scene: &TraceScene,
         layout: &wgpu::BindGroupLayout,
     ) -> Result<SceneBuffers, GpuError> {
-        let arrays: [(&str, &[u8]); 5] = [
+        let parts = blob_parts(ctx, &scene.blob)?;
+        let arrays: [(&str, &[u8]); 8] = [
             ("nodes", bytemuck::cast_slice(&scene.geometry.nodes)),
             ("triangles", bytemuck::cast_slice(&scene.geometry.triangles)),
             ("shades", bytemuck::cast_slice(&scene.shades)),
             ("materials", bytemuck::cast_slice(&scene.materials)),
-            ("blob", bytemuck::cast_slice(&scene.blob)),
+            ("blob (part 0)", bytemuck::cast_slice(parts[0])),
+            ("blob (part 1)", bytemuck::cast_slice(parts[1])),
+            ("blob (part 2)", bytemuck::cast_slice(parts[2])),
+            ("blob (part 3)", bytemuck::cast_slice(parts[3])),
         ];
+        let blob_bindings = parts.iter().filter(|p| !p.is_empty()).count();
         let mut buffers = Vec::with_capacity(arrays.len());
         let mut bytes = 0;
         for (label, data) in arrays {
@@ -171,6 +206,7 @@ impl SceneBuffers {
             layout,
             bind_group,
             bytes,
+            blob_bindings,
             buffers,
         })
     }

@@ -71,6 +71,7 @@ impl TracePipeline {
                         constants: &[
                             ("METHOD", method.code() as f64),
                             ("EFFECTS", effects.bits() as f64),
+                            ("BLOB_PART_SHIFT", ctx.blob_part_shift as f64),
                         ],
                         zero_initialize_workgroup_memory: false,
                     },

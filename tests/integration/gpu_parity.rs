@@ -588,3 +588,48 @@ fn the_overlay_colours_hits_by_their_state() {
         }
     }
 }
+
+/// A blob split over the four blob bindings (`gpu::scene_buffers`: what lets a scene past the
+/// device's storage binding limit bind at all) renders every method's frames exactly as the
+/// whole blob in one binding does, pixels and counters, in both views; and a blob past the
+/// four bindings is an error that says so.
+#[test]
+fn a_blob_split_over_four_bindings_renders_the_same_frames() {
+    let Some(ctx) = adapter_or_skip() else { return };
+    let scene = builtin();
+    let bake2 = bake(&scene, Format::TwoState, Some(6));
+    let bake4 = bake(&scene, Format::FourState, Some(6));
+    let (w, h) = (64, 48);
+    for method in Method::available() {
+        let maps = match method.micromap_format() {
+            Some(Format::TwoState) => Some(&bake2),
+            Some(Format::FourState) => Some(&bake4),
+            None => None,
+        };
+        let flat = TraceScene::new(&scene, method, maps).expect("flattens");
+        let words = flat.blob.len() as u64;
+        // The smallest part that four hold: the blob then reaches three or four of them.
+        let shift = (2..30).find(|&s| 4 << s >= words).expect("a shift");
+        let split = ctx.with_blob_part_shift(shift);
+        assert!(split.blob_part_words() < words, "{method}: {words} words");
+        for view in [View::Shaded, View::OmmStates] {
+            let whole = gpu_frame_view(&ctx, &flat, w, h, view).expect("renders whole");
+            let parts = gpu_frame_view(&split, &flat, w, h, view).expect("renders split");
+            let differ = whole.0.iter().zip(&parts.0).filter(|(a, b)| a != b).count();
+            assert_eq!(differ, 0, "{method} {view:?}: pixels differ");
+            assert_eq!(whole.1, parts.1, "{method} {view:?}: counters differ");
+        }
+        let renderer = Renderer::new(&split, &flat, w, h).expect("uploads");
+        assert!(
+            renderer.scene.blob_bindings >= 3,
+            "{method}: {}",
+            renderer.scene.blob_bindings
+        );
+        match Renderer::new(&ctx.with_blob_part_shift(shift - 1), &flat, w, h) {
+            Err(GpuError::BlobTooLarge {
+                bytes, parts: 4, ..
+            }) => assert_eq!(bytes, 4 * words),
+            other => panic!("{method}: a blob past four bindings gave {other:?}"),
+        }
+    }
+}

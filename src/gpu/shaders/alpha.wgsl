@@ -30,7 +30,7 @@ fn wrap_texel(i: i32, n: u32, mode: u32) -> u32 {
 fn alpha_texel(m: Material, x: i32, y: i32) -> f32 {
     let i = wrap_texel(x, m.width, m.flags & 3u);
     let j = wrap_texel(y, m.height, (m.flags >> MATERIAL_WRAP_BITS) & 3u);
-    return bitcast<f32>(blob[m.alpha_offset + j * m.width + i]);
+    return bitcast<f32>(blob_word(m.alpha_offset + j * m.width + i));
 }
 
 fn alpha_at(m: Material, uv: vec2<f32>) -> f32 {
@@ -69,5 +69,5 @@ fn bitmask_passes(m: Material, uv: vec2<f32>) -> bool {
     let i = wrap_texel(floor_to_int(uv.x * f32(m.width)), m.width, m.flags & 3u);
     let j = wrap_texel(floor_to_int(uv.y * f32(m.height)), m.height, (m.flags >> MATERIAL_WRAP_BITS) & 3u);
     let k = j * m.width + i;
-    return ((blob[m.bitmask_offset + k / 32u] >> (k % 32u)) & 1u) == 1u;
+    return ((blob_word(m.bitmask_offset + k / 32u) >> (k % 32u)) & 1u) == 1u;
 }

@@ -83,14 +83,14 @@ fn omm_state(omm: i32, u: f32, v: f32) -> u32 {
         return child_rank_state(tree, u, v);
     }
     let entry = frame.map_table + 2u * u32(omm);
-    let words = blob[entry];
-    let level_word = blob[entry + 1u];
+    let words = blob_word(entry);
+    let level_word = blob_word(entry + 1u);
     let level = min(level_word & MAP_LEVEL_MASK, MAX_LEVEL);
     let index = uv2index_exact(u, v, level);
     // 2 bits a state for 4-state methods and for 4-state entries (BLEND coverage maps).
     let b = select(2u, 1u, reads_two_state() && (level_word & MAP_FOUR_STATE) == 0u);
     let bit = index * b;
-    return (blob[words + bit / 32u] >> (bit % 32u)) & ((1u << b) - 1u);
+    return (blob_word(words + bit / 32u) >> (bit % 32u)) & ((1u << b) - 1u);
 }
 
 // What the primary ray skipped, for the overlay (`trace::layout::OVERLAY_STATES`): bit 0 a

@@ -87,16 +87,16 @@ fn albedo(m: Material, uv: vec2<f32>) -> vec3<f32> {
     }
     let i = wrap_texel(floor_to_int(uv.x * f32(m.width)), m.width, m.flags & 3u);
     let j = wrap_texel(floor_to_int(uv.y * f32(m.height)), m.height, (m.flags >> MATERIAL_WRAP_BITS) & 3u);
-    let texel = blob[m.color_offset + j * m.width + i];
-    let r = bitcast<f32>(blob[frame.srgb_to_linear + (texel & 255u)]);
-    let g = bitcast<f32>(blob[frame.srgb_to_linear + ((texel >> 8u) & 255u)]);
-    let b = bitcast<f32>(blob[frame.srgb_to_linear + ((texel >> 16u) & 255u)]);
+    let texel = blob_word(m.color_offset + j * m.width + i);
+    let r = bitcast<f32>(blob_word(frame.srgb_to_linear + (texel & 255u)));
+    let g = bitcast<f32>(blob_word(frame.srgb_to_linear + ((texel >> 8u) & 255u)));
+    let b = bitcast<f32>(blob_word(frame.srgb_to_linear + ((texel >> 16u) & 255u)));
     return vec3<f32>(m.base_color.x * r, m.base_color.y * g, m.base_color.z * b);
 }
 
 fn encode(c: f32) -> u32 {
     let x = fmin(fmax(c, 0.0), 1.0);
-    return blob[frame.linear_to_srgb + u32(x * 4095.0 + 0.5)];
+    return blob_word(frame.linear_to_srgb + u32(x * 4095.0 + 0.5));
 }
 
 // The overlay colour of a primary ray's outcome (`trace::layout::OVERLAY_STATES`).
@@ -157,7 +157,7 @@ fn mix_half(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
 struct Lit { color: vec3<f32>, albedo: vec3<f32>, m: Material }
 
 fn light_word(w: u32) -> f32 {
-    return bitcast<f32>(blob[w]);
+    return bitcast<f32>(blob_word(w));
 }
 
 // `light` plus what every light of the table adds at hit t along the ray (direction d) with
@@ -169,7 +169,7 @@ fn punctual_lights(ray: Ray, d: vec3<f32>, t: f32, n: vec3<f32>, light0: vec3<f3
     let p = x + n * frame.ray_offset;
     for (var i = 0u; i < frame.light_count; i++) {
         let base = frame.lights + LIGHT_WORDS * i;
-        let kind = blob[base + 3u];
+        let kind = blob_word(base + 3u);
         let lp = vec3<f32>(light_word(base), light_word(base + 1u), light_word(base + 2u));
         let color = vec3<f32>(light_word(base + 4u), light_word(base + 5u), light_word(base + 6u));
         let range = light_word(base + 7u);

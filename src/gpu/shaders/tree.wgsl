@@ -17,25 +17,25 @@ struct TreeEntry {
 
 fn tree_entry(at: u32) -> TreeEntry {
     return TreeEntry(
-        blob[at], blob[at + 1u], blob[at + 2u], blob[at + 3u],
-        blob[at + 4u], blob[at + 5u], blob[at + 6u], blob[at + 7u],
+        blob_word(at), blob_word(at + 1u), blob_word(at + 2u), blob_word(at + 3u),
+        blob_word(at + 4u), blob_word(at + 5u), blob_word(at + 6u), blob_word(at + 7u),
     );
 }
 
 // Bit `j` of the section at word `base`.
 fn section_bit(base: u32, j: u32) -> u32 {
-    return (blob[base + j / 32u] >> (j % 32u)) & 1u;
+    return (blob_word(base + j / 32u) >> (j % 32u)) & 1u;
 }
 
 // Bits `j .. j + 32` of the section at `base` (the word after `j`'s must exist when `j % 32 > 0`).
 fn section_window(base: u32, j: u32) -> u32 {
     let w = j / 32u;
     let s = j % 32u;
-    let lo = blob[base + w] >> s;
+    let lo = blob_word(base + w) >> s;
     if (s == 0u) {
         return lo;
     }
-    return lo | (blob[base + w + 1u] << (32u - s));
+    return lo | (blob_word(base + w + 1u) << (32u - s));
 }
 
 // The talk's bitscan over the 32 node bits `w` (bit 0 first) with `c0 > 0` subtrees to
@@ -84,7 +84,7 @@ fn scan32(w: u32, c0: u32) -> vec3<u32> {
 // The `b`-bit value `d` of the section at `base` (b = 1 or 2 never straddles a word).
 fn section_value(base: u32, d: u32, b: u32) -> u32 {
     let bit = d * b;
-    return (blob[base + bit / 32u] >> (bit % 32u)) & ((1u << b) - 1u);
+    return (blob_word(base + bit / 32u) >> (bit % 32u)) & ((1u << b) - 1u);
 }
 
 // The talk's look-up ("Look-up Algorithm — 1/2"): walk from the root; at an internal node
@@ -171,21 +171,21 @@ fn talk_state(at: u32, u: f32, v: f32) -> u32 {
 // there is a directory) plus the ones below q in its 64-bit word (two 32-bit halves).
 fn level_order_rank(e: TreeEntry, q: u32) -> u32 {
     let w = q / 64u;
-    let lo = blob[e.nodes + 2u * w];
+    let lo = blob_word(e.nodes + 2u * w);
     let r = q % 64u;
     var below: u32;
     if (r < 32u) {
         below = countOneBits(lo & ((1u << r) - 1u));
     } else {
-        let hi = blob[e.nodes + 2u * w + 1u];
+        let hi = blob_word(e.nodes + 2u * w + 1u);
         below = countOneBits(lo) + countOneBits(hi & ((1u << (r - 32u)) - 1u));
     }
     if (e.node_bits <= 64u) {
         return below;
     }
     let block = q / RANK_BLOCK_BITS;
-    let entry_lo = blob[e.directory + 2u * block];
-    let entry_hi = blob[e.directory + 2u * block + 1u];
+    let entry_lo = blob_word(e.directory + 2u * block);
+    let entry_hi = blob_word(e.directory + 2u * block + 1u);
     // (entry >> 24) + byte (w % 4 - 1) of the entry (none for the block's first word).
     let before = (entry_lo >> 24u) | (entry_hi << 8u);
     let j = w % 4u;
@@ -246,7 +246,7 @@ fn child_rank_state(at: u32, u: f32, v: f32) -> u32 {
     }
     let top = min(e.node_bits, level);
     var shift = 2u * (level - top);
-    var rec = blob[e.nodes + (index >> shift)];
+    var rec = blob_word(e.nodes + (index >> shift));
     loop {
         if (shift == 0u) {
             break;
@@ -257,8 +257,8 @@ fn child_rank_state(at: u32, u: f32, v: f32) -> u32 {
             return (rec >> (CR_LEAF_SHIFT + 2u * c)) & 3u;
         }
         let before = rec & ((1u << c) - 1u);
-        rec = blob[e.values + CR_UNIFORM_RECORDS + (rec >> CR_RANK_SHIFT)
-            + ((CR_POPCOUNT3 >> (4u * before)) & 15u)];
+        rec = blob_word(e.values + CR_UNIFORM_RECORDS + (rec >> CR_RANK_SHIFT)
+            + ((CR_POPCOUNT3 >> (4u * before)) & 15u));
     }
     return 3u;
 }
