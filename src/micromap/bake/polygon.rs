@@ -25,29 +25,36 @@ impl Polygon {
     }
 
     /// Keeps the part with `coordinate(axis) >= bound` (`keep_above`) or `<= bound`.
-    /// Sutherland–Hodgman against one axis-aligned half-plane.
+    /// Sutherland–Hodgman against one axis-aligned half-plane (`axis` 0 is x, any other y).
     pub fn clip(&self, axis: usize, bound: f64, keep_above: bool) -> Polygon {
         let mut out = Polygon {
             pts: [DVec2::ZERO; 8],
             len: 0,
         };
-        let n = self.len;
-        let side = |p: DVec2| {
-            let d = p[axis] - bound;
-            if keep_above { d } else { -d }
+        let pts = self.points();
+        let Some(&first) = pts.first() else {
+            return out;
         };
+        let n = pts.len();
+        // Each vertex's signed distance is computed once, and carried to the next edge.
+        let (mut a, mut da) = (first, side(first, axis, bound, keep_above));
         for k in 0..n {
-            let (a, b) = (self.pts[k], self.pts[if k + 1 == n { 0 } else { k + 1 }]);
-            let (da, db) = (side(a), side(b));
+            let b = if k + 1 == n { first } else { pts[k + 1] };
+            let db = side(b, axis, bound, keep_above);
             if da >= 0.0 {
                 out.push(a);
             }
             if (da >= 0.0) != (db >= 0.0) {
                 let t = da / (da - db);
                 let mut p = a + (b - a) * t;
-                p[axis] = bound;
+                if axis == 0 {
+                    p.x = bound;
+                } else {
+                    p.y = bound;
+                }
                 out.push(p);
             }
+            (a, da) = (b, db);
         }
         out
     }
@@ -118,16 +125,39 @@ impl Polygon {
             (1, j, true),
             (1, j + 1.0, false),
         ] {
-            let inside = part.points().iter().all(|p| {
-                let d = p[axis] - bound;
-                (if keep_above { d } else { -d }) >= 0.0
-            });
-            if !inside {
+            if !part.keeps_all(axis, bound, keep_above) {
                 part = part.clip(axis, bound, keep_above);
             }
         }
         part
     }
+
+    /// Whether every vertex lies on the kept side of [`clip`](Self::clip)'s half-plane
+    /// (`false` where a coordinate is NaN).
+    pub fn keeps_all(&self, axis: usize, bound: f64, keep_above: bool) -> bool {
+        self.points()
+            .iter()
+            .all(|&p| side(p, axis, bound, keep_above) >= 0.0)
+    }
+}
+
+/// Whether every point of `pts` lies in the unit square `[i, i+1] × [j, j+1]` (by the tests
+/// [`Polygon::clip_to_square`] makes: where they all pass, it returns the polygon whole).
+pub fn inside_square(pts: &[DVec2], i: f64, j: f64) -> bool {
+    pts.iter().all(|&p| {
+        side(p, 0, i, true) >= 0.0
+            && side(p, 0, i + 1.0, false) >= 0.0
+            && side(p, 1, j, true) >= 0.0
+            && side(p, 1, j + 1.0, false) >= 0.0
+    })
+}
+
+/// The signed distance of `p` into the half-plane `coordinate(axis) >= bound` (`keep_above`)
+/// or `<= bound`: negative outside.
+#[inline]
+fn side(p: DVec2, axis: usize, bound: f64, keep_above: bool) -> f64 {
+    let d = if axis == 0 { p.x } else { p.y } - bound;
+    if keep_above { d } else { -d }
 }
 
 /// The bilinear patch `f(s, t) = a + b·s + c·t + d·s·t` over square `(i, j)`, with
@@ -176,8 +206,14 @@ impl Bilinear {
             let p = pts[k];
             let q = pts[(k + 1) % pts.len()];
             let fp = self.at(p);
-            lo = lo.min(fp);
-            hi = hi.max(fp);
+            // Plain compares rather than `f64::min`: the same values (they differ only in the
+            // sign of a zero result, which no comparison with the cutoff sees).
+            if fp < lo {
+                lo = fp;
+            }
+            if fp > hi {
+                hi = fp;
+            }
             let e = q - p;
             let pl = p - self.origin;
             let lin = (self.b + self.d * pl.y) * e.x + (self.c + self.d * pl.x) * e.y;
@@ -186,8 +222,12 @@ impl Bilinear {
                 let tau = -lin / (2.0 * quad);
                 if tau > 0.0 && tau < 1.0 {
                     let f = fp + lin * tau + quad * tau * tau;
-                    lo = lo.min(f);
-                    hi = hi.max(f);
+                    if f < lo {
+                        lo = f;
+                    }
+                    if f > hi {
+                        hi = f;
+                    }
                 }
             }
         }
@@ -202,16 +242,52 @@ mod tests {
     /// The four clips one after another, none skipped: what `clip_to_square` was.
     /// The strip extent as its docs define it, from two full clips.
     fn strip_by_clips(t: &Polygon, ya: f64, yb: f64) -> Option<(f64, f64)> {
-        t.clip(1, ya, true).clip(1, yb, false).extent(0)
+        naive_clip(&naive_clip(t, 1, ya, true), 1, yb, false).extent(0)
     }
 
     fn four_clips(t: &Polygon, i: f64, j: f64) -> Polygon {
-        t.clip(0, i, true)
-            .clip(0, i + 1.0, false)
-            .clip(1, j, true)
-            .clip(1, j + 1.0, false)
+        naive_clip(
+            &naive_clip(
+                &naive_clip(&naive_clip(t, 0, i, true), 0, i + 1.0, false),
+                1,
+                j,
+                true,
+            ),
+            1,
+            j + 1.0,
+            false,
+        )
     }
 
+    /// Sutherland–Hodgman as written first: both ends' distances per edge, indexed axes.
+    fn naive_clip(poly: &Polygon, axis: usize, bound: f64, keep_above: bool) -> Polygon {
+        let mut out = Polygon {
+            pts: [DVec2::ZERO; 8],
+            len: 0,
+        };
+        let n = poly.len;
+        let side = |p: DVec2| {
+            let d = p[axis] - bound;
+            if keep_above { d } else { -d }
+        };
+        for k in 0..n {
+            let (a, b) = (poly.pts[k], poly.pts[if k + 1 == n { 0 } else { k + 1 }]);
+            let (da, db) = (side(a), side(b));
+            if da >= 0.0 {
+                out.push(a);
+            }
+            if (da >= 0.0) != (db >= 0.0) {
+                let t = da / (da - db);
+                let mut p = a + (b - a) * t;
+                p[axis] = bound;
+                out.push(p);
+            }
+        }
+        out
+    }
+
+    /// The clip, the clip to a square (skipping the half-planes every vertex keeps), the
+    /// strip extent and the inside test against the naive clips, bit for bit.
     #[test]
     fn a_clip_to_a_square_and_a_strip_extent_equal_the_full_clips_bit_for_bit() {
         // Triangles of every size around the square (0, 0), corners on and off its edges.
@@ -266,6 +342,16 @@ mod tests {
                     .collect()
             };
             assert_eq!(bits(&a), bits(&b), "triangle {:?}", t.points());
+            assert_eq!(
+                inside_square(t.points(), 0.0, 0.0),
+                bits(&a) == bits(&t),
+                "inside: {:?}",
+                t.points()
+            );
+            for (axis, bound, keep) in [(0, 0.0, true), (0, 1.0, false), (1, 0.5, true)] {
+                let (a, b) = (t.clip(axis, bound, keep), naive_clip(&t, axis, bound, keep));
+                assert_eq!(bits(&a), bits(&b), "clip {axis} {bound}: {:?}", t.points());
+            }
         }
     }
 }

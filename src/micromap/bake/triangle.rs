@@ -8,7 +8,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 use super::grid::{AlphaMargin, GridTooLarge, GridView, SquareClass, SquareGrid};
-use super::polygon::{Bilinear, Polygon};
+use super::polygon::{Bilinear, Polygon, inside_square};
 use super::{Mode, Verdict};
 use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, floor_to_int_f64 as floor};
 use crate::micromap::index::{Level, MicroTriangle};
@@ -860,6 +860,9 @@ impl<'a> TriangleBaker<'a> {
         if texture.filter == Filter::Nearest {
             return Some(Verdict::Mixed);
         }
+        if inside_square(tri.points(), i as f64, j as f64) {
+            return Some(self.patch_verdict(texture, tri.points(), i, j));
+        }
         let part = tri.clip_to_square(i as f64, j as f64);
         if part.is_empty() {
             return None;
@@ -874,13 +877,7 @@ impl<'a> TriangleBaker<'a> {
         if texture.filter == Filter::Nearest {
             return Some(Verdict::Mixed);
         }
-        let (x0, y0) = (i as f64, j as f64);
-        let inside = q
-            .iter()
-            .all(|p| p.x - x0 >= 0.0 && -(p.x - (x0 + 1.0)) >= 0.0)
-            && q.iter()
-                .all(|p| p.y - y0 >= 0.0 && -(p.y - (y0 + 1.0)) >= 0.0);
-        if inside {
+        if inside_square(q, i as f64, j as f64) {
             Some(self.patch_verdict(texture, q, i, j))
         } else {
             self.mixed_square(&Polygon::triangle(q), i, j)
