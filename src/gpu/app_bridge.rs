@@ -47,9 +47,9 @@ pub fn device_descriptor(
             adapter_limits.max_acceleration_structures_per_shader_stage;
     }
     let required_limits = wgpu::Limits {
-        // The ray-query pipeline binds 9 storage buffers (scene 5, frame 3 — the frame
-        // parameters are read-only storage, docs/bimodal-frames.md — and the primitive map),
-        // one past the default limit of 8.
+        // The ray-query pipeline binds 16 storage buffers (scene 12: four arrays and the
+        // blob's eight parts; frame 3 — the frame parameters are read-only storage,
+        // docs/bimodal-frames.md — and the primitive map), past the default limit of 8.
         max_storage_buffers_per_shader_stage: adapter_limits
             .max_storage_buffers_per_shader_stage
             .max(base_limits.max_storage_buffers_per_shader_stage),

@@ -30,11 +30,12 @@ pub struct GpuContext {
     pub blob_part_shift: u32,
 }
 
-/// The storage bindings the blob is split over (`shaders/scene.wgsl`'s `blob0` … `blob3`).
-pub const BLOB_PARTS: usize = 4;
+/// The storage bindings the blob is split over (`shaders/scene.wgsl`'s `blob0` … `blob7`).
+pub const BLOB_PARTS: usize = 8;
 
-/// The largest part shift (words per part `2^30`, 4 GiB): the whole blob is indexed by `u32`.
-pub const MAX_BLOB_PART_SHIFT: u32 = 30;
+/// The largest part shift (words per part `2^29`, 2 GiB): the whole blob, up to `2^32` words,
+/// is indexed by `u32`.
+pub const MAX_BLOB_PART_SHIFT: u32 = 29;
 
 /// The blob part shift for a device whose storage bindings hold at most `max_binding` bytes:
 /// the largest power of two of words that fits, at most [`MAX_BLOB_PART_SHIFT`]. (At least

@@ -6,14 +6,14 @@
 //! | 1 | `triangles` | `GpuTriangle`, 48 B |
 //! | 2 | `shades` | `GpuShade`, 48 B |
 //! | 3 | `materials` | `GpuMaterial`, 48 B |
-//! | 4–7 | `blob0` … `blob3`: the blob, `2^s` words per binding | `u32` |
+//! | 4–11 | `blob0` … `blob7`: the blob, `2^s` words per binding | `u32` |
 //!
 //! Declared in `shaders/scene.wgsl`; the trace pipelines and the scene probes share it. The
 //! blob (textures, maps and trees of every method) is the one array that grows with the
 //! scene past a storage binding (lavapipe's is 128 MiB): it is cut into [`BLOB_PARTS`]
 //! bindings of `2^s` words, `s` = [`GpuContext::blob_part_shift`] (the largest power of two
-//! the device's binding holds), and the shaders read word `i` from binding `i >> s`. A blob
-//! that fits one binding leaves the other three bound to 16 zero bytes.
+//! the device's binding holds), and the shaders read word `i` from binding `i >> s`: up to 1 GiB
+//! on lavapipe. A blob that fits one binding leaves the other seven bound to 16 zero bytes.
 
 use wgpu::util::DeviceExt;
 
@@ -30,7 +30,7 @@ pub const BINDING_SHADES: u32 = 2;
 /// Binding of the materials.
 pub const BINDING_MATERIALS: u32 = 3;
 /// Bindings of the blob's parts, in order.
-pub const BINDING_BLOB: [u32; BLOB_PARTS] = [4, 5, 6, 7];
+pub const BINDING_BLOB: [u32; BLOB_PARTS] = [4, 5, 6, 7, 8, 9, 10, 11];
 
 /// The uploaded scene: its buffers, layout and bind group.
 #[derive(Debug)]
@@ -121,7 +121,7 @@ pub fn storage_buffer(
 }
 
 /// Group 0's bindings, in the order of [`SceneBuffers::buffers`].
-const SCENE_BINDINGS: [u32; 8] = [
+const SCENE_BINDINGS: [u32; 4 + BLOB_PARTS] = [
     BINDING_NODES,
     BINDING_TRIANGLES,
     BINDING_SHADES,
@@ -130,9 +130,13 @@ const SCENE_BINDINGS: [u32; 8] = [
     BINDING_BLOB[1],
     BINDING_BLOB[2],
     BINDING_BLOB[3],
+    BINDING_BLOB[4],
+    BINDING_BLOB[5],
+    BINDING_BLOB[6],
+    BINDING_BLOB[7],
 ];
 
-/// Group 0's layout: eight read-only storage buffers (four arrays and the blob's four
+/// Group 0's layout: twelve read-only storage buffers (four arrays and the blob's eight
 /// parts). One layout serves every scene and method, so a pipeline compiled once runs any
 /// [`SceneBuffers`] made with it (on a context with the same blob part shift).
 pub fn scene_layout(ctx: &GpuContext) -> Result<wgpu::BindGroupLayout, GpuError> {
@@ -164,23 +168,25 @@ impl SceneBuffers {
         layout: &wgpu::BindGroupLayout,
     ) -> Result<SceneBuffers, GpuError> {
         let parts = blob_parts(ctx, &scene.blob)?;
-        let arrays: [(&str, &[u8]); 8] = [
-            ("nodes", bytemuck::cast_slice(&scene.geometry.nodes)),
-            ("triangles", bytemuck::cast_slice(&scene.geometry.triangles)),
-            ("shades", bytemuck::cast_slice(&scene.shades)),
-            ("materials", bytemuck::cast_slice(&scene.materials)),
-            ("blob (part 0)", bytemuck::cast_slice(parts[0])),
-            ("blob (part 1)", bytemuck::cast_slice(parts[1])),
-            ("blob (part 2)", bytemuck::cast_slice(parts[2])),
-            ("blob (part 3)", bytemuck::cast_slice(parts[3])),
+        let mut arrays: Vec<(String, &[u8])> = vec![
+            ("nodes".into(), bytemuck::cast_slice(&scene.geometry.nodes)),
+            (
+                "triangles".into(),
+                bytemuck::cast_slice(&scene.geometry.triangles),
+            ),
+            ("shades".into(), bytemuck::cast_slice(&scene.shades)),
+            ("materials".into(), bytemuck::cast_slice(&scene.materials)),
         ];
+        for (k, part) in parts.iter().enumerate() {
+            arrays.push((format!("blob (part {k})"), bytemuck::cast_slice(part)));
+        }
         let blob_bindings = parts.iter().filter(|p| !p.is_empty()).count();
         let mut buffers = Vec::with_capacity(arrays.len());
         let mut bytes = 0;
         for (label, data) in arrays {
             buffers.push(storage_buffer(
                 ctx,
-                label,
+                &label,
                 data,
                 wgpu::BufferUsages::empty(),
             )?);

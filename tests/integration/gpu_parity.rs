@@ -8,6 +8,7 @@
 use ommscope::bench::points::{edge_heavy, nudge, uniform};
 use ommscope::gpu::GpuContext;
 use ommscope::gpu::alpha_probe::AlphaProbe;
+use ommscope::gpu::device::BLOB_PARTS;
 use ommscope::gpu::index_probe::IndexProbe;
 use ommscope::gpu::tree_probe::TreeProbe;
 use ommscope::gpu::{GpuError, Renderer, View};
@@ -589,12 +590,12 @@ fn the_overlay_colours_hits_by_their_state() {
     }
 }
 
-/// A blob split over the four blob bindings (`gpu::scene_buffers`: what lets a scene past the
-/// device's storage binding limit bind at all) renders every method's frames exactly as the
-/// whole blob in one binding does, pixels and counters, in both views; and a blob past the
-/// four bindings is an error that says so.
+/// A blob split over the eight blob bindings (`gpu::scene_buffers`: what lets a scene past
+/// the device's storage binding limit bind at all) renders every method's frames exactly as
+/// the whole blob in one binding does, pixels and counters, in both views; and a blob past the
+/// eight bindings is an error that says so.
 #[test]
-fn a_blob_split_over_four_bindings_renders_the_same_frames() {
+fn a_blob_split_over_the_blob_bindings_renders_the_same_frames() {
     let Some(ctx) = adapter_or_skip() else { return };
     let scene = builtin();
     let bake2 = bake(&scene, Format::TwoState, Some(6));
@@ -608,8 +609,9 @@ fn a_blob_split_over_four_bindings_renders_the_same_frames() {
         };
         let flat = TraceScene::new(&scene, method, maps).expect("flattens");
         let words = flat.blob.len() as u64;
-        // The smallest part that four hold: the blob then reaches three or four of them.
-        let shift = (2..30).find(|&s| 4 << s >= words).expect("a shift");
+        // The smallest part of which eight hold the blob: it then reaches five to eight.
+        let parts = BLOB_PARTS as u64;
+        let shift = (2..30).find(|&s| parts << s >= words).expect("a shift");
         let split = ctx.with_blob_part_shift(shift);
         assert!(split.blob_part_words() < words, "{method}: {words} words");
         for view in [View::Shaded, View::OmmStates] {
@@ -621,15 +623,15 @@ fn a_blob_split_over_four_bindings_renders_the_same_frames() {
         }
         let renderer = Renderer::new(&split, &flat, w, h).expect("uploads");
         assert!(
-            renderer.scene.blob_bindings >= 3,
+            renderer.scene.blob_bindings > BLOB_PARTS / 2,
             "{method}: {}",
             renderer.scene.blob_bindings
         );
         match Renderer::new(&ctx.with_blob_part_shift(shift - 1), &flat, w, h) {
-            Err(GpuError::BlobTooLarge {
-                bytes, parts: 4, ..
-            }) => assert_eq!(bytes, 4 * words),
-            other => panic!("{method}: a blob past four bindings gave {other:?}"),
+            Err(GpuError::BlobTooLarge { bytes, parts, .. }) => {
+                assert_eq!((bytes, parts), (4 * words, BLOB_PARTS))
+            }
+            other => panic!("{method}: a blob past its bindings gave {other:?}"),
         }
     }
 }

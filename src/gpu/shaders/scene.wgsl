@@ -25,7 +25,7 @@ struct Material {
 @group(0) @binding(1) var<storage, read> triangles: array<Triangle>;
 @group(0) @binding(2) var<storage, read> shades: array<Shade>;
 @group(0) @binding(3) var<storage, read> materials: array<Material>;
-// The blob (`TraceScene::blob`), split over four bindings of 2^BLOB_PART_SHIFT words each, so
+// The blob (`TraceScene::blob`), split over eight bindings of 2^BLOB_PART_SHIFT words each, so
 // that a scene whose blob passes the device's storage binding limit still binds: the pipeline
 // sets BLOB_PART_SHIFT from the device's limit (`GpuContext::blob_part_shift`), the same for
 // every scene, and parts a scene does not reach are bound to a few zero words.
@@ -33,23 +33,26 @@ struct Material {
 @group(0) @binding(5) var<storage, read> blob1: array<u32>;
 @group(0) @binding(6) var<storage, read> blob2: array<u32>;
 @group(0) @binding(7) var<storage, read> blob3: array<u32>;
-override BLOB_PART_SHIFT: u32 = 30u;
+@group(0) @binding(8) var<storage, read> blob4: array<u32>;
+@group(0) @binding(9) var<storage, read> blob5: array<u32>;
+@group(0) @binding(10) var<storage, read> blob6: array<u32>;
+@group(0) @binding(11) var<storage, read> blob7: array<u32>;
+override BLOB_PART_SHIFT: u32 = 29u;
 
 // Word `i` of the blob: the twin of `blob[i]` on the CPU. On a device whose binding holds the
-// whole blob, one compare that never fails.
+// whole blob, the first case is the only one taken.
 fn blob_word(i: u32) -> u32 {
-    let part = i >> BLOB_PART_SHIFT;
     let k = i & ((1u << BLOB_PART_SHIFT) - 1u);
-    if (part == 0u) {
-        return blob0[k];
+    switch i >> BLOB_PART_SHIFT {
+        case 0u: { return blob0[k]; }
+        case 1u: { return blob1[k]; }
+        case 2u: { return blob2[k]; }
+        case 3u: { return blob3[k]; }
+        case 4u: { return blob4[k]; }
+        case 5u: { return blob5[k]; }
+        case 6u: { return blob6[k]; }
+        default: { return blob7[k]; }
     }
-    if (part == 1u) {
-        return blob1[k];
-    }
-    if (part == 2u) {
-        return blob2[k];
-    }
-    return blob3[k];
 }
 
 // WGSL `min` / `max` with the CPU twin's exact tie rule (`b < a ? b : a`).
