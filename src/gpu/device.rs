@@ -147,6 +147,12 @@ impl GpuContext {
         }
     }
 
+    /// Whether a blob of `words` words passes one binding, so that its pipelines must read it
+    /// split (`BLOB_SPLIT` in `shaders/scene.wgsl`).
+    pub fn blob_split(&self, words: usize) -> bool {
+        words as u64 > self.blob_part_words()
+    }
+
     /// The words one blob binding holds: `2^blob_part_shift`.
     pub fn blob_part_words(&self) -> u64 {
         1 << self.blob_part_shift

@@ -64,7 +64,11 @@ impl ProbePipeline {
                         immediate_size: 0,
                     });
             let pipeline_label = format!("{name} pipeline");
-            let blob_constants = [("BLOB_PART_SHIFT", ctx.blob_part_shift as f64)];
+            // The probes read any scene split (correct for every blob; they are not timed).
+            let blob_constants = [
+                ("BLOB_PART_SHIFT", ctx.blob_part_shift as f64),
+                ("BLOB_SPLIT", 1.0),
+            ];
             let pipeline = ctx
                 .device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {

@@ -28,6 +28,9 @@ pub struct TracePipeline {
     pub method: Method,
     /// The effects compiled in (`EFFECTS`).
     pub effects: TraceEffects,
+    /// Whether it reads the blob split over its bindings (`BLOB_SPLIT`): for scenes whose
+    /// blob passes one ([`GpuContext::blob_split`]).
+    pub blob_split: bool,
     /// Layout of group 1.
     pub frame_layout: wgpu::BindGroupLayout,
     /// The pipeline.
@@ -36,12 +39,14 @@ pub struct TracePipeline {
 
 impl TracePipeline {
     /// Compiles [`trace_module`] (bvh.wgsl + shade.wgsl) for `method` and `effects` against
-    /// the scene layout (group 0). Cost: one shader compile, ~0.2 s on lavapipe.
+    /// the scene layout (group 0), reading the blob split over its bindings where `blob_split`.
+    /// Cost: one shader compile, ~0.2 s on lavapipe.
     pub fn new(
         ctx: &GpuContext,
         scene_layout: &wgpu::BindGroupLayout,
         method: Method,
         effects: TraceEffects,
+        blob_split: bool,
     ) -> Result<TracePipeline, GpuError> {
         method.check().map_err(crate::trace::TraceError::from)?;
         ctx.scoped("trace pipeline", || {
@@ -72,6 +77,7 @@ impl TracePipeline {
                             ("METHOD", method.code() as f64),
                             ("EFFECTS", effects.bits() as f64),
                             ("BLOB_PART_SHIFT", ctx.blob_part_shift as f64),
+                            ("BLOB_SPLIT", blob_split as u32 as f64),
                         ],
                         zero_initialize_workgroup_memory: false,
                     },
@@ -80,6 +86,7 @@ impl TracePipeline {
             TracePipeline {
                 method,
                 effects,
+                blob_split,
                 frame_layout,
                 pipeline,
             }
@@ -150,6 +157,7 @@ impl Renderer {
             &layout,
             scene.method,
             scene.effects,
+            ctx.blob_split(scene.blob.len()),
         )?);
         Renderer::with_pipeline(ctx, scene, &layout, pipeline, width, height)
     }
@@ -173,6 +181,25 @@ impl Renderer {
                     "the pipeline is compiled for {} with effects {}, the scene flattened for \
                      {} with {}",
                     pipeline.method, pipeline.effects, scene.method, scene.effects
+                ),
+            });
+        }
+        if pipeline.blob_split != ctx.blob_split(scene.blob.len()) {
+            return Err(GpuError::Validation {
+                what: "renderer".to_owned(),
+                message: format!(
+                    "the pipeline reads the blob {}, the scene's {} words need it {}",
+                    if pipeline.blob_split {
+                        "split"
+                    } else {
+                        "whole"
+                    },
+                    scene.blob.len(),
+                    if pipeline.blob_split {
+                        "whole"
+                    } else {
+                        "split"
+                    },
                 ),
             });
         }

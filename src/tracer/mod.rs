@@ -108,13 +108,15 @@ pub struct Device {
     gpu: Option<Arc<GpuDevice>>,
 }
 
+/// What a trace pipeline is compiled for: the method, the effects, whether the blob is split.
+type PipelineKey = (crate::trace::Method, crate::trace::TraceEffects, bool);
+
 /// A GPU context with the scene layout and one compiled trace pipeline per method.
 #[derive(Debug)]
 struct GpuDevice {
     ctx: GpuContext,
     scene_layout: wgpu::BindGroupLayout,
-    pipelines:
-        Mutex<HashMap<(crate::trace::Method, crate::trace::TraceEffects), Arc<TracePipeline>>>,
+    pipelines: Mutex<HashMap<PipelineKey, Arc<TracePipeline>>>,
     compiles: std::sync::atomic::AtomicUsize,
 }
 
@@ -178,25 +180,28 @@ impl Device {
         }
     }
 
-    /// Trace pipelines compiled on this device so far (one per method and effect set at
-    /// most).
+    /// Trace pipelines compiled on this device so far (one per method, effect set and blob
+    /// split at most).
     pub fn pipelines_compiled(&self) -> usize {
         self.gpu
             .as_ref()
             .map_or(0, |g| g.compiles.load(std::sync::atomic::Ordering::Relaxed))
     }
 
-    /// The pipeline of a method and effect set, compiled on first use.
+    /// The pipeline of a method and effect set (reading the blob split where `blob_split`),
+    /// compiled on first use.
     fn pipeline(
         g: &GpuDevice,
         method: crate::trace::Method,
         effects: crate::trace::TraceEffects,
+        blob_split: bool,
     ) -> Result<Arc<TracePipeline>, TracerError> {
         let mut cache = g
             .pipelines
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        if let Some(p) = cache.get(&(method, effects)) {
+        let key = (method, effects, blob_split);
+        if let Some(p) = cache.get(&key) {
             return Ok(p.clone());
         }
         let p = Arc::new(TracePipeline::new(
@@ -204,10 +209,11 @@ impl Device {
             &g.scene_layout,
             method,
             effects,
+            blob_split,
         )?);
         g.compiles
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        cache.insert((method, effects), p.clone());
+        cache.insert(key, p.clone());
         Ok(p)
     }
 }
@@ -258,7 +264,8 @@ impl Tracer {
                 ));
             }
             (Some(g), Traversal::Bvh) => {
-                let pipeline = Device::pipeline(g, scene.method, scene.effects)?;
+                let split = g.ctx.blob_split(scene.blob.len());
+                let pipeline = Device::pipeline(g, scene.method, scene.effects, split)?;
                 Some(AnyRenderer::Bvh(Renderer::with_pipeline(
                     &g.ctx,
                     &scene,

@@ -10,6 +10,7 @@ use ommscope::gpu::GpuContext;
 use ommscope::gpu::alpha_probe::AlphaProbe;
 use ommscope::gpu::device::BLOB_PARTS;
 use ommscope::gpu::index_probe::IndexProbe;
+use ommscope::gpu::trace::TracePipeline;
 use ommscope::gpu::tree_probe::TreeProbe;
 use ommscope::gpu::{GpuError, Renderer, View};
 use ommscope::micromap::bake::LevelChoice;
@@ -23,6 +24,7 @@ use ommscope::trace::layout::{self, Counters};
 use ommscope::trace::{Method, TraceScene};
 use rand::rngs::SmallRng;
 use rand::{RngExt, SeedableRng};
+use std::sync::Arc;
 
 /// The device, or `None` (with a message) when there is none and CI did not ask for one.
 fn adapter_or_skip() -> Option<GpuContext> {
@@ -508,8 +510,9 @@ fn unavailable_methods_are_errors_not_fakes() {
     let flat = TraceScene::new(&builtin(), Method::Texture, None).expect("flattens");
     let buffers = ommscope::gpu::scene_buffers::SceneBuffers::new(&ctx, &flat).expect("uploads");
     for m in [Method::FAST_BUILD, Method::FAST_TRACE] {
-        let err = ommscope::gpu::trace::TracePipeline::new(&ctx, &buffers.layout, m, flat.effects)
-            .expect_err("unavailable");
+        let err =
+            ommscope::gpu::trace::TracePipeline::new(&ctx, &buffers.layout, m, flat.effects, false)
+                .expect_err("unavailable");
         assert!(err.to_string().contains("VK_EXT_opacity_micromap"), "{err}");
     }
 }
@@ -627,6 +630,18 @@ fn a_blob_split_over_the_blob_bindings_renders_the_same_frames() {
             "{method}: {}",
             renderer.scene.blob_bindings
         );
+        // A pipeline that reads the blob whole does not run a scene that needs it split.
+        let whole = Arc::new(
+            TracePipeline::new(&split, &renderer.scene.layout, method, flat.effects, false)
+                .expect("compiles"),
+        );
+        let layout = &renderer.scene.layout;
+        match Renderer::with_pipeline(&split, &flat, layout, whole, w, h) {
+            Err(GpuError::Validation { message, .. }) => {
+                assert!(message.contains("split"), "{message}")
+            }
+            other => panic!("{method}: a whole-blob pipeline on a split blob gave {other:?}"),
+        }
         match Renderer::new(&ctx.with_blob_part_shift(shift - 1), &flat, w, h) {
             Err(GpuError::BlobTooLarge { bytes, parts, .. }) => {
                 assert_eq!((bytes, parts), (4 * words, BLOB_PARTS))

@@ -27,8 +27,8 @@ struct Material {
 @group(0) @binding(3) var<storage, read> materials: array<Material>;
 // The blob (`TraceScene::blob`), split over eight bindings of 2^BLOB_PART_SHIFT words each, so
 // that a scene whose blob passes the device's storage binding limit still binds: the pipeline
-// sets BLOB_PART_SHIFT from the device's limit (`GpuContext::blob_part_shift`), the same for
-// every scene, and parts a scene does not reach are bound to a few zero words.
+// sets BLOB_PART_SHIFT from the device's limit (`GpuContext::blob_part_shift`), and parts a
+// scene does not reach are bound to a few zero words.
 @group(0) @binding(4) var<storage, read> blob0: array<u32>;
 @group(0) @binding(5) var<storage, read> blob1: array<u32>;
 @group(0) @binding(6) var<storage, read> blob2: array<u32>;
@@ -38,21 +38,27 @@ struct Material {
 @group(0) @binding(10) var<storage, read> blob6: array<u32>;
 @group(0) @binding(11) var<storage, read> blob7: array<u32>;
 override BLOB_PART_SHIFT: u32 = 29u;
+// Whether this pipeline's scenes pass one binding: set per pipeline, so a scene whose blob
+// fits reads `blob0` alone (the split's cases are constant-false and compiled out; on
+// lavapipe, which runs every case of a divergent switch, they cost some frames twice the time).
+override BLOB_SPLIT: bool = true;
 
-// Word `i` of the blob: the twin of `blob[i]` on the CPU. On a device whose binding holds the
-// whole blob, the first case is the only one taken.
+// Word `i` of the blob: the twin of `blob[i]` on the CPU.
 fn blob_word(i: u32) -> u32 {
-    let k = i & ((1u << BLOB_PART_SHIFT) - 1u);
-    switch i >> BLOB_PART_SHIFT {
-        case 0u: { return blob0[k]; }
-        case 1u: { return blob1[k]; }
-        case 2u: { return blob2[k]; }
-        case 3u: { return blob3[k]; }
-        case 4u: { return blob4[k]; }
-        case 5u: { return blob5[k]; }
-        case 6u: { return blob6[k]; }
-        default: { return blob7[k]; }
+    if (BLOB_SPLIT) {
+        let k = i & ((1u << BLOB_PART_SHIFT) - 1u);
+        switch i >> BLOB_PART_SHIFT {
+            case 0u: { return blob0[k]; }
+            case 1u: { return blob1[k]; }
+            case 2u: { return blob2[k]; }
+            case 3u: { return blob3[k]; }
+            case 4u: { return blob4[k]; }
+            case 5u: { return blob5[k]; }
+            case 6u: { return blob6[k]; }
+            default: { return blob7[k]; }
+        }
     }
+    return blob0[i];
 }
 
 // WGSL `min` / `max` with the CPU twin's exact tie rule (`b < a ? b : a`).
