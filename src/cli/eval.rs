@@ -214,16 +214,20 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             "scaling over {:?} cards on {} in {:.1} s",
             report.options.cards, report.device, report.seconds
         );
-        println!("| cards | method | bake ms | bytes | frame ms | any-hits/frame |");
-        println!("| ---: | --- | ---: | ---: | ---: | ---: |");
+        println!(
+            "| cards | method | bake ms | bytes | frame ms | blob bytes (bindings) | any-hits/frame |"
+        );
+        println!("| ---: | --- | ---: | ---: | ---: | ---: | ---: |");
         for p in &report.points {
             println!(
-                "| {} | {} | {} | {} | {:.2} | {:.0} |",
+                "| {} | {} | {} | {} | {:.2} | {} ({}) | {:.0} |",
                 p.cards,
                 p.method,
                 p.bake_ms.map_or("—".to_owned(), |b| format!("{b:.1}")),
                 p.memory_bytes,
                 p.frame_ms,
+                p.blob_bytes,
+                p.blob_bindings,
                 p.anyhit_per_frame
             );
         }

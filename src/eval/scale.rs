@@ -77,6 +77,11 @@ pub struct ScalePoint {
     pub geometry_bytes: u64,
     /// Median frame time, milliseconds.
     pub frame_ms: f64,
+    /// Bytes of the blob the tracer binds (the method's bytes, the shading textures, tables).
+    pub blob_bytes: u64,
+    /// Storage bindings the blob took on the GPU (more than one when it passes the device's
+    /// binding limit, and the pipeline then reads it split; 0 on the CPU tracer).
+    pub blob_bindings: usize,
     /// Any-hit invocations per frame.
     pub anyhit_per_frame: f64,
     /// Texture fallbacks per frame.
@@ -175,6 +180,10 @@ pub fn run_scale(
             )?;
             let camera = flat.default_camera();
             let (memory_bytes, geometry_bytes) = (flat.memory.total(), flat.geometry_bytes());
+            let blob_words = flat.blob.len();
+            let blob_bindings = tracer_device
+                .context()
+                .map_or(0, |ctx| ctx.blob_bindings(blob_words));
             let f = frames_of(
                 &tracer_device,
                 flat,
@@ -191,6 +200,8 @@ pub fn run_scale(
                 memory_bytes,
                 geometry_bytes,
                 frame_ms: f.summary.median_ms,
+                blob_bytes: 4 * blob_words as u64,
+                blob_bindings,
                 anyhit_per_frame: f.counters.any_hits,
                 fallbacks_per_frame: f.counters.fallbacks,
             });
@@ -214,11 +225,11 @@ pub fn write_scale_outputs(report: &ScaleReport, dir: &Path) -> Result<Vec<PathB
     let json_path = dir.join("scale.json");
     write_file(&json_path, json.as_bytes())?;
     let mut csv = String::from(
-        "cards,triangles,method,bake_ms,memory_bytes,geometry_bytes,frame_ms,anyhit_per_frame,fallbacks_per_frame\n",
+        "cards,triangles,method,bake_ms,memory_bytes,geometry_bytes,frame_ms,blob_bytes,blob_bindings,anyhit_per_frame,fallbacks_per_frame\n",
     );
     for p in &report.points {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{}\n",
             p.cards,
             p.triangles,
             p.method,
@@ -226,6 +237,8 @@ pub fn write_scale_outputs(report: &ScaleReport, dir: &Path) -> Result<Vec<PathB
             p.memory_bytes,
             p.geometry_bytes,
             p.frame_ms,
+            p.blob_bytes,
+            p.blob_bindings,
             p.anyhit_per_frame,
             p.fallbacks_per_frame
         ));

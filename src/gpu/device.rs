@@ -153,6 +153,12 @@ impl GpuContext {
         words as u64 > self.blob_part_words()
     }
 
+    /// The blob bindings a blob of `words` words fills: `ceil(words / 2^blob_part_shift)`
+    /// (past [`BLOB_PARTS`], it cannot be bound).
+    pub fn blob_bindings(&self, words: usize) -> usize {
+        words.div_ceil(self.blob_part_words() as usize)
+    }
+
     /// The words one blob binding holds: `2^blob_part_shift`.
     pub fn blob_part_words(&self) -> u64 {
         1 << self.blob_part_shift

@@ -180,7 +180,7 @@ impl SceneBuffers {
         for (k, part) in parts.iter().enumerate() {
             arrays.push((format!("blob (part {k})"), bytemuck::cast_slice(part)));
         }
-        let blob_bindings = parts.iter().filter(|p| !p.is_empty()).count();
+        let blob_bindings = ctx.blob_bindings(scene.blob.len());
         let mut buffers = Vec::with_capacity(arrays.len());
         let mut bytes = 0;
         for (label, data) in arrays {

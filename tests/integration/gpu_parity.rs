@@ -625,6 +625,10 @@ fn a_blob_split_over_the_blob_bindings_renders_the_same_frames() {
             assert_eq!(whole.1, parts.1, "{method} {view:?}: counters differ");
         }
         let renderer = Renderer::new(&split, &flat, w, h).expect("uploads");
+        assert_eq!(
+            renderer.scene.blob_bindings,
+            split.blob_bindings(flat.blob.len())
+        );
         assert!(
             renderer.scene.blob_bindings > BLOB_PARTS / 2,
             "{method}: {}",
