@@ -21,8 +21,14 @@
 //!
 //! ## Cost: bounded by the output, not by the UV span
 //!
-//! A micro-triangle's bounding box is classified by one rectangle query on the grid's pyramid
-//! (its cost follows the box's perimeter in tiles, and it stops at the first proof of mixed).
+//! A node whose bounding box, grown by the position margin, covers one square or two side by
+//! side (at level 10 on sub-texel micro-triangles, 97 % of the leaves and over half of the inner
+//! nodes) is decided from those squares' classes directly, and on a mixed square from the
+//! patch's range over the node's triangle (clipped only where it crosses the square's edge):
+//! the verdict the general path below gives, for a fraction of its work.
+//! Any other micro-triangle's bounding box is classified by one rectangle query on the grid's
+//! pyramid (its cost follows the box's perimeter in tiles, and it stops at the first proof of
+//! mixed).
 //! One whose grown box holds at most [`MICRO_TRIANGLE_WORK_BOUND`] (64) squares is walked
 //! square by square, as described above. A larger one is first tried at 16 interior points
 //! (a point where the alpha test surely fails and one where it surely passes prove it mixed),
