@@ -92,6 +92,24 @@ fn hard_points(level: Level, n: usize, seed: u64) -> Vec<[f32; 2]> {
     points
 }
 
+/// The built-in scene flattened for every available method, the micromap methods over its
+/// level-6 bakes (2- and 4-state).
+fn builtin_per_method() -> Vec<TraceScene> {
+    let scene = builtin();
+    let bake2 = bake(&scene, Format::TwoState, Some(6));
+    let bake4 = bake(&scene, Format::FourState, Some(6));
+    Method::available()
+        .map(|method| {
+            let maps = match method.micromap_format() {
+                Some(Format::TwoState) => Some(&bake2),
+                Some(Format::FourState) => Some(&bake4),
+                None => None,
+            };
+            TraceScene::new(&scene, method, maps).expect("flattens")
+        })
+        .collect()
+}
+
 fn gpu_frame(
     ctx: &GpuContext,
     flat: &TraceScene,
@@ -232,17 +250,9 @@ fn wgsl_alpha_test_equals_rust_bit_for_bit() {
 #[test]
 fn gpu_frames_equal_the_cpu_reference() {
     let Some(ctx) = adapter_or_skip() else { return };
-    let scene = builtin();
-    let bake2 = bake(&scene, Format::TwoState, Some(6));
-    let bake4 = bake(&scene, Format::FourState, Some(6));
     let (w, h) = (64, 48);
-    for method in Method::available() {
-        let maps = match method.micromap_format() {
-            Some(Format::TwoState) => Some(&bake2),
-            Some(Format::FourState) => Some(&bake4),
-            None => None,
-        };
-        let flat = TraceScene::new(&scene, method, maps).expect("flattens");
+    for flat in builtin_per_method() {
+        let method = flat.method;
         for view in [View::Shaded, View::OmmStates] {
             let frame = view.apply(&flat.frame(&flat.default_camera(), w, h).expect("frame"));
             let (cpu, cpu_counters) = flat.render_cpu(&frame);
@@ -600,17 +610,9 @@ fn the_overlay_colours_hits_by_their_state() {
 #[test]
 fn a_blob_split_over_the_blob_bindings_renders_the_same_frames() {
     let Some(ctx) = adapter_or_skip() else { return };
-    let scene = builtin();
-    let bake2 = bake(&scene, Format::TwoState, Some(6));
-    let bake4 = bake(&scene, Format::FourState, Some(6));
     let (w, h) = (64, 48);
-    for method in Method::available() {
-        let maps = match method.micromap_format() {
-            Some(Format::TwoState) => Some(&bake2),
-            Some(Format::FourState) => Some(&bake4),
-            None => None,
-        };
-        let flat = TraceScene::new(&scene, method, maps).expect("flattens");
+    for flat in builtin_per_method() {
+        let method = flat.method;
         let words = flat.blob.len() as u64;
         // The smallest part of which eight hold the blob: it then reaches five to eight.
         let parts = BLOB_PARTS as u64;
