@@ -22,14 +22,23 @@
 #[inline]
 pub fn floor_to_int(x: f32) -> i64 {
     let i = x as i64;
-    if (i as f32) > x { i - 1 } else { i }
+    // `saturating_sub`: below -2^63, `i` is already i64::MIN and rounds above `x`.
+    if (i as f32) > x {
+        i.saturating_sub(1)
+    } else {
+        i
+    }
 }
 
 /// `floor(x)` for f64, the same way.
 #[inline]
 pub fn floor_to_int_f64(x: f64) -> i64 {
     let i = x as i64;
-    if (i as f64) > x { i - 1 } else { i }
+    if (i as f64) > x {
+        i.saturating_sub(1)
+    } else {
+        i
+    }
 }
 
 /// How texel coordinates outside the image wrap (glTF sampler `wrapS` / `wrapT`).
@@ -241,16 +250,18 @@ impl AlphaTexture<'_> {
     #[inline]
     pub fn texel_block(&self, x: i64, y: i64) -> [f32; 4] {
         let (w, h) = (self.width as i64, self.height as i64);
-        if x >= 0 && y >= 0 && x + 1 < w && y + 1 < h {
+        if x >= 0 && y >= 0 && x < w - 1 && y < h - 1 {
             return self
                 .texels
                 .get_block((y * w + x) as usize, self.width as usize);
         }
+        // Saturating at i64::MAX (a coordinate past 2^63 texels), where both columns are one.
+        let (x1, y1) = (x.saturating_add(1), y.saturating_add(1));
         [
             self.texel(x, y),
-            self.texel(x + 1, y),
-            self.texel(x, y + 1),
-            self.texel(x + 1, y + 1),
+            self.texel(x1, y),
+            self.texel(x, y1),
+            self.texel(x1, y1),
         ]
     }
 
@@ -299,5 +310,48 @@ impl AlphaTest<'_> {
     #[inline]
     pub fn passes(&self, uv: [f32; 2]) -> bool {
         self.alpha_at(uv) >= self.cutoff
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `floor` saturates at both ends of the `i64` range (never overflows), and an alpha
+    /// look-up at UVs far past it, under every wrap and filter, returns instead of panicking
+    /// (nearest filtering: one of the texels; the 2 × 2 block: texels of the image).
+    #[test]
+    fn huge_coordinates_saturate_and_read_a_texel() {
+        assert_eq!(floor_to_int(-0.5), -1);
+        assert_eq!(floor_to_int(-1e30), i64::MIN);
+        assert_eq!(floor_to_int(1e30), i64::MAX);
+        assert_eq!(floor_to_int_f64(-1e300), i64::MIN);
+        assert_eq!(floor_to_int_f64(1e300), i64::MAX);
+        assert_eq!(floor_to_int(f32::NAN), 0);
+        let values = [0.0, 0.25, 0.5, 1.0];
+        for wrap in [Wrap::Repeat, Wrap::ClampToEdge, Wrap::MirroredRepeat] {
+            for filter in [Filter::Bilinear, Filter::Nearest] {
+                let texture = AlphaTexture {
+                    width: 2,
+                    height: 2,
+                    texels: Texels::F32(&values),
+                    wrap_s: wrap,
+                    wrap_t: wrap,
+                    filter,
+                };
+                for u in [-f32::MAX, -1e30, 1e30, f32::MAX] {
+                    for v in [-1e30, 0.3, f32::MAX] {
+                        // Past 2^24 texels f32 has no fraction left, so the bilinear weights
+                        // are garbage (as the GPU's are); what matters is that it returns.
+                        let a = texture.alpha_at([u, v]);
+                        if filter == Filter::Nearest {
+                            assert!(values.contains(&a), "{wrap:?} ({u}, {v}): {a}");
+                        }
+                        let block = texture.texel_block(floor_to_int(u), floor_to_int(v));
+                        assert!(block.iter().all(|t| values.contains(t)));
+                    }
+                }
+            }
+        }
     }
 }
