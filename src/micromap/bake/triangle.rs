@@ -526,11 +526,7 @@ impl<'a> TriangleBaker<'a> {
     /// split. `leaf` forces a decision.
     fn classify(&self, grid: &GridView, q: &[DVec2; 3], leaf: bool, bound: u32) -> Option<Verdict> {
         let (columns, rows) = self.grown_box(q);
-        let (wide, tall) = (
-            columns.1.saturating_sub(columns.0),
-            rows.1.saturating_sub(rows.0),
-        );
-        if matches!((wide, tall), (0, 0) | (1, 0) | (0, 1)) && q.iter().all(|p| p.is_finite()) {
+        if is_small_box(columns, rows) && q.iter().all(|p| p.is_finite()) {
             return Some(self.classify_small(grid, q, (columns, rows)));
         }
         self.classify_general(grid, q, (columns, rows), leaf, bound)
@@ -560,7 +556,7 @@ impl<'a> TriangleBaker<'a> {
                 match grid.class(i, j) {
                     SquareClass::Opaque => opaque = true,
                     SquareClass::Transparent => transparent = true,
-                    SquareClass::Mixed => match self.mixed_square_of_triangle(q, i, j) {
+                    SquareClass::Mixed => match self.mixed_square(q, i, j) {
                         Some(Verdict::Opaque) => opaque = true,
                         Some(Verdict::Transparent) => transparent = true,
                         Some(Verdict::Mixed) => return Verdict::Mixed,
@@ -572,11 +568,7 @@ impl<'a> TriangleBaker<'a> {
                 }
             }
         }
-        match (opaque, transparent) {
-            (true, false) => Verdict::Opaque,
-            (false, true) => Verdict::Transparent,
-            _ => Verdict::Mixed,
-        }
+        verdict_of(opaque, transparent)
     }
 
     /// [`classify`](Self::classify) by the box query, then the walk over the squares.
@@ -757,7 +749,7 @@ impl<'a> TriangleBaker<'a> {
         let tri = Polygon::triangle(q);
         for (j, (i0, i1)) in self.square_runs(&tri, rows) {
             for i in i0..=i1 {
-                if self.visit_square(grid, &tri, (i, j), evidence) {
+                if self.visit_square(grid, q, (i, j), evidence) {
                     return true;
                 }
             }
@@ -779,12 +771,12 @@ impl<'a> TriangleBaker<'a> {
         })
     }
 
-    /// Adds square `(i, j)`, which triangle `tri` (grown by the position margin) overlaps, to
+    /// Adds square `(i, j)`, which triangle `q` (grown by the position margin) overlaps, to
     /// `evidence`, for one unit of work: `true` once it is proven mixed or the bound runs out.
     fn visit_square(
         &self,
         grid: &GridView,
-        tri: &Polygon,
+        q: &[DVec2; 3],
         (i, j): (i64, i64),
         evidence: &mut Evidence,
     ) -> bool {
@@ -795,7 +787,7 @@ impl<'a> TriangleBaker<'a> {
         match grid.class(i, j) {
             SquareClass::Opaque => evidence.opaque = true,
             SquareClass::Transparent => evidence.transparent = true,
-            SquareClass::Mixed => match self.mixed_square(tri, i, j) {
+            SquareClass::Mixed => match self.mixed_square(q, i, j) {
                 Some(Verdict::Opaque) => evidence.opaque = true,
                 Some(Verdict::Transparent) => evidence.transparent = true,
                 Some(Verdict::Mixed) => return true,
@@ -832,7 +824,7 @@ impl<'a> TriangleBaker<'a> {
             if mixed {
                 for i in i0..=i1 {
                     if grid.class(i, j) == SquareClass::Mixed
-                        && self.visit_square(grid, &tri, (i, j), evidence)
+                        && self.visit_square(grid, q, (i, j), evidence)
                     {
                         return true;
                     }
@@ -851,37 +843,25 @@ impl<'a> TriangleBaker<'a> {
         (corners, self.margin.at(spread))
     }
 
-    /// The verdict on the part of the triangle inside a mixed square; `None` when the triangle
-    /// only comes within the margin of it (the neighbouring squares' margins cover that).
-    fn mixed_square(&self, tri: &Polygon, i: i64, j: i64) -> Option<Verdict> {
+    /// The verdict on the part of triangle `q` inside a mixed square; `None` when the triangle
+    /// only comes within the margin of it (the neighbouring squares' margins cover that). The
+    /// triangle is clipped only where it crosses the square's edges (a clip that keeps every
+    /// vertex would return it whole, in order).
+    fn mixed_square(&self, q: &[DVec2; 3], i: i64, j: i64) -> Option<Verdict> {
         let Some(texture) = &self.test.texture else {
             return Some(Verdict::Mixed);
         };
         if texture.filter == Filter::Nearest {
             return Some(Verdict::Mixed);
         }
-        if inside_square(tri.points(), i as f64, j as f64) {
-            return Some(self.patch_verdict(texture, tri.points(), i, j));
+        if inside_square(q, i as f64, j as f64) {
+            return Some(self.patch_verdict(texture, q, i, j));
         }
-        let part = tri.clip_to_square(i as f64, j as f64);
+        let part = Polygon::triangle(q).clip_to_square(i as f64, j as f64);
         if part.is_empty() {
             return None;
         }
         Some(self.patch_verdict(texture, part.points(), i, j))
-    }
-
-    /// [`mixed_square`](Self::mixed_square) of the triangle `q`, without building or clipping
-    /// a polygon where `q` lies inside the square (the clip would keep it whole, in order).
-    fn mixed_square_of_triangle(&self, q: &[DVec2; 3], i: i64, j: i64) -> Option<Verdict> {
-        let texture = self.test.texture.as_ref()?;
-        if texture.filter == Filter::Nearest {
-            return Some(Verdict::Mixed);
-        }
-        if inside_square(q, i as f64, j as f64) {
-            Some(self.patch_verdict(texture, q, i, j))
-        } else {
-            self.mixed_square(&Polygon::triangle(q), i, j)
-        }
     }
 
     /// The verdict of square `(i, j)`'s patch over the convex polygon `part` inside it.
@@ -934,11 +914,17 @@ impl Evidence {
 
     /// The verdict once everything has been seen.
     fn verdict(&self) -> Verdict {
-        match (self.opaque, self.transparent) {
-            (true, false) => Verdict::Opaque,
-            (false, true) => Verdict::Transparent,
-            _ => Verdict::Mixed,
-        }
+        verdict_of(self.opaque, self.transparent)
+    }
+}
+
+/// The verdict on squares of which some are surely opaque (`opaque`) and some surely
+/// transparent (`transparent`): uniform only when just one of them holds.
+fn verdict_of(opaque: bool, transparent: bool) -> Verdict {
+    match (opaque, transparent) {
+        (true, false) => Verdict::Opaque,
+        (false, true) => Verdict::Transparent,
+        _ => Verdict::Mixed,
     }
 }
 
@@ -948,6 +934,12 @@ impl Evidence {
 fn run_walk_work(rows: (i64, i64), squares: u64) -> u64 {
     let height = (rows.1 - rows.0 + 1) as u64;
     height * (2 + squares / height / 8)
+}
+
+/// Whether a box of squares is one square or two side by side ([`TriangleBaker::classify_small`]).
+fn is_small_box((i0, i1): (i64, i64), (j0, j1): (i64, i64)) -> bool {
+    let extent = (i1.saturating_sub(i0), j1.saturating_sub(j0));
+    matches!(extent, (0, 0) | (1, 0) | (0, 1))
 }
 
 fn box_squares((i0, i1): (i64, i64), (j0, j1): (i64, i64)) -> u64 {
@@ -1166,11 +1158,7 @@ mod tests {
                         q[k / 1000 % 3].x = f64::NAN;
                     }
                     let (columns, rows) = baker.grown_box(&q);
-                    let extent = (
-                        columns.1.saturating_sub(columns.0),
-                        rows.1.saturating_sub(rows.0),
-                    );
-                    let is_small = matches!(extent, (0, 0) | (1, 0) | (0, 1));
+                    let is_small = is_small_box(columns, rows);
                     for leaf in [true, false] {
                         let bound = MICRO_TRIANGLE_WORK_BOUND;
                         let general =
