@@ -10,23 +10,25 @@
 //! batch at a time, in parallel within a batch. Each baked map is then, in input order:
 //!
 //! 1. a **special index** when uniform (no bytes in any layout);
-//! 2. else looked up among the distinct maps seen so far by its **compact encoding**, which
-//!    is lossless (equal encodings are equal maps, so reuse is found exactly, as
+//! 2. else its nodes are interned in the scene-wide dag ([`SceneDagCounter`]), and it is looked
+//!    up among the distinct maps seen so far by its level and **dag root**: the nodes are
+//!    hash-consed, so equal roots of one level are equal maps, and reuse is found exactly, as
 //!    [`MicromapsBuilder`](crate::micromap::micromaps::MicromapsBuilder) finds it on the raw
-//!    bytes);
+//!    bytes (a repeat's nodes are all there already: interning it stores nothing);
 //! 3. a new map has its bytes counted in every lossless layout ([`Layout::LOSSLESS`], each map
-//!    rounded up to whole bytes as `stats` does) and its nodes interned in the scene-wide dag
-//!    ([`SceneDagCounter`]); a repeat adds its bytes to the totals without reuse only.
+//!    rounded up to whole bytes as `stats` does); a repeat adds its bytes to the totals
+//!    without reuse only.
 //!
 //! The numbers equal those of a full bake's `stats` ([`crate::micromap::succinct::scene_sizes`])
 //! for the same scene and settings (tested).
 //!
 //! ## Memory
 //!
-//! One batch of baked states (`batch · 4^L` bytes: 64 MiB for 64 level-10 maps), the compact
-//! encoding of every distinct map (the compact layout's own total), and the scene dag's node
-//! table (16 bytes a node plus its hash map): bounded by what the bake outputs, not by the
-//! raw size. [`peak_rss_bytes`] reports the process's high-water mark.
+//! One batch of baked states (`batch · 4^L` bytes: 64 MiB for 64 level-10 maps), 8 bytes and
+//! a control byte per distinct map (its level and root, the reuse look-up's key), and the scene
+//! dag's node table (16 bytes a node and 6–11 bytes of hash table: the dag-scene layout's own
+//! size, about 5×): bounded by what the bake outputs, not by the raw size. [`peak_rss_bytes`]
+//! reports the process's high-water mark.
 //!
 //! ## Cost
 //!
@@ -41,7 +43,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
-use rustc_hash::FxHashMap;
+use rustc_hash::FxHashSet;
 
 use super::Scene;
 use super::bake::{
@@ -191,8 +193,6 @@ enum Baked {
     Special(OpacityState),
     Map {
         level: Level,
-        /// The compact encoding's words and bit length: the map's identity.
-        key: (Vec<u64>, usize),
         /// Bytes in raw and in each of [`Layout::LOSSLESS`].
         bytes: [u64; 6],
         /// The map's nodes for the scene dag.
@@ -200,11 +200,6 @@ enum Baked {
         /// The states, only when the sample may want them.
         states: Option<Vec<OpacityState>>,
     },
-}
-
-/// What is kept per distinct map: its bytes in each layout.
-struct Seen {
-    bytes: [u64; 6],
 }
 
 /// What the one-thread part of the size-only bake keeps while it counts the batches.
@@ -217,8 +212,8 @@ struct Tally {
     special: StateCounts,
     levels: BTreeMap<u32, usize>,
     map_triangles: usize,
-    /// The distinct maps by level and compact encoding.
-    seen: FxHashMap<(u32, (Vec<u64>, usize)), Seen>,
+    /// The distinct maps by level and scene-dag root (an exact identity: the module docs).
+    seen: FxHashSet<(u32, u32)>,
     dag: SceneDagCounter,
     sampled: MicromapsBuilder,
     /// Maps to keep, and every how many inputs.
@@ -245,31 +240,29 @@ impl Tally {
                 Baked::Special(state) => self.special.add(state, n),
                 Baked::Map {
                     level,
-                    key,
                     bytes,
                     nodes,
                     states,
                 } => {
                     self.map_triangles += n as usize;
                     *self.levels.entry(level.get()).or_default() += n as usize;
-                    let bytes = match self.seen.entry((level.get(), key)) {
-                        std::collections::hash_map::Entry::Occupied(e) => e.get().bytes,
-                        std::collections::hash_map::Entry::Vacant(e) => {
-                            self.dag.add_local(&nodes);
-                            if let Some(states) = states.as_ref().filter(|_| {
-                                job >= self.next_sample && self.sampled.len() < self.sample
-                            }) {
-                                let raw = RawMicromap::from_states(states, level, self.format)?;
-                                let index = self.sampled.intern(&raw);
-                                self.sampled.push(jobs[job].0, level, index);
-                                self.next_sample = job + self.stride;
-                            }
-                            for (u, b) in self.unique.iter_mut().zip(bytes) {
-                                *u += b;
-                            }
-                            e.insert(Seen { bytes }).bytes
+                    let root = self.dag.intern_local(&nodes);
+                    // Equal maps have equal bytes: a repeat's are its first's.
+                    if self.seen.insert((level.get(), root)) {
+                        self.dag.count_map();
+                        if let Some(states) = states
+                            .as_ref()
+                            .filter(|_| job >= self.next_sample && self.sampled.len() < self.sample)
+                        {
+                            let raw = RawMicromap::from_states(states, level, self.format)?;
+                            let index = self.sampled.intern(&raw);
+                            self.sampled.push(jobs[job].0, level, index);
+                            self.next_sample = job + self.stride;
                         }
-                    };
+                        for (u, b) in self.unique.iter_mut().zip(bytes) {
+                            *u += b;
+                        }
+                    }
                     for (e, b) in self.every.iter_mut().zip(bytes) {
                         *e += b * n;
                     }
@@ -329,7 +322,7 @@ pub fn bake_sizes_sampled(
         special: StateCounts::default(),
         levels: BTreeMap::new(),
         map_triangles: 0,
-        seen: FxHashMap::default(),
+        seen: FxHashSet::default(),
         dag: SceneDagCounter::new(settings.format),
         sampled: MicromapsBuilder::new(),
         sample,
@@ -353,21 +346,15 @@ pub fn bake_sizes_sampled(
                 }
                 let mut bytes = [0u64; 6];
                 bytes[0] = RawMicromap::byte_len(level, settings.format) as u64;
-                let mut key = (Vec::new(), 0);
                 // One tree for every layout and the scene dag.
                 let pyramid = Pyramid::from_states(&states, level, settings.format)?;
                 for (k, layout) in lossless.iter().enumerate() {
                     let encoded = layout.build_from(&pyramid, &states, level, settings.format)?;
                     bytes[k + 1] = encoded.bits().div_ceil(8);
-                    if *layout == Layout::Compact {
-                        let bits = encoded.to_bits();
-                        key = (bits.words().to_vec(), bits.len());
-                    }
                 }
                 let nodes = SceneDagCounter::local_nodes_of(settings.format, &pyramid, level);
                 Ok(Baked::Map {
                     level,
-                    key,
                     bytes,
                     nodes,
                     states: (sample > 0).then_some(states),

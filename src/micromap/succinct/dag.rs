@@ -50,8 +50,6 @@
 //! `tree` = every serialized bit (header, root, nodes); `values` = the inline leaf states in the
 //! order their references appear (the root's first, then node 0's children, ...).
 
-use rustc_hash::FxHashMap;
-
 use crate::micromap::index::Level;
 use crate::micromap::micromaps::{Micromaps, OmmIndex};
 use crate::micromap::state::{Format, OpacityState};
@@ -78,10 +76,24 @@ pub const fn ref_width(format: Format, n: u64) -> u32 {
 }
 
 /// Hash-consing of nodes while maps are added.
+///
+/// Memory: each node's four references once, in `nodes` (16 bytes), and its id in a hash
+/// table that finds it by those references (4 bytes and a control byte a slot, at most 7/8
+/// full: 6–11 bytes a node). A map from the references to the id would store them twice
+/// (21 bytes a slot: 24–48 bytes a node), which at a million level-10 maps is most of the
+/// bake's memory.
 struct Interner {
     states: u32,
     nodes: Vec<[u32; 4]>,
-    ids: FxHashMap<[u32; 4], u32>,
+    /// Node ids, hashed by `nodes[id]`.
+    ids: hashbrown::HashTable<u32>,
+}
+
+/// The hash of a node's references.
+#[inline]
+fn node_hash(node: &[u32; 4]) -> u64 {
+    use std::hash::BuildHasher;
+    rustc_hash::FxBuildHasher.hash_one(node)
 }
 
 impl Interner {
@@ -89,7 +101,27 @@ impl Interner {
         Interner {
             states: leaf_refs(format) as u32,
             nodes: Vec::new(),
-            ids: FxHashMap::default(),
+            ids: hashbrown::HashTable::new(),
+        }
+    }
+
+    /// The id of node `key`, stored first if it is new.
+    #[inline]
+    fn intern(&mut self, key: [u32; 4]) -> u32 {
+        let nodes = &mut self.nodes;
+        let entry = self.ids.entry(
+            node_hash(&key),
+            |&id| nodes[id as usize] == key,
+            |&id| node_hash(&nodes[id as usize]),
+        );
+        match entry {
+            hashbrown::hash_table::Entry::Occupied(e) => *e.get(),
+            hashbrown::hash_table::Entry::Vacant(e) => {
+                let id = nodes.len() as u32;
+                nodes.push(key);
+                e.insert(id);
+                id
+            }
         }
     }
 
@@ -108,12 +140,7 @@ impl Interner {
         let mut global: Vec<u32> = Vec::with_capacity(local.nodes.len());
         let map = |r: u32, global: &[u32]| if r < s { r } else { global[(r - s) as usize] };
         for node in &local.nodes {
-            let key = node.map(|r| map(r, &global));
-            let next = self.nodes.len() as u32;
-            let id = *self.ids.entry(key).or_insert(next);
-            if id == next {
-                self.nodes.push(key);
-            }
+            let id = self.intern(node.map(|r| map(r, &global)));
             global.push(s + id);
         }
         map(local.root, &global)
@@ -627,7 +654,21 @@ impl SceneDagCounter {
     /// [`local_nodes`](Self::local_nodes) with this counter's format): the same as
     /// [`add`](Self::add) of its states. O(its mixed nodes).
     pub fn add_local(&mut self, local: &LocalNodes) {
-        self.interner.add_local(local);
+        self.intern_local(local);
+        self.count_map();
+    }
+
+    /// Interns a map's nodes without counting it as a map, and returns its root reference.
+    /// Nodes are hash-consed, so two maps of one level have the same root exactly when their
+    /// states are the same: `(level, root)` is an exact identity of a map, for 4 bytes
+    /// instead of an encoding. Interning a map a second time stores nothing. O(its mixed
+    /// nodes).
+    pub fn intern_local(&mut self, local: &LocalNodes) -> u32 {
+        self.interner.add_local(local)
+    }
+
+    /// Counts one more unique map, whose nodes [`intern_local`](Self::intern_local) stored.
+    pub fn count_map(&mut self) {
         self.maps += 1;
     }
 
@@ -854,5 +895,60 @@ impl SceneDag {
             ref_width: self.pool.width,
             bits: self.bits(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::HashMap;
+
+    use super::*;
+
+    /// `(level, root)` is how the size-only bake finds repeated maps without keeping them:
+    /// against the states themselves (the naive key), two maps of one level get the same root
+    /// exactly when their states are equal, and interning a map again stores no node. A map
+    /// and its copy one level deeper (every state four times) do share a root, which is why
+    /// the level is part of the key.
+    #[test]
+    fn a_root_identifies_a_map_of_its_level_exactly() {
+        use OpacityState::{Opaque as O, Transparent as T, UnknownOpaque as U};
+        let quarters = [[O; 4], [T; 4], [O, T, O, T], [T, T, O, U], [U, O, O, O]];
+        let level = Level::new(2).unwrap();
+        let mut dag = SceneDagCounter::new(Format::FourState);
+        let mut root_of: HashMap<Vec<OpacityState>, u32> = HashMap::new();
+        let mut states_of: HashMap<u32, Vec<OpacityState>> = HashMap::new();
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..800 {
+            let mut states = Vec::new();
+            for _ in 0..4 {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                states.extend(quarters[(seed % quarters.len() as u64) as usize]);
+            }
+            let local = SceneDagCounter::local_nodes(Format::FourState, &states, level).unwrap();
+            let nodes = dag.nodes();
+            let root = dag.intern_local(&local);
+            match root_of.get(&states) {
+                Some(&first) => {
+                    assert_eq!(root, first, "a repeat of {states:?} got another root");
+                    assert_eq!(dag.nodes(), nodes, "a repeat stored nodes");
+                }
+                None => {
+                    if let Some(other) = states_of.get(&root) {
+                        panic!("{states:?} and {other:?} share root {root}");
+                    }
+                    root_of.insert(states.clone(), root);
+                    states_of.insert(root, states);
+                }
+            }
+        }
+        assert!(root_of.len() > 100, "only {} distinct maps", root_of.len());
+        // Level 3, each state of a level-2 map four times: the same tree, the same root.
+        let (states, &root) = root_of.iter().find(|(s, _)| s.contains(&U)).unwrap();
+        let deeper: Vec<OpacityState> = states.iter().flat_map(|&s| [s; 4]).collect();
+        let local =
+            SceneDagCounter::local_nodes(Format::FourState, &deeper, Level::new(3).unwrap());
+        assert_eq!(dag.intern_local(&local.unwrap()), root);
     }
 }
