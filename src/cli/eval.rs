@@ -234,7 +234,15 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         for w in written {
             println!("wrote {}", w.display());
         }
-        return Ok(ExitCode::SUCCESS);
+        // Every point that could be measured is written; a failed one fails the command.
+        for f in &report.failures {
+            eprintln!("error: {} cards, {}: {}", f.cards, f.method, f.error);
+        }
+        return Ok(if report.failures.is_empty() {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::FAILURE
+        });
     }
     let Some(spec) = args.scene.as_deref() else {
         bail!("eval needs a SCENE (a .gltf/.glb file or `builtin`), or --scale");

@@ -88,6 +88,19 @@ pub struct ScalePoint {
     pub fallbacks_per_frame: f64,
 }
 
+/// A (forest, method) point that could not be measured, and why: the run goes on without it,
+/// so one method past a device limit (a blob past the storage bindings, say) loses nothing
+/// else.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ScaleFailure {
+    /// Leaf cards.
+    pub cards: usize,
+    /// The method.
+    pub method: Method,
+    /// The error, as the command line would print it.
+    pub error: String,
+}
+
 /// A finished scaling run.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ScaleReport {
@@ -101,6 +114,8 @@ pub struct ScaleReport {
     pub unavailable: Vec<Unavailable>,
     /// The points.
     pub points: Vec<ScalePoint>,
+    /// The points that failed, with their errors (not in `points`, the CSV or the plots).
+    pub failures: Vec<ScaleFailure>,
     /// Wall time, seconds.
     pub seconds: f64,
 }
@@ -129,17 +144,29 @@ pub(crate) fn forest_bytes(
     }
 }
 
-/// Runs the scaling measurement. Errors: a card count past the generator's maximum, no GPU
-/// with the GPU tracer, a GPU failure.
+/// Runs the scaling measurement on `options.tracer`'s default device ([`run_scale_on`]).
 pub fn run_scale(
     options: &ScaleOptions,
     progress: &(dyn Fn(&Progress) + Sync),
 ) -> Result<ScaleReport, EvalError> {
     check_cards(&options.cards)?;
     crate::trace::check_size(options.size.0, options.size.1)?;
+    run_scale_on(&Device::open(options.tracer)?, options, progress)
+}
+
+/// Runs the scaling measurement on `tracer_device` (`options.tracer` is not read). A method
+/// whose point fails (its scene does not fit the device, its frames fail) is recorded in
+/// [`ScaleReport::failures`] and the run goes on. Errors: a card count past the generator's
+/// maximum, a forest that cannot be generated, loaded or baked.
+pub fn run_scale_on(
+    tracer_device: &Device,
+    options: &ScaleOptions,
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> Result<ScaleReport, EvalError> {
+    check_cards(&options.cards)?;
+    crate::trace::check_size(options.size.0, options.size.1)?;
     let start = Instant::now();
-    let tracer_device = Device::open(options.tracer)?;
-    let (device, timing) = device_lines(&tracer_device);
+    let (device, timing) = device_lines(tracer_device);
     let (available, unavailable) = methods();
     let total = options.cards.len() * (1 + available.len());
     let mut done = 0;
@@ -147,7 +174,7 @@ pub fn run_scale(
         done += 1;
         progress(&Progress { done, total, label });
     };
-    let mut points = Vec::new();
+    let (mut points, mut failures) = (Vec::new(), Vec::new());
     for &cards in &options.cards {
         let scene = load_slice(
             &forest_bytes(cards, options.variety, options.seed)?,
@@ -172,40 +199,55 @@ pub fn run_scale(
             let bake = method
                 .micromap_format()
                 .and_then(|f| bakes.iter().find(|b| b.0 == f).map(|b| &b.1));
-            let flat = TraceScene::with_geometry(
-                geometry.clone(),
-                &scene,
-                method,
-                bake.map(|b| &b.micromaps),
-            )?;
-            let camera = flat.default_camera();
-            let (memory_bytes, geometry_bytes) = (flat.memory.total(), flat.geometry_bytes());
-            let blob_words = flat.blob.len();
-            let blob_bindings = tracer_device
-                .context()
-                .map_or(0, |ctx| ctx.blob_bindings(blob_words));
-            let f = frames_of(
-                &tracer_device,
-                flat,
-                &camera,
-                options.size,
-                options.warmup,
-                options.frames,
-            )?;
-            points.push(ScalePoint {
-                cards,
-                triangles: scene.triangles.len(),
-                method,
-                bake_ms: bake.map(|b| b.seconds * 1e3),
-                memory_bytes,
-                geometry_bytes,
-                frame_ms: f.summary.median_ms,
-                blob_bytes: 4 * blob_words as u64,
-                blob_bindings,
-                anyhit_per_frame: f.counters.any_hits,
-                fallbacks_per_frame: f.counters.fallbacks,
-            });
-            step(format!("{cards} cards: {method} frames"));
+            let point = || -> Result<ScalePoint, EvalError> {
+                let flat = TraceScene::with_geometry(
+                    geometry.clone(),
+                    &scene,
+                    method,
+                    bake.map(|b| &b.micromaps),
+                )?;
+                let camera = flat.default_camera();
+                let (memory_bytes, geometry_bytes) = (flat.memory.total(), flat.geometry_bytes());
+                let blob_words = flat.blob.len();
+                let blob_bindings = tracer_device
+                    .context()
+                    .map_or(0, |ctx| ctx.blob_bindings(blob_words));
+                let f = frames_of(
+                    tracer_device,
+                    flat,
+                    &camera,
+                    options.size,
+                    options.warmup,
+                    options.frames,
+                )?;
+                Ok(ScalePoint {
+                    cards,
+                    triangles: scene.triangles.len(),
+                    method,
+                    bake_ms: bake.map(|b| b.seconds * 1e3),
+                    memory_bytes,
+                    geometry_bytes,
+                    frame_ms: f.summary.median_ms,
+                    blob_bytes: 4 * blob_words as u64,
+                    blob_bindings,
+                    anyhit_per_frame: f.counters.any_hits,
+                    fallbacks_per_frame: f.counters.fallbacks,
+                })
+            };
+            match point() {
+                Ok(p) => {
+                    points.push(p);
+                    step(format!("{cards} cards: {method} frames"));
+                }
+                Err(e) => {
+                    failures.push(ScaleFailure {
+                        cards,
+                        method,
+                        error: e.to_string(),
+                    });
+                    step(format!("{cards} cards: {method} failed"));
+                }
+            }
         }
     }
     Ok(ScaleReport {
@@ -214,6 +256,7 @@ pub fn run_scale(
         options: options.clone(),
         unavailable,
         points,
+        failures,
         seconds: start.elapsed().as_secs_f64(),
     })
 }

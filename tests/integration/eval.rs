@@ -410,3 +410,90 @@ fn the_pngs_are_the_panels_of_sweep_series() {
         .expect("a 4-state exact raw line");
     assert_eq!(raw4.points.len(), r.options.levels.len());
 }
+
+/// `eval --scale` keeps going past a method whose point fails: on a device whose blob bindings
+/// are shrunk so that eight of them hold the smaller blobs of a 20-card forest but not the
+/// larger (the 4-state methods carry the texture too), exactly the methods whose blob passes
+/// the eight bindings are failures, each naming its blob's size, every other method is
+/// measured, and the JSON written holds both.
+#[test]
+fn a_scale_run_records_a_failed_method_and_measures_the_rest() {
+    use ommscope::eval::scale::{ScaleOptions, run_scale_on, write_scale_outputs};
+    use ommscope::gpu::device::BLOB_PARTS;
+    use ommscope::tracer::Device;
+    let ctx = match GpuContext::new() {
+        Ok(ctx) => ctx,
+        Err(e) => {
+            if std::env::var("OMMSCOPE_REQUIRE_GPU").as_deref() == Ok("1") {
+                panic!("OMMSCOPE_REQUIRE_GPU=1 but no GPU: {e}");
+            }
+            eprintln!("SKIPPED: no GPU adapter ({e}); set OMMSCOPE_REQUIRE_GPU=1 to fail instead");
+            return;
+        }
+    };
+    let options = ScaleOptions {
+        cards: vec![20],
+        size: (32, 24),
+        frames: 1,
+        warmup: 0,
+        ..ScaleOptions::new(false)
+    };
+    // Each method's blob, from the CPU tracer (which binds nothing).
+    let sizes = run_scale_on(&Device::cpu(), &options, &|_| {}).expect("the CPU run");
+    assert!(sizes.failures.is_empty(), "{:?}", sizes.failures);
+    let blob = |m: Method| {
+        sizes
+            .points
+            .iter()
+            .find(|p| p.method == m)
+            .unwrap()
+            .blob_bytes
+    };
+    let least = sizes.points.iter().map(|p| p.blob_bytes).min().unwrap();
+    let shift = (2..30)
+        .find(|&s| 4 * (BLOB_PARTS as u64) << s >= least)
+        .unwrap();
+    let room = 4 * (BLOB_PARTS as u64) << shift;
+    let too_large: Vec<Method> = sizes
+        .points
+        .iter()
+        .filter(|p| p.blob_bytes > room)
+        .map(|p| p.method)
+        .collect();
+    assert!(!too_large.is_empty(), "every blob fits {room} bytes");
+
+    let device = Device::gpu(ctx.with_blob_part_shift(shift)).unwrap();
+    let report = run_scale_on(&device, &options, &|_| {}).expect("the run goes on");
+    let failed: Vec<Method> = report.failures.iter().map(|f| f.method).collect();
+    assert_eq!(
+        failed, too_large,
+        "failures within {room} bytes of bindings"
+    );
+    for f in &report.failures {
+        let bytes = blob(f.method).to_string();
+        assert!(
+            f.error.contains("blob") && f.error.contains(&bytes),
+            "{}: {}",
+            f.method,
+            f.error
+        );
+    }
+    let measured: Vec<Method> = report.points.iter().map(|p| p.method).collect();
+    let rest: Vec<Method> = sizes
+        .points
+        .iter()
+        .map(|p| p.method)
+        .filter(|m| !too_large.contains(m))
+        .collect();
+    assert_eq!(measured, rest);
+    assert!(report.points.iter().all(|p| p.frame_ms > 0.0));
+
+    let dir = std::env::temp_dir().join(format!("ommscope-scale-failures-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    write_scale_outputs(&report, &dir).expect("writes");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("scale.json")).unwrap()).unwrap();
+    assert_eq!(json["failures"].as_array().unwrap().len(), too_large.len());
+    assert_eq!(json["points"].as_array().unwrap().len(), rest.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}
