@@ -96,7 +96,11 @@ fn run_layout_scale(
     if let Some(v) = args.variety {
         options.variety = (v > 0).then_some(v);
     }
-    let report = layout_scale::run_layout_scale(&options, progress)?;
+    // Written after every point (atomically), so that a long run stopped or failed late keeps
+    // the points it measured.
+    let report = layout_scale::run_layout_scale_with(&options, progress, &mut |so_far| {
+        layout_scale::write_layout_scale_outputs(so_far, &args.out).map(|_| ())
+    })?;
     bar.finish_and_clear();
     let written = layout_scale::write_layout_scale_outputs(&report, &args.out)?;
     println!(

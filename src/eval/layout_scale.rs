@@ -150,6 +150,18 @@ pub fn run_layout_scale(
     options: &LayoutScaleOptions,
     progress: &(dyn Fn(&Progress) + Sync),
 ) -> Result<LayoutScaleReport, EvalError> {
+    run_layout_scale_with(options, progress, &mut |_| Ok(()))
+}
+
+/// [`run_layout_scale`], handing `measured` the report so far after each point (its points
+/// up to that one, its time so far), so that a caller can write it out as it goes: a run of
+/// hours that fails, or is stopped, at its last point keeps the others. An error from
+/// `measured` stops the run.
+pub fn run_layout_scale_with(
+    options: &LayoutScaleOptions,
+    progress: &(dyn Fn(&Progress) + Sync),
+    measured: &mut dyn FnMut(&LayoutScaleReport) -> Result<(), EvalError>,
+) -> Result<LayoutScaleReport, EvalError> {
     super::scale::check_cards(&options.cards)?;
     if let Some(&t) = options.threads.iter().find(|&&t| t == 0 || t > 1024) {
         return Err(EvalError::Options(format!(
@@ -208,15 +220,24 @@ pub fn run_layout_scale(
                     layouts: sizes.layouts,
                     lookup_ns,
                 });
+                measured(&report(options, &points, start))?;
             }
         }
     }
-    Ok(LayoutScaleReport {
+    Ok(report(options, &points, start))
+}
+
+fn report(
+    options: &LayoutScaleOptions,
+    points: &[LayoutScalePoint],
+    start: Instant,
+) -> LayoutScaleReport {
+    LayoutScaleReport {
         machine: crate::bench::machine_description(),
         options: options.clone(),
-        points,
+        points: points.to_vec(),
         seconds: start.elapsed().as_secs_f64(),
-    })
+    }
 }
 
 /// Look-up time per layout over `sample` (raw first, then [`Layout::LOSSLESS`]), on this

@@ -86,7 +86,7 @@ fn a_size_only_bake_stops_when_cancelled_and_reports_its_memory() {
 #[test]
 fn the_layout_scale_run_measures_each_point_and_writes_its_outputs() {
     use ommscope::eval::layout_scale::{
-        LayoutScaleOptions, run_layout_scale, table, write_layout_scale_outputs,
+        LayoutScaleOptions, run_layout_scale_with, table, write_layout_scale_outputs,
     };
     let options = LayoutScaleOptions {
         cards: vec![20],
@@ -99,12 +99,23 @@ fn the_layout_scale_run_measures_each_point_and_writes_its_outputs() {
         threads: vec![1, 2],
         format: Format::FourState,
     };
-    let report = run_layout_scale(&options, &|_| {}).unwrap();
+    // The report so far after each point (what the command writes as it goes).
+    let mut so_far: Vec<Vec<String>> = Vec::new();
+    let report = run_layout_scale_with(&options, &|_| {}, &mut |r| {
+        so_far.push(r.points.iter().map(|p| format!("{p:?}")).collect());
+        Ok(())
+    })
+    .unwrap();
     assert_eq!(
         report.points.len(),
         4,
         "one point per level and thread count"
     );
+    let all: Vec<String> = report.points.iter().map(|p| format!("{p:?}")).collect();
+    assert_eq!(so_far.len(), 4, "one report per point");
+    for (k, points) in so_far.iter().enumerate() {
+        assert_eq!(points[..], all[..=k], "the report after point {k}");
+    }
     for pair in report.points.chunks(2) {
         // The thread count changes the time, never the bytes.
         assert_eq!(
