@@ -184,8 +184,9 @@ impl Bilinear {
         }
     }
 
+    /// The patch's value at `p`.
     #[inline]
-    fn at(&self, p: DVec2) -> f64 {
+    pub fn at(&self, p: DVec2) -> f64 {
         let q = p - self.origin;
         self.a + self.b * q.x + self.c * q.y + self.d * q.x * q.y
     }

@@ -845,8 +845,9 @@ impl<'a> TriangleBaker<'a> {
 
     /// The verdict on the part of triangle `q` inside a mixed square; `None` when the triangle
     /// only comes within the margin of it (the neighbouring squares' margins cover that). The
-    /// triangle is clipped only where it crosses the square's edges (a clip that keeps every
-    /// vertex would return it whole, in order).
+    /// triangle is clipped only where it crosses the square's edges and two cheaper proofs
+    /// leave the verdict open ([`straddle_verdict`](Self::straddle_verdict)); a clip that
+    /// keeps every vertex would return it whole, in order.
     fn mixed_square(&self, q: &[DVec2; 3], i: i64, j: i64) -> Option<Verdict> {
         let Some(texture) = &self.test.texture else {
             return Some(Verdict::Mixed);
@@ -854,20 +855,76 @@ impl<'a> TriangleBaker<'a> {
         if texture.filter == Filter::Nearest {
             return Some(Verdict::Mixed);
         }
-        if inside_square(q, i as f64, j as f64) {
-            return Some(self.patch_verdict(texture, q, i, j));
+        let (x, y) = (i as f64, j as f64);
+        let inside = q.map(|p| inside_square(std::slice::from_ref(&p), x, y));
+        if !inside.contains(&true) {
+            // No vertex inside: the part may be empty, and only the clip tells.
+            let part = Polygon::triangle(q).clip_to_square(x, y);
+            if part.is_empty() {
+                return None;
+            }
+            return Some(self.patch_verdict(&self.square_patch(texture, i, j), part.points()));
         }
-        let part = Polygon::triangle(q).clip_to_square(i as f64, j as f64);
-        if part.is_empty() {
-            return None;
+        let patch = self.square_patch(texture, i, j);
+        if !inside.contains(&false) {
+            return Some(self.patch_verdict(&patch, q));
         }
-        Some(self.patch_verdict(texture, part.points(), i, j))
+        if let Some(verdict) = self.straddle_verdict(&patch, q, inside, (x, y)) {
+            return Some(verdict);
+        }
+        let part = Polygon::triangle(q).clip_to_square(x, y);
+        Some(self.patch_verdict(&patch, part.points()))
     }
 
-    /// The verdict of square `(i, j)`'s patch over the convex polygon `part` inside it.
-    fn patch_verdict(&self, texture: &AlphaTexture, part: &[DVec2], i: i64, j: i64) -> Verdict {
+    /// The verdict on the part of triangle `q` inside square `(x, y)`, which `q` crosses with
+    /// its vertices `inside` (at least one) in the square, where two proofs cheaper than the
+    /// clip give it (`None`: clip):
+    ///
+    /// - the vertices inside are vertices of the clipped part as they are (a clip copies the
+    ///   vertices it keeps), so patch values among them on both sides of the cutoff's margins
+    ///   are what the clip's range would find: mixed;
+    /// - the part lies in the rectangle where `q`'s bounding box meets the square, and a
+    ///   bilinear patch's extremes over an axis-aligned rectangle are at its corners, so a
+    ///   range of those four values that is surely opaque (transparent) is the part's too.
+    fn straddle_verdict(
+        &self,
+        (patch, m): &(Bilinear, f64),
+        q: &[DVec2; 3],
+        inside: [bool; 3],
+        (x, y): (f64, f64),
+    ) -> Option<Verdict> {
+        let (mut not_opaque, mut not_transparent) = (false, false);
+        for (&p, _) in q.iter().zip(inside).filter(|(_, k)| *k) {
+            let f = patch.at(p);
+            not_opaque |= f < self.cutoff + m;
+            not_transparent |= f > self.cutoff - m;
+        }
+        if not_opaque && not_transparent {
+            return Some(Verdict::Mixed);
+        }
+        let (lo, hi) = bounds(q);
+        let (x0, x1) = (lo.x.max(x), hi.x.min(x + 1.0));
+        let (y0, y1) = (lo.y.max(y), hi.y.min(y + 1.0));
+        let corners = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)];
+        let values = corners.map(|(cx, cy)| patch.at(DVec2::new(cx, cy)));
+        if values.iter().all(|&f| f >= self.cutoff + m) {
+            Some(Verdict::Opaque)
+        } else if values.iter().all(|&f| f <= self.cutoff - m) {
+            Some(Verdict::Transparent)
+        } else {
+            None
+        }
+    }
+
+    /// Square `(i, j)`'s bilinear patch and the alpha margin for its corners' spread.
+    fn square_patch(&self, texture: &AlphaTexture, i: i64, j: i64) -> (Bilinear, f64) {
         let (corners, m) = self.square_corners(texture, i, j);
-        let (lo, hi) = Bilinear::new(i as f64, j as f64, corners).range_of(part);
+        (Bilinear::new(i as f64, j as f64, corners), m)
+    }
+
+    /// The verdict of a square's patch (and margin) over the convex polygon `part` inside it.
+    fn patch_verdict(&self, (patch, m): &(Bilinear, f64), part: &[DVec2]) -> Verdict {
+        let (lo, hi) = patch.range_of(part);
         if lo >= self.cutoff + m {
             Verdict::Opaque
         } else if hi <= self.cutoff - m {
@@ -1179,6 +1236,90 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The straddle proofs give what the clip gives: on triangles across a square's edges
+    /// (corners on the edges, and a hair either side of them, included), the verdict on a
+    /// mixed square equals that of the patch's range over the clipped triangle, and the
+    /// proofs decide a good share of them without the clip (each of mixed, opaque and
+    /// transparent some hundreds of times).
+    #[test]
+    fn the_straddle_proofs_agree_with_the_clip() {
+        use crate::micromap::alpha::{AlphaTexture, UNORM8_VALUES, Wrap};
+        let n = 16u32;
+        let codes: Vec<u8> = (0..n * n)
+            .map(|i| {
+                let (x, y) = ((i % n) as f32, (i / n) as f32);
+                let edge = 8.0 + 3.0 * (y / 3.0).sin();
+                (128.0 + (x - edge) * 16.0).clamp(0.0, 255.0) as u8
+            })
+            .collect();
+        let texture = AlphaTexture {
+            width: n,
+            height: n,
+            texels: Texels::Unorm8 {
+                codes: &codes,
+                values: &UNORM8_VALUES,
+            },
+            wrap_s: Wrap::ClampToEdge,
+            wrap_t: Wrap::ClampToEdge,
+            filter: Filter::Bilinear,
+        };
+        let test = AlphaTest {
+            texture: Some(texture),
+            constant: 1.0,
+            cutoff: 0.5,
+        };
+        // A large UV magnitude: margins wide enough that values fall inside them.
+        let baker = TriangleBaker::new(test, 3000.0);
+        let grid = baker.grid_view().unwrap();
+        // The clip, always: what `mixed_square` did before the proofs.
+        let by_clip = |q: &[DVec2; 3], i: i64, j: i64| {
+            let part = Polygon::triangle(q).clip_to_square(i as f64, j as f64);
+            (!part.is_empty()).then(|| {
+                let patch = baker.square_patch(&texture, i, j);
+                baker.patch_verdict(&patch, part.points())
+            })
+        };
+        let mut rng = SmallRng::seed_from_u64(21);
+        let hairs = [0.0, 1e-12, -1e-12, 1e-6, -1e-6];
+        let (mut straddling, mut proven) = (0, [0u32; 3]);
+        for _ in 0..200_000 {
+            let (i, j) = (rng.random_range(2..14i64), rng.random_range(0..16i64));
+            if grid.class(i, j) != SquareClass::Mixed {
+                continue;
+            }
+            let mut coordinate = |base: i64| {
+                let x = base as f64 + rng.random_range(-0.4..1.4);
+                if rng.random_range(0..3) == 0 {
+                    x.round() + hairs[rng.random_range(0..hairs.len())]
+                } else {
+                    x
+                }
+            };
+            let q = [0, 1, 2].map(|_| DVec2::new(coordinate(i), coordinate(j)));
+            let (x, y) = (i as f64, j as f64);
+            let inside = q.map(|p| inside_square(std::slice::from_ref(&p), x, y));
+            let expected = by_clip(&q, i, j);
+            assert_eq!(
+                baker.mixed_square(&q, i, j),
+                expected,
+                "{q:?} in ({i}, {j})"
+            );
+            if inside.contains(&true) && inside.contains(&false) {
+                straddling += 1;
+                let patch = baker.square_patch(&texture, i, j);
+                if let Some(v) = baker.straddle_verdict(&patch, &q, inside, (x, y)) {
+                    assert_eq!(Some(v), expected, "{q:?} in ({i}, {j})");
+                    proven[v as usize] += 1;
+                }
+            }
+        }
+        assert!(straddling > 10_000, "{straddling} straddling triangles");
+        assert!(
+            proven.iter().all(|&p| p > 300),
+            "proven {proven:?} of {straddling}"
+        );
     }
 
     #[test]
