@@ -439,26 +439,53 @@ fn corner_set(c0: &[u32], c1: &[u32], g0: usize, g1: usize) -> Vec<u32> {
 /// row, the element-wise extremes of its corner rows, then per tile column the extremes over
 /// its corner columns, read from running extremes over 8 columns where those are one
 /// contiguous run of 8 to 16 (everywhere but at mirrored and clamped borders). Every pass is
-/// element-wise over a texel row, so it vectorises; tile rows in parallel.
-fn tile_ranges<T: Copy + PartialOrd + Send + Sync>(
+/// element-wise over a texel row, out of place, so it vectorises; tile rows in parallel, each
+/// written in place.
+fn tile_ranges<T: Copy + PartialOrd + Send + Sync + Default>(
     texels: &[T],
     w: usize,
     tile_rows: &[Vec<u32>],
     tile_columns: &[Vec<u32>],
 ) -> Vec<(T, T)> {
-    /// `d[x]` becomes the extreme of `d[x..x + 8]` (for `x + 8 <= d.len()`).
-    fn over_eight<T: Copy>(d: &mut [T], f: impl Fn(T, T) -> T + Copy) {
-        for step in [1, 2, 4] {
-            for x in 0..d.len().saturating_sub(step) {
-                d[x] = f(d[x], d[x + step]);
+    /// `out[x]` becomes the extreme of `d[x..x + 8]`, for every `x + 8 <= d.len()`: three
+    /// passes of pairs at distances 1, 2 and 4, each from one buffer into the other.
+    fn over_eight<T: Copy>(d: &[T], out: &mut Vec<T>, scratch: &mut Vec<T>, f: impl Fn(T, T) -> T) {
+        let pairs = |from: &[T], to: &mut Vec<T>, step: usize| {
+            to.clear();
+            if from.len() > step {
+                to.extend(from.iter().zip(&from[step..]).map(|(&a, &b)| f(a, b)));
             }
-        }
+        };
+        pairs(d, out, 1);
+        pairs(out, scratch, 2);
+        pairs(scratch, out, 4);
     }
-    let per_row: Vec<Vec<(T, T)>> = tile_rows
-        .par_iter()
-        .map_init(
-            || (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
-            |(lo, hi, lo8, hi8): &mut (Vec<T>, Vec<T>, Vec<T>, Vec<T>), rows| {
+    /// A tile column's corner columns: a contiguous run `a..=b` of 8 to 16 (read from the
+    /// running extremes at `a` and `b - 7`), or any other set (read one by one).
+    enum Columns<'c> {
+        Run(usize, usize),
+        Set(&'c [u32]),
+    }
+    let columns: Vec<Columns> = tile_columns
+        .iter()
+        .map(|cols| {
+            let (a, b) = (cols[0] as usize, cols[cols.len() - 1] as usize);
+            if b - a + 1 == cols.len() && (8..=16).contains(&cols.len()) {
+                Columns::Run(a, b)
+            } else {
+                Columns::Set(cols)
+            }
+        })
+        .collect();
+    let tw = tile_columns.len();
+    let mut ranges = vec![(T::default(), T::default()); tw * tile_rows.len()];
+    ranges
+        .par_chunks_mut(tw.max(1))
+        .zip(tile_rows)
+        .for_each_init(
+            || (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+            |(lo, hi, lo8, hi8, scratch): &mut (Vec<T>, Vec<T>, Vec<T>, Vec<T>, Vec<T>),
+             (out, rows)| {
                 let row = |r: u32| &texels[r as usize * w..][..w];
                 lo.clear();
                 lo.extend_from_slice(row(rows[0]));
@@ -477,30 +504,22 @@ fn tile_ranges<T: Copy + PartialOrd + Send + Sync>(
                         *h = high(high(*h, high(a, b)), high(c, d));
                     }
                 }
-                lo8.clear();
-                lo8.extend_from_slice(lo);
-                hi8.clear();
-                hi8.extend_from_slice(hi);
-                over_eight(lo8, low);
-                over_eight(hi8, high);
-                tile_columns
-                    .iter()
-                    .map(|cols| {
-                        let (a, b) = (cols[0] as usize, cols[cols.len() - 1] as usize);
-                        if b - a + 1 == cols.len() && (8..=16).contains(&cols.len()) {
-                            (low(lo8[a], lo8[b - 7]), high(hi8[a], hi8[b - 7]))
-                        } else {
-                            let first = (lo[a], hi[a]);
+                over_eight(lo, lo8, scratch, low);
+                over_eight(hi, hi8, scratch, high);
+                for (o, cols) in out.iter_mut().zip(&columns) {
+                    *o = match *cols {
+                        Columns::Run(a, b) => (low(lo8[a], lo8[b - 7]), high(hi8[a], hi8[b - 7])),
+                        Columns::Set(cols) => {
+                            let first = (lo[cols[0] as usize], hi[cols[0] as usize]);
                             cols.iter().fold(first, |(l, h), &c| {
                                 (low(l, lo[c as usize]), high(h, hi[c as usize]))
                             })
                         }
-                    })
-                    .collect()
+                    };
+                }
             },
-        )
-        .collect();
-    per_row.into_iter().flatten().collect()
+        );
+    ranges
 }
 
 /// The pyramid over `tw × th` tiles of ranges `ranges` (row-major): each level's classes by
