@@ -171,12 +171,12 @@ impl BakeJob {
                 Ok(event) => out.push(event),
                 Err(TryRecvError::Empty) => return (out, false),
                 Err(TryRecvError::Disconnected) => {
-                    if let Some(thread) = self.thread.take() {
-                        if thread.join().is_err() {
-                            out.push(JobEvent::Failed(
-                                "the bake thread panicked (see the log)".to_owned(),
-                            ));
-                        }
+                    if let Some(thread) = self.thread.take()
+                        && thread.join().is_err()
+                    {
+                        out.push(JobEvent::Failed(
+                            "the bake thread panicked (see the log)".to_owned(),
+                        ));
                     }
                     return (out, true);
                 }
@@ -190,12 +190,12 @@ impl BakeJob {
         while let Ok(event) = self.events.recv() {
             out.push(event);
         }
-        if let Some(thread) = self.thread.take() {
-            if thread.join().is_err() {
-                out.push(JobEvent::Failed(
-                    "the bake thread panicked (see the log)".to_owned(),
-                ));
-            }
+        if let Some(thread) = self.thread.take()
+            && thread.join().is_err()
+        {
+            out.push(JobEvent::Failed(
+                "the bake thread panicked (see the log)".to_owned(),
+            ));
         }
         out
     }

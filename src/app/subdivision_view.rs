@@ -178,11 +178,11 @@ impl SubdivisionView {
         }
         let mut level = selection.level.get();
         let response = ui.add(egui::Slider::new(&mut level, 0..=12).text("level shown"));
-        if response.changed() {
-            if let Ok(l) = Level::new(level) {
-                selection.level = l;
-                selection.level_follows_bake = l == baked;
-            }
+        if response.changed()
+            && let Ok(l) = Level::new(level)
+        {
+            selection.level = l;
+            selection.level_follows_bake = l == baked;
         }
         if ui
             .add_enabled(
@@ -270,15 +270,15 @@ impl SubdivisionView {
         if response.hovered() {
             let (zoom_delta, scroll) = ui.input(|i| (i.zoom_delta(), i.smooth_scroll_delta().y));
             let factor = zoom_delta * (scroll / 200.0).exp();
-            if factor != 1.0 {
-                if let Some(p) = response.hover_pos() {
-                    let before = self.transform(rect, base);
-                    let uv = before.to_uv(p);
-                    self.zoom = (self.zoom * factor).clamp(0.25, 1.0e5);
-                    let after = self.transform(rect, base);
-                    let moved = after.to_screen([uv[0] as f64, uv[1] as f64]);
-                    self.pan += p - moved;
-                }
+            if factor != 1.0
+                && let Some(p) = response.hover_pos()
+            {
+                let before = self.transform(rect, base);
+                let uv = before.to_uv(p);
+                self.zoom = (self.zoom * factor).clamp(0.25, 1.0e5);
+                let after = self.transform(rect, base);
+                let moved = after.to_screen([uv[0] as f64, uv[1] as f64]);
+                self.pan += p - moved;
             }
         }
         if response.dragged() {
@@ -288,12 +288,12 @@ impl SubdivisionView {
         self.canvas = Some(t);
 
         let level = ctx.selection.level;
-        if response.clicked() {
-            if let Some(p) = response.interact_pointer_pos() {
-                let [u, v] = t.to_uv(p);
-                if check_point(u, v).is_ok() {
-                    ctx.selection.point = Some([u.clamp(0.0, 1.0), v.clamp(0.0, 1.0)]);
-                }
+        if response.clicked()
+            && let Some(p) = response.interact_pointer_pos()
+        {
+            let [u, v] = t.to_uv(p);
+            if check_point(u, v).is_ok() {
+                ctx.selection.point = Some([u.clamp(0.0, 1.0), v.clamp(0.0, 1.0)]);
             }
         }
         if let Some(p) = response.hover_pos() {

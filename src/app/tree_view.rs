@@ -380,16 +380,16 @@ fn draw_tree(
     } else {
         let mut v = vec![0];
         for &t in &highlight.path {
-            if let Some(n) = nodes.get(t) {
-                if n.internal {
-                    v.extend(n.children);
-                }
+            if let Some(n) = nodes.get(t)
+                && n.internal
+            {
+                v.extend(n.children);
             }
         }
-        if highlight.path.len() <= 1 {
-            if let Some(root) = nodes.first().filter(|n| n.internal) {
-                v.extend(root.children);
-            }
+        if highlight.path.len() <= 1
+            && let Some(root) = nodes.first().filter(|n| n.internal)
+        {
+            v.extend(root.children);
         }
         v.sort_unstable();
         v.dedup();

@@ -273,7 +273,8 @@ pub fn run_with_stop(
                 steps.step(format!("{here}: layouts"))?;
 
                 // State sets: the bake's own (every lossless layout), then each lossy one.
-                let mut sets: Vec<(&Micromaps, Accuracy, Vec<(Method, Measured)>)> = Vec::new();
+                type Timed = Vec<(Method, Measured)>;
+                let mut sets: Vec<(&Micromaps, Accuracy, Timed)> = Vec::new();
                 let set_maps = std::iter::once(maps).chain(
                     results
                         .iter()

@@ -6,14 +6,14 @@
 //!
 //! ## Pipeline
 //!
-//! The distinct bake inputs (material, level, UVs: [`super::bake::distinct_jobs`]) are baked a
+//! The distinct bake inputs (material, level, UVs: `scene::bake::distinct_jobs`) are baked a
 //! batch at a time, in parallel within a batch. Each baked map is then, in input order:
 //!
 //! 1. a **special index** when uniform (no bytes in any layout);
 //! 2. else its nodes are interned in the scene-wide dag ([`SceneDagCounter`]), and it is looked
 //!    up among the distinct maps seen so far by its level and **dag root**: the nodes are
 //!    hash-consed, so equal roots of one level are equal maps, and reuse is found exactly, as
-//!    [`MicromapsBuilder`](crate::micromap::micromaps::MicromapsBuilder) finds it on the raw
+//!    [`MicromapsBuilder`] finds it on the raw
 //!    bytes (a repeat's nodes are all there already: interning it stores nothing);
 //! 3. a new map has its bytes counted in every lossless layout ([`Layout::LOSSLESS`], each map
 //!    rounded up to whole bytes as `stats` does); a repeat adds its bytes to the totals

@@ -545,7 +545,7 @@ fn huge_magnitudes_with_no_flat_square_leave_nothing_decidable_and_take_the_text
     // its range and the whole bake takes the texture's lean at once.
     let texels: Vec<f32> = (0..SIZE * SIZE)
         .map(|k| {
-            if (k % SIZE + k / SIZE) % 2 == 0 {
+            if (k % SIZE + k / SIZE).is_multiple_of(2) {
                 0.4
             } else {
                 0.6

@@ -451,9 +451,9 @@ fn a_scale_run_records_a_failed_method_and_measures_the_rest() {
     };
     let least = sizes.points.iter().map(|p| p.blob_bytes).min().unwrap();
     let shift = (2..30)
-        .find(|&s| 4 * (BLOB_PARTS as u64) << s >= least)
+        .find(|&s| (4 * (BLOB_PARTS as u64)) << s >= least)
         .unwrap();
-    let room = 4 * (BLOB_PARTS as u64) << shift;
+    let room = (4 * (BLOB_PARTS as u64)) << shift;
     let too_large: Vec<Method> = sizes
         .points
         .iter()

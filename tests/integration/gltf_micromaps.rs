@@ -365,7 +365,7 @@ fn mirrored_instances_store_their_maps_in_the_files_corner_order() {
     let mirror = json!({ "scale": [-1.0, 1.0, 1.0], "translation": [3.0, 0.0, 0.0] });
     let plain = json!({ "translation": [-3.0, 0.0, 0.0] });
     // The oracle: the maps of the mesh drawn without mirroring, in the file's order.
-    let upright_path = dir.write("upright.glb", &masked_doc(&[plain.clone()]));
+    let upright_path = dir.write("upright.glb", &masked_doc(std::slice::from_ref(&plain)));
     let upright = load::load_path(&upright_path).unwrap();
     let upright_bake = bake_scene(&upright, &settings, &|_, _| {}).unwrap();
     let expected: Vec<Option<RawMicromap>> = upright_bake
@@ -557,7 +557,8 @@ fn broken_micromaps_are_errors_that_name_the_field() {
     let records = good_records();
     let usage = good_usage;
     type Edit = Box<dyn Fn(&mut Value)>;
-    let cases: Vec<(&str, Vec<u8>, Value, Edit, String, &str)> = vec![
+    type Case<'a> = (&'a str, Vec<u8>, Value, Edit, String, &'a str);
+    let cases: Vec<Case> = vec![
         (
             "level above 12",
             [record(0, 13, 1), record(1, 1, 2)].concat(),

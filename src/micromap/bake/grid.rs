@@ -435,6 +435,9 @@ fn corner_set(c0: &[u32], c1: &[u32], g0: usize, g1: usize) -> Vec<u32> {
     set
 }
 
+/// A tile row's running extremes (low, high), their extremes over 8 columns, and a scratch row.
+type RowBuffers<T> = (Vec<T>, Vec<T>, Vec<T>, Vec<T>, Vec<T>);
+
 /// Per tile (row-major), the lowest and highest texel its squares' corners read: per tile
 /// row, the element-wise extremes of its corner rows, then per tile column the extremes over
 /// its corner columns, read from running extremes over 8 columns where those are one
@@ -484,8 +487,7 @@ fn tile_ranges<T: Copy + PartialOrd + Send + Sync + Default>(
         .zip(tile_rows)
         .for_each_init(
             || (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()),
-            |(lo, hi, lo8, hi8, scratch): &mut (Vec<T>, Vec<T>, Vec<T>, Vec<T>, Vec<T>),
-             (out, rows)| {
+            |(lo, hi, lo8, hi8, scratch): &mut RowBuffers<T>, (out, rows)| {
                 let row = |r: u32| &texels[r as usize * w..][..w];
                 lo.clear();
                 lo.extend_from_slice(row(rows[0]));

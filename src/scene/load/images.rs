@@ -96,7 +96,7 @@ fn decode_one(
     } else {
         return Err(bad("it has neither a uri nor a bufferView".to_owned()));
     };
-    let image = decode_bytes(bytes, mime_type, json.uri.as_deref(), &files.limits).map_err(bad)?;
+    let image = decode_bytes(bytes, mime_type, json.uri.as_deref(), files.limits).map_err(bad)?;
     if image.width() == 0 || image.height() == 0 {
         return Err(bad("it has no texels".to_owned()));
     }

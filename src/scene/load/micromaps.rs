@@ -112,14 +112,15 @@ pub(super) fn read(
     let mut without = 0usize;
     let mut ignored = BTreeSet::new();
     // Per primitive, its lookup values, read once however many instances draw it.
-    let mut lookups: HashMap<(u32, u32), Option<(usize, Vec<i64>)>> = HashMap::new();
+    type Lookup = Option<(usize, Vec<i64>)>;
+    let mut lookups: HashMap<(u32, u32), Lookup> = HashMap::new();
     for draw in draws {
         let material = triangles
             .get(draw.first as usize)
             .and_then(|t| materials.get(t.material as usize));
         let masked = matches!(material.map(|m| m.alpha_mode), Some(AlphaMode::Mask { .. }));
         let key = (draw.mesh, draw.primitive);
-        if !lookups.contains_key(&key) {
+        if let std::collections::hash_map::Entry::Vacant(e) = lookups.entry(key) {
             let primitive = meshes
                 .get(draw.mesh as usize)
                 .and_then(|m| m.primitives().nth(draw.primitive as usize));
@@ -127,7 +128,7 @@ pub(super) fn read(
                 Some(p) => read_primitive(&p, draw, &micromaps, &accessors, &ctx, &fail)?,
                 None => None,
             };
-            lookups.insert(key, value);
+            e.insert(value);
         }
         let lookup = lookups.get(&key).and_then(Option::as_ref);
         if !masked {
@@ -201,7 +202,7 @@ fn states(micromap: &Micromap<'_>, r: Record) -> RawMicromap {
     let len = RawMicromap::byte_len(r.level, r.format);
     let mut bytes = micromap.data[r.offset..r.offset + len].to_vec();
     let used = r.level.micro_triangle_count() as usize * r.format.bits_per_state() as usize;
-    if used % 8 != 0
+    if !used.is_multiple_of(8)
         && let Some(last) = bytes.last_mut()
     {
         *last &= (1u8 << (used % 8)) - 1;
