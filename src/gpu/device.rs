@@ -147,10 +147,11 @@ impl GpuContext {
         }
     }
 
-    /// Whether a blob of `words` words passes one binding, so that its pipelines must read it
-    /// split (`BLOB_SPLIT` in `shaders/scene.wgsl`).
-    pub fn blob_split(&self, words: usize) -> bool {
-        words as u64 > self.blob_part_words()
+    /// The blob bindings a pipeline for a blob of `words` words reads (`BLOB_PARTS` in
+    /// `shaders/scene.wgsl`): [`blob_bindings`](Self::blob_bindings), at least 1; more than one
+    /// means it reads the blob split.
+    pub fn blob_parts(&self, words: usize) -> u32 {
+        self.blob_bindings(words).clamp(1, BLOB_PARTS) as u32
     }
 
     /// The blob bindings a blob of `words` words fills: `ceil(words / 2^blob_part_shift)`

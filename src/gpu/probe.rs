@@ -64,10 +64,11 @@ impl ProbePipeline {
                         immediate_size: 0,
                     });
             let pipeline_label = format!("{name} pipeline");
-            // The probes read any scene split (correct for every blob; they are not timed).
+            // The probes read any scene split over every binding (correct for every blob;
+            // they are not timed).
             let blob_constants = [
                 ("BLOB_PART_SHIFT", ctx.blob_part_shift as f64),
-                ("BLOB_SPLIT", 1.0),
+                ("BLOB_PARTS", super::device::BLOB_PARTS as f64),
             ];
             let pipeline = ctx
                 .device

@@ -380,7 +380,7 @@ pub struct RqPipeline {
 impl RqPipeline {
     /// Compiles [`trace_rq_module`] for `method` against the scene layout (group 0) and
     /// the acceleration structures' layout (group 2), reading the blob split over its
-    /// bindings where `blob_split`. Cost: one shader compile.
+    /// `blob_parts` bindings ([`GpuContext::blob_parts`]). Cost: one shader compile.
     pub fn new(
         ctx: &GpuContext,
         scene_layout: &wgpu::BindGroupLayout,
@@ -388,7 +388,7 @@ impl RqPipeline {
         method: Method,
         effects: TraceEffects,
         barycentrics: Barycentrics,
-        blob_split: bool,
+        blob_parts: u32,
     ) -> Result<RqPipeline, GpuError> {
         method.check().map_err(crate::trace::TraceError::from)?;
         require_ray_query(ctx)?;
@@ -420,7 +420,7 @@ impl RqPipeline {
                             ("METHOD", method.code() as f64),
                             ("EFFECTS", effects.bits() as f64),
                             ("BLOB_PART_SHIFT", ctx.blob_part_shift as f64),
-                            ("BLOB_SPLIT", blob_split as u32 as f64),
+                            ("BLOB_PARTS", blob_parts as f64),
                             (
                                 "RETEST_HITS",
                                 match barycentrics {
@@ -489,7 +489,7 @@ impl RqRenderer {
             scene.method,
             scene.effects,
             barycentrics,
-            ctx.blob_split(scene.blob.len()),
+            ctx.blob_parts(scene.blob.len()),
         )?;
         let targets = FrameTargets::new(ctx, &pipeline.frame_layout, width, height, "ray-query")?;
         Ok(RqRenderer {

@@ -28,9 +28,9 @@ pub struct TracePipeline {
     pub method: Method,
     /// The effects compiled in (`EFFECTS`).
     pub effects: TraceEffects,
-    /// Whether it reads the blob split over its bindings (`BLOB_SPLIT`): for scenes whose
-    /// blob passes one ([`GpuContext::blob_split`]).
-    pub blob_split: bool,
+    /// The blob bindings it reads (`BLOB_PARTS`): 1 reads the blob whole, more read it split
+    /// over that many ([`GpuContext::blob_parts`]); it runs scenes whose blob fills as many.
+    pub blob_parts: u32,
     /// Layout of group 1.
     pub frame_layout: wgpu::BindGroupLayout,
     /// The pipeline.
@@ -39,14 +39,14 @@ pub struct TracePipeline {
 
 impl TracePipeline {
     /// Compiles [`trace_module`] (bvh.wgsl + shade.wgsl) for `method` and `effects` against
-    /// the scene layout (group 0), reading the blob split over its bindings where `blob_split`.
+    /// the scene layout (group 0), reading the blob from `blob_parts` bindings.
     /// Cost: one shader compile, ~0.2 s on lavapipe.
     pub fn new(
         ctx: &GpuContext,
         scene_layout: &wgpu::BindGroupLayout,
         method: Method,
         effects: TraceEffects,
-        blob_split: bool,
+        blob_parts: u32,
     ) -> Result<TracePipeline, GpuError> {
         method.check().map_err(crate::trace::TraceError::from)?;
         ctx.scoped("trace pipeline", || {
@@ -77,7 +77,7 @@ impl TracePipeline {
                             ("METHOD", method.code() as f64),
                             ("EFFECTS", effects.bits() as f64),
                             ("BLOB_PART_SHIFT", ctx.blob_part_shift as f64),
-                            ("BLOB_SPLIT", blob_split as u32 as f64),
+                            ("BLOB_PARTS", blob_parts as f64),
                         ],
                         zero_initialize_workgroup_memory: false,
                     },
@@ -86,7 +86,7 @@ impl TracePipeline {
             TracePipeline {
                 method,
                 effects,
-                blob_split,
+                blob_parts,
                 frame_layout,
                 pipeline,
             }
@@ -157,7 +157,7 @@ impl Renderer {
             &layout,
             scene.method,
             scene.effects,
-            ctx.blob_split(scene.blob.len()),
+            ctx.blob_parts(scene.blob.len()),
         )?);
         Renderer::with_pipeline(ctx, scene, &layout, pipeline, width, height)
     }
@@ -184,22 +184,15 @@ impl Renderer {
                 ),
             });
         }
-        if pipeline.blob_split != ctx.blob_split(scene.blob.len()) {
+        let parts = ctx.blob_parts(scene.blob.len());
+        if pipeline.blob_parts != parts {
             return Err(GpuError::Validation {
                 what: "renderer".to_owned(),
                 message: format!(
-                    "the pipeline reads the blob {}, the scene's {} words need it {}",
-                    if pipeline.blob_split {
-                        "split"
-                    } else {
-                        "whole"
-                    },
+                    "the pipeline reads the blob split over {} binding(s), the scene's {} \
+                     words fill {parts}",
+                    pipeline.blob_parts,
                     scene.blob.len(),
-                    if pipeline.blob_split {
-                        "whole"
-                    } else {
-                        "split"
-                    },
                 ),
             });
         }

@@ -108,8 +108,8 @@ pub struct Device {
     gpu: Option<Arc<GpuDevice>>,
 }
 
-/// What a trace pipeline is compiled for: the method, the effects, whether the blob is split.
-type PipelineKey = (crate::trace::Method, crate::trace::TraceEffects, bool);
+/// What a trace pipeline is compiled for: the method, the effects, the blob bindings it reads.
+type PipelineKey = (crate::trace::Method, crate::trace::TraceEffects, u32);
 
 /// A GPU context with the scene layout and one compiled trace pipeline per method.
 #[derive(Debug)]
@@ -188,19 +188,19 @@ impl Device {
             .map_or(0, |g| g.compiles.load(std::sync::atomic::Ordering::Relaxed))
     }
 
-    /// The pipeline of a method and effect set (reading the blob split where `blob_split`),
+    /// The pipeline of a method and effect set (reading the blob from `blob_parts` bindings),
     /// compiled on first use.
     fn pipeline(
         g: &GpuDevice,
         method: crate::trace::Method,
         effects: crate::trace::TraceEffects,
-        blob_split: bool,
+        blob_parts: u32,
     ) -> Result<Arc<TracePipeline>, TracerError> {
         let mut cache = g
             .pipelines
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        let key = (method, effects, blob_split);
+        let key = (method, effects, blob_parts);
         if let Some(p) = cache.get(&key) {
             return Ok(p.clone());
         }
@@ -209,7 +209,7 @@ impl Device {
             &g.scene_layout,
             method,
             effects,
-            blob_split,
+            blob_parts,
         )?);
         g.compiles
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -264,8 +264,8 @@ impl Tracer {
                 ));
             }
             (Some(g), Traversal::Bvh) => {
-                let split = g.ctx.blob_split(scene.blob.len());
-                let pipeline = Device::pipeline(g, scene.method, scene.effects, split)?;
+                let parts = g.ctx.blob_parts(scene.blob.len());
+                let pipeline = Device::pipeline(g, scene.method, scene.effects, parts)?;
                 Some(AnyRenderer::Bvh(Renderer::with_pipeline(
                     &g.ctx,
                     &scene,

@@ -521,7 +521,7 @@ fn unavailable_methods_are_errors_not_fakes() {
     let buffers = ommscope::gpu::scene_buffers::SceneBuffers::new(&ctx, &flat).expect("uploads");
     for m in [Method::FAST_BUILD, Method::FAST_TRACE] {
         let err =
-            ommscope::gpu::trace::TracePipeline::new(&ctx, &buffers.layout, m, flat.effects, false)
+            ommscope::gpu::trace::TracePipeline::new(&ctx, &buffers.layout, m, flat.effects, 1)
                 .expect_err("unavailable");
         assert!(err.to_string().contains("VK_EXT_opacity_micromap"), "{err}");
     }
@@ -636,17 +636,22 @@ fn a_blob_split_over_the_blob_bindings_renders_the_same_frames() {
             "{method}: {}",
             renderer.scene.blob_bindings
         );
-        // A pipeline that reads the blob whole does not run a scene that needs it split.
-        let whole = Arc::new(
-            TracePipeline::new(&split, &renderer.scene.layout, method, flat.effects, false)
-                .expect("compiles"),
-        );
-        let layout = &renderer.scene.layout;
-        match Renderer::with_pipeline(&split, &flat, layout, whole, w, h) {
-            Err(GpuError::Validation { message, .. }) => {
-                assert!(message.contains("split"), "{message}")
+        // A pipeline that reads the blob whole, or from one binding fewer than the scene
+        // fills, does not run it.
+        let parts = renderer.scene.blob_bindings as u32;
+        assert_eq!(split.blob_parts(flat.blob.len()), parts);
+        for fewer in [1, parts - 1] {
+            let pipeline = Arc::new(
+                TracePipeline::new(&split, &renderer.scene.layout, method, flat.effects, fewer)
+                    .expect("compiles"),
+            );
+            let layout = &renderer.scene.layout;
+            match Renderer::with_pipeline(&split, &flat, layout, pipeline, w, h) {
+                Err(GpuError::Validation { message, .. }) => {
+                    assert!(message.contains("split"), "{message}")
+                }
+                other => panic!("{method}: a {fewer}-binding pipeline on {parts} gave {other:?}"),
             }
-            other => panic!("{method}: a whole-blob pipeline on a split blob gave {other:?}"),
         }
         match Renderer::new(&ctx.with_blob_part_shift(shift - 1), &flat, w, h) {
             Err(GpuError::BlobTooLarge { bytes, parts, .. }) => {

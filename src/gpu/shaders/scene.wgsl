@@ -38,27 +38,29 @@ struct Material {
 @group(0) @binding(10) var<storage, read> blob6: array<u32>;
 @group(0) @binding(11) var<storage, read> blob7: array<u32>;
 override BLOB_PART_SHIFT: u32 = 29u;
-// Whether this pipeline's scenes pass one binding: set per pipeline, so a scene whose blob
-// fits reads `blob0` alone (the split's cases are constant-false and compiled out; on
-// lavapipe, which runs every case of a divergent switch, they cost some frames twice the time).
-override BLOB_SPLIT: bool = true;
+// The bindings this pipeline's scenes fill (`GpuContext::blob_parts`), set per pipeline: 1
+// reads `blob0` alone, N reads word i from binding min(i >> BLOB_PART_SHIFT, N - 1) and tests
+// no binding past N (on lavapipe, which runs every branch a SIMD row diverges on, each binding
+// tested costs, so a scene pays for the bindings it fills and no more).
+override BLOB_PARTS: u32 = 8u;
 
 // Word `i` of the blob: the twin of `blob[i]` on the CPU.
 fn blob_word(i: u32) -> u32 {
-    if (BLOB_SPLIT) {
-        let k = i & ((1u << BLOB_PART_SHIFT) - 1u);
-        switch i >> BLOB_PART_SHIFT {
-            case 0u: { return blob0[k]; }
-            case 1u: { return blob1[k]; }
-            case 2u: { return blob2[k]; }
-            case 3u: { return blob3[k]; }
-            case 4u: { return blob4[k]; }
-            case 5u: { return blob5[k]; }
-            case 6u: { return blob6[k]; }
-            default: { return blob7[k]; }
-        }
+    if (BLOB_PARTS == 1u) {
+        return blob0[i];
     }
-    return blob0[i];
+    let part = i >> BLOB_PART_SHIFT;
+    let k = i & ((1u << BLOB_PART_SHIFT) - 1u);
+    // A chain cut at the parts the scene fills: its last binding takes every word past the
+    // others without a test, and the tests past it fold away with the constant.
+    if (BLOB_PARTS <= 1u || part == 0u) { return blob0[k]; }
+    if (BLOB_PARTS <= 2u || part == 1u) { return blob1[k]; }
+    if (BLOB_PARTS <= 3u || part == 2u) { return blob2[k]; }
+    if (BLOB_PARTS <= 4u || part == 3u) { return blob3[k]; }
+    if (BLOB_PARTS <= 5u || part == 4u) { return blob4[k]; }
+    if (BLOB_PARTS <= 6u || part == 5u) { return blob5[k]; }
+    if (BLOB_PARTS <= 7u || part == 6u) { return blob6[k]; }
+    return blob7[k];
 }
 
 // WGSL `min` / `max` with the CPU twin's exact tie rule (`b < a ? b : a`).
