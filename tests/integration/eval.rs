@@ -261,18 +261,23 @@ fn bad_options_are_errors() {
     assert!(eval::run(&scene, &o, &|_| {}).is_err());
 }
 
-#[test]
-fn gpu_sweep_matches_the_cpu_counters() {
-    let ctx = match GpuContext::new() {
-        Ok(ctx) => ctx,
+/// The device, or `None` (with a message) when there is none and CI did not ask for one.
+fn gpu_or_skip() -> Option<GpuContext> {
+    match GpuContext::new() {
+        Ok(ctx) => Some(ctx),
         Err(e) => {
             if std::env::var("OMMSCOPE_REQUIRE_GPU").as_deref() == Ok("1") {
                 panic!("OMMSCOPE_REQUIRE_GPU=1 but no GPU: {e}");
             }
             eprintln!("SKIPPED: no GPU adapter ({e}); set OMMSCOPE_REQUIRE_GPU=1 to fail instead");
-            return;
+            None
         }
-    };
+    }
+}
+
+#[test]
+fn gpu_sweep_matches_the_cpu_counters() {
+    let Some(ctx) = gpu_or_skip() else { return };
     drop(ctx);
     let scene = load::open("builtin").unwrap();
     // Two levels: every micromap method renders twice, on the pipeline compiled once.
@@ -421,16 +426,7 @@ fn a_scale_run_records_a_failed_method_and_measures_the_rest() {
     use ommscope::eval::scale::{ScaleOptions, run_scale_on, write_scale_outputs};
     use ommscope::gpu::device::BLOB_PARTS;
     use ommscope::tracer::Device;
-    let ctx = match GpuContext::new() {
-        Ok(ctx) => ctx,
-        Err(e) => {
-            if std::env::var("OMMSCOPE_REQUIRE_GPU").as_deref() == Ok("1") {
-                panic!("OMMSCOPE_REQUIRE_GPU=1 but no GPU: {e}");
-            }
-            eprintln!("SKIPPED: no GPU adapter ({e}); set OMMSCOPE_REQUIRE_GPU=1 to fail instead");
-            return;
-        }
-    };
+    let Some(ctx) = gpu_or_skip() else { return };
     let options = ScaleOptions {
         cards: vec![20],
         size: (32, 24),

@@ -1069,6 +1069,19 @@ mod tests {
     use rand::rngs::SmallRng;
     use rand::{RngExt, SeedableRng};
 
+    /// An `n × n` 8-bit ramp across the cutoff (code 128 on the edge, `slope` codes a texel)
+    /// whose edge waves about the middle column by `amplitude` texels over `period`: many
+    /// mixed squares whose alpha lies just either side of the cutoff.
+    fn wavy_edge(n: u32, amplitude: f32, period: f32, slope: f32) -> Vec<u8> {
+        (0..n * n)
+            .map(|i| {
+                let (x, y) = ((i % n) as f32, (i / n) as f32);
+                let edge = n as f32 / 2.0 + amplitude * (y / period).sin();
+                (128.0 + (x - edge) * slope).clamp(0.0, 255.0) as u8
+            })
+            .collect()
+    }
+
     /// Signed distance of `p` inside triangle `q` (positive inside): the least over its edges.
     fn depth(q: &[DVec2; 3], p: DVec2) -> f64 {
         let ccw = (q[1] - q[0]).perp_dot(q[2] - q[0]) > 0.0;
@@ -1091,13 +1104,7 @@ mod tests {
         let n = 64u32;
         // A soft ramp across the cutoff (a few texels wide) and a wavy edge: many mixed squares
         // whose alpha lies just either side of the cutoff.
-        let codes: Vec<u8> = (0..n * n)
-            .map(|i| {
-                let (x, y) = ((i % n) as f32, (i / n) as f32);
-                let edge = 32.0 + 6.0 * (y / 5.0).sin();
-                (128.0 + (x - edge) * 9.0).clamp(0.0, 255.0) as u8
-            })
-            .collect();
+        let codes = wavy_edge(n, 6.0, 5.0, 9.0);
         let values: Vec<f32> = codes.iter().map(|&c| UNORM8_VALUES[c as usize]).collect();
         let mut rng = SmallRng::seed_from_u64(12);
         for filter in [Filter::Bilinear, Filter::Nearest] {
@@ -1167,13 +1174,7 @@ mod tests {
     fn the_small_box_path_agrees_with_the_general_walk() {
         use crate::micromap::alpha::{AlphaTexture, UNORM8_VALUES, Wrap};
         let n = 16u32;
-        let codes: Vec<u8> = (0..n * n)
-            .map(|i| {
-                let (x, y) = ((i % n) as f32, (i / n) as f32);
-                let edge = 8.0 + 3.0 * (y / 3.0).sin();
-                (128.0 + (x - edge) * 16.0).clamp(0.0, 255.0) as u8
-            })
-            .collect();
+        let codes = wavy_edge(n, 3.0, 3.0, 16.0);
         let mut rng = SmallRng::seed_from_u64(15);
         let hairs = [0.0, 1e-12, -1e-12, 1e-4, -1e-4];
         for filter in [Filter::Bilinear, Filter::Nearest] {
@@ -1247,13 +1248,7 @@ mod tests {
     fn the_straddle_proofs_agree_with_the_clip() {
         use crate::micromap::alpha::{AlphaTexture, UNORM8_VALUES, Wrap};
         let n = 16u32;
-        let codes: Vec<u8> = (0..n * n)
-            .map(|i| {
-                let (x, y) = ((i % n) as f32, (i / n) as f32);
-                let edge = 8.0 + 3.0 * (y / 3.0).sin();
-                (128.0 + (x - edge) * 16.0).clamp(0.0, 255.0) as u8
-            })
-            .collect();
+        let codes = wavy_edge(n, 3.0, 3.0, 16.0);
         let texture = AlphaTexture {
             width: n,
             height: n,
