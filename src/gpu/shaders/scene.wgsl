@@ -53,7 +53,7 @@ fn blob_word(i: u32) -> u32 {
     let k = i & ((1u << BLOB_PART_SHIFT) - 1u);
     // A chain cut at the parts the scene fills: its last binding takes every word past the
     // others without a test, and the tests past it fold away with the constant.
-    if (BLOB_PARTS <= 1u || part == 0u) { return blob0[k]; }
+    if (part == 0u) { return blob0[k]; }
     if (BLOB_PARTS <= 2u || part == 1u) { return blob1[k]; }
     if (BLOB_PARTS <= 3u || part == 2u) { return blob2[k]; }
     if (BLOB_PARTS <= 4u || part == 3u) { return blob3[k]; }

@@ -144,12 +144,16 @@ impl Polygon {
 /// Whether every point of `pts` lies in the unit square `[i, i+1] × [j, j+1]` (by the tests
 /// [`Polygon::clip_to_square`] makes: where they all pass, it returns the polygon whole).
 pub fn inside_square(pts: &[DVec2], i: f64, j: f64) -> bool {
-    pts.iter().all(|&p| {
-        side(p, 0, i, true) >= 0.0
-            && side(p, 0, i + 1.0, false) >= 0.0
-            && side(p, 1, j, true) >= 0.0
-            && side(p, 1, j + 1.0, false) >= 0.0
-    })
+    pts.iter().all(|&p| point_inside_square(p, i, j))
+}
+
+/// [`inside_square`] of one point: whether a clip to the square keeps it as it is.
+#[inline]
+pub fn point_inside_square(p: DVec2, i: f64, j: f64) -> bool {
+    side(p, 0, i, true) >= 0.0
+        && side(p, 0, i + 1.0, false) >= 0.0
+        && side(p, 1, j, true) >= 0.0
+        && side(p, 1, j + 1.0, false) >= 0.0
 }
 
 /// The signed distance of `p` into the half-plane `coordinate(axis) >= bound` (`keep_above`)

@@ -8,7 +8,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 use super::grid::{AlphaMargin, GridTooLarge, GridView, SquareClass, SquareGrid};
-use super::polygon::{Bilinear, Polygon, inside_square};
+use super::polygon::{Bilinear, Polygon, point_inside_square};
 use super::{Mode, Verdict};
 use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, floor_to_int_f64 as floor};
 use crate::micromap::index::{Level, MicroTriangle};
@@ -856,7 +856,7 @@ impl<'a> TriangleBaker<'a> {
             return Some(Verdict::Mixed);
         }
         let (x, y) = (i as f64, j as f64);
-        let inside = q.map(|p| inside_square(std::slice::from_ref(&p), x, y));
+        let inside = q.map(|p| point_inside_square(p, x, y));
         if !inside.contains(&true) {
             // No vertex inside: the part may be empty, and only the clip tells.
             let part = Polygon::triangle(q).clip_to_square(x, y);
@@ -1294,7 +1294,7 @@ mod tests {
             };
             let q = [0, 1, 2].map(|_| DVec2::new(coordinate(i), coordinate(j)));
             let (x, y) = (i as f64, j as f64);
-            let inside = q.map(|p| inside_square(std::slice::from_ref(&p), x, y));
+            let inside = q.map(|p| point_inside_square(p, x, y));
             let expected = by_clip(&q, i, j);
             assert_eq!(
                 baker.mixed_square(&q, i, j),
