@@ -102,6 +102,11 @@ pub struct StatsArgs {
     /// counts, each layout's bytes and the peak memory, not the full stats.
     #[arg(long)]
     sizes_only: bool,
+    /// With --sizes-only: keep a checkpoint of the counts in DIR (made if missing; one every
+    /// five minutes, when the bake ends, appended), and go on from the one there if it is of
+    /// the same scene and settings: a bake of hours stopped part way loses at most minutes.
+    #[arg(long, requires = "sizes_only", value_name = "DIR")]
+    checkpoint: Option<PathBuf>,
 }
 
 /// `bake --out` as a clap value parser: the container or glTF.
@@ -111,7 +116,8 @@ fn bake_out(s: &str) -> Result<PathBuf, String> {
     Ok(path)
 }
 
-/// `stats --sizes-only`: [`size_bake::bake_sizes`] with a progress bar.
+/// `stats --sizes-only [--checkpoint DIR]`: [`size_bake::bake_sizes_with`] with a progress
+/// bar.
 fn run_sizes_only(args: &StatsArgs) -> Result<ExitCode> {
     let scene = args.options.load.open(&args.scene)?;
     if scene.file_micromaps.is_some() {
@@ -125,9 +131,17 @@ fn run_sizes_only(args: &StatsArgs) -> Result<ExitCode> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let never = std::sync::atomic::AtomicBool::new(false);
-    let sizes = size_bake::bake_sizes(
+    let options = size_bake::SizeBakeOptions {
+        sample: 0,
+        checkpoint: args
+            .checkpoint
+            .as_ref()
+            .map(ommscope::scene::size_checkpoint::Checkpointing::every_five_minutes),
+    };
+    let sizes = size_bake::bake_sizes_with(
         &scene,
         &args.options.settings(),
+        &options,
         &|done, total| {
             bar.set_length(total as u64);
             bar.set_position(done as u64);

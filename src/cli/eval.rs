@@ -46,6 +46,11 @@ pub struct EvalArgs {
     /// With --scale --layouts: comma-separated thread counts, each a run (default 1,2).
     #[arg(long, requires = "layouts")]
     threads: Option<String>,
+    /// With --scale --layouts: keep each point's checkpoint in a folder of DIR (one every five
+    /// minutes, appended), so that a run stopped part way goes on from where each point was
+    /// when started again with the same options; finished points are read back, not baked.
+    #[arg(long, requires = "layouts", value_name = "DIR")]
+    checkpoint: Option<PathBuf>,
     /// Frame size, WIDTHxHEIGHT, each side 1..=16384 (default 320x240, --quick 200x150).
     #[arg(long, value_parser = super::render::size_arg)]
     size: Option<(u32, u32)>,
@@ -96,6 +101,7 @@ fn run_layout_scale(
     if let Some(v) = args.variety {
         options.variety = (v > 0).then_some(v);
     }
+    options.checkpoint = args.checkpoint.clone();
     // Written after every point (atomically), so that a long run stopped or failed late keeps
     // the points it measured.
     let report = layout_scale::run_layout_scale_with(&options, progress, &mut |so_far| {

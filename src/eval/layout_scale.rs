@@ -25,7 +25,8 @@ use crate::micromap::succinct::Layout;
 use crate::micromap::succinct::SceneSize;
 use crate::scene::bake::BakeSettings;
 use crate::scene::load::load_slice;
-use crate::scene::size_bake::{bake_sizes_sampled, peak_rss_bytes, reset_peak_rss};
+use crate::scene::size_bake::{SizeBakeOptions, bake_sizes_with, peak_rss_bytes, reset_peak_rss};
+use crate::scene::size_checkpoint::Checkpointing;
 
 use super::layouts::{EvalLayout, lookup_points, measure};
 
@@ -48,6 +49,11 @@ pub struct LayoutScaleOptions {
     pub threads: Vec<usize>,
     /// Micromap format.
     pub format: Format,
+    /// A folder for each point's checkpoint (`DIR/CARDS-cards-level-L-T-threads`, one every
+    /// five minutes: `scene::size_checkpoint`), so that a point of hours stopped part way
+    /// goes on from its last checkpoint when the run is started again, and a finished point
+    /// is read back instead of baked; `None`: none.
+    pub checkpoint: Option<PathBuf>,
 }
 
 impl LayoutScaleOptions {
@@ -64,6 +70,7 @@ impl LayoutScaleOptions {
             seed: 1,
             threads: vec![1, 2],
             format: Format::FourState,
+            checkpoint: None,
         }
     }
 }
@@ -99,11 +106,15 @@ pub struct LayoutScalePoint {
     pub unique_micromaps: usize,
     /// Masked triangles that hold a map.
     pub map_triangles: usize,
-    /// Size-only bake wall time, seconds (preparation included; generation and loading not).
+    /// Size-only bake wall time, seconds (preparation included; generation and loading not;
+    /// summed over the runs of a point resumed from its checkpoint).
     pub bake_seconds: f64,
+    /// Runs the bake took: 1, or more for a point resumed from its checkpoint.
+    pub bake_runs: u32,
     /// Generation and loading, seconds.
     pub load_seconds: f64,
-    /// Peak resident memory over this point, bytes (`None` where it cannot be read).
+    /// Peak resident memory over this point, bytes (`None` where it cannot be read); the
+    /// highest of its runs' for a point resumed from its checkpoint.
     pub peak_rss_bytes: Option<u64>,
     /// Bytes per layout, with and without reuse.
     pub layouts: Vec<SceneSize>,
@@ -201,8 +212,29 @@ pub fn run_layout_scale_with(
                     .num_threads(threads)
                     .build()
                     .map_err(|e| EvalError::Options(format!("a pool of {threads}: {e}")))?;
+                let label = format!(
+                    "{cards} cards, level {}, {threads} thread(s)",
+                    level_name(level)
+                );
+                let bake_options = SizeBakeOptions {
+                    sample: LOOKUP_SAMPLE,
+                    checkpoint: options.checkpoint.as_ref().map(|dir| {
+                        Checkpointing::every_five_minutes(dir.join(format!(
+                            "{cards}-cards-level-{}-{threads}-threads",
+                            level_name(level)
+                        )))
+                    }),
+                };
+                let done_points = points.len();
+                let inputs = |done: usize, of: usize| {
+                    progress(&Progress {
+                        done: done_points,
+                        total,
+                        label: format!("{label}: {done} of {of} distinct inputs"),
+                    })
+                };
                 let sizes = pool.install(|| {
-                    bake_sizes_sampled(&scene, &settings, LOOKUP_SAMPLE, &|_, _| {}, &never)
+                    bake_sizes_with(&scene, &settings, &bake_options, &inputs, &never)
                 })?;
                 drop(scene);
                 let lookup_ns = lookup_times(&sizes.sample)?;
@@ -215,8 +247,9 @@ pub fn run_layout_scale_with(
                     unique_micromaps: sizes.unique_micromaps,
                     map_triangles: sizes.map_triangles,
                     bake_seconds: sizes.seconds,
+                    bake_runs: sizes.runs,
                     load_seconds,
-                    peak_rss_bytes: peak_rss_bytes(),
+                    peak_rss_bytes: peak_rss_bytes().max(sizes.peak_rss_bytes),
                     layouts: sizes.layouts,
                     lookup_ns,
                 });

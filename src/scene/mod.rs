@@ -24,6 +24,7 @@ pub mod effects;
 pub mod generate;
 pub mod load;
 pub mod size_bake;
+pub mod size_checkpoint;
 pub mod stats;
 pub mod write;
 

@@ -22,6 +22,15 @@
 //! The numbers equal those of a full bake's `stats` ([`crate::micromap::succinct::scene_sizes`])
 //! for the same scene and settings (tested).
 //!
+//! ## Stopping and going on
+//!
+//! With a checkpoint folder ([`SizeBakeOptions::checkpoint`], `--checkpoint DIR`), the counts
+//! so far are written there every few minutes, when cancelled and at the end
+//! ([`super::size_checkpoint`]); a bake given a folder that holds a checkpoint of the same
+//! scene and settings goes on after its last counted input. The counts are the same as one
+//! uninterrupted run's (tested), at any thread count: inputs are counted in order whatever
+//! the batches.
+//!
 //! ## Memory
 //!
 //! One batch of baked states (`batch · 4^L` bytes: 64 MiB for 64 level-10 maps), 8 bytes and
@@ -48,6 +57,9 @@ use rustc_hash::FxHashSet;
 use super::Scene;
 use super::bake::{
     BakeError, BakeSettings, PreparedScene, check_work, distinct_jobs, prepared_bakers,
+};
+use super::size_checkpoint::{
+    BakeIdentity, CheckpointError, CheckpointWriter, Checkpointing, Restored, Saved,
 };
 use super::stats::StateCounts;
 use crate::micromap::index::Level;
@@ -87,14 +99,20 @@ pub struct SizeBake {
     pub layouts: Vec<SceneSize>,
     /// Distinct nodes of the scene-wide dag.
     pub dag_scene_nodes: usize,
-    /// Wall time, seconds: preparation, then baking and counting.
+    /// Wall time, seconds: preparation, then baking and counting; summed over the runs of a
+    /// bake resumed from a checkpoint.
     pub seconds: f64,
     /// Of which the preparation (premultiplied texels, square grids), seconds.
     pub prepare_seconds: f64,
     /// Threads of the rayon pool it ran in.
     pub threads: usize,
-    /// The process's peak resident memory after the bake, bytes (Linux; `None` elsewhere).
+    /// The process's peak resident memory after the bake, bytes (Linux; `None` elsewhere);
+    /// the highest of its runs' for a bake resumed from a checkpoint.
     pub peak_rss_bytes: Option<u64>,
+    /// Runs it took: 1, or more for a bake resumed from a checkpoint.
+    pub runs: u32,
+    /// The inputs a checkpoint had counted when this run resumed it (`None`: not resumed).
+    pub resumed_from: Option<usize>,
     /// Up to the `sample` distinct maps asked for, spread evenly over the inputs (one entry
     /// each), for timing look-ups at scale; not in the JSON.
     #[serde(skip)]
@@ -130,6 +148,12 @@ impl SizeBake {
             "bake                {:.2} s ({:.2} s preparing), {} thread(s), {} micro-triangles\n",
             self.seconds, self.prepare_seconds, self.threads, self.micro_triangles
         );
+        if let Some(done) = self.resumed_from {
+            out += &format!(
+                "resumed             from a checkpoint at {done} of {} inputs; {} runs in all\n",
+                self.distinct_inputs, self.runs
+            );
+        }
         if let Some(rss) = self.peak_rss_bytes {
             out += &format!(
                 "peak memory         {:.1} MiB\n",
@@ -178,6 +202,9 @@ pub enum SizeBakeError {
     /// A sampled map could not be packed (a bug, as above).
     #[error("packing a baked map: {0}")]
     Raw(#[from] crate::micromap::raw::RawError),
+    /// The checkpoint could not be written, or the one given is damaged or another bake's.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
     /// `cancel` was set.
     #[error("cancelled after {done} of {total} distinct inputs")]
     Cancelled {
@@ -214,12 +241,16 @@ struct Tally {
     map_triangles: usize,
     /// The distinct maps by level and scene-dag root (an exact identity: the module docs).
     seen: FxHashSet<(u32, u32)>,
+    /// The same in the order first seen, when checkpointing (what `maps.bin` holds).
+    order: Option<Vec<[u32; 2]>>,
     dag: SceneDagCounter,
     sampled: MicromapsBuilder,
     /// Maps to keep, and every how many inputs.
     sample: usize,
     stride: usize,
     next_sample: usize,
+    /// The inputs whose maps were kept, in order.
+    sampled_inputs: Vec<usize>,
 }
 
 impl Tally {
@@ -246,18 +277,18 @@ impl Tally {
                 } => {
                     self.map_triangles += n as usize;
                     *self.levels.entry(level.get()).or_default() += n as usize;
-                    let root = self.dag.intern_local(&nodes);
+                    let root = self.dag.intern_local(&nodes)?;
                     // Equal maps have equal bytes: a repeat's are its first's.
                     if self.seen.insert((level.get(), root)) {
                         self.dag.count_map();
+                        if let Some(order) = &mut self.order {
+                            order.push([level.get(), root]);
+                        }
                         if let Some(states) = states
                             .as_ref()
                             .filter(|_| job >= self.next_sample && self.sampled.len() < self.sample)
                         {
-                            let raw = RawMicromap::from_states(states, level, self.format)?;
-                            let index = self.sampled.intern(&raw);
-                            self.sampled.push(jobs[job].0, level, index);
-                            self.next_sample = job + self.stride;
+                            self.keep_sample(jobs, job, states)?;
                         }
                         for (u, b) in self.unique.iter_mut().zip(bytes) {
                             *u += b;
@@ -271,6 +302,135 @@ impl Tally {
         }
         Ok(())
     }
+
+    /// Keeps the map of input `job` in the sample.
+    fn keep_sample(
+        &mut self,
+        jobs: &[(u32, Level)],
+        job: usize,
+        states: &[OpacityState],
+    ) -> Result<(), SizeBakeError> {
+        let (triangle, level) = jobs[job];
+        let raw = RawMicromap::from_states(states, level, self.format)?;
+        let index = self.sampled.intern(&raw);
+        self.sampled.push(triangle, level, index);
+        self.next_sample = job + self.stride;
+        self.sampled_inputs.push(job);
+        Ok(())
+    }
+
+    /// Takes the counts of a checkpoint (module docs of [`super::size_checkpoint`]); the
+    /// sampled maps are baked again by the caller.
+    fn restore(&mut self, restored: Restored) -> Result<(), SizeBakeError> {
+        let Restored { saved, nodes, maps } = restored;
+        self.unique = saved.unique;
+        self.every = saved.every;
+        self.special = saved.special;
+        self.levels = saved.levels;
+        self.map_triangles = saved.map_triangles;
+        self.seen = maps.iter().map(|&[level, root]| (level, root)).collect();
+        self.dag = SceneDagCounter::from_node_table(self.format, nodes, maps.len() as u64)?;
+        self.order = Some(maps);
+        Ok(())
+    }
+}
+
+/// The checkpoint of a running bake: its writer, and what the runs before this one took.
+struct Checkpoint {
+    writer: CheckpointWriter,
+    identity: BakeIdentity,
+    seconds_before: f64,
+    peak_before: Option<u64>,
+    runs: u32,
+    start: Instant,
+}
+
+impl Checkpoint {
+    /// The bake's seconds over its runs so far.
+    fn seconds(&self) -> f64 {
+        self.seconds_before + self.start.elapsed().as_secs_f64()
+    }
+
+    /// Writes the counts after the first `done` inputs, `seconds` into the bake.
+    fn save(&mut self, tally: &Tally, done: usize, seconds: f64) -> Result<(), SizeBakeError> {
+        let saved = Saved {
+            kind: Saved::KIND.to_owned(),
+            identity: self.identity.clone(),
+            done,
+            unique: tally.unique,
+            every: tally.every,
+            special: tally.special,
+            levels: tally.levels.clone(),
+            map_triangles: tally.map_triangles,
+            next_sample: tally.next_sample,
+            sampled_inputs: tally.sampled_inputs.clone(),
+            seconds,
+            peak_rss_bytes: self.peak_before.max(peak_rss_bytes()),
+            runs: self.runs,
+            nodes: 0,
+            nodes_crc: 0,
+            maps: 0,
+            maps_crc: 0,
+        };
+        let order = tally.order.as_deref().unwrap_or_default();
+        Ok(self.writer.write(saved, tally.dag.node_table(), order)?)
+    }
+}
+
+/// What a checkpoint of this bake must match: the scene's name, the settings that decide the
+/// states and the sample, and a CRC-32 of the inputs (each one's material, level and UV
+/// bits), the materials' alpha and the textures' alpha. O(inputs + texels).
+fn identity(
+    scene: &Scene,
+    settings: &BakeSettings,
+    sample: usize,
+    jobs: &[(u32, Level)],
+) -> BakeIdentity {
+    let mut hasher = crc32fast::Hasher::new();
+    let mut record = Vec::with_capacity(32);
+    for &(t, level) in jobs {
+        let tri = &scene.triangles[t as usize];
+        record.clear();
+        record.extend(tri.material.to_le_bytes());
+        record.push(level.get() as u8);
+        for p in tri.uvs {
+            record.extend(p.x.to_bits().to_le_bytes());
+            record.extend(p.y.to_bits().to_le_bytes());
+        }
+        hasher.update(&record);
+    }
+    for m in &scene.materials {
+        let alpha = format!(
+            "{:?} {:?} {:?}",
+            m.alpha_mode, m.base_color_factor[3], m.base_color_texture
+        );
+        hasher.update(alpha.as_bytes());
+    }
+    for texture in &scene.textures {
+        hasher.update(&texture.width.to_le_bytes());
+        hasher.update(&texture.height.to_le_bytes());
+        for a in &texture.alpha {
+            hasher.update(&a.to_bits().to_le_bytes());
+        }
+    }
+    BakeIdentity {
+        scene: scene.name.clone(),
+        settings: format!(
+            "level {:?}, {:?}, {:?}, {sample} sampled maps",
+            settings.level, settings.format, settings.mode
+        ),
+        inputs: jobs.len(),
+        fingerprint: hasher.finalize(),
+    }
+}
+
+/// How a size-only bake runs, beyond the bake's settings.
+#[derive(Clone, Debug, Default)]
+pub struct SizeBakeOptions {
+    /// Distinct maps to keep in [`SizeBake::sample`] ([`bake_sizes_sampled`]).
+    pub sample: usize,
+    /// Where to keep checkpoints, and how often (module docs); `None`: none.
+    pub checkpoint: Option<Checkpointing>,
 }
 
 /// Bakes every masked triangle of `scene` and counts its micromaps' bytes in every layout,
@@ -295,6 +455,26 @@ pub fn bake_sizes_sampled(
     progress: &(dyn Fn(usize, usize) + Sync),
     cancel: &AtomicBool,
 ) -> Result<SizeBake, SizeBakeError> {
+    let options = SizeBakeOptions {
+        sample,
+        checkpoint: None,
+    };
+    bake_sizes_with(scene, settings, &options, progress, cancel)
+}
+
+/// [`bake_sizes_sampled`] with the options of [`SizeBakeOptions`]: with a checkpoint folder,
+/// it goes on from the checkpoint there, if any, and writes one every
+/// [`Checkpointing::every`], when cancelled, and at the end (module docs). Errors beside the
+/// bake's: a checkpoint that cannot be written, or one that is damaged or another bake's
+/// ([`CheckpointError`]).
+pub fn bake_sizes_with(
+    scene: &Scene,
+    settings: &BakeSettings,
+    options: &SizeBakeOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancel: &AtomicBool,
+) -> Result<SizeBake, SizeBakeError> {
+    let sample = options.sample;
     let start = Instant::now();
     let prepared = PreparedScene::new(scene);
     let bakers = prepared_bakers(scene, &prepared, settings)?;
@@ -323,22 +503,66 @@ pub fn bake_sizes_sampled(
         levels: BTreeMap::new(),
         map_triangles: 0,
         seen: FxHashSet::default(),
+        order: options.checkpoint.as_ref().map(|_| Vec::new()),
         dag: SceneDagCounter::new(settings.format),
         sampled: MicromapsBuilder::new(),
         sample,
         stride: jobs.len().div_ceil(sample.max(1)).max(1),
         next_sample: 0,
+        sampled_inputs: Vec::new(),
     };
+    let bake_states = |(t, level): (u32, Level)| -> Vec<OpacityState> {
+        let tri = &scene.triangles[t as usize];
+        let uvs = tri.uvs.map(|p| [p.x, p.y]);
+        match bakers[tri.material as usize].as_ref() {
+            Some(baker) => baker.bake(uvs, level, settings.format, settings.mode),
+            None => vec![OpacityState::Transparent; level.micro_triangle_count() as usize],
+        }
+    };
+
+    // A checkpoint to go on from, and to write.
+    let mut checkpoint = None;
+    let mut resumed_from = None;
+    let mut finished_before = None;
+    if let Some(checkpointing) = &options.checkpoint {
+        let identity = identity(scene, settings, sample, &jobs);
+        let (writer, restored) = CheckpointWriter::open(checkpointing, &identity)?;
+        let mut before = (0.0, None, 0);
+        if let Some(restored) = restored {
+            let saved = &restored.saved;
+            before = (saved.seconds, saved.peak_rss_bytes, saved.runs);
+            resumed_from = Some(saved.done);
+            if saved.done == jobs.len() {
+                finished_before = Some((saved.seconds, saved.runs));
+            }
+            let (sampled_inputs, next_sample) = (saved.sampled_inputs.clone(), saved.next_sample);
+            tally.restore(restored)?;
+            // The sample's maps are not in the checkpoint: baked again (at most `sample`).
+            let states: Vec<Vec<OpacityState>> = sampled_inputs
+                .par_iter()
+                .map(|&job| bake_states(jobs[job]))
+                .collect();
+            for (&job, states) in sampled_inputs.iter().zip(&states) {
+                tally.keep_sample(&jobs, job, states)?;
+            }
+            tally.next_sample = next_sample;
+        }
+        checkpoint = Some(Checkpoint {
+            writer,
+            identity,
+            seconds_before: before.0,
+            peak_before: before.1,
+            runs: before.2 + 1,
+            start,
+        });
+    }
+    let first_input = resumed_from.unwrap_or(0);
+
     let bake_batch = |chunk: &[(u32, Level)]| -> Result<Vec<Baked>, SuccinctError> {
         chunk
             .par_iter()
             .map(|&(t, level)| -> Result<Baked, SuccinctError> {
-                let tri = &scene.triangles[t as usize];
-                let uvs = tri.uvs.map(|p| [p.x, p.y]);
-                let states = match bakers[tri.material as usize].as_ref() {
-                    Some(baker) => baker.bake(uvs, level, settings.format, settings.mode),
-                    None => vec![OpacityState::Transparent; level.micro_triangle_count() as usize],
-                };
+                let states = bake_states((t, level));
                 if let Some(&first) = states.first()
                     && states.iter().all(|&s| s == first)
                 {
@@ -366,28 +590,59 @@ pub fn bake_sizes_sampled(
     // joins the bake when it is done), so the one-thread part costs no wall time while it is
     // shorter than a batch's bake. Batches are counted in order: the result is the same as
     // counting each as it comes.
+    // With a checkpoint, one is written after counting a batch once it is due (on this
+    // thread, while the next batch bakes), when cancelled and at the end.
     let mut pending: Option<(usize, Vec<Baked>)> = None;
-    for (b, chunk) in jobs.chunks(batch).enumerate() {
+    for (b, chunk) in jobs[first_input..].chunks(batch).enumerate() {
+        let first = first_input + b * batch;
         if cancel.load(Ordering::Relaxed) {
+            if let Some((previous, baked)) = pending.take() {
+                tally.count(previous, baked, &uses, &jobs)?;
+            }
+            if let Some(checkpoint) = &mut checkpoint {
+                checkpoint.save(&tally, first, checkpoint.seconds())?;
+            }
             return Err(SizeBakeError::Cancelled {
-                done: b * batch,
+                done: first,
                 total: jobs.len(),
             });
         }
         let previous = pending.take();
         let (baked, counted) = rayon::join(
             || bake_batch(chunk),
-            || previous.map(|(first, baked)| tally.count(first, baked, &uses, &jobs)),
+            || {
+                previous.map(|(previous, baked)| -> Result<(), SizeBakeError> {
+                    let done = previous + baked.len();
+                    tally.count(previous, baked, &uses, &jobs)?;
+                    match &mut checkpoint {
+                        Some(checkpoint) if checkpoint.writer.due() => {
+                            checkpoint.save(&tally, done, checkpoint.seconds())
+                        }
+                        _ => Ok(()),
+                    }
+                })
+            },
         );
         if let Some(counted) = counted {
             counted?;
-            progress(b * batch, jobs.len());
+            progress(first, jobs.len());
         }
-        pending = Some((b * batch, baked?));
+        pending = Some((first, baked?));
     }
     if let Some((first, baked)) = pending {
         tally.count(first, baked, &uses, &jobs)?;
-        progress(jobs.len(), jobs.len());
+    }
+    progress(jobs.len(), jobs.len());
+    let (mut seconds, mut peak, mut runs) = (start.elapsed().as_secs_f64(), peak_rss_bytes(), 1);
+    if let Some(checkpoint) = &mut checkpoint {
+        if let Some((before, before_runs)) = finished_before {
+            // A finished checkpoint given again: its own runs' time, no new run.
+            (seconds, runs) = (before, before_runs);
+        } else {
+            (seconds, runs) = (checkpoint.seconds(), checkpoint.runs);
+            checkpoint.save(&tally, jobs.len(), seconds)?;
+        }
+        peak = peak.max(checkpoint.peak_before);
     }
     let Tally {
         unique,
@@ -430,10 +685,12 @@ pub fn bake_sizes_sampled(
             .sum(),
         layouts,
         dag_scene_nodes: dag.nodes(),
-        seconds: start.elapsed().as_secs_f64(),
+        seconds,
         prepare_seconds,
         threads,
-        peak_rss_bytes: peak_rss_bytes(),
+        peak_rss_bytes: peak,
+        runs,
+        resumed_from,
         sample: sampled.finish(),
     })
 }

@@ -8,7 +8,7 @@ use crate::micromap::micromaps::{Micromaps, OmmIndex};
 use crate::micromap::state::OpacityState;
 
 /// Counts by opacity state.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct StateCounts {
     /// Opaque.
     pub opaque: u64,

@@ -43,6 +43,7 @@ mod scene_generate;
 mod scene_hostile;
 mod scene_load;
 mod size_bake;
+mod size_checkpoint;
 mod succinct_baked;
 mod succinct_child_rank;
 mod succinct_cli;

@@ -98,6 +98,7 @@ fn the_layout_scale_run_measures_each_point_and_writes_its_outputs() {
         seed: 2,
         threads: vec![1, 2],
         format: Format::FourState,
+        checkpoint: None,
     };
     // The report so far after each point (what the command writes as it goes).
     let mut so_far: Vec<Vec<String>> = Vec::new();

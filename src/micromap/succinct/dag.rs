@@ -87,6 +87,14 @@ struct Interner {
     nodes: Vec<[u32; 4]>,
     /// Node ids, hashed by `nodes[id]`.
     ids: hashbrown::HashTable<u32>,
+    /// The most nodes it takes: references `S + id` are `u32`.
+    limit: usize,
+}
+
+/// The most nodes an [`Interner`] of `states` leaf references takes: every reference, `S + id`,
+/// fits a `u32`.
+const fn node_limit(states: u32) -> usize {
+    (u32::MAX - states) as usize + 1
 }
 
 /// The hash of a node's references.
@@ -98,16 +106,53 @@ fn node_hash(node: &[u32; 4]) -> u64 {
 
 impl Interner {
     fn new(format: Format) -> Interner {
+        let states = leaf_refs(format) as u32;
         Interner {
-            states: leaf_refs(format) as u32,
+            states,
             nodes: Vec::new(),
             ids: hashbrown::HashTable::new(),
+            limit: node_limit(states),
         }
     }
 
-    /// The id of node `key`, stored first if it is new.
+    /// The interner that stored `nodes` (in id order), its hash table made again. Refused
+    /// where a node refers to itself or to a later node (so not one an interner stored), or
+    /// where there are more than it takes. O(nodes).
+    fn from_nodes(format: Format, nodes: Vec<[u32; 4]>) -> Result<Interner, SuccinctError> {
+        let states = leaf_refs(format) as u32;
+        let limit = node_limit(states);
+        if nodes.len() > limit {
+            return Err(SuccinctError::TooManyDagNodes {
+                limit: limit as u64,
+            });
+        }
+        let mut ids = hashbrown::HashTable::with_capacity(nodes.len());
+        for (id, node) in nodes.iter().enumerate() {
+            if let Some(&r) = node
+                .iter()
+                .find(|&&r| r as u64 >= states as u64 + id as u64)
+            {
+                return Err(SuccinctError::DagNodeOrder {
+                    node: id as u64,
+                    reference: r as u64,
+                });
+            }
+            ids.insert_unique(node_hash(node), id as u32, |&i| {
+                node_hash(&nodes[i as usize])
+            });
+        }
+        Ok(Interner {
+            states,
+            nodes,
+            ids,
+            limit,
+        })
+    }
+
+    /// The id of node `key`, stored first if it is new; an error once a new node would be
+    /// past [`node_limit`].
     #[inline]
-    fn intern(&mut self, key: [u32; 4]) -> u32 {
+    fn intern(&mut self, key: [u32; 4]) -> Result<u32, SuccinctError> {
         let nodes = &mut self.nodes;
         let entry = self.ids.entry(
             node_hash(&key),
@@ -115,35 +160,41 @@ impl Interner {
             |&id| node_hash(&nodes[id as usize]),
         );
         match entry {
-            hashbrown::hash_table::Entry::Occupied(e) => *e.get(),
+            hashbrown::hash_table::Entry::Occupied(e) => Ok(*e.get()),
             hashbrown::hash_table::Entry::Vacant(e) => {
+                if nodes.len() >= self.limit {
+                    return Err(SuccinctError::TooManyDagNodes {
+                        limit: self.limit as u64,
+                    });
+                }
                 let id = nodes.len() as u32;
                 nodes.push(key);
                 e.insert(id);
-                id
+                Ok(id)
             }
         }
     }
 
     /// Adds a checked map bottom-up and returns its root reference. O(4^L) to find its tree,
     /// then one hash look-up per mixed node.
-    fn add(&mut self, states: &[OpacityState], level: Level) -> u32 {
+    fn add(&mut self, states: &[OpacityState], level: Level) -> Result<u32, SuccinctError> {
         let local = LocalNodes::new(&Pyramid::build(states, level), level, self.states);
         self.add_local(&local)
     }
 
     /// Adds a map's [`LocalNodes`] (made with this interner's leaf count): each node, children
     /// first, interned with its children's global references. The same references, in the
-    /// same order, as [`add`](Self::add) of its states. O(nodes).
-    fn add_local(&mut self, local: &LocalNodes) -> u32 {
+    /// same order, as [`add`](Self::add) of its states. O(nodes). An error once the table is
+    /// full ([`node_limit`]); the nodes stored before it stay.
+    fn add_local(&mut self, local: &LocalNodes) -> Result<u32, SuccinctError> {
         let s = self.states;
         let mut global: Vec<u32> = Vec::with_capacity(local.nodes.len());
         let map = |r: u32, global: &[u32]| if r < s { r } else { global[(r - s) as usize] };
         for node in &local.nodes {
-            let id = self.intern(node.map(|r| map(r, &global)));
+            let id = self.intern(node.map(|r| map(r, &global)))?;
             global.push(s + id);
         }
-        map(local.root, &global)
+        Ok(map(local.root, &global))
     }
 
     fn finish(self, format: Format) -> Pool {
@@ -336,25 +387,25 @@ impl Dag {
         format: Format,
     ) -> Result<Dag, SuccinctError> {
         check_states(states, level, format)?;
-        Ok(Self::from_pyramid(
-            &Pyramid::build(states, level),
-            level,
-            format,
-        ))
+        Self::from_pyramid(&Pyramid::build(states, level), level, format)
     }
 
     /// [`build`](Self::build) from the map's [`Pyramid`] (made with the same level and
     /// format). O(nodes) hash look-ups.
-    pub fn from_pyramid(pyramid: &Pyramid, level: Level, format: Format) -> Dag {
+    pub fn from_pyramid(
+        pyramid: &Pyramid,
+        level: Level,
+        format: Format,
+    ) -> Result<Dag, SuccinctError> {
         let mut interner = Interner::new(format);
         let local = LocalNodes::new(pyramid, level, interner.states);
-        let root = interner.add_local(&local) as u64;
-        Dag {
+        let root = interner.add_local(&local)? as u64;
+        Ok(Dag {
             level,
             format,
             pool: interner.finish(format),
             root,
-        }
+        })
     }
 
     /// Loads a serialized dag, checking it: the node count fits the level, the length is
@@ -626,7 +677,7 @@ impl SceneDagCounter {
             });
         }
         check_states(states, level, format)?;
-        self.interner.add(states, level);
+        self.interner.add(states, level)?;
         self.maps += 1;
         Ok(())
     }
@@ -653,18 +704,44 @@ impl SceneDagCounter {
     /// Adds one unique map from its [`LocalNodes`] (made by
     /// [`local_nodes`](Self::local_nodes) with this counter's format): the same as
     /// [`add`](Self::add) of its states. O(its mixed nodes).
-    pub fn add_local(&mut self, local: &LocalNodes) {
-        self.intern_local(local);
+    pub fn add_local(&mut self, local: &LocalNodes) -> Result<(), SuccinctError> {
+        self.intern_local(local)?;
         self.count_map();
+        Ok(())
     }
 
     /// Interns a map's nodes without counting it as a map, and returns its root reference.
     /// Nodes are hash-consed, so two maps of one level have the same root exactly when their
     /// states are the same: `(level, root)` is an exact identity of a map, for 4 bytes
     /// instead of an encoding. Interning a map a second time stores nothing. O(its mixed
-    /// nodes).
-    pub fn intern_local(&mut self, local: &LocalNodes) -> u32 {
+    /// nodes). An error ([`SuccinctError::TooManyDagNodes`]) where the scene has more distinct
+    /// nodes than `u32` references reach (about 4.3 · 10⁹, 64 GiB of nodes).
+    pub fn intern_local(&mut self, local: &LocalNodes) -> Result<u32, SuccinctError> {
         self.interner.add_local(local)
+    }
+
+    /// The counter that interned `nodes` (the node table, in id order: what
+    /// [`node_table`](Self::node_table) gave) and counted `maps` unique maps: how a bake
+    /// stopped and resumed from a checkpoint goes on (`scene::size_checkpoint`). Refused
+    /// ([`SuccinctError::DagNodeOrder`]) where a node refers to itself or a later node.
+    /// O(nodes).
+    pub fn from_node_table(
+        format: Format,
+        nodes: Vec<[u32; 4]>,
+        maps: u64,
+    ) -> Result<SceneDagCounter, SuccinctError> {
+        Ok(SceneDagCounter {
+            format,
+            interner: Interner::from_nodes(format, nodes)?,
+            maps,
+        })
+    }
+
+    /// The node table in id order: each node's four references, `< S` a leaf state (`S` = 2
+    /// or 4 by the format), else `S + id` of an earlier node. It only grows: a checkpoint
+    /// writes the part past what it wrote before.
+    pub fn node_table(&self) -> &[[u32; 4]] {
+        &self.interner.nodes
     }
 
     /// Counts one more unique map, whose nodes [`intern_local`](Self::intern_local) stored.
@@ -734,7 +811,7 @@ impl SceneDag {
                     expected: format,
                 });
             }
-            roots.push(interner.add(&raw.states(), raw.level()) as u64);
+            roots.push(interner.add(&raw.states(), raw.level())? as u64);
             levels.push(raw.level());
         }
         Ok(SceneDag {
@@ -904,6 +981,69 @@ mod tests {
 
     use super::*;
 
+    /// The node table only grows, and a counter made again from it (what a size-only bake's
+    /// checkpoint keeps) interns every map to the root it had, stores nothing for them, and
+    /// goes on numbering new nodes where it was. A table with a forward reference is refused,
+    /// and so is a node past the table's limit, instead of a wrapped id.
+    #[test]
+    fn a_counter_made_again_from_its_node_table_goes_on_where_it_was() {
+        use OpacityState::{Opaque as O, Transparent as T, UnknownOpaque as U};
+        let level = Level::new(3).unwrap();
+        let maps: Vec<Vec<OpacityState>> = (0..40u32)
+            .map(|m| {
+                (0..64u32)
+                    .map(|i| [O, T, U][((i * (m + 3) / 7 + m) % 3) as usize])
+                    .collect()
+            })
+            .collect();
+        let local = |states: &[OpacityState]| {
+            SceneDagCounter::local_nodes(Format::FourState, states, level).unwrap()
+        };
+        let mut whole = SceneDagCounter::new(Format::FourState);
+        let roots: Vec<u32> = maps
+            .iter()
+            .map(|m| whole.intern_local(&local(m)).unwrap())
+            .collect();
+        let mut half = SceneDagCounter::new(Format::FourState);
+        for m in &maps[..20] {
+            half.intern_local(&local(m)).unwrap();
+        }
+        let table = half.node_table().to_vec();
+        assert_eq!(table[..], whole.node_table()[..table.len()]);
+        let mut again = SceneDagCounter::from_node_table(Format::FourState, table, 20).unwrap();
+        for (m, &root) in maps[..20].iter().zip(&roots) {
+            assert_eq!(again.intern_local(&local(m)).unwrap(), root);
+        }
+        assert_eq!(again.nodes(), half.nodes(), "a known map stored nodes");
+        for (m, &root) in maps[20..].iter().zip(&roots[20..]) {
+            assert_eq!(again.intern_local(&local(m)).unwrap(), root);
+        }
+        assert_eq!(again.node_table(), whole.node_table());
+        assert_eq!(again.maps(), 20);
+
+        let mut forward = whole.node_table().to_vec();
+        forward[3][2] = 4 + 3;
+        assert!(matches!(
+            SceneDagCounter::from_node_table(Format::FourState, forward, 1),
+            Err(SuccinctError::DagNodeOrder {
+                node: 3,
+                reference: 7
+            })
+        ));
+
+        let mut full = SceneDagCounter::new(Format::FourState);
+        full.interner.limit = 5;
+        let refused = maps
+            .iter()
+            .map(|m| full.intern_local(&local(m)))
+            .find_map(Result::err);
+        assert!(
+            matches!(refused, Some(SuccinctError::TooManyDagNodes { limit: 5 })),
+            "{refused:?}"
+        );
+        assert_eq!(full.nodes(), 5);
+    }
+
     /// `(level, root)` is how the size-only bake finds repeated maps without keeping them:
     /// against the states themselves (the naive key), two maps of one level get the same root
     /// exactly when their states are equal, and interning a map again stores no node. A map
@@ -928,7 +1068,7 @@ mod tests {
             }
             let local = SceneDagCounter::local_nodes(Format::FourState, &states, level).unwrap();
             let nodes = dag.nodes();
-            let root = dag.intern_local(&local);
+            let root = dag.intern_local(&local).unwrap();
             match root_of.get(&states) {
                 Some(&first) => {
                     assert_eq!(root, first, "a repeat of {states:?} got another root");
@@ -949,6 +1089,6 @@ mod tests {
         let deeper: Vec<OpacityState> = states.iter().flat_map(|&s| [s; 4]).collect();
         let local =
             SceneDagCounter::local_nodes(Format::FourState, &deeper, Level::new(3).unwrap());
-        assert_eq!(dag.intern_local(&local.unwrap()), root);
+        assert_eq!(dag.intern_local(&local.unwrap()).unwrap(), root);
     }
 }

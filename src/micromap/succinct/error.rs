@@ -216,4 +216,21 @@ pub enum SuccinctError {
         /// The internal children counted (so far, when past `n`).
         needed: u64,
     },
+    /// A scene dag with more distinct nodes than its `u32` references reach.
+    #[error(
+        "the scene dag holds more than {limit} distinct nodes, past what its 32-bit references \
+         reach: bake fewer maps or a lower level"
+    )]
+    TooManyDagNodes {
+        /// The most nodes it takes.
+        limit: u64,
+    },
+    /// A dag node table (a checkpoint's) whose node refers to itself or to a later node.
+    #[error("dag node {node} refers to {reference}, which is not a leaf state or an earlier node")]
+    DagNodeOrder {
+        /// The node's id.
+        node: u64,
+        /// The reference.
+        reference: u64,
+    },
 }

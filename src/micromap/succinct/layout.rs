@@ -108,7 +108,7 @@ impl Layout {
             Layout::LevelOrder => {
                 Encoded::LevelOrder(LevelOrder::from_pyramid(pyramid, states, level, format)?)
             }
-            Layout::Dag => Encoded::Dag(Dag::from_pyramid(pyramid, level, format)),
+            Layout::Dag => Encoded::Dag(Dag::from_pyramid(pyramid, level, format)?),
             Layout::ChildRank => {
                 Encoded::ChildRank(ChildRank::from_pyramid(pyramid, states, level, format)?)
             }
