@@ -130,7 +130,18 @@ fn run_layout_scale(
     for w in written {
         println!("wrote {}", w.display());
     }
-    Ok(ExitCode::SUCCESS)
+    // Every point that could be measured is written; a failed one fails the command.
+    for f in &report.failures {
+        eprintln!(
+            "error: {} cards, level {}, {} thread(s): {}",
+            f.cards, f.level, f.threads, f.error
+        );
+    }
+    Ok(if report.failures.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }
 
 /// Parses `--levels`.

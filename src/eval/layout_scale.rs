@@ -151,12 +151,29 @@ pub struct LayoutScaleReport {
     pub options: LayoutScaleOptions,
     /// The points, in cards, level, threads order.
     pub points: Vec<LayoutScalePoint>,
+    /// The points that failed (a bake refused, a checkpoint that could not be written, ...),
+    /// each with its error; the others are measured all the same.
+    pub failures: Vec<LayoutScaleFailure>,
     /// Wall time, seconds.
     pub seconds: f64,
 }
 
-/// Runs the measurement. Errors: a card count past the generator's maximum, a thread pool
-/// that cannot be made, a refused bake.
+/// A point that could not be measured.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LayoutScaleFailure {
+    /// Leaf cards.
+    pub cards: usize,
+    /// `auto` or the fixed level.
+    pub level: String,
+    /// Threads of the bake.
+    pub threads: usize,
+    /// The error, as the command line would print it.
+    pub error: String,
+}
+
+/// Runs the measurement. Errors: a card count past the generator's maximum or a thread count
+/// out of range (before any point). A point that fails (its bake refused, its checkpoint
+/// unwritable, ...) is listed in [`LayoutScaleReport::failures`] and the run goes on.
 pub fn run_layout_scale(
     options: &LayoutScaleOptions,
     progress: &(dyn Fn(&Progress) + Sync),
@@ -165,8 +182,8 @@ pub fn run_layout_scale(
 }
 
 /// [`run_layout_scale`], handing `measured` the report so far after each point (its points
-/// up to that one, its time so far), so that a caller can write it out as it goes: a run of
-/// hours that fails, or is stopped, at its last point keeps the others. An error from
+/// and failures up to that one, its time so far), so that a caller can write it out as it
+/// goes: a run of hours that is stopped at its last point keeps the others. An error from
 /// `measured` stops the run.
 pub fn run_layout_scale_with(
     options: &LayoutScaleOptions,
@@ -182,93 +199,111 @@ pub fn run_layout_scale_with(
     let start = Instant::now();
     let total = options.cards.len() * options.levels.len() * options.threads.len();
     let mut points = Vec::new();
-    let never = AtomicBool::new(false);
+    let mut failures = Vec::new();
     for &cards in &options.cards {
         for level in &options.levels {
             for &threads in &options.threads {
+                let done = points.len() + failures.len();
                 progress(&Progress {
-                    done: points.len(),
+                    done,
                     total,
                     label: format!(
                         "{cards} cards, level {}, {threads} thread(s)",
                         level_name(level)
                     ),
                 });
-                reset_peak_rss();
-                let loaded = Instant::now();
-                // Generated again for each point, so that its peak memory includes it.
-                let glb = super::scale::forest_bytes(cards, options.variety, options.seed)?;
-                let scene = load_slice(&glb, None, &format!("forest-{cards}"))?;
-                drop(glb);
-                let load_seconds = loaded.elapsed().as_secs_f64();
-                // The forests are our own and their size is the point: no work limit.
-                let settings = BakeSettings {
-                    level: *level,
-                    format: options.format,
-                    mode: Mode::Exact,
-                    max_work: u64::MAX,
-                };
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .map_err(|e| EvalError::Options(format!("a pool of {threads}: {e}")))?;
-                let label = format!(
-                    "{cards} cards, level {}, {threads} thread(s)",
-                    level_name(level)
-                );
-                let bake_options = SizeBakeOptions {
-                    sample: LOOKUP_SAMPLE,
-                    checkpoint: options.checkpoint.as_ref().map(|dir| {
-                        Checkpointing::every_five_minutes(dir.join(format!(
-                            "{cards}-cards-level-{}-{threads}-threads",
-                            level_name(level)
-                        )))
+                match measure_point(options, cards, level, threads, &|label| {
+                    progress(&Progress { done, total, label })
+                }) {
+                    Ok(point) => points.push(point),
+                    Err(e) => failures.push(LayoutScaleFailure {
+                        cards,
+                        level: level_name(level),
+                        threads,
+                        error: e.to_string(),
                     }),
-                };
-                let done_points = points.len();
-                let inputs = |done: usize, of: usize| {
-                    progress(&Progress {
-                        done: done_points,
-                        total,
-                        label: format!("{label}: {done} of {of} distinct inputs"),
-                    })
-                };
-                let sizes = pool.install(|| {
-                    bake_sizes_with(&scene, &settings, &bake_options, &inputs, &never)
-                })?;
-                drop(scene);
-                let lookup_ns = lookup_times(&sizes.sample)?;
-                points.push(LayoutScalePoint {
-                    cards,
-                    level: level_name(level),
-                    threads,
-                    masked_triangles: sizes.masked_triangles,
-                    distinct_inputs: sizes.distinct_inputs,
-                    unique_micromaps: sizes.unique_micromaps,
-                    map_triangles: sizes.map_triangles,
-                    bake_seconds: sizes.seconds,
-                    bake_runs: sizes.runs,
-                    load_seconds,
-                    peak_rss_bytes: peak_rss_bytes().max(sizes.peak_rss_bytes),
-                    layouts: sizes.layouts,
-                    lookup_ns,
-                });
-                measured(&report(options, &points, start))?;
+                }
+                measured(&report(options, &points, &failures, start))?;
             }
         }
     }
-    Ok(report(options, &points, start))
+    Ok(report(options, &points, &failures, start))
+}
+
+/// One point: the forest generated and loaded, baked size-only in a pool of `threads`, its
+/// sample's look-ups timed. `step` gets the bake's progress.
+fn measure_point(
+    options: &LayoutScaleOptions,
+    cards: usize,
+    level: &LevelChoice,
+    threads: usize,
+    step: &(dyn Fn(String) + Sync),
+) -> Result<LayoutScalePoint, EvalError> {
+    let never = AtomicBool::new(false);
+    reset_peak_rss();
+    let loaded = Instant::now();
+    // Generated again for each point, so that its peak memory includes it.
+    let glb = super::scale::forest_bytes(cards, options.variety, options.seed)?;
+    let scene = load_slice(&glb, None, &format!("forest-{cards}"))?;
+    drop(glb);
+    let load_seconds = loaded.elapsed().as_secs_f64();
+    // The forests are our own and their size is the point: no work limit.
+    let settings = BakeSettings {
+        level: *level,
+        format: options.format,
+        mode: Mode::Exact,
+        max_work: u64::MAX,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| EvalError::Options(format!("a pool of {threads}: {e}")))?;
+    let label = format!(
+        "{cards} cards, level {}, {threads} thread(s)",
+        level_name(level)
+    );
+    let bake_options = SizeBakeOptions {
+        sample: LOOKUP_SAMPLE,
+        checkpoint: options.checkpoint.as_ref().map(|dir| {
+            Checkpointing::every_five_minutes(dir.join(format!(
+                "{cards}-cards-level-{}-{threads}-threads",
+                level_name(level)
+            )))
+        }),
+    };
+    let inputs = |done: usize, of: usize| step(format!("{label}: {done} of {of} distinct inputs"));
+    let sizes =
+        pool.install(|| bake_sizes_with(&scene, &settings, &bake_options, &inputs, &never))?;
+    drop(scene);
+    let lookup_ns = lookup_times(&sizes.sample)?;
+    Ok(LayoutScalePoint {
+        cards,
+        level: level_name(level),
+        threads,
+        masked_triangles: sizes.masked_triangles,
+        distinct_inputs: sizes.distinct_inputs,
+        unique_micromaps: sizes.unique_micromaps,
+        map_triangles: sizes.map_triangles,
+        bake_seconds: sizes.seconds,
+        bake_runs: sizes.runs,
+        load_seconds,
+        peak_rss_bytes: peak_rss_bytes().max(sizes.peak_rss_bytes),
+        layouts: sizes.layouts,
+        lookup_ns,
+    })
 }
 
 fn report(
     options: &LayoutScaleOptions,
     points: &[LayoutScalePoint],
+    failures: &[LayoutScaleFailure],
     start: Instant,
 ) -> LayoutScaleReport {
     LayoutScaleReport {
         machine: crate::bench::machine_description(),
         options: options.clone(),
         points: points.to_vec(),
+        failures: failures.to_vec(),
         seconds: start.elapsed().as_secs_f64(),
     }
 }

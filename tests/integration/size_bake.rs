@@ -173,6 +173,56 @@ fn the_layout_scale_run_measures_each_point_and_writes_its_outputs() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A point that fails (here: its checkpoint folder cannot be made, a file is in the way) is
+/// listed with its error, and the other points are measured; started again with the same
+/// checkpoint folder, a finished point is read back from its checkpoint, not baked again.
+#[test]
+fn the_layout_scale_run_records_a_failed_point_and_measures_the_rest() {
+    use ommscope::eval::layout_scale::{LayoutScaleOptions, run_layout_scale};
+    let dir = std::env::temp_dir().join(format!(
+        "ommscope-layout-scale-failure-{}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("20-cards-level-4-1-threads"), b"in the way").unwrap();
+    let options = LayoutScaleOptions {
+        cards: vec![20],
+        levels: vec![LevelChoice::Fixed(Level::new(4).unwrap())],
+        variety: Some(8),
+        seed: 2,
+        threads: vec![1, 2],
+        format: Format::FourState,
+        checkpoint: Some(dir.clone()),
+    };
+    let report = run_layout_scale(&options, &|_| {}).unwrap();
+    assert_eq!(report.failures.len(), 1, "{:?}", report.failures);
+    let failure = &report.failures[0];
+    assert_eq!((failure.cards, failure.threads), (20, 1));
+    assert!(
+        failure.error.contains("20-cards-level-4-1-threads"),
+        "{}",
+        failure.error
+    );
+    assert_eq!(report.points.len(), 1);
+    let measured = &report.points[0];
+    assert_eq!(measured.threads, 2);
+    assert!(measured.unique_micromaps > 30);
+
+    std::fs::remove_file(dir.join("20-cards-level-4-1-threads")).unwrap();
+    let again = run_layout_scale(&options, &|_| {}).unwrap();
+    assert!(again.failures.is_empty(), "{:?}", again.failures);
+    assert_eq!(again.points.len(), 2);
+    assert_eq!(again.points[0].layouts, measured.layouts);
+    let read_back = &again.points[1];
+    assert_eq!(read_back.layouts, measured.layouts);
+    assert_eq!(
+        read_back.bake_seconds, measured.bake_seconds,
+        "read back from its checkpoint, not baked again"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn the_layout_scale_run_refuses_bad_counts() {
     use ommscope::eval::layout_scale::{LayoutScaleOptions, run_layout_scale};

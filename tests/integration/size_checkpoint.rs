@@ -225,3 +225,37 @@ fn a_damaged_or_foreign_checkpoint_is_refused_with_its_file_named() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `stats --sizes-only --checkpoint DIR`: the second run reads the finished checkpoint back
+/// (the same JSON counts, `resumed_from` every input); the flag needs `--sizes-only`.
+#[test]
+fn the_stats_command_keeps_and_reads_back_its_checkpoint() {
+    use crate::cli::{json_of, ommscope};
+    let dir = fresh_dir("cli");
+    let dir_arg = dir.to_str().unwrap();
+    let args = [
+        "stats",
+        "builtin",
+        "--sizes-only",
+        "--json",
+        "--checkpoint",
+        dir_arg,
+    ];
+    let first = json_of(&ommscope(&args));
+    assert_eq!(first["runs"], 1);
+    assert!(first["resumed_from"].is_null(), "{first}");
+    assert!(dir.join("state.json").is_file());
+    let second = json_of(&ommscope(&args));
+    assert_eq!(second["resumed_from"], first["distinct_inputs"]);
+    assert_eq!(second["layouts"], first["layouts"]);
+    assert_eq!(second["unique_micromaps"], first["unique_micromaps"]);
+    assert_eq!(
+        second["seconds"], first["seconds"],
+        "the bake's own time, not the read's"
+    );
+    let refused = ommscope(&["stats", "builtin", "--checkpoint", dir_arg]);
+    assert!(!refused.status.success());
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("--sizes-only"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
