@@ -409,9 +409,9 @@ fn identity(
     for texture in &scene.textures {
         hasher.update(&texture.width.to_le_bytes());
         hasher.update(&texture.height.to_le_bytes());
-        for a in &texture.alpha {
-            hasher.update(&a.to_bits().to_le_bytes());
-        }
+        // Each texel's bits, little-endian on the machines this runs on (the checkpoint's
+        // files are little-endian too).
+        hasher.update(bytemuck::cast_slice(&texture.alpha));
     }
     BakeIdentity {
         scene: scene.name.clone(),

@@ -252,6 +252,12 @@ impl CheckpointWriter {
                 saved.done, identity.inputs
             )));
         }
+        if let Some(&input) = saved.sampled_inputs.iter().find(|&&i| i >= saved.done) {
+            return Err(damaged(format!(
+                "it lists input {input} as sampled, past the {} inputs done",
+                saved.done
+            )));
+        }
         let nodes: Vec<[u32; 4]> = writer.nodes.read(saved.nodes, saved.nodes_crc)?;
         let maps = writer.maps.read(saved.maps, saved.maps_crc)?;
         Ok((writer, Some(Restored { saved, nodes, maps })))

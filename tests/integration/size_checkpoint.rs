@@ -186,6 +186,17 @@ fn a_damaged_or_foreign_checkpoint_is_refused_with_its_file_named() {
     assert!(e.contains("maps.bin") && e.contains("CRC-32"), "{e}");
     restore();
 
+    // A sampled input past the inputs done (baking it again would index past the inputs).
+    let mut state: serde_json::Value = serde_json::from_slice(&intact[0]).unwrap();
+    state["sampled_inputs"] = serde_json::json!([0, 1_000_000]);
+    std::fs::write(dir.join("state.json"), state.to_string()).unwrap();
+    let e = refusal("sampled input");
+    assert!(
+        e.contains("state.json") && e.contains("input 1000000"),
+        "{e}"
+    );
+    restore();
+
     std::fs::write(dir.join("state.json"), b"{\"done\": 3").unwrap();
     let e = refusal("broken state");
     assert!(
