@@ -400,11 +400,7 @@ fn identity(
         hasher.update(&record);
     }
     for m in &scene.materials {
-        let alpha = format!(
-            "{:?} {:?} {:?}",
-            m.alpha_mode, m.base_color_factor[3], m.base_color_texture
-        );
-        hasher.update(alpha.as_bytes());
+        hasher.update(&material_alpha_record(m));
     }
     for texture in &scene.textures {
         hasher.update(&texture.width.to_le_bytes());
@@ -422,6 +418,45 @@ fn identity(
         inputs: jobs.len(),
         fingerprint: hasher.finalize(),
     }
+}
+
+/// What of a material the alpha test reads, in a fixed binary form (little-endian; a tag byte
+/// per enum, so it does not depend on how a Rust version prints them): the alpha mode and
+/// cutoff, the base colour's alpha factor, and the texture's index, wrap modes, filter and UV
+/// set.
+fn material_alpha_record(m: &crate::scene::Material) -> Vec<u8> {
+    use crate::micromap::alpha::{Filter, Wrap};
+    use crate::scene::AlphaMode;
+    let mut r = Vec::with_capacity(32);
+    match m.alpha_mode {
+        AlphaMode::Opaque => r.push(0),
+        AlphaMode::Mask { cutoff } => {
+            r.push(1);
+            r.extend(cutoff.to_bits().to_le_bytes());
+        }
+        AlphaMode::Blend => r.push(2),
+    }
+    r.extend(m.base_color_factor[3].to_bits().to_le_bytes());
+    let wrap = |w: Wrap| match w {
+        Wrap::Repeat => 0u8,
+        Wrap::ClampToEdge => 1,
+        Wrap::MirroredRepeat => 2,
+    };
+    match &m.base_color_texture {
+        None => r.push(0),
+        Some(b) => {
+            r.push(1);
+            r.extend((b.texture as u64).to_le_bytes());
+            r.push(wrap(b.sampler.wrap_s));
+            r.push(wrap(b.sampler.wrap_t));
+            r.push(match b.sampler.filter {
+                Filter::Nearest => 0,
+                Filter::Bilinear => 1,
+            });
+            r.extend(b.tex_coord.to_le_bytes());
+        }
+    }
+    r
 }
 
 /// How a size-only bake runs, beyond the bake's settings.

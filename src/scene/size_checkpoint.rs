@@ -69,6 +69,10 @@ pub enum CheckpointError {
         /// Why it failed.
         cause: io::Error,
     },
+    /// `state.json` could not be replaced (the atomic write's error: the previous one is left
+    /// as it was).
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
     /// A checkpoint whose files do not agree with its `state.json`, or a `state.json` that is
     /// not one.
     #[error("checkpoint {path} is damaged: {why} (remove the folder to bake afresh)")]
@@ -291,11 +295,7 @@ impl CheckpointWriter {
             cause: io::Error::other(e),
         })?;
         let state = self.dir.join(STATE);
-        crate::output::write_bytes_atomic(&state, &json).map_err(|e| CheckpointError::Io {
-            path: state.clone(),
-            step: "replacing",
-            cause: io::Error::other(e.to_string()),
-        })?;
+        crate::output::write_bytes_atomic(&state, &json)?;
         self.nodes.records = nodes_records;
         self.nodes.crc = nodes_crc;
         self.maps.records = maps_records;

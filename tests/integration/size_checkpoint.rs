@@ -219,6 +219,22 @@ fn a_damaged_or_foreign_checkpoint_is_refused_with_its_file_named() {
     let smaller = load::load_slice(&varied_forest_glb(30, 8, 5).unwrap(), None, "varied").unwrap();
     let e = other(&smaller, &settings);
     assert!(e.contains("was made for"), "{e}");
+    // The same triangles and textures under another cutoff, or another wrap mode: other maps.
+    let masked = scene
+        .materials
+        .iter()
+        .position(|m| matches!(m.alpha_mode, ommscope::scene::AlphaMode::Mask { .. }))
+        .unwrap();
+    let mut cutoff = scene.clone();
+    cutoff.materials[masked].alpha_mode = ommscope::scene::AlphaMode::Mask { cutoff: 0.25 };
+    assert!(other(&cutoff, &settings).contains("was made for"));
+    let mut wrap = scene.clone();
+    let binding = wrap.materials[masked].base_color_texture.as_mut().unwrap();
+    binding.sampler.wrap_s = match binding.sampler.wrap_s {
+        ommscope::micromap::alpha::Wrap::MirroredRepeat => ommscope::micromap::alpha::Wrap::Repeat,
+        _ => ommscope::micromap::alpha::Wrap::MirroredRepeat,
+    };
+    assert!(other(&wrap, &settings).contains("was made for"));
 
     // Nothing was lost: every refusal left the checkpoint as it was, and it resumes.
     for (f, bytes) in files.iter().zip(&intact) {
