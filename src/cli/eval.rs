@@ -51,6 +51,18 @@ pub struct EvalArgs {
     /// when started again with the same options; finished points are read back, not baked.
     #[arg(long, requires = "layouts", value_name = "DIR")]
     checkpoint: Option<PathBuf>,
+    /// With --scale --layouts: bake nothing; merge the `layout_scale.json` of earlier runs
+    /// (comma-separated, or the flag given again) into one report, table and plots in --out.
+    /// Their forests (variety, seed, format) and machine must agree; a point given twice is
+    /// taken from the later file.
+    #[arg(
+        long,
+        requires = "layouts",
+        value_name = "JSON",
+        value_delimiter = ',',
+        conflicts_with_all = ["cards", "threads", "levels", "checkpoint", "variety"]
+    )]
+    merge: Vec<PathBuf>,
     /// Frame size, WIDTHxHEIGHT, each side 1..=16384 (default 320x240, --quick 200x150).
     #[arg(long, value_parser = super::render::size_arg)]
     size: Option<(u32, u32)>,
@@ -79,6 +91,47 @@ fn parse_counts(flag: &str, s: &str) -> Result<Vec<usize>> {
                 .map_err(|e| anyhow::anyhow!("{flag}: '{t}' is not a count: {e}"))
         })
         .collect()
+}
+
+/// `eval --scale --layouts --merge`.
+fn merge_layout_scale(args: &EvalArgs) -> Result<ExitCode> {
+    use ommscope::eval::layout_merge;
+    prepare_out(&args.out)?;
+    layout_merge::check_not_an_input(&args.out, &args.merge)?;
+    let reports = args
+        .merge
+        .iter()
+        .map(|p| Ok((p.clone(), layout_merge::read_report(p)?)))
+        .collect::<Result<Vec<_>, eval::EvalError>>()?;
+    let merged = layout_merge::merge_reports(&reports)?;
+    for r in &merged.replaced {
+        println!(
+            "{} cards, level {}, {} thread(s): from {} (over {})",
+            r.cards,
+            r.level,
+            r.threads,
+            r.kept.display(),
+            r.dropped.display()
+        );
+    }
+    let written = layout_scale::write_layout_scale_outputs(&merged.report, &args.out)?;
+    println!(
+        "{} points of {} reports, on {}",
+        merged.report.points.len(),
+        reports.len(),
+        merged.report.machine
+    );
+    print!("{}", layout_scale::table(&merged.report));
+    for w in written {
+        println!("wrote {}", w.display());
+    }
+    for f in &merged.report.failures {
+        eprintln!(
+            "failed in its run: {} cards, level {}, {} thread(s): {}",
+            f.cards, f.level, f.threads, f.error
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// `eval --scale --layouts`.
@@ -208,6 +261,9 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     if args.scale && args.layouts {
         if args.scene.is_some() {
             bail!("--scale generates its own forests: give no SCENE");
+        }
+        if !args.merge.is_empty() {
+            return merge_layout_scale(&args);
         }
         return run_layout_scale(&args, &bar, &progress);
     }

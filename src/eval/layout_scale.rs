@@ -35,7 +35,7 @@ use super::records::write_file;
 use super::{EvalError, Progress};
 
 /// What to measure.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct LayoutScaleOptions {
     /// Leaf cards per forest.
     pub cards: Vec<usize>,
@@ -90,7 +90,7 @@ pub fn level_name(level: &LevelChoice) -> String {
 }
 
 /// One (forest, level, threads) measurement.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct LayoutScalePoint {
     /// Leaf cards.
     pub cards: usize,
@@ -109,7 +109,9 @@ pub struct LayoutScalePoint {
     /// Size-only bake wall time, seconds (preparation included; generation and loading not;
     /// summed over the runs of a point resumed from its checkpoint).
     pub bake_seconds: f64,
-    /// Runs the bake took: 1, or more for a point resumed from its checkpoint.
+    /// Runs the bake took: 1, or more for a point resumed from its checkpoint (reports from
+    /// before checkpoints lack it: 1).
+    #[serde(default = "one_run")]
     pub bake_runs: u32,
     /// Generation and loading, seconds.
     pub load_seconds: f64,
@@ -142,8 +144,12 @@ impl LayoutScalePoint {
     }
 }
 
+fn one_run() -> u32 {
+    1
+}
+
 /// A finished run.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct LayoutScaleReport {
     /// The machine, in words.
     pub machine: String,
@@ -152,14 +158,16 @@ pub struct LayoutScaleReport {
     /// The points, in cards, level, threads order.
     pub points: Vec<LayoutScalePoint>,
     /// The points that failed (a bake refused, a checkpoint that could not be written, ...),
-    /// each with its error; the others are measured all the same.
+    /// each with its error; the others are measured all the same (reports from before this
+    /// list lack it: none).
+    #[serde(default)]
     pub failures: Vec<LayoutScaleFailure>,
     /// Wall time, seconds.
     pub seconds: f64,
 }
 
 /// A point that could not be measured.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct LayoutScaleFailure {
     /// Leaf cards.
     pub cards: usize,
@@ -321,9 +329,25 @@ fn lookup_times(sample: &Micromaps) -> Result<Vec<(String, Option<f64>)>, EvalEr
         .collect()
 }
 
-/// The memory table: one row per (cards, level) at the first thread count, each layout's
-/// bytes and its ratio to raw with reuse, then raw's ratio to raw with reuse; then the bake
-/// time per thread count and the peak memory.
+/// The first point of each (cards, level), in the report's order: the bytes and the look-ups
+/// do not depend on the bake's threads, so one row stands for all of that forest and level's
+/// runs (a merged report may hold one at some thread counts only).
+fn forest_rows(report: &LayoutScaleReport) -> Vec<&LayoutScalePoint> {
+    let mut rows: Vec<&LayoutScalePoint> = Vec::new();
+    for p in &report.points {
+        if !rows
+            .iter()
+            .any(|q| q.cards == p.cards && q.level == p.level)
+        {
+            rows.push(p);
+        }
+    }
+    rows
+}
+
+/// The memory table: one row per (cards, level), each layout's bytes and its ratio to raw
+/// with reuse, then raw's ratio to raw with reuse; then the bake time per thread count and the
+/// peak memory.
 pub fn table(report: &LayoutScaleReport) -> String {
     let layouts: Vec<String> = report
         .points
@@ -337,8 +361,7 @@ pub fn table(report: &LayoutScaleReport) -> String {
     out += " raw (no reuse) | bake s by threads | peak MiB |\n|---:|---|---:|";
     out += &"---:|".repeat(layouts.len() + 3);
     out += "\n";
-    let first_threads = report.options.threads.first().copied().unwrap_or(1);
-    for p in report.points.iter().filter(|p| p.threads == first_threads) {
+    for p in forest_rows(report) {
         let reuse = p.bytes("raw").unwrap_or(0);
         out += &format!("| {} | {} | {} |", p.cards, p.level, p.unique_micromaps);
         for l in &p.layouts {
@@ -379,7 +402,7 @@ pub fn table(report: &LayoutScaleReport) -> String {
         out += "\n|---:|---|";
         out += &"---:|".repeat(names.len());
         out += "\n";
-        for p in report.points.iter().filter(|p| p.threads == first_threads) {
+        for p in forest_rows(report) {
             let raw = p.lookup_ns.first().and_then(|(_, t)| *t);
             out += &format!("| {} | {} |", p.cards, p.level);
             for (_, t) in &p.lookup_ns {
@@ -464,17 +487,13 @@ pub fn write_layout_scale_outputs(
 
 /// The panels of the two plots, grouped by file.
 fn plot_panels(report: &LayoutScaleReport) -> Vec<(String, Vec<Panel>)> {
-    let first_threads = report.options.threads.first().copied().unwrap_or(1);
     let levels: Vec<String> = report.options.levels.iter().map(level_name).collect();
+    let rows = forest_rows(report);
     let memory: Vec<Panel> = levels
         .iter()
         .map(|level| {
             let mut series: Vec<Series> = Vec::new();
-            for p in report
-                .points
-                .iter()
-                .filter(|p| &p.level == level && p.threads == first_threads)
-            {
+            for p in rows.iter().filter(|p| &p.level == level) {
                 for l in &p.layouts {
                     let point = (p.cards as f64, l.bytes as f64);
                     match series.iter_mut().find(|s| s.name == l.layout) {

@@ -47,6 +47,7 @@
 //! `warmup + frames` frames. [`run`] is `run_with_stop` with a flag nobody sets.
 
 mod accuracy;
+pub mod layout_merge;
 pub mod layout_scale;
 mod layouts;
 pub mod plots;
@@ -94,6 +95,14 @@ pub enum EvalError {
     /// Bad options.
     #[error("bad evaluation options: {0}")]
     Options(String),
+    /// A stored report that cannot be read, or merged with the others (`layout_merge`).
+    #[error("report {}: {why}", path.display())]
+    Report {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        why: String,
+    },
     /// Writing the outputs (each file atomically: `crate::output`).
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),

@@ -93,7 +93,7 @@ impl fmt::Display for OpacityState {
 }
 
 /// 2-state (1 bit per micro-triangle) or 4-state (2 bits).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Format {
     /// `VK_OPACITY_MICROMAP_FORMAT_2_STATE_EXT` (1).
     TwoState,

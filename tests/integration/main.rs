@@ -38,6 +38,7 @@ mod gpu_shaders;
 mod index_exhaustive;
 mod index_hard_cases;
 mod index_props;
+mod layout_merge;
 mod raw_layout;
 mod scene_generate;
 mod scene_hostile;

@@ -121,7 +121,7 @@ pub enum Verdict {
 }
 
 /// How each triangle's subdivision level is chosen.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum LevelChoice {
     /// The same level for every triangle.
     Fixed(Level),

@@ -125,6 +125,14 @@ impl Level {
     }
 }
 
+/// A level read back (a stored report's options): one past 12 is an error, not a level.
+impl<'de> serde::Deserialize<'de> for Level {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Level, D::Error> {
+        let n = <u32 as serde::Deserialize>::deserialize(d)?;
+        Level::new(n).map_err(serde::de::Error::custom)
+    }
+}
+
 impl fmt::Display for Level {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         self.0.fmt(f)

@@ -18,7 +18,7 @@ use super::layout::Layout;
 use super::tree::OpacityTree;
 
 /// One row: a layout's total bytes over a scene.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct SceneSize {
     /// `raw`, a layout name, or `dag-scene`.
     pub layout: String,
