@@ -16,7 +16,7 @@
 //!   the order given, and listed in [`Merged::replaced`] (a rerun replaces the run it repeats);
 //! - a failure is kept only where no report measured that point.
 //!
-//! Points come out in cards, level (in the order the levels first appear), threads order.
+//! Points come out in cards, level (fixed levels from the coarsest, then auto), threads order.
 //! Cost: O(points²) over the reports' points (tens), after reading each file (under
 //! [`MAX_REPORT_BYTES`]).
 
@@ -24,11 +24,13 @@ use std::path::{Path, PathBuf};
 
 use super::EvalError;
 use super::layout_scale::{LayoutScaleFailure, LayoutScalePoint, LayoutScaleReport};
+use crate::micromap::bake::LevelChoice;
 
 /// The largest report read (a report of a few points is tens of KiB).
 pub const MAX_REPORT_BYTES: u64 = 64 << 20;
 
-/// A merged report, and what the merge did.
+/// A merged report, and what the merge did. The report lists its inputs
+/// ([`LayoutScaleReport::merged_from`]), so a stored merge can be checked against them.
 #[derive(Clone, Debug)]
 pub struct Merged {
     /// The merged report (its options list every cards, level and thread count of its points;
@@ -142,6 +144,11 @@ pub fn merge_reports(reports: &[(PathBuf, LayoutScaleReport)]) -> Result<Merged,
             }
         }
     }
+    // Fixed levels from the coarsest, then the automatic choice.
+    levels.sort_by_key(|l| match l {
+        LevelChoice::Fixed(level) => (0, level.get()),
+        LevelChoice::Auto { .. } => (1, 0),
+    });
     let level_names: Vec<String> = levels.iter().map(super::layout_scale::level_name).collect();
     let level_rank = |name: &str| level_names.iter().position(|l| l == name);
     let mut points: Vec<LayoutScalePoint> = points.into_iter().map(|(p, _)| p).collect();
@@ -175,6 +182,7 @@ pub fn merge_reports(reports: &[(PathBuf, LayoutScaleReport)]) -> Result<Merged,
             points,
             failures,
             seconds: reports.iter().map(|(_, r)| r.seconds).sum(),
+            merged_from: reports.iter().map(|(p, _)| p.clone()).collect(),
         },
         replaced,
     })

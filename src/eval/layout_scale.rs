@@ -121,7 +121,9 @@ pub struct LayoutScalePoint {
     /// Bytes per layout, with and without reuse.
     pub layouts: Vec<SceneSize>,
     /// CPU look-up time per layout (`raw` and the lossless layouts), nanoseconds per `(u, v)`
-    /// query, exact index included, over [`LOOKUP_SAMPLE`] of the forest's distinct maps.
+    /// query, exact index included, over [`LOOKUP_SAMPLE`] of the forest's distinct maps
+    /// (reports from before the look-ups lack it: none).
+    #[serde(default)]
     pub lookup_ns: Vec<(String, Option<f64>)>,
 }
 
@@ -164,6 +166,10 @@ pub struct LayoutScaleReport {
     pub failures: Vec<LayoutScaleFailure>,
     /// Wall time, seconds.
     pub seconds: f64,
+    /// For a merged report (`eval --scale --layouts --merge`), the reports it was merged
+    /// from, in order, as given: with them the merge can be made again and compared.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub merged_from: Vec<PathBuf>,
 }
 
 /// A point that could not be measured.
@@ -313,6 +319,7 @@ fn report(
         points: points.to_vec(),
         failures: failures.to_vec(),
         seconds: start.elapsed().as_secs_f64(),
+        merged_from: Vec::new(),
     }
 }
 
@@ -391,7 +398,8 @@ pub fn table(report: &LayoutScaleReport) -> String {
     // Look-ups: ns per query, and × raw.
     let names: Vec<String> = report
         .points
-        .first()
+        .iter()
+        .find(|p| !p.lookup_ns.is_empty())
         .map(|p| p.lookup_ns.iter().map(|(n, _)| n.clone()).collect())
         .unwrap_or_default();
     if !names.is_empty() {
@@ -402,11 +410,23 @@ pub fn table(report: &LayoutScaleReport) -> String {
         out += "\n|---:|---|";
         out += &"---:|".repeat(names.len());
         out += "\n";
-        for p in forest_rows(report) {
-            let raw = p.lookup_ns.first().and_then(|(_, t)| *t);
+        for row in forest_rows(report) {
+            // Any of the forest's runs that timed its look-ups (older reports did not).
+            let p = report
+                .points
+                .iter()
+                .find(|q| q.cards == row.cards && q.level == row.level && !q.lookup_ns.is_empty())
+                .unwrap_or(row);
+            let time = |name: &str| {
+                p.lookup_ns
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .and_then(|(_, t)| *t)
+            };
+            let raw = time("raw");
             out += &format!("| {} | {} |", p.cards, p.level);
-            for (_, t) in &p.lookup_ns {
-                out += &match (t, raw) {
+            for name in &names {
+                out += &match (time(name), raw) {
                     (Some(t), Some(r)) if r > 0.0 => format!(" {t:.0} ({:.1}×) |", t / r),
                     (Some(t), _) => format!(" {t:.0} |"),
                     _ => " — |".to_owned(),

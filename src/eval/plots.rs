@@ -119,6 +119,21 @@ fn range(values: impl Iterator<Item = f64>, log: bool, zero: bool) -> (f64, f64)
     }
 }
 
+/// An axis tick: `1e8` for magnitudes from 10⁵ (a byte axis over 10³..10⁶ cards would print
+/// `100000000.0`), whole numbers without a fraction, others with at most three decimals.
+fn tick(v: &f64) -> String {
+    let a = v.abs();
+    if a >= 1e5 {
+        let s = format!("{v:.1e}");
+        s.replace(".0e", "e")
+    } else if *v == v.round() {
+        format!("{v:.0}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').to_owned()
+    }
+}
+
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     axes: &Panel,
@@ -158,6 +173,8 @@ where
                 .x_desc(axes.x.as_str())
                 .y_desc(axes.y.as_str())
                 .label_style(("sans-serif", 12))
+                .x_label_formatter(&tick)
+                .y_label_formatter(&tick)
                 .draw()
                 .map_err(&err)?;
             for (i, (s, pts)) in series.iter().zip(&all).enumerate() {
@@ -473,4 +490,20 @@ pub fn scale_plots(report: &ScaleReport, dir: &Path) -> Result<Vec<PathBuf>, Eva
         written.push(path);
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick;
+
+    #[test]
+    fn ticks_are_short_at_every_magnitude() {
+        assert_eq!(tick(&1e8), "1e8");
+        assert_eq!(tick(&2.5e9), "2.5e9");
+        assert_eq!(tick(&100000.0), "1e5");
+        assert_eq!(tick(&1000.0), "1000");
+        assert_eq!(tick(&0.0), "0");
+        assert_eq!(tick(&0.25), "0.25");
+        assert_eq!(tick(&-3.0), "-3");
+    }
 }

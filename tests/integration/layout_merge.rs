@@ -85,6 +85,7 @@ fn reports_merge_into_one_table_with_the_later_point_kept() {
     assert_eq!(m.options.threads, [1, 2]);
     assert!(m.options.checkpoint.is_none());
     assert!((m.seconds - (a.seconds + b.seconds)).abs() < 1e-9);
+    assert_eq!(m.merged_from, [pa.clone(), pb.clone()]);
     // One memory row and one look-up row per forest, 40 cards included though it has no
     // one-thread point; both thread counts' times on the 20-card row.
     let text = table(m);
@@ -246,4 +247,31 @@ fn the_merge_command_writes_the_merged_report_and_keeps_its_inputs() {
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("cannot be used with"));
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `docs/scale/all` is the merge of the runs it lists: merged again from them, the same
+/// report, so the memory table and the curves in `docs/scale.md` are what the stored runs say.
+#[test]
+fn the_documented_merge_is_the_merge_of_the_runs_it_lists() {
+    let stored = Path::new("docs/scale/all/layout_scale.json");
+    let merged = read_report(stored).unwrap();
+    assert!(merged.merged_from.len() > 5, "{:?}", merged.merged_from);
+    let reports: Vec<_> = merged
+        .merged_from
+        .iter()
+        .map(|p| (p.clone(), read_report(p).unwrap()))
+        .collect();
+    let again = merge_reports(&reports).unwrap().report;
+    assert_eq!(
+        serde_json::to_value(&again).unwrap(),
+        serde_json::to_value(&merged).unwrap()
+    );
+    // The largest forest at level 10 is there, with its ratio against raw + reuse.
+    let top = merged
+        .points
+        .iter()
+        .find(|p| p.cards == 1_000_000 && p.level == "10")
+        .unwrap();
+    let ratio = top.bytes("raw").unwrap() as f64 / top.bytes("dag-scene").unwrap() as f64;
+    assert!(ratio >= 30.0, "dag-scene {ratio:.1}x raw + reuse");
 }
