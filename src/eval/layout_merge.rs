@@ -9,12 +9,16 @@
 //! Rules, each refused with the file named:
 //!
 //! - every report is of the **same forests and maps**: the same variety, seed and format (the
-//!   bytes depend on them);
+//!   bytes depend on them), the same automatic-level rule where two have one, and the same
+//!   layouts in the same order (the table's columns);
 //! - every report was measured on the **same machine** (its `machine` line): times from another
 //!   machine do not belong in one table;
 //! - a point (cards, level, threads) given by two reports is taken from the **later** one in
 //!   the order given, and listed in [`Merged::replaced`] (a rerun replaces the run it repeats);
-//! - a failure is kept only where no report measured that point.
+//! - a failure is kept only where no report measured that point (the later one where two
+//!   failed there);
+//! - the merged report's seconds are the sum of the reports' (a merged report merged again
+//!   with one of its own inputs would count that run twice: merge the runs, not merges).
 //!
 //! Points come out in cards, level (fixed levels from the coarsest, then auto), threads order.
 //! Cost: O(points²) over the reports' points (tens), after reading each file (under
@@ -92,6 +96,18 @@ pub fn merge_reports(reports: &[(PathBuf, LayoutScaleReport)]) -> Result<Merged,
             r.options.format
         )
     };
+    let auto = |r: &LayoutScaleReport| {
+        r.options
+            .levels
+            .iter()
+            .find(|l| matches!(l, LevelChoice::Auto { .. }))
+            .copied()
+    };
+    let layouts = |r: &LayoutScaleReport| -> Option<Vec<String>> {
+        r.points
+            .first()
+            .map(|p| p.layouts.iter().map(|l| l.layout.clone()).collect())
+    };
     for (path, r) in &reports[1..] {
         if forest(r) != forest(first) {
             return Err(EvalError::Report {
@@ -101,6 +117,29 @@ pub fn merge_reports(reports: &[(PathBuf, LayoutScaleReport)]) -> Result<Merged,
                     forest(r),
                     first_path.display(),
                     forest(first)
+                ),
+            });
+        }
+        if let (Some(theirs), Some(ours)) = (auto(r), auto(first))
+            && theirs != ours
+        {
+            return Err(EvalError::Report {
+                path: path.clone(),
+                why: format!(
+                    "its automatic level is {theirs:?}, that of {} is {ours:?}",
+                    first_path.display()
+                ),
+            });
+        }
+        if let (Some(theirs), Some(ours)) = (layouts(r), layouts(first))
+            && theirs != ours
+        {
+            return Err(EvalError::Report {
+                path: path.clone(),
+                why: format!(
+                    "its layouts are {theirs:?}, those of {} are {ours:?}: the table's columns \
+                     would not line up",
+                    first_path.display()
                 ),
             });
         }
@@ -156,11 +195,18 @@ pub fn merge_reports(reports: &[(PathBuf, LayoutScaleReport)]) -> Result<Merged,
     let mut failures: Vec<LayoutScaleFailure> = Vec::new();
     for (_, r) in reports {
         for f in &r.failures {
-            let measured = points
-                .iter()
-                .any(|p| p.cards == f.cards && p.level == f.level && p.threads == f.threads);
-            if !measured {
-                failures.push(f.clone());
+            let at = |cards: usize, level: &str, threads: usize| {
+                (cards, level, threads) == (f.cards, f.level.as_str(), f.threads)
+            };
+            if points.iter().any(|p| at(p.cards, &p.level, p.threads)) {
+                continue;
+            }
+            match failures
+                .iter_mut()
+                .find(|g| at(g.cards, &g.level, g.threads))
+            {
+                Some(earlier) => *earlier = f.clone(),
+                None => failures.push(f.clone()),
             }
         }
     }

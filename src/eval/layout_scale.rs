@@ -52,7 +52,8 @@ pub struct LayoutScaleOptions {
     /// A folder for each point's checkpoint (`DIR/CARDS-cards-level-L-T-threads`, one every
     /// five minutes: `scene::size_checkpoint`), so that a point of hours stopped part way
     /// goes on from its last checkpoint when the run is started again, and a finished point
-    /// is read back instead of baked; `None`: none.
+    /// is read back instead of baked (its forest is still generated and loaded, to be checked
+    /// against the checkpoint); `None`: none.
     pub checkpoint: Option<PathBuf>,
 }
 

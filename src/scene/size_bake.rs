@@ -322,14 +322,23 @@ impl Tally {
     /// Takes the counts of a checkpoint (module docs of [`super::size_checkpoint`]); the
     /// sampled maps are baked again by the caller.
     fn restore(&mut self, restored: Restored) -> Result<(), SizeBakeError> {
-        let Restored { saved, nodes, maps } = restored;
+        let Restored {
+            saved,
+            nodes,
+            maps,
+            nodes_path,
+        } = restored;
         self.unique = saved.unique;
         self.every = saved.every;
         self.special = saved.special;
         self.levels = saved.levels;
         self.map_triangles = saved.map_triangles;
         self.seen = maps.iter().map(|&[level, root]| (level, root)).collect();
-        self.dag = SceneDagCounter::from_node_table(self.format, nodes, maps.len() as u64)?;
+        self.dag = SceneDagCounter::from_node_table(self.format, nodes, maps.len() as u64)
+            .map_err(|e| CheckpointError::Damaged {
+                path: nodes_path,
+                why: e.to_string(),
+            })?;
         self.order = Some(maps);
         Ok(())
     }
@@ -371,6 +380,7 @@ impl Checkpoint {
             nodes_crc: 0,
             maps: 0,
             maps_crc: 0,
+            state_crc: 0,
         };
         let order = tally.order.as_deref().unwrap_or_default();
         Ok(self.writer.write(saved, tally.dag.node_table(), order)?)
@@ -379,12 +389,14 @@ impl Checkpoint {
 
 /// What a checkpoint of this bake must match: the scene's name, the settings that decide the
 /// states and the sample, and a CRC-32 of the inputs (each one's material, level and UV
-/// bits), the materials' alpha and the textures' alpha. O(inputs + texels).
+/// bits, and how many masked triangles share it: the counts weigh by it), the materials'
+/// alpha and the textures' alpha. O(inputs + texels).
 fn identity(
     scene: &Scene,
     settings: &BakeSettings,
     sample: usize,
     jobs: &[(u32, Level)],
+    uses: &[u64],
 ) -> BakeIdentity {
     let mut hasher = crc32fast::Hasher::new();
     let mut record = Vec::with_capacity(32);
@@ -399,6 +411,9 @@ fn identity(
         }
         hasher.update(&record);
     }
+    for &n in uses {
+        hasher.update(&n.to_le_bytes());
+    }
     for m in &scene.materials {
         hasher.update(&material_alpha_record(m));
     }
@@ -412,10 +427,11 @@ fn identity(
     BakeIdentity {
         scene: scene.name.clone(),
         settings: format!(
-            "level {:?}, {:?}, {:?}, {sample} sampled maps",
+            "level {:?}, {:?}, {:?}",
             settings.level, settings.format, settings.mode
         ),
         inputs: jobs.len(),
+        sample,
         fingerprint: hasher.finalize(),
     }
 }
@@ -560,7 +576,7 @@ pub fn bake_sizes_with(
     let mut resumed_from = None;
     let mut finished_before = None;
     if let Some(checkpointing) = &options.checkpoint {
-        let identity = identity(scene, settings, sample, &jobs);
+        let identity = identity(scene, settings, sample, &jobs, &uses);
         let (writer, restored) = CheckpointWriter::open(checkpointing, &identity)?;
         let mut before = (0.0, None, 0);
         if let Some(restored) = restored {

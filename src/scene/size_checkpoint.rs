@@ -17,7 +17,8 @@
 //! and one holding fewer, or whose CRC differs, is refused with the file named. A checkpoint
 //! made for another scene or other settings (its inputs' fingerprint differs) is refused
 //! too. A finished bake's checkpoint stays: giving its folder again returns the counts
-//! without baking (remove the folder to bake afresh).
+//! without baking the inputs again (the scene is still prepared and fingerprinted, and the
+//! sampled maps are baked again; remove the folder to bake afresh).
 //!
 //! ## Cost
 //!
@@ -108,6 +109,8 @@ pub struct BakeIdentity {
     pub settings: String,
     /// Distinct inputs.
     pub inputs: usize,
+    /// Distinct maps the bake keeps as its sample (`SizeBakeOptions::sample`).
+    pub sample: usize,
     /// The fingerprint of the inputs.
     pub fingerprint: u32,
 }
@@ -115,8 +118,8 @@ pub struct BakeIdentity {
 impl BakeIdentity {
     fn describe(&self) -> String {
         format!(
-            "scene '{}', {}, {} distinct inputs, fingerprint {:08x}",
-            self.scene, self.settings, self.inputs, self.fingerprint
+            "scene '{}', {}, {} distinct inputs, {} sampled maps, fingerprint {:08x}",
+            self.scene, self.settings, self.inputs, self.sample, self.fingerprint
         )
     }
 }
@@ -158,11 +161,22 @@ pub struct Saved {
     pub maps: u64,
     /// CRC-32 of `maps.bin`'s first `maps` records.
     pub maps_crc: u32,
+    /// CRC-32 of this file's JSON with this field 0: a `state.json` changed after it was
+    /// written (a digit flipped, `done` lowered, which would count inputs twice) is refused.
+    #[serde(default)]
+    pub state_crc: u32,
 }
 
 impl Saved {
-    /// What `state.json`'s `kind` says.
-    pub const KIND: &'static str = "ommscope size-bake checkpoint 1";
+    /// What `state.json`'s `kind` says (2: with `state_crc`).
+    pub const KIND: &'static str = "ommscope size-bake checkpoint 2";
+
+    /// The CRC-32 `state_crc` holds: over the compact JSON of `self` with `state_crc` 0.
+    pub fn computed_crc(&self) -> u32 {
+        let mut zeroed = self.clone();
+        zeroed.state_crc = 0;
+        crc32fast::hash(&serde_json::to_vec(&zeroed).unwrap_or_default())
+    }
 }
 
 /// A checkpoint read back: its counts, the node table and the maps' identities.
@@ -173,6 +187,8 @@ pub struct Restored {
     pub nodes: Vec<[u32; 4]>,
     /// `maps.bin`'s records: `[level, root]`.
     pub maps: Vec<[u32; 2]>,
+    /// Where `nodes` came from, to name it when the table itself is refused.
+    pub nodes_path: PathBuf,
 }
 
 /// Writes a bake's checkpoints, each appending to the files what the previous did not hold.
@@ -243,6 +259,13 @@ impl CheckpointWriter {
                 Saved::KIND
             )));
         }
+        if saved.computed_crc() != saved.state_crc {
+            return Err(damaged(format!(
+                "its CRC-32 is {:08x}, not the {:08x} it was written with: it was changed",
+                saved.computed_crc(),
+                saved.state_crc
+            )));
+        }
         if saved.identity != *identity {
             return Err(CheckpointError::Mismatch {
                 dir: dir.clone(),
@@ -262,9 +285,43 @@ impl CheckpointWriter {
                 saved.done
             )));
         }
+        // At most the bake's sample, each input once, in order: resuming bakes them again.
+        if saved.sampled_inputs.len() > identity.sample
+            || saved.sampled_inputs.windows(2).any(|w| w[0] >= w[1])
+        {
+            return Err(damaged(format!(
+                "its {} sampled inputs are not at most {} inputs in increasing order",
+                saved.sampled_inputs.len(),
+                identity.sample
+            )));
+        }
         let nodes: Vec<[u32; 4]> = writer.nodes.read(saved.nodes, saved.nodes_crc)?;
-        let maps = writer.maps.read(saved.maps, saved.maps_crc)?;
-        Ok((writer, Some(Restored { saved, nodes, maps })))
+        let maps: Vec<[u32; 2]> = writer.maps.read(saved.maps, saved.maps_crc)?;
+        // Each map a level 0..=12 and a root among the leaf states and the nodes read.
+        let (states, n) = (4u64, nodes.len() as u64);
+        if let Some((k, &[level, root])) = maps
+            .iter()
+            .enumerate()
+            .find(|(_, [level, root])| *level > 12 || *root as u64 >= states + n)
+        {
+            return Err(CheckpointError::Damaged {
+                path: writer.maps.path.clone(),
+                why: format!(
+                    "map {k} is at level {level} with root {root}, past level 12 or the {n} \
+                     nodes of {NODES}"
+                ),
+            });
+        }
+        let nodes_path = writer.nodes.path.clone();
+        Ok((
+            writer,
+            Some(Restored {
+                saved,
+                nodes,
+                maps,
+                nodes_path,
+            }),
+        ))
     }
 
     /// Whether the next checkpoint is due.
@@ -289,6 +346,7 @@ impl CheckpointWriter {
         saved.nodes_crc = nodes_crc;
         saved.maps = maps_records;
         saved.maps_crc = maps_crc;
+        saved.state_crc = saved.computed_crc();
         let json = serde_json::to_vec_pretty(&saved).map_err(|e| CheckpointError::Io {
             path: self.dir.join(STATE),
             step: "encoding",
@@ -366,7 +424,17 @@ impl Appended {
     fn append<const N: usize>(&self, table: &[[u32; N]]) -> Result<(u64, u32), CheckpointError> {
         debug_assert_eq!(self.record_bytes, 4 * N as u64);
         let records = self.records;
-        let new = table.get(records as usize..).unwrap_or_default();
+        // The table holds at least what is on file (it was read back from it, or grew since):
+        // anything else is a bug that would make state.json count records not written.
+        let new = table
+            .get(records as usize..)
+            .ok_or_else(|| CheckpointError::Damaged {
+                path: self.path.clone(),
+                why: format!(
+                    "the table to append has {} records, fewer than the {records} on file",
+                    table.len()
+                ),
+            })?;
         let path = &self.path;
         let mut file = OpenOptions::new()
             .create(true)

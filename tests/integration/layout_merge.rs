@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 use ommscope::eval::EvalError;
 use ommscope::eval::layout_merge::{check_not_an_input, merge_reports, read_report};
 use ommscope::eval::layout_scale::{
-    LayoutScaleOptions, LayoutScaleReport, run_layout_scale, table, write_layout_scale_outputs,
+    LayoutScaleFailure, LayoutScaleOptions, LayoutScaleReport, run_layout_scale, table,
+    write_layout_scale_outputs,
 };
 use ommscope::micromap::bake::LevelChoice;
 use ommscope::micromap::index::Level;
@@ -54,8 +55,18 @@ fn key(r: &LayoutScaleReport) -> Vec<(usize, String, usize)> {
 
 #[test]
 fn reports_merge_into_one_table_with_the_later_point_kept() {
-    let a = run(&[20], &[1, 2]);
-    let b = run(&[40, 20], &[2]);
+    let mut a = run(&[20], &[1, 2]);
+    let mut b = run(&[40, 20], &[2]);
+    // A point that failed in both runs is listed once, with the later run's error; one that
+    // failed in a but was measured in b is not listed.
+    let failed = |cards: usize, threads: usize, error: &str| LayoutScaleFailure {
+        cards,
+        level: "4".to_owned(),
+        threads,
+        error: error.to_owned(),
+    };
+    a.failures = vec![failed(99, 1, "first"), failed(40, 2, "then measured")];
+    b.failures = vec![failed(99, 1, "second")];
     let dir = fresh_dir("merge");
     let (pa, pb) = (store(&dir, "a", &a), store(&dir, "b", &b));
     let merged = merge_reports(&[
@@ -84,6 +95,11 @@ fn reports_merge_into_one_table_with_the_later_point_kept() {
     assert_eq!(m.options.cards, [20, 40]);
     assert_eq!(m.options.threads, [1, 2]);
     assert!(m.options.checkpoint.is_none());
+    assert_eq!(m.failures.len(), 1, "{:?}", m.failures);
+    assert_eq!(
+        (m.failures[0].cards, m.failures[0].error.as_str()),
+        (99, "second")
+    );
     assert!((m.seconds - (a.seconds + b.seconds)).abs() < 1e-9);
     assert_eq!(m.merged_from, [pa.clone(), pb.clone()]);
     // One memory row and one look-up row per forest, 40 cards included though it has no
@@ -132,6 +148,24 @@ fn reports_of_other_forests_or_machines_and_broken_ones_are_refused_by_name() {
     let mut other = a.clone();
     other.machine = "another machine".to_owned();
     refused(other, "another machine");
+    let mut other = a.clone();
+    other.points[0].layouts.pop();
+    refused(other, "layouts are");
+    // Two automatic levels of other rules.
+    let mut with_auto = a.clone();
+    with_auto.options.levels.push(LevelChoice::default());
+    let mut other_auto = a.clone();
+    other_auto.options.levels.push(LevelChoice::Auto {
+        scale: 3.0,
+        max: Level::MAX,
+    });
+    let err = merge_reports(&[(pa.clone(), with_auto), (dir.join("b.json"), other_auto)])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("b.json") && err.contains("automatic level"),
+        "{err}"
+    );
     assert!(merge_reports(&[]).is_err(), "nothing to merge");
 
     // A report from before checkpoints and failures (no `bake_runs`, no `failures`) is read,

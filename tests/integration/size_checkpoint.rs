@@ -13,8 +13,11 @@ use ommscope::micromap::state::Format;
 use ommscope::scene::bake::BakeSettings;
 use ommscope::scene::generate::varied_forest_glb;
 use ommscope::scene::size_bake::{SizeBake, SizeBakeError, SizeBakeOptions, bake_sizes_with};
-use ommscope::scene::size_checkpoint::Checkpointing;
+use ommscope::scene::size_checkpoint::{Checkpointing, Saved};
 use ommscope::scene::{Scene, load};
+
+/// A change to a checkpoint's state and its files' bytes (nodes, maps).
+type Edit = dyn Fn(&mut Saved, &mut Vec<u8>, &mut Vec<u8>);
 
 /// Distinct maps sampled, as `eval --scale --layouts` does for its look-up timings.
 const SAMPLE: usize = 8;
@@ -186,15 +189,62 @@ fn a_damaged_or_foreign_checkpoint_is_refused_with_its_file_named() {
     assert!(e.contains("maps.bin") && e.contains("CRC-32"), "{e}");
     restore();
 
-    // A sampled input past the inputs done (baking it again would index past the inputs).
+    // state.json changed by hand: fewer inputs done (they would be counted twice).
     let mut state: serde_json::Value = serde_json::from_slice(&intact[0]).unwrap();
-    state["sampled_inputs"] = serde_json::json!([0, 1_000_000]);
+    state["done"] = serde_json::json!(state["done"].as_u64().unwrap() - 8);
     std::fs::write(dir.join("state.json"), state.to_string()).unwrap();
+    let e = refusal("lowered done");
+    assert!(
+        e.contains("state.json") && e.contains("it was changed"),
+        "{e}"
+    );
+    restore();
+
+    // Damage that a state.json with matching CRCs would let through. `edit` changes the
+    // files' records and the state, then makes every CRC match again.
+    let edit = |change: &Edit| {
+        let mut saved: Saved = serde_json::from_slice(&intact[0]).unwrap();
+        let (mut nodes, mut maps) = (intact[1].clone(), intact[2].clone());
+        change(&mut saved, &mut nodes, &mut maps);
+        saved.nodes_crc = crc32fast::hash(&nodes[..saved.nodes as usize * 16]);
+        saved.maps_crc = crc32fast::hash(&maps[..saved.maps as usize * 8]);
+        saved.state_crc = saved.computed_crc();
+        std::fs::write(dir.join("state.json"), serde_json::to_vec(&saved).unwrap()).unwrap();
+        std::fs::write(dir.join("nodes.bin"), nodes).unwrap();
+        std::fs::write(dir.join("maps.bin"), maps).unwrap();
+    };
+    // A sampled input past the inputs done (baking it again would index past the inputs).
+    edit(&|s, _, _| s.sampled_inputs = vec![0, 1_000_000]);
     let e = refusal("sampled input");
     assert!(
         e.contains("state.json") && e.contains("input 1000000"),
         "{e}"
     );
+    restore();
+    // Sampled inputs out of order, or more than the sample.
+    edit(&|s, _, _| s.sampled_inputs = vec![3, 2]);
+    let e = refusal("sampled order");
+    assert!(e.contains("increasing order"), "{e}");
+    restore();
+    edit(&|s, _, _| s.sampled_inputs = (0..=SAMPLE).collect());
+    let e = refusal("sampled count");
+    assert!(e.contains("increasing order"), "{e}");
+    restore();
+    // A node twice in the table: maps through either would not be known by their root.
+    edit(&|_, nodes, _| {
+        let second: Vec<u8> = nodes[32..48].to_vec();
+        nodes[80..96].copy_from_slice(&second);
+    });
+    let e = refusal("repeated node");
+    assert!(
+        e.contains("nodes.bin") && e.contains("repeats node 2"),
+        "{e}"
+    );
+    restore();
+    // A map whose root is past the table.
+    edit(&|_, _, maps| maps[4..8].copy_from_slice(&u32::MAX.to_le_bytes()));
+    let e = refusal("map root");
+    assert!(e.contains("maps.bin") && e.contains("map 0"), "{e}");
     restore();
 
     std::fs::write(dir.join("state.json"), b"{\"done\": 3").unwrap();

@@ -137,9 +137,14 @@ impl Interner {
                     reference: r as u64,
                 });
             }
-            ids.insert_unique(node_hash(node), id as u32, |&i| {
-                node_hash(&nodes[i as usize])
-            });
+            let hash = node_hash(node);
+            if let Some(&earlier) = ids.find(hash, |&i| nodes[i as usize] == *node) {
+                return Err(SuccinctError::DagNodeRepeated {
+                    node: id as u64,
+                    earlier: earlier as u64,
+                });
+            }
+            ids.insert_unique(hash, id as u32, |&i| node_hash(&nodes[i as usize]));
         }
         Ok(Interner {
             states,
@@ -722,9 +727,10 @@ impl SceneDagCounter {
 
     /// The counter that interned `nodes` (the node table, in id order: what
     /// [`node_table`](Self::node_table) gave) and counted `maps` unique maps: how a bake
-    /// stopped and resumed from a checkpoint goes on (`scene::size_checkpoint`). Refused
-    /// ([`SuccinctError::DagNodeOrder`]) where a node refers to itself or a later node.
-    /// O(nodes).
+    /// stopped and resumed from a checkpoint goes on (`scene::size_checkpoint`). Refused where
+    /// a node refers to itself or a later node ([`SuccinctError::DagNodeOrder`]), repeats an
+    /// earlier one ([`SuccinctError::DagNodeRepeated`]), or the table is past the node limit
+    /// ([`SuccinctError::TooManyDagNodes`]). O(nodes).
     pub fn from_node_table(
         format: Format,
         nodes: Vec<[u32; 4]>,
@@ -983,8 +989,9 @@ mod tests {
 
     /// The node table only grows, and a counter made again from it (what a size-only bake's
     /// checkpoint keeps) interns every map to the root it had, stores nothing for them, and
-    /// goes on numbering new nodes where it was. A table with a forward reference is refused,
-    /// and so is a node past the table's limit, instead of a wrapped id.
+    /// goes on numbering new nodes where it was. A table with a forward reference or a
+    /// repeated node is refused, and so is a node past the table's limit, instead of a
+    /// wrapped id.
     #[test]
     fn a_counter_made_again_from_its_node_table_goes_on_where_it_was() {
         use OpacityState::{Opaque as O, Transparent as T, UnknownOpaque as U};
@@ -1028,6 +1035,16 @@ mod tests {
             Err(SuccinctError::DagNodeOrder {
                 node: 3,
                 reference: 7
+            })
+        ));
+
+        let mut twice = whole.node_table().to_vec();
+        twice[5] = twice[2];
+        assert!(matches!(
+            SceneDagCounter::from_node_table(Format::FourState, twice, 1),
+            Err(SuccinctError::DagNodeRepeated {
+                node: 5,
+                earlier: 2
             })
         ));
 

@@ -233,4 +233,13 @@ pub enum SuccinctError {
         /// The reference.
         reference: u64,
     },
+    /// A dag node table (a checkpoint's) holding one node twice: a map through either would
+    /// no longer be known by its root.
+    #[error("dag node {node} repeats node {earlier}")]
+    DagNodeRepeated {
+        /// The later copy's id.
+        node: u64,
+        /// The first copy's id.
+        earlier: u64,
+    },
 }
