@@ -283,29 +283,46 @@ fn the_merge_command_writes_the_merged_report_and_keeps_its_inputs() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// `docs/scale/all` is the merge of the runs it lists: merged again from them, the same
-/// report, so the memory table and the curves in `docs/scale.md` are what the stored runs say.
+/// Every merged report in `docs/scale` (one per machine) is the merge of the runs it lists:
+/// merged again from them, the same report, so the memory tables and the curves in
+/// `docs/scale.md` are what the stored runs say.
 #[test]
-fn the_documented_merge_is_the_merge_of_the_runs_it_lists() {
-    let stored = Path::new("docs/scale/all/layout_scale.json");
-    let merged = read_report(stored).unwrap();
-    assert!(merged.merged_from.len() > 5, "{:?}", merged.merged_from);
-    let reports: Vec<_> = merged
-        .merged_from
-        .iter()
-        .map(|p| (p.clone(), read_report(p).unwrap()))
-        .collect();
-    let again = merge_reports(&reports).unwrap().report;
-    assert_eq!(
-        serde_json::to_value(&again).unwrap(),
-        serde_json::to_value(&merged).unwrap()
-    );
+fn the_documented_merges_are_the_merges_of_the_runs_they_list() {
+    let mut merges = 0;
+    let mut level10_at_1e6 = None;
+    for entry in std::fs::read_dir("docs/scale").unwrap() {
+        let stored = entry.unwrap().path().join("layout_scale.json");
+        if !stored.is_file() {
+            continue;
+        }
+        let merged = read_report(&stored).unwrap();
+        if merged.merged_from.is_empty() {
+            continue;
+        }
+        merges += 1;
+        let reports: Vec<_> = merged
+            .merged_from
+            .iter()
+            .map(|p| (p.clone(), read_report(p).unwrap()))
+            .collect();
+        let again = merge_reports(&reports).unwrap().report;
+        assert_eq!(
+            serde_json::to_value(&again).unwrap(),
+            serde_json::to_value(&merged).unwrap(),
+            "{}",
+            stored.display()
+        );
+        if let Some(top) = merged
+            .points
+            .iter()
+            .find(|p| p.cards == 1_000_000 && p.level == "10")
+        {
+            level10_at_1e6 =
+                Some(top.bytes("raw").unwrap() as f64 / top.bytes("dag-scene").unwrap() as f64);
+        }
+    }
+    assert!(merges >= 2, "{merges} merged reports in docs/scale");
     // The largest forest at level 10 is there, with its ratio against raw + reuse.
-    let top = merged
-        .points
-        .iter()
-        .find(|p| p.cards == 1_000_000 && p.level == "10")
-        .unwrap();
-    let ratio = top.bytes("raw").unwrap() as f64 / top.bytes("dag-scene").unwrap() as f64;
+    let ratio = level10_at_1e6.expect("a merge with 10^6 cards at level 10");
     assert!(ratio >= 30.0, "dag-scene {ratio:.1}x raw + reuse");
 }
