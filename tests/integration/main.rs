@@ -19,6 +19,7 @@ mod cli_bake;
 mod cli_index;
 mod cli_outputs;
 mod container;
+mod docs_links;
 mod effects;
 mod eval;
 mod fuzz_glb;
