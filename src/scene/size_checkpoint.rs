@@ -10,7 +10,7 @@
 //! |---|---|---|
 //! | `nodes.bin` | the scene dag's node table ([`SceneDagCounter::node_table`]): 16 bytes a node, four little-endian `u32` references, in id order | appended: each checkpoint writes the nodes interned since the last |
 //! | `maps.bin` | the distinct maps' identities (level, dag root) in the order first seen: 8 bytes each, two little-endian `u32` | appended, likewise |
-//! | `state.json` | everything else ([`Saved`]): the inputs counted, the byte totals, the counts of records in the two files and each file's CRC-32 over them | replaced atomically, last |
+//! | `state.json` | everything else ([`Saved`]): the inputs counted, the byte totals, the counts of records in the two files and each file's CRC-32 over them, and a CRC-32 of itself | replaced atomically, last |
 //!
 //! `state.json` is the checkpoint: a file holding more records than it counts (a checkpoint
 //! killed before its `state.json` was replaced) is cut back to them when the bake resumes,
