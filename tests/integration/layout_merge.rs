@@ -223,15 +223,18 @@ fn the_merge_command_writes_the_merged_report_and_keeps_its_inputs() {
     );
     let out = dir.join("merged");
     let list = format!("{},{}", pa.display(), pb.display());
-    let run = ommscope(&[
-        "eval",
-        "--scale",
-        "--layouts",
-        "--merge",
-        &list,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let merge_into = |out: &Path| {
+        ommscope(&[
+            "eval",
+            "--scale",
+            "--layouts",
+            "--merge",
+            &list,
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let run = merge_into(&out);
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(
         run.status.success(),
@@ -252,15 +255,7 @@ fn the_merge_command_writes_the_merged_report_and_keeps_its_inputs() {
     );
 
     let before = std::fs::read(&pa).unwrap();
-    let run = ommscope(&[
-        "eval",
-        "--scale",
-        "--layouts",
-        "--merge",
-        &list,
-        "--out",
-        dir.join("a").to_str().unwrap(),
-    ]);
+    let run = merge_into(&dir.join("a"));
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("would write over it"));
     assert_eq!(
