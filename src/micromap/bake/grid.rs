@@ -400,6 +400,54 @@ impl CodeThresholds {
         (passes, fails)
     }
 
+    /// Bits `k` of `(passes, fails)` for the nine codes `codes[start + k]` of each start in
+    /// `starts` (a tile's corner rows, at its first corner column): on x86-64, where 16 codes
+    /// can be read from every start, one SSE2 compare per threshold and row (`c >= t` is
+    /// `max(c, t) == c`, SSE2 having no unsigned byte compare), gathered by `movemask`;
+    /// elsewhere [`bits_of_nine`](Self::bits_of_nine).
+    #[inline]
+    fn bits_of_rows(self, codes: &[u8], starts: &[usize], out: &mut [(u16, u16)]) {
+        const NINE: u16 = 0x1ff;
+        #[cfg(target_arch = "x86_64")]
+        if starts.iter().all(|&s| s + 16 <= codes.len()) {
+            use std::arch::x86_64::{
+                __m128i, _mm_cmpeq_epi8, _mm_loadu_si128, _mm_max_epu8, _mm_movemask_epi8,
+                _mm_set1_epi8,
+            };
+            // A threshold of 0 passes every code and 256 none: compare against 1..=255 and
+            // fix the bits up with these masks.
+            let fix = |t: u16| match t {
+                0 => (0, NINE),
+                256.. => (0, 0),
+                _ => (NINE, 0),
+            };
+            let ((pass_and, pass_or), (ge_and, ge_or)) =
+                (fix(self.opaque_from), fix(self.transparent_below));
+            let byte = |t: u16| t.clamp(1, 255) as u8 as i8;
+            // SAFETY: SSE2 is enabled on every x86-64 target; each load reads the 16 bytes from
+            // a start checked above to have 16 codes (unaligned loads allowed).
+            unsafe {
+                let (tp, tf) = (
+                    _mm_set1_epi8(byte(self.opaque_from)),
+                    _mm_set1_epi8(byte(self.transparent_below)),
+                );
+                for (o, &s) in out.iter_mut().zip(starts) {
+                    let v = _mm_loadu_si128(codes.as_ptr().add(s) as *const __m128i);
+                    let p = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, tp), v)) as u16;
+                    let g = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, tf), v)) as u16;
+                    *o = (p & pass_and | pass_or, !(g & ge_and | ge_or) & NINE);
+                }
+            }
+            return;
+        }
+        for (o, &s) in out.iter_mut().zip(starts) {
+            *o = match <&[u8; 9]>::try_from(&codes[s..s + 9]) {
+                Ok(nine) => self.bits_of_nine(nine),
+                Err(_) => self.bits(&codes[s..s + 9]),
+            };
+        }
+    }
+
     /// Bits `k` of `(passes, fails)`: whether `codes[k]` passes (fails) with margin.
     #[inline]
     fn bits(self, codes: &[u8]) -> (u16, u16) {
@@ -829,8 +877,12 @@ impl SquareGrid {
     /// [`classify_tile`](Self::classify_tile) by [`CodeThresholds`]: per texel row of the
     /// tile's corners, which corners pass and which fail, as bits; a square row's opaque
     /// squares are those whose four corners pass (an AND of four bit rows), its transparent
-    /// ones those whose four fail. Nine texel rows of nine codes where the tile's corner
-    /// columns are one run (everywhere but at clamped and mirrored borders).
+    /// ones those whose four fail. Where the tile's corner columns are one run (everywhere but
+    /// at clamped and mirrored borders), nine codes of each corner row at once
+    /// ([`CodeThresholds::bits_of_rows`]: one SSE2 compare per threshold and row), each row
+    /// read once. With a SWAR compare per row, lazy classification was a third of the
+    /// classification at level 4 on `bench bake --peer meshopt`'s blobs; this takes half the
+    /// instructions (3.0 M → 1.5 M over three bakes, `valgrind --tool=callgrind`).
     fn classify_tile_by_thresholds(&self, codes: &[u8], t: usize) -> [u64; 2] {
         let Some(th) = self.thresholds else {
             return [0; 2];
@@ -843,32 +895,65 @@ impl SquareGrid {
         let first = xa[0] as usize;
         let run = columns == TILE
             && (0..TILE).all(|c| xa[c] as usize == first + c && xb[c] as usize == first + c + 1);
+        if run {
+            // Nine corners per corner row, all rows at once: a square row's opaque squares
+            // are the bits where both its corner rows pass at the square's left and right
+            // corner (bits c and c + 1).
+            let mut starts = [0usize; TILE + 1];
+            for (start, &y) in starts.iter_mut().zip(&self.y0[gy0..gy0 + rows]) {
+                *start = y as usize * w + first;
+            }
+            starts[rows] = self.y1[gy0 + rows - 1] as usize * w + first;
+            let mut bits = [(0u16, 0u16); TILE + 1];
+            th.bits_of_rows(codes, &starts[..=rows], &mut bits[..=rows]);
+            let mut masks = [0u64; 2];
+            let (ya, yb) = (&self.y0[gy0..gy0 + rows], &self.y1[gy0..gy0 + rows]);
+            if rows == TILE
+                && (0..TILE).all(|r| ya[r] + 1 == yb[r] && yb[r] == ya[0] + r as u32 + 1)
+            {
+                // Nine consecutive corner rows (everywhere but at clamped and mirrored
+                // borders): square row r's are rows r and r + 1.
+                for r in 0..TILE {
+                    let (p, f) = (bits[r].0 & bits[r + 1].0, bits[r].1 & bits[r + 1].1);
+                    masks[0] |= ((p & (p >> 1)) as u8 as u64) << (TILE * r);
+                    masks[1] |= ((f & (f >> 1)) as u8 as u64) << (TILE * r);
+                }
+                return masks;
+            }
+            for r in 0..rows {
+                // Square row r's corner rows are y0 and y1 of r: y1 of r is y0 of r + 1
+                // except where the axis clamps or mirrors (then it is read again).
+                let bottom = if r + 1 < rows && self.y1[gy0 + r] == self.y0[gy0 + r + 1] {
+                    bits[r + 1]
+                } else if r + 1 == rows {
+                    bits[rows]
+                } else {
+                    let start = [self.y1[gy0 + r] as usize * w + first];
+                    let mut b = [(0u16, 0u16)];
+                    th.bits_of_rows(codes, &start, &mut b);
+                    b[0]
+                };
+                let (p, f) = (bits[r].0 & bottom.0, bits[r].1 & bottom.1);
+                masks[0] |= ((p & (p >> 1)) as u8 as u64) << (TILE * r);
+                masks[1] |= ((f & (f >> 1)) as u8 as u64) << (TILE * r);
+            }
+            return masks;
+        }
         // Per texel row: which squares' left corners pass, right corners pass, left fail,
         // right fail (bit c: square column c).
         let corner_bits = |y: u32| -> [u8; 4] {
             let row = &codes[y as usize * w..][..w];
-            let nine = run.then(|| <&[u8; 9]>::try_from(&row[first..first + TILE + 1]).ok());
-            if let Some(Some(nine)) = nine {
-                let (passes, fails) = th.bits_of_nine(nine);
-                [
-                    passes as u8,
-                    (passes >> 1) as u8,
-                    fails as u8,
-                    (fails >> 1) as u8,
-                ]
-            } else {
-                let mut bits = [0u8; 4];
-                for c in 0..columns {
-                    let (a, b) = (row[xa[c] as usize], row[xb[c] as usize]);
-                    let (pa, fa) = th.bits(&[a]);
-                    let (pb, fb) = th.bits(&[b]);
-                    bits[0] |= (pa as u8) << c;
-                    bits[1] |= (pb as u8) << c;
-                    bits[2] |= (fa as u8) << c;
-                    bits[3] |= (fb as u8) << c;
-                }
-                bits
+            let mut bits = [0u8; 4];
+            for c in 0..columns {
+                let (a, b) = (row[xa[c] as usize], row[xb[c] as usize]);
+                let (pa, fa) = th.bits(&[a]);
+                let (pb, fb) = th.bits(&[b]);
+                bits[0] |= (pa as u8) << c;
+                bits[1] |= (pb as u8) << c;
+                bits[2] |= (fa as u8) << c;
+                bits[3] |= (fb as u8) << c;
             }
+            bits
         };
         let mut masks = [0u64; 2];
         let mut last: Option<(u32, [u8; 4])> = None;
@@ -987,6 +1072,21 @@ impl<'g> GridView<'g> {
                 } else {
                     SquareClass::Mixed
                 }
+            }
+        }
+    }
+
+    /// The last row of the grid's tile row that holds row `j` (wrapped as the sampler
+    /// wraps; outside a clamped axis, `j` itself): a band of rows `j..=band_end(j)` is one row
+    /// of tiles to a rectangle query.
+    #[inline]
+    pub fn band_end(&self, j: i64) -> i64 {
+        let axis = self.grid.axis_y;
+        match axis {
+            Axis::Clamped { lo, n } if j < lo || j >= lo + n => j,
+            _ => {
+                let gy = axis.column(j);
+                j + ((TILE - 1 - gy % TILE).min(self.grid.gh - 1 - gy)) as i64
             }
         }
     }
@@ -1467,6 +1567,15 @@ mod tests {
                         };
                     }
                     assert_eq!(th.bits_of_nine(&codes), th.bits(&codes), "{th:?} {codes:?}");
+                    // And read from a row, with 16 codes to read (the SSE2 path) or only 9.
+                    let first = rng.random_range(0..8);
+                    let mut row: Vec<u8> = (0..first + 9 + rng.random_range(0..8))
+                        .map(|_| rng.random())
+                        .collect();
+                    row[first..first + 9].copy_from_slice(&codes);
+                    let mut bits = [(0, 0)];
+                    th.bits_of_rows(&row, &[first], &mut bits);
+                    assert_eq!(bits[0], th.bits(&codes), "{th:?} {row:?}");
                 }
             }
         }

@@ -33,10 +33,14 @@
 //! square by square, as described above. A larger one is first tried at 16 interior points
 //! (a point where the alpha test surely fails and one where it surely passes prove it mixed),
 //! then with an inscribed axis-aligned rectangle (mixed when the squares wholly inside it
-//! include a mixed one, or an opaque and a transparent one). Up to 1024 squares it is then
-//! walked a row of squares at a time, each row's run looked up tile by tile; larger ones are
-//! split into sub-triangles whose boxes are queried, only small non-uniform parts are walked,
-//! and the first proof of mixed ends it. All of this is bounded
+//! include a mixed one, or an opaque and a transparent one). Up to 2¹⁴ squares (a few tile
+//! rows: the micro-triangles of a 1024² texture at levels 4 to 6) it is then walked a band of
+//! tile rows at a time: one rectangle query over the columns the band's strip of the
+//! micro-triangle overlaps decides the band's rows at once, and only a band that query finds
+//! mixed is walked a row of squares at a time, each row's run looked up tile by tile (so a
+//! micro-triangle whose box meets the alpha boundary only outside it costs a query per band).
+//! Larger ones are split into sub-triangles whose boxes are queried, only small non-uniform
+//! parts are walked, and the first proof of mixed ends it. All of this is bounded
 //! per micro-triangle by [`leaf_work_bound`] units (a square visited, a sub-triangle counted):
 //! [`MICRO_TRIANGLE_WORK_BOUND`] (64) at deep levels, more at coarse ones, where a triangle's
 //! few micro-triangles share a budget of [`TRIANGLE_WORK_BUDGET`] (2²² units: at level 0 one

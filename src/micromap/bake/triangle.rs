@@ -61,9 +61,9 @@ const DIRECT_WALK_SQUARES: u64 = MICRO_TRIANGLE_WORK_BOUND as u64;
 const SMALL_SQUARES: u64 = 9;
 
 /// Leaves with at most this many squares in their grown bounding box (and past
-/// [`DIRECT_WALK_SQUARES`]) are walked a row of squares at a time
-/// ([`TriangleBaker::walk_runs`]) rather than split.
-const RUN_WALK_SQUARES: u64 = 1024;
+/// [`DIRECT_WALK_SQUARES`]) are walked a band of tile rows at a time
+/// ([`TriangleBaker::walk_bands`]) rather than split: up to about 16 bands.
+const BAND_WALK_SQUARES: u64 = 1 << 14;
 
 /// Inner nodes and sub-triangles with at most this many squares in their grown bounding box
 /// are walked square by square; larger ones are split.
@@ -631,10 +631,11 @@ impl<'a> TriangleBaker<'a> {
                 evidence.verdict()
             };
         }
-        // Mid-sized ones row by row, each run looked up tile by tile, where that surely fits
-        // the bound (larger ones split: their parts' boxes decide more at once).
-        if squares <= RUN_WALK_SQUARES && run_walk_work(rows, squares) <= bound as u64 {
-            return if self.walk_runs(grid, q, rows, &mut evidence) {
+        // Mid-sized ones (up to a few tile rows) a band of tile rows at a time, each band's
+        // rows one by one only where its query is mixed, where that surely fits the bound
+        // (larger ones split: their parts' boxes decide more at once).
+        if squares <= BAND_WALK_SQUARES && band_walk_work(rows, squares) <= bound as u64 {
+            return if self.walk_bands(grid, q, rows, &mut evidence) {
                 Verdict::Mixed
             } else {
                 evidence.verdict()
@@ -834,6 +835,53 @@ impl<'a> TriangleBaker<'a> {
         false
     }
 
+    /// [`walk_runs`](Self::walk_runs), a band of rows at a time: the rows of each of the
+    /// grid's tile rows that `rows` meets ([`GridView::band_end`]) are first decided at once
+    /// by one rectangle query over the columns the band's strip of triangle `q` (grown by the
+    /// position margin) overlaps, a superset of every row's run; only a band that query finds
+    /// mixed is walked row by row. So a micro-triangle whose bounding box meets the alpha
+    /// boundary only outside it (at coarse levels, most of those the box does not decide)
+    /// costs a query per band, not a split down to the boundary. The same squares and verdicts
+    /// as `walk_runs`: every band the query decides has a row with a non-empty run (the rows'
+    /// strips cover the band's), and that row's squares are all of the decided class. The
+    /// work is counted as [`band_walk_work`] bounds it (a unit per band and per 8 columns of
+    /// its query, then `walk_runs`' units).
+    fn walk_bands(
+        &self,
+        grid: &GridView,
+        q: &[DVec2; 3],
+        rows: (i64, i64),
+        evidence: &mut Evidence,
+    ) -> bool {
+        let eps = self.position_margin;
+        let tri = Polygon::triangle(q);
+        let mut j0 = rows.0;
+        while j0 <= rows.1 {
+            let j1 = grid.band_end(j0).min(rows.1);
+            if let Some((x0, x1)) = tri.strip_extent(j0 as f64 - eps, j1 as f64 + 1.0 + eps) {
+                let columns = (floor(x0 - eps), floor(x1 + eps));
+                evidence.work += 1 + ((columns.1 - columns.0) as u32 >> 3);
+                if evidence.work > evidence.bound {
+                    return true;
+                }
+                match grid.verdict(columns, (j0, j1)) {
+                    Verdict::Opaque => evidence.opaque = true,
+                    Verdict::Transparent => evidence.transparent = true,
+                    Verdict::Mixed => {
+                        if self.walk_runs(grid, q, (j0, j1), evidence) {
+                            return true;
+                        }
+                    }
+                }
+                if evidence.opaque && evidence.transparent {
+                    return true;
+                }
+            }
+            j0 = j1 + 1;
+        }
+        false
+    }
+
     /// The four corner texels of square `(i, j)` (bilinear: texels `(i..=i+1, j..=j+1)`, in
     /// the order of [`Bilinear::new`]) and the alpha margin for their spread.
     fn square_corners(&self, texture: &AlphaTexture, i: i64, j: i64) -> ([f64; 4], f64) {
@@ -991,6 +1039,16 @@ fn verdict_of(opaque: bool, transparent: bool) -> Verdict {
 fn run_walk_work(rows: (i64, i64), squares: u64) -> u64 {
     let height = (rows.1 - rows.0 + 1) as u64;
     height * (2 + squares / height / 8)
+}
+
+/// An upper bound on [`TriangleBaker::walk_bands`]' work before it meets a mixed square, for
+/// a triangle whose grown box has `rows` and `squares`: per band (at most one per 8 rows, and
+/// one more for the first) a unit and one per 8 squares of the box's width, plus every row
+/// walked as [`run_walk_work`] counts it.
+fn band_walk_work(rows: (i64, i64), squares: u64) -> u64 {
+    let height = (rows.1 - rows.0 + 1) as u64;
+    let bands = height / 8 + 2;
+    bands * (1 + squares / height / 8) + run_walk_work(rows, squares)
 }
 
 /// Whether a box of squares is one square or two side by side ([`TriangleBaker::classify_small`]).
@@ -1160,6 +1218,109 @@ mod tests {
                     mixed > 1000 && proven * 3 > mixed,
                     "{filter:?}: {proven} of {mixed} mixed triangles proven by samples"
                 );
+            }
+        }
+    }
+
+    /// The band walk gives the exhaustive walk's verdict (every square the grown triangle
+    /// overlaps, visited one by one), with no work bound, under both filters, every wrap mode,
+    /// from 8-bit codes (by code thresholds at UV magnitude 1, by code pairs at 3000) and from
+    /// f32 values: on triangles of 2 to 40 texels across, over a wavy soft edge and across the
+    /// texture's borders, corners on texel-square lines and a hair either side of them. And
+    /// its band queries decide: each verdict comes up hundreds of times, and most triangles
+    /// that the walk calls uniform are decided without walking a band's rows.
+    #[test]
+    fn the_band_walk_agrees_with_the_exhaustive_walk() {
+        use crate::micromap::alpha::{AlphaTexture, UNORM8_VALUES, Wrap};
+        let n = 96u32;
+        let codes = wavy_edge(n, 9.0, 7.0, 12.0);
+        let values: Vec<f32> = codes.iter().map(|&c| UNORM8_VALUES[c as usize]).collect();
+        let mut rng = SmallRng::seed_from_u64(31);
+        let hairs = [0.0, 1e-12, -1e-12, 1e-4, -1e-4];
+        for filter in [Filter::Bilinear, Filter::Nearest] {
+            for wrap in [Wrap::Repeat, Wrap::ClampToEdge, Wrap::MirroredRepeat] {
+                for (texels, magnitude) in [
+                    (Texels::F32(&values), 1.0),
+                    (
+                        Texels::Unorm8 {
+                            codes: &codes,
+                            values: &UNORM8_VALUES,
+                        },
+                        1.0,
+                    ),
+                    (
+                        Texels::Unorm8 {
+                            codes: &codes,
+                            values: &UNORM8_VALUES,
+                        },
+                        3000.0,
+                    ),
+                ] {
+                    let test = AlphaTest {
+                        texture: Some(AlphaTexture {
+                            width: n,
+                            height: n,
+                            texels,
+                            wrap_s: wrap,
+                            wrap_t: wrap,
+                            filter,
+                        }),
+                        constant: 1.0,
+                        cutoff: 0.5,
+                    };
+                    let baker = TriangleBaker::new(test, magnitude);
+                    let grid = baker.grid_view().unwrap();
+                    let (mut verdicts, mut uniform, mut walked) = ([0u32; 3], 0u32, 0u32);
+                    for _ in 0..1500 {
+                        let mut coordinate = |range: std::ops::Range<f64>| {
+                            let x: f64 = rng.random_range(range);
+                            if rng.random_range(0..3) == 0 {
+                                x.round() + hairs[rng.random_range(0..hairs.len())]
+                            } else {
+                                x
+                            }
+                        };
+                        let c = DVec2::new(coordinate(-20.0..116.0), coordinate(-20.0..116.0));
+                        let size = coordinate(1.0..20.0).max(1.0);
+                        let q = [0, 1, 2].map(|_| {
+                            DVec2::new(
+                                coordinate(c.x - size..c.x + size),
+                                coordinate(c.y - size..c.y + size),
+                            )
+                        });
+                        let (columns, rows) = baker.grown_box(&q);
+                        let mut exhaustive = Evidence::new(u32::MAX);
+                        let want = if baker.walk_rows(&grid, &q, rows, &mut exhaustive) {
+                            Verdict::Mixed
+                        } else {
+                            exhaustive.verdict()
+                        };
+                        let mut bands = Evidence::new(u32::MAX);
+                        let got = if baker.walk_bands(&grid, &q, rows, &mut bands) {
+                            Verdict::Mixed
+                        } else {
+                            bands.verdict()
+                        };
+                        assert_eq!(got, want, "{filter:?} {wrap:?} x{magnitude}: {q:?}");
+                        verdicts[got as usize] += 1;
+                        if want != Verdict::Mixed {
+                            uniform += 1;
+                            // Units past one per band and per 8 of the box's columns:
+                            // some band's rows were walked.
+                            let height = (rows.1 - rows.0 + 1) as u32;
+                            let width = (columns.1 - columns.0) as u32;
+                            walked += (bands.work > (height / 8 + 2) * (1 + width / 8)) as u32;
+                        }
+                    }
+                    assert!(
+                        verdicts.iter().all(|&v| v > 100),
+                        "{filter:?} {wrap:?} x{magnitude}: verdicts {verdicts:?}"
+                    );
+                    assert!(
+                        walked * 2 < uniform,
+                        "{filter:?} {wrap:?} x{magnitude}: {walked} of {uniform} uniform walked"
+                    );
+                }
             }
         }
     }
