@@ -32,16 +32,18 @@
 //! One whose grown box holds at most [`MICRO_TRIANGLE_WORK_BOUND`] (64) squares is walked
 //! square by square, as described above. A larger one is first tried at 16 interior points
 //! (a point where the alpha test surely fails and one where it surely passes prove it mixed),
-//! then with an inscribed axis-aligned rectangle (mixed when the squares wholly inside it
-//! include a mixed one, or an opaque and a transparent one). Up to 2¹⁴ squares (a few tile
-//! rows: the micro-triangles of a 1024² texture at levels 4 to 6) it is then walked a band of
-//! tile rows at a time: one rectangle query over the columns the band's strip of the
-//! micro-triangle overlaps decides the band's rows at once, and only a band that query finds
-//! mixed is walked a row of squares at a time, each row's run looked up tile by tile (so a
-//! micro-triangle whose box meets the alpha boundary only outside it costs a query per band).
+//! then, past 1024 squares (or where no exact walk follows), with an inscribed axis-aligned
+//! rectangle (mixed when the squares wholly inside it include a mixed one, or an opaque and a
+//! transparent one). Up to 2¹⁴ squares (a few tile rows: the micro-triangles of a 1024²
+//! texture at levels 4 to 6) it is then walked a band of tile rows at a time: one rectangle
+//! query over the columns the band's strip of the micro-triangle overlaps decides the band's
+//! rows at once, and only a band that query finds mixed is walked a row of squares at a time,
+//! each row's run looked up tile by tile (so a micro-triangle whose box meets the alpha
+//! boundary only outside it costs a query per band).
 //! Larger ones are split into sub-triangles whose boxes are queried, only small non-uniform
 //! parts are walked, and the first proof of mixed ends it. All of this is bounded
-//! per micro-triangle by [`leaf_work_bound`] units (a square visited, a sub-triangle counted):
+//! per micro-triangle by [`leaf_work_bound`] units (a square visited, a sub-triangle counted,
+//! a band's or a row's look-up by its width):
 //! [`MICRO_TRIANGLE_WORK_BOUND`] (64) at deep levels, more at coarse ones, where a triangle's
 //! few micro-triangles share a budget of [`TRIANGLE_WORK_BUDGET`] (2²² units: at level 0 one
 //! micro-triangle, a long sliver say, may visit 4 M squares, as the unbounded walk did). Past

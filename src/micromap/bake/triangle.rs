@@ -29,8 +29,9 @@ const PARALLEL_SPLIT_DEPTH: u32 = 3;
 pub const ALPHA_ERROR: f64 = 1.0 / (1u64 << 20) as f64;
 
 /// The most work spent classifying one micro-triangle exactly, in units of one texel square
-/// visited or one sub-triangle classified by its O(1) box counts (two more O(1) counts, the
-/// bounding box and an inscribed rectangle, come on top). A micro-triangle that is not decided
+/// visited or one sub-triangle classified by its O(1) box counts (a band's query, or a row's
+/// run looked up tile by tile, counts a unit or two and one per 8 of its squares' columns; two
+/// more O(1) counts, the bounding box and an inscribed rectangle, come on top). A micro-triangle that is not decided
 /// within it is called unknown: conservative, never wrong, and the one place where the exact
 /// mode gives up tightness. It can only happen to a micro-triangle whose grown bounding box
 /// holds more than this many squares (below that it is walked square by square, as always),
@@ -57,8 +58,11 @@ pub fn leaf_work_bound(level: Level) -> u32 {
 /// square (the walk fits the work bound, and the result is the exact one).
 const DIRECT_WALK_SQUARES: u64 = MICRO_TRIANGLE_WORK_BOUND as u64;
 
-/// Leaves with at most this many squares are walked without trying the inscribed rectangle.
-const SMALL_SQUARES: u64 = 9;
+/// Leaves with at most this many squares in their grown bounding box that are then walked
+/// exactly (square by square, or by bands) skip the inscribed rectangle: on the quad of
+/// `bench bake --peer meshopt` that took 2–5 % of the instructions off levels 6 and 8
+/// (`valgrind --tool=callgrind`), where above it (level 4) the rectangle still pays.
+const INSCRIBED_SQUARES: u64 = 1024;
 
 /// Leaves with at most this many squares in their grown bounding box (and past
 /// [`DIRECT_WALK_SQUARES`]) are walked a band of tile rows at a time
@@ -599,12 +603,13 @@ impl<'a> TriangleBaker<'a> {
         Some(self.classify_leaf(grid, q, rows, squares, bound))
     }
 
-    /// Decides a micro-triangle whose bounding box is not uniform, within
-    /// [`MICRO_TRIANGLE_WORK_BOUND`]: all but the smallest first by an inscribed rectangle
-    /// (mixed when the squares inside it are, O(1)); then small ones square by square; large
-    /// ones by splitting into
-    /// sub-triangles whose boxes are counted in O(1), walking only small non-uniform parts and
-    /// stopping at the first proof of mixed.
+    /// Decides a micro-triangle whose bounding box is not uniform, within its work bound:
+    /// small ones (at most [`DIRECT_WALK_SQUARES`] in the grown box) square by square; larger
+    /// ones first by 16 sample points, large ones also by an inscribed rectangle (mixed when
+    /// the squares inside it are, O(1)), then those of a few tile rows by bands
+    /// ([`walk_bands`](Self::walk_bands)) and the rest by splitting into sub-triangles whose
+    /// boxes are counted in O(1), walking only small non-uniform parts and stopping at the
+    /// first proof of mixed.
     fn classify_leaf(
         &self,
         grid: &GridView,
@@ -616,12 +621,17 @@ impl<'a> TriangleBaker<'a> {
         let mut evidence = Evidence::new(bound);
         // Sixteen interior points first: one where the alpha test surely fails and one where
         // it surely passes prove it mixed (the walk visits both squares), for the price of a
-        // few look-ups.
-        if squares > SMALL_SQUARES && self.samples_mixed(grid, q) {
+        // few look-ups; on a leaf walked square by square they cost more than they save (7 %
+        // of the instructions at level 8 on the quad of `bench bake --peer meshopt`).
+        if squares > DIRECT_WALK_SQUARES && self.samples_mixed(grid, q) {
             return Verdict::Mixed;
         }
-        // The rectangle proof next, unless the walk is as cheap.
-        if squares > SMALL_SQUARES && self.inscribed_mixed(grid, q) {
+        // The rectangle proof next, on large ones, or where neither exact walk below follows:
+        // it only proves mixed what those walks would find mixed, and on the smaller ones
+        // costs more than it saves them.
+        let banded = squares <= BAND_WALK_SQUARES && band_walk_work(rows, squares) <= bound as u64;
+        let inscribed = squares > INSCRIBED_SQUARES || (squares > DIRECT_WALK_SQUARES && !banded);
+        if inscribed && self.inscribed_mixed(grid, q) {
             return Verdict::Mixed;
         }
         if squares <= DIRECT_WALK_SQUARES {
@@ -634,7 +644,7 @@ impl<'a> TriangleBaker<'a> {
         // Mid-sized ones (up to a few tile rows) a band of tile rows at a time, each band's
         // rows one by one only where its query is mixed, where that surely fits the bound
         // (larger ones split: their parts' boxes decide more at once).
-        if squares <= BAND_WALK_SQUARES && band_walk_work(rows, squares) <= bound as u64 {
+        if banded {
             return if self.walk_bands(grid, q, rows, &mut evidence) {
                 Verdict::Mixed
             } else {
