@@ -1150,6 +1150,34 @@ mod tests {
             .collect()
     }
 
+    /// The verdict of the walk over every square triangle `q` (grown by the margin) overlaps in
+    /// `rows`, one by one, with no work bound: the oracle of the faster paths.
+    fn exhaustive_walk(
+        baker: &TriangleBaker,
+        grid: &GridView,
+        q: &[DVec2; 3],
+        rows: (i64, i64),
+    ) -> Verdict {
+        let mut evidence = Evidence::new(u32::MAX);
+        if baker.walk_rows(grid, q, rows, &mut evidence) {
+            Verdict::Mixed
+        } else {
+            evidence.verdict()
+        }
+    }
+
+    /// A coordinate in `range`; a third of the time on the nearest texel-square line instead,
+    /// or a hair either side of it (where the margins and the clips decide).
+    fn near_lines(rng: &mut SmallRng, range: std::ops::Range<f64>) -> f64 {
+        const HAIRS: [f64; 5] = [0.0, 1e-12, -1e-12, 1e-4, -1e-4];
+        let x: f64 = rng.random_range(range);
+        if rng.random_range(0..3) == 0 {
+            x.round() + HAIRS[rng.random_range(0..HAIRS.len())]
+        } else {
+            x
+        }
+    }
+
     /// Signed distance of `p` inside triangle `q` (positive inside): the least over its edges.
     fn depth(q: &[DVec2; 3], p: DVec2) -> f64 {
         let ccw = (q[1] - q[0]).perp_dot(q[2] - q[0]) > 0.0;
@@ -1210,12 +1238,7 @@ mod tests {
                             )
                     });
                     let (_, rows) = baker.grown_box(&q);
-                    let mut evidence = Evidence::new(u32::MAX);
-                    let walk = if baker.walk_rows(&grid, &q, rows, &mut evidence) {
-                        Verdict::Mixed
-                    } else {
-                        evidence.verdict()
-                    };
+                    let walk = exhaustive_walk(&baker, &grid, &q, rows);
                     let says = baker.samples_mixed(&grid, &q);
                     assert!(
                         !says || walk == Verdict::Mixed,
@@ -1246,7 +1269,6 @@ mod tests {
         let codes = wavy_edge(n, 9.0, 7.0, 12.0);
         let values: Vec<f32> = codes.iter().map(|&c| UNORM8_VALUES[c as usize]).collect();
         let mut rng = SmallRng::seed_from_u64(31);
-        let hairs = [0.0, 1e-12, -1e-12, 1e-4, -1e-4];
         for filter in [Filter::Bilinear, Filter::Nearest] {
             for wrap in [Wrap::Repeat, Wrap::ClampToEdge, Wrap::MirroredRepeat] {
                 for (texels, magnitude) in [
@@ -1282,14 +1304,7 @@ mod tests {
                     let grid = baker.grid_view().unwrap();
                     let (mut verdicts, mut uniform, mut walked) = ([0u32; 3], 0u32, 0u32);
                     for _ in 0..1500 {
-                        let mut coordinate = |range: std::ops::Range<f64>| {
-                            let x: f64 = rng.random_range(range);
-                            if rng.random_range(0..3) == 0 {
-                                x.round() + hairs[rng.random_range(0..hairs.len())]
-                            } else {
-                                x
-                            }
-                        };
+                        let mut coordinate = |range| near_lines(&mut rng, range);
                         let c = DVec2::new(coordinate(-20.0..116.0), coordinate(-20.0..116.0));
                         let size = coordinate(1.0..20.0).max(1.0);
                         let q = [0, 1, 2].map(|_| {
@@ -1299,12 +1314,7 @@ mod tests {
                             )
                         });
                         let (columns, rows) = baker.grown_box(&q);
-                        let mut exhaustive = Evidence::new(u32::MAX);
-                        let want = if baker.walk_rows(&grid, &q, rows, &mut exhaustive) {
-                            Verdict::Mixed
-                        } else {
-                            exhaustive.verdict()
-                        };
+                        let want = exhaustive_walk(&baker, &grid, &q, rows);
                         let mut bands = Evidence::new(u32::MAX);
                         let got = if baker.walk_bands(&grid, &q, rows, &mut bands) {
                             Verdict::Mixed
@@ -1347,7 +1357,6 @@ mod tests {
         let n = 16u32;
         let codes = wavy_edge(n, 3.0, 3.0, 16.0);
         let mut rng = SmallRng::seed_from_u64(15);
-        let hairs = [0.0, 1e-12, -1e-12, 1e-4, -1e-4];
         for filter in [Filter::Bilinear, Filter::Nearest] {
             for wrap in [Wrap::Repeat, Wrap::ClampToEdge, Wrap::MirroredRepeat] {
                 let test = AlphaTest {
@@ -1370,14 +1379,7 @@ mod tests {
                 let grid = baker.grid_view().unwrap();
                 let (mut small, mut verdicts) = (0, [0u32; 3]);
                 for k in 0..30_000 {
-                    let mut coordinate = |range: std::ops::Range<f64>| {
-                        let x: f64 = rng.random_range(range);
-                        if rng.random_range(0..3) == 0 {
-                            x.round() + hairs[rng.random_range(0..hairs.len())]
-                        } else {
-                            x
-                        }
-                    };
+                    let mut coordinate = |range| near_lines(&mut rng, range);
                     let c = DVec2::new(coordinate(-2.0..18.0), coordinate(-2.0..18.0));
                     let size = rng.random_range(0.01..0.8);
                     let mut q = [0, 1, 2].map(|_| {
