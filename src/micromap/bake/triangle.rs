@@ -31,9 +31,9 @@ pub const ALPHA_ERROR: f64 = 1.0 / (1u64 << 20) as f64;
 /// The most work spent classifying one micro-triangle exactly, in units of one texel square
 /// visited or one sub-triangle classified by its O(1) box counts (a band's query, or a row's
 /// run looked up tile by tile, counts a unit or two and one per 8 of its squares' columns; two
-/// more O(1) counts, the bounding box and an inscribed rectangle, come on top). A micro-triangle that is not decided
-/// within it is called unknown: conservative, never wrong, and the one place where the exact
-/// mode gives up tightness. It can only happen to a micro-triangle whose grown bounding box
+/// more O(1) counts, the bounding box and an inscribed rectangle, come on top). A
+/// micro-triangle that is not decided within it is called unknown: conservative, never wrong,
+/// and the one place where the exact mode gives up tightness. It can only happen to a micro-triangle whose grown bounding box
 /// holds more than this many squares (below that it is walked square by square, as always),
 /// which is neither proven uniform by its box nor mixed by an inscribed rectangle, and whose
 /// alpha boundary is long or only just avoided (a thin opaque sliver in a large transparent
