@@ -1150,6 +1150,28 @@ mod tests {
             .collect()
     }
 
+    /// The alpha test, cutoff 0.5, of an `n × n` texture of `texels` under `wraps` (s, t) and
+    /// `filter`.
+    fn square_test(
+        n: u32,
+        texels: Texels<'_>,
+        (wrap_s, wrap_t): (crate::micromap::alpha::Wrap, crate::micromap::alpha::Wrap),
+        filter: Filter,
+    ) -> AlphaTest<'_> {
+        AlphaTest {
+            texture: Some(crate::micromap::alpha::AlphaTexture {
+                width: n,
+                height: n,
+                texels,
+                wrap_s,
+                wrap_t,
+                filter,
+            }),
+            constant: 1.0,
+            cutoff: 0.5,
+        }
+    }
+
     /// The verdict of the walk over every square triangle `q` (grown by the margin) overlaps in
     /// `rows`, one by one, with no work bound: the oracle of the faster paths.
     fn exhaustive_walk(
@@ -1196,7 +1218,7 @@ mod tests {
     /// filters, over 8-bit codes and over f32 values.
     #[test]
     fn the_sample_proof_of_mixed_agrees_with_the_exhaustive_walk() {
-        use crate::micromap::alpha::{AlphaTexture, UNORM8_VALUES, Wrap};
+        use crate::micromap::alpha::{UNORM8_VALUES, Wrap};
         let n = 64u32;
         // A soft ramp across the cutoff (a few texels wide) and a wavy edge: many mixed squares
         // whose alpha lies just either side of the cutoff.
@@ -1211,18 +1233,7 @@ mod tests {
                     values: &UNORM8_VALUES,
                 },
             ] {
-                let test = AlphaTest {
-                    texture: Some(AlphaTexture {
-                        width: n,
-                        height: n,
-                        texels,
-                        wrap_s: Wrap::Repeat,
-                        wrap_t: Wrap::ClampToEdge,
-                        filter,
-                    }),
-                    constant: 1.0,
-                    cutoff: 0.5,
-                };
+                let test = square_test(n, texels, (Wrap::Repeat, Wrap::ClampToEdge), filter);
                 let baker = TriangleBaker::new(test, 1.0);
                 let grid = baker.grid_view().unwrap();
                 let (mut proven, mut mixed) = (0, 0);
@@ -1264,7 +1275,7 @@ mod tests {
     /// that the walk calls uniform are decided without walking a band's rows.
     #[test]
     fn the_band_walk_agrees_with_the_exhaustive_walk() {
-        use crate::micromap::alpha::{AlphaTexture, UNORM8_VALUES, Wrap};
+        use crate::micromap::alpha::{UNORM8_VALUES, Wrap};
         let n = 96u32;
         let codes = wavy_edge(n, 9.0, 7.0, 12.0);
         let values: Vec<f32> = codes.iter().map(|&c| UNORM8_VALUES[c as usize]).collect();
@@ -1288,18 +1299,7 @@ mod tests {
                         3000.0,
                     ),
                 ] {
-                    let test = AlphaTest {
-                        texture: Some(AlphaTexture {
-                            width: n,
-                            height: n,
-                            texels,
-                            wrap_s: wrap,
-                            wrap_t: wrap,
-                            filter,
-                        }),
-                        constant: 1.0,
-                        cutoff: 0.5,
-                    };
+                    let test = square_test(n, texels, (wrap, wrap), filter);
                     let baker = TriangleBaker::new(test, magnitude);
                     let grid = baker.grid_view().unwrap();
                     let (mut verdicts, mut uniform, mut walked) = ([0u32; 3], 0u32, 0u32);
@@ -1492,7 +1492,7 @@ mod tests {
 
     #[test]
     fn a_deep_bake_split_over_threads_equals_one_walk_from_the_root() {
-        use crate::micromap::alpha::{AlphaTexture, Wrap};
+        use crate::micromap::alpha::Wrap;
         // A soft disc of alpha over 32² texels, on a triangle spanning 1.5 repeats.
         let n = 32u32;
         let texels: Vec<f32> = (0..n * n)
@@ -1505,18 +1505,12 @@ mod tests {
             (Filter::Bilinear, Format::FourState),
             (Filter::Nearest, Format::TwoState),
         ] {
-            let test = AlphaTest {
-                texture: Some(AlphaTexture {
-                    width: n,
-                    height: n,
-                    texels: Texels::F32(&texels),
-                    wrap_s: Wrap::Repeat,
-                    wrap_t: Wrap::MirroredRepeat,
-                    filter,
-                }),
-                constant: 1.0,
-                cutoff: 0.5,
-            };
+            let test = square_test(
+                n,
+                Texels::F32(&texels),
+                (Wrap::Repeat, Wrap::MirroredRepeat),
+                filter,
+            );
             let uvs = [[0.1, -0.2], [1.6, 0.05], [0.3, 1.3]];
             let baker = TriangleBaker::new(test, 1.6);
             let level = Level::new(PARALLEL_MIN_LEVEL).unwrap();
