@@ -25,7 +25,13 @@ fn main() {
         for _ in 0..repeats {
             let s = Instant::now();
             let baker = TriangleBaker::new(case.texture.test(), case.uv_magnitude());
-            baker.prepare().unwrap();
+            if case
+                .triangles
+                .iter()
+                .any(|&uvs| baker.needs_grid(uvs, level))
+            {
+                baker.prepare().unwrap();
+            }
             prepare = prepare.min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             for &uvs in &case.triangles {

@@ -345,10 +345,18 @@ struct OursTimed {
 fn ours_timed(case: &PeerCase, level: Level) -> Result<OursTimed, PeerError> {
     let start = Instant::now();
     let baker = TriangleBaker::new(case.texture.test(), case.uv_magnitude());
-    baker.prepare().map_err(|grid| PeerError::Grid {
-        case: case.name.clone(),
-        grid,
-    })?;
+    // The square grid only where some triangle's bake needs it (coarse levels read the codes
+    // directly).
+    if case
+        .triangles
+        .iter()
+        .any(|&uvs| baker.needs_grid(uvs, level))
+    {
+        baker.prepare().map_err(|grid| PeerError::Grid {
+            case: case.name.clone(),
+            grid,
+        })?;
+    }
     let prepare = start.elapsed().as_secs_f64();
     let start = Instant::now();
     let states: Vec<Vec<OpacityState>> = case

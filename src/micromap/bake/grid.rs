@@ -320,11 +320,11 @@ pub struct SquareGrid {
 /// below about 10³ qualifies (the margin's spread term is then below the half step between
 /// codes around 0.5), so its square classes are a few compares per texel row, bit-parallel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct CodeThresholds {
+pub(crate) struct CodeThresholds {
     /// Codes `>= opaque_from` pass with margin whatever the square's spread (256: none do).
-    opaque_from: u16,
+    pub(crate) opaque_from: u16,
     /// Codes `< transparent_below` fail with margin whatever the spread (0: none do).
-    transparent_below: u16,
+    pub(crate) transparent_below: u16,
 }
 
 impl CodeThresholds {
@@ -332,7 +332,11 @@ impl CodeThresholds {
     /// every code's class is the same at every spread its squares can have: checked at the
     /// least and the greatest (the margin grows with the spread, and the arithmetic is
     /// monotone), 256 codes × 4 class evaluations.
-    fn new(values: &[f32; 256], cutoff: f64, margin: AlphaMargin) -> Option<CodeThresholds> {
+    pub(crate) fn new(
+        values: &[f32; 256],
+        cutoff: f64,
+        margin: AlphaMargin,
+    ) -> Option<CodeThresholds> {
         let class = |lo: f32, hi: f32| square_class_of(cutoff, margin, lo, hi);
         let (least, greatest) = (values[0], values[255]);
         let (mut opaque, mut transparent) = ([false; 256], [false; 256]);
@@ -462,7 +466,7 @@ impl CodeThresholds {
 
 /// The class of a square whose corners span `lo..=hi` against `cutoff ± margin`.
 #[inline]
-fn square_class_of(cutoff: f64, margin: AlphaMargin, lo: f32, hi: f32) -> SquareClass {
+pub(crate) fn square_class_of(cutoff: f64, margin: AlphaMargin, lo: f32, hi: f32) -> SquareClass {
     let (lo, hi) = (lo as f64, hi as f64);
     let m = margin.at(hi - lo);
     if lo >= cutoff + m {

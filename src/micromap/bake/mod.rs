@@ -81,6 +81,7 @@
 //! texture does, opaque when at least half of its texels pass the alpha test
 //! (`alpha >= cutoff`), computed once per material.
 
+mod coarse;
 pub mod grid;
 pub mod polygon;
 mod triangle;

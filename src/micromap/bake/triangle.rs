@@ -7,7 +7,8 @@ use std::sync::OnceLock;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::grid::{AlphaMargin, GridTooLarge, GridView, SquareClass, SquareGrid};
+use super::coarse::{CoarseCodes, StripExtents};
+use super::grid::{AlphaMargin, GridTooLarge, GridView, SquareClass, SquareGrid, square_class_of};
 use super::polygon::{Bilinear, Polygon, point_inside_square};
 use super::{Mode, Verdict};
 use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, floor_to_int_f64 as floor};
@@ -73,6 +74,20 @@ const BAND_WALK_SQUARES: u64 = 1 << 14;
 /// are walked square by square; larger ones are split.
 const SPLIT_SQUARES: u64 = 16;
 
+/// Bakes whose micro-triangles' grown boxes hold at least this many squares (at most
+/// [`COARSE_MAX_SQUARES`]) are classified from the texel codes directly, without the square
+/// grid ([`TriangleBaker::bake_coarse`]): a 1024² texture at levels 4 to 6.
+const COARSE_SQUARES: u64 = 2048;
+
+/// The most squares in a micro-triangle's grown box for the codes to be read directly: the
+/// walk of one micro-triangle reads every square of it, so the cost of one is bounded by
+/// this (a 256 × 256 box), where the grid's walk has its work bound.
+const COARSE_MAX_SQUARES: u64 = 1 << 16;
+
+/// Rows of squares per band of the coarse walk ([`TriangleBaker::classify_coarse`]): one
+/// block of `COARSE_BAND_ROWS + 1` texel rows read per band.
+const COARSE_BAND_ROWS: i64 = 16;
+
 /// The alpha test of one material, prepared for baking many triangles.
 ///
 /// Classification is conservative against the f32 alpha test that a hit shader runs
@@ -99,6 +114,9 @@ pub struct TriangleBaker<'a> {
     pub alpha_margin: f64,
     /// The alpha margin, by the spread of the texel square read ([`AlphaMargin`]).
     pub margin: AlphaMargin,
+    /// The texture read as codes, where coarse levels are classified from them without the
+    /// square grid ([`CoarseCodes`]).
+    coarse: Option<CoarseCodes<'a>>,
 }
 
 /// What a square grid build gives: `None` without a texture; an error when the grid could not
@@ -205,6 +223,10 @@ impl<'a> TriangleBaker<'a> {
             None => (0.0, AlphaMargin::from(0.0)),
         };
         let alpha_margin = margin.widest();
+        let coarse = test
+            .texture
+            .as_ref()
+            .and_then(|t| CoarseCodes::new(t, cutoff, margin));
         TriangleBaker {
             test,
             grid,
@@ -212,6 +234,7 @@ impl<'a> TriangleBaker<'a> {
             position_margin,
             alpha_margin,
             margin,
+            coarse,
         }
     }
 
@@ -295,6 +318,9 @@ impl<'a> TriangleBaker<'a> {
         let mut out = vec![OpacityState::Transparent; n];
         match mode {
             Mode::Sampled => self.bake_sampled(uvs, level, &mut out),
+            Mode::Exact if self.coarse_codes(uvs, level).is_some() => {
+                self.bake_coarse(uvs, level, format, &mut out)
+            }
             Mode::Exact => match (self.grid_view(), format) {
                 (Some(grid), _) => self.bake_exact(&grid, uvs, level, format, &mut out),
                 // No grid could be had (see `prepare`): nothing is proven, all unknown.
@@ -344,10 +370,46 @@ impl<'a> TriangleBaker<'a> {
             out.fill(state);
             return;
         }
+        let bound = leaf_work_bound(level);
+        let classify = |q: &[DVec2; 3], leaf: bool| self.classify(grid, q, leaf, bound);
+        self.walk_all(&classify, &p, &uvs, level, format, out);
+    }
+
+    /// The states of triangle `uvs`' micro-triangles at a coarse level, classified from the
+    /// texel codes without the square grid ([`classify_coarse`](Self::classify_coarse)): the
+    /// verdicts of the grid's walk over every square, with nothing prepared. Only where
+    /// [`coarse_codes`](Self::coarse_codes) says so.
+    fn bake_coarse(
+        &self,
+        uvs: [[f32; 2]; 3],
+        level: Level,
+        format: Format,
+        out: &mut [OpacityState],
+    ) {
+        let Some(codes) = self.coarse_codes(uvs, level) else {
+            return;
+        };
+        let p = uvs.map(|uv| self.texel_space(uv));
+        let classify = |q: &[DVec2; 3], leaf: bool| self.classify_coarse(&codes, q, leaf);
+        self.walk_all(&classify, &p, &uvs, level, format, out);
+    }
+
+    /// Walks the bird-curve hierarchy of triangle `p` (texel space) at `level` with
+    /// `classify`, from the root or, at deep levels, from the subtrees below
+    /// [`PARALLEL_SPLIT_DEPTH`] in parallel.
+    fn walk_all(
+        &self,
+        classify: &(impl Fn(&[DVec2; 3], bool) -> Option<Verdict> + Sync),
+        p: &[DVec2; 3],
+        uvs: &[[f32; 2]; 3],
+        level: Level,
+        format: Format,
+        out: &mut [OpacityState],
+    ) {
         let samples = majority_samples();
         let l = level.get();
         if l < PARALLEL_MIN_LEVEL {
-            self.walk(grid, &p, &uvs, level, format, &samples, (0, 0), out);
+            self.walk(classify, p, uvs, level, format, &samples, (0, 0), out);
             return;
         }
         // Deep bakes: the subtrees below depth PARALLEL_SPLIT_DEPTH are walked in parallel, each
@@ -358,7 +420,7 @@ impl<'a> TriangleBaker<'a> {
         let span = 1usize << (2 * (l - PARALLEL_SPLIT_DEPTH));
         out.par_chunks_mut(span).enumerate().for_each(|(i, chunk)| {
             let root = (PARALLEL_SPLIT_DEPTH, i as u32);
-            self.walk(grid, &p, &uvs, level, format, &samples, root, chunk);
+            self.walk(classify, p, uvs, level, format, &samples, root, chunk);
         });
     }
 
@@ -367,7 +429,7 @@ impl<'a> TriangleBaker<'a> {
     #[allow(clippy::too_many_arguments)]
     fn walk(
         &self,
-        grid: &GridView,
+        classify: &impl Fn(&[DVec2; 3], bool) -> Option<Verdict>,
         p: &[DVec2; 3],
         uvs: &[[f32; 2]; 3],
         level: Level,
@@ -377,7 +439,6 @@ impl<'a> TriangleBaker<'a> {
         out: &mut [OpacityState],
     ) {
         let l = level.get();
-        let bound = leaf_work_bound(level);
         let offset = root.1 as usize * (1usize << (2 * (l - root.0)));
         // Depth-first over (depth, index at that depth).
         let mut stack: Vec<(u32, u32)> = vec![root];
@@ -390,7 +451,7 @@ impl<'a> TriangleBaker<'a> {
             };
             let q = node_corners(p, &tri);
             let leaf = depth == l;
-            let verdict = self.classify(grid, &q, leaf, bound);
+            let verdict = classify(&q, leaf);
             let span = 1usize << (2 * (l - depth));
             let start = index as usize * span - offset;
             match verdict {
@@ -476,6 +537,8 @@ impl<'a> TriangleBaker<'a> {
     /// - otherwise `4^level × (8 + min(S, leaf_work_bound(level)))`, where `S` bounds the
     ///   squares in one micro-triangle's grown bounding box (the 8 pays for its counts and its
     ///   share of the inner nodes, a third of a node per leaf, each walking at most 16 squares).
+    /// - where the bake reads the texel codes directly (coarse levels, [`COARSE_SQUARES`] or
+    ///   more per micro-triangle): `4^level × (8 + S)`, without building the grid.
     ///
     /// O(1) (after the grid is built).
     pub fn work_estimate(&self, uvs: [[f32; 2]; 3], level: Level, mode: Mode) -> u64 {
@@ -483,7 +546,18 @@ impl<'a> TriangleBaker<'a> {
         if self.test.texture.is_none() {
             return 1;
         }
-        // A sampled bake never builds the grid (not even to estimate its work).
+        // A sampled bake never builds the grid (not even to estimate its work), nor one read
+        // from the codes: that walk reads each micro-triangle's squares a few times.
+        if mode == Mode::Exact && self.coarse_codes(uvs, level).is_some() {
+            let p = uvs.map(|uv| self.texel_space(uv));
+            let squares = MicroTriangle::from_index(0, level)
+                .map(|first| {
+                    let (columns, rows) = self.grown_box(&node_corners(&p, &first));
+                    box_squares(columns, rows)
+                })
+                .unwrap_or(COARSE_MAX_SQUARES);
+            return n.saturating_mul(8 + squares);
+        }
         let grid = match mode {
             Mode::Exact => match self.grid_view() {
                 Some(grid) => grid,
@@ -689,20 +763,32 @@ impl<'a> TriangleBaker<'a> {
     /// verdict mixed. (A slack of 10⁻⁹ keeps f64 rounding of the point's alpha from deciding;
     /// under nearest filtering the walk calls any mixed square it meets mixed.)
     fn samples_mixed(&self, grid: &GridView, q: &[DVec2; 3]) -> bool {
+        self.sample_evidence(|i, j| grid.class(i, j), q, 16) == (true, true)
+    }
+
+    /// What the first `count` of the 16 points of [`samples_mixed`](Self::samples_mixed) show
+    /// of the squares the walk over triangle `q` visits, with squares classed by `class`:
+    /// `(not_opaque, not_transparent)`, stopping once both hold.
+    fn sample_evidence(
+        &self,
+        class: impl Fn(i64, i64) -> SquareClass,
+        q: &[DVec2; 3],
+        count: usize,
+    ) -> (bool, bool) {
         static POINTS: std::sync::LazyLock<[[f64; 2]; 16]> =
             std::sync::LazyLock::new(majority_samples);
         const SLACK: f64 = 1e-9;
         let Some(texture) = &self.test.texture else {
-            return false;
+            return (false, false);
         };
         let (mut not_opaque, mut not_transparent) = (false, false);
-        for &[u, v] in POINTS.iter() {
+        for &[u, v] in POINTS.iter().take(count) {
             let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
             let (i, j) = (floor(p.x), floor(p.y));
-            match grid.class(i, j) {
+            match class(i, j) {
                 SquareClass::Opaque => not_transparent = true,
                 SquareClass::Transparent => not_opaque = true,
-                SquareClass::Mixed if texture.filter == Filter::Nearest => return true,
+                SquareClass::Mixed if texture.filter == Filter::Nearest => return (true, true),
                 SquareClass::Mixed => {
                     let (c, m) = self.square_corners(texture, i, j);
                     let (fx, fy) = (p.x - i as f64, p.y - j as f64);
@@ -714,10 +800,10 @@ impl<'a> TriangleBaker<'a> {
                 }
             }
             if not_opaque && not_transparent {
-                return true;
+                break;
             }
         }
-        false
+        (not_opaque, not_transparent)
     }
 
     /// Whether the squares that lie wholly inside triangle `q` (inside an inscribed
@@ -869,7 +955,7 @@ impl<'a> TriangleBaker<'a> {
         while j0 <= rows.1 {
             let j1 = grid.band_end(j0).min(rows.1);
             if let Some((x0, x1)) = tri.strip_extent(j0 as f64 - eps, j1 as f64 + 1.0 + eps) {
-                let columns = (floor(x0 - eps), floor(x1 + eps));
+                let columns = (floor(x0 - eps), floor(x1 + eps) + 1);
                 evidence.work += 1 + ((columns.1 - columns.0) as u32 >> 3);
                 if evidence.work > evidence.bound {
                     return true;
@@ -888,6 +974,137 @@ impl<'a> TriangleBaker<'a> {
                 }
             }
             j0 = j1 + 1;
+        }
+        false
+    }
+
+    /// The texture's codes when triangle `uvs` at `level` is classified from them
+    /// ([`bake_coarse`](Self::bake_coarse)) rather than by the square grid: the texture
+    /// qualifies ([`CoarseCodes`]), the corners are finite, a micro-triangle's grown box holds
+    /// [`COARSE_SQUARES`] to [`COARSE_MAX_SQUARES`] squares, and none contains a whole texture
+    /// period (that case the grid's whole-bake fill decides). O(1).
+    fn coarse_codes(&self, uvs: [[f32; 2]; 3], level: Level) -> Option<CoarseCodes<'a>> {
+        let codes = self.coarse?;
+        let p = uvs.map(|uv| self.texel_space(uv));
+        if !p.iter().all(|c| c.is_finite()) {
+            return None;
+        }
+        let first = MicroTriangle::from_index(0, level).ok()?;
+        let leaf = node_corners(&p, &first);
+        let (columns, rows) = self.grown_box(&leaf);
+        if !(COARSE_SQUARES..=COARSE_MAX_SQUARES).contains(&box_squares(columns, rows)) {
+            return None;
+        }
+        if let Some((px, py)) = codes.period()
+            && rectangle_inside(&leaf, px, py, self.position_margin).is_some()
+        {
+            return None;
+        }
+        Some(codes)
+    }
+
+    /// Whether an exact bake of triangle `uvs` at `level` needs the square grid (which
+    /// [`prepare`](Self::prepare) builds): not where it is classified from the texel codes
+    /// directly. O(1).
+    pub fn needs_grid(&self, uvs: [[f32; 2]; 3], level: Level) -> bool {
+        self.test.texture.is_some() && self.coarse_codes(uvs, level).is_none()
+    }
+
+    /// [`classify`](Self::classify) from the texel codes, without the square grid: the
+    /// verdict of the walk over every square that `q` (grown by the position margin) overlaps,
+    /// with no work bound.
+    ///
+    /// 1. Four sample points (the first of [`samples_mixed`](Self::samples_mixed)'s), each
+    ///    square classed from its corners: mixed when they show a square that is not opaque
+    ///    and one that is not transparent.
+    /// 2. Bands of [`COARSE_BAND_ROWS`] rows of squares: the lowest and highest code of the
+    ///    block of texels under the band's strip of `q` ([`StripExtents`], a superset of the
+    ///    rows' runs) proves every square the walk visits in the band opaque or transparent
+    ///    ([`CoarseCodes::block_range`]).
+    /// 3. A band that neither proves splits a node (`None`); in a micro-triangle its rows are
+    ///    walked, 64 squares' classes at once, the mixed ones clipped
+    ///    ([`walk_coarse`](Self::walk_coarse)).
+    fn classify_coarse(&self, codes: &CoarseCodes, q: &[DVec2; 3], leaf: bool) -> Option<Verdict> {
+        let texture = self.test.texture.as_ref()?;
+        let class = |i: i64, j: i64| {
+            let c = texture.texel_block(i, j);
+            let (lo, hi) = (
+                c[0].min(c[1]).min(c[2].min(c[3])),
+                c[0].max(c[1]).max(c[2].max(c[3])),
+            );
+            square_class_of(self.cutoff, self.margin, lo, hi)
+        };
+        if self.sample_evidence(class, q, 4) == (true, true) {
+            return Some(Verdict::Mixed);
+        }
+        let eps = self.position_margin;
+        let (_, rows) = self.grown_box(q);
+        let strips = StripExtents::new(q);
+        let pass_from = codes.pass_from();
+        let (mut opaque, mut transparent) = (false, false);
+        let mut j0 = rows.0;
+        while j0 <= rows.1 {
+            let j1 = rows.1.min(j0 + COARSE_BAND_ROWS - 1);
+            if let Some((x0, x1)) = strips.extent(j0 as f64 - eps, j1 as f64 + 1.0 + eps) {
+                let columns = (floor(x0 - eps), floor(x1 + eps) + 1);
+                let (lo, hi) = codes.block_range((j0, j1 + 1), columns);
+                if lo as u16 >= pass_from {
+                    opaque = true;
+                } else if (hi as u16) < pass_from {
+                    transparent = true;
+                } else if !leaf {
+                    return None;
+                } else if self.walk_coarse(codes, q, (j0, j1), (&mut opaque, &mut transparent)) {
+                    return Some(Verdict::Mixed);
+                }
+                if opaque && transparent {
+                    return Some(Verdict::Mixed);
+                }
+            }
+            j0 = j1 + 1;
+        }
+        Some(verdict_of(opaque, transparent))
+    }
+
+    /// [`walk_rows`](Self::walk_rows) over `rows` without the grid and without a work bound,
+    /// adding to `(opaque, transparent)`: each row's run of squares 64 at a time
+    /// ([`CoarseCodes::square_row`]), the mixed squares among them clipped
+    /// ([`mixed_square`](Self::mixed_square)); `true` once proven mixed.
+    fn walk_coarse(
+        &self,
+        codes: &CoarseCodes,
+        q: &[DVec2; 3],
+        rows: (i64, i64),
+        (opaque, transparent): (&mut bool, &mut bool),
+    ) -> bool {
+        let mut buffers = [Vec::new(), Vec::new()];
+        let tri = Polygon::triangle(q);
+        for (j, (i0, i1)) in self.square_runs(&tri, rows) {
+            let mut a = i0;
+            while a <= i1 {
+                let b = i1.min(a + 63);
+                let (o, t) = codes.square_row(j, (a, b), &mut buffers);
+                *opaque |= o != 0;
+                *transparent |= t != 0;
+                if *opaque && *transparent {
+                    return true;
+                }
+                let mut mixed = !(o | t) & (u64::MAX >> (63 - (b - a)));
+                while mixed != 0 {
+                    let k = mixed.trailing_zeros() as i64;
+                    mixed &= mixed - 1;
+                    match self.mixed_square(q, a + k, j) {
+                        Some(Verdict::Opaque) => *opaque = true,
+                        Some(Verdict::Transparent) => *transparent = true,
+                        Some(Verdict::Mixed) => return true,
+                        None => {}
+                    }
+                    if *opaque && *transparent {
+                        return true;
+                    }
+                }
+                a = b + 1;
+            }
         }
         false
     }
@@ -1345,6 +1562,88 @@ mod tests {
         }
     }
 
+    /// The coarse walk from the texel codes (no square grid) gives the verdict of the walk over
+    /// every square: on micro-triangles of 1 to 60 texels across a wavy alpha edge, inside the
+    /// texture and over its border under every wrap (each axis its own), with corners on square
+    /// lines and a hair either side; and, for an inner node, a uniform verdict only where the
+    /// walk gives it. Then whole bakes through it equal the grid's, at levels where it is taken.
+    #[test]
+    fn the_coarse_walk_agrees_with_the_exhaustive_walk() {
+        use crate::micromap::alpha::{UNORM8_VALUES, Wrap};
+        let n = 96u32;
+        let codes = wavy_edge(n, 9.0, 7.0, 12.0);
+        let texels = Texels::Unorm8 {
+            codes: &codes,
+            values: &UNORM8_VALUES,
+        };
+        let mut rng = SmallRng::seed_from_u64(47);
+        let wraps = [Wrap::Repeat, Wrap::ClampToEdge, Wrap::MirroredRepeat];
+        for (wrap_s, wrap_t) in wraps.iter().flat_map(|&s| wraps.map(|t| (s, t))) {
+            let test = square_test(n, texels, (wrap_s, wrap_t), Filter::Bilinear);
+            let baker = TriangleBaker::new(test, 1.0);
+            let codes = baker.coarse.expect("8-bit codes at magnitude 1 qualify");
+            let grid = baker.grid_view().unwrap();
+            let mut verdicts = [0u32; 3];
+            let mut inner_uniform = 0u32;
+            for _ in 0..1500 {
+                let mut coordinate = |range| near_lines(&mut rng, range);
+                let c = DVec2::new(coordinate(-30.0..126.0), coordinate(-30.0..126.0));
+                let size = coordinate(1.0..60.0).max(1.0);
+                let q = [0, 1, 2].map(|_| {
+                    DVec2::new(
+                        coordinate(c.x - size..c.x + size),
+                        coordinate(c.y - size..c.y + size),
+                    )
+                });
+                let (_, rows) = baker.grown_box(&q);
+                let want = exhaustive_walk(&baker, &grid, &q, rows);
+                let got = baker.classify_coarse(&codes, &q, true);
+                assert_eq!(got, Some(want), "{wrap_s:?} {wrap_t:?}: {q:?}");
+                verdicts[want as usize] += 1;
+                match baker.classify_coarse(&codes, &q, false) {
+                    Some(v @ (Verdict::Opaque | Verdict::Transparent)) => {
+                        assert_eq!(v, want, "inner node, {wrap_s:?} {wrap_t:?}: {q:?}");
+                        inner_uniform += 1;
+                    }
+                    Some(Verdict::Mixed) | None => {}
+                }
+            }
+            assert!(
+                verdicts.iter().all(|&v| v > 100),
+                "{wrap_s:?} {wrap_t:?}: verdicts {verdicts:?}"
+            );
+            assert!(
+                inner_uniform > 200,
+                "{wrap_s:?} {wrap_t:?}: {inner_uniform}"
+            );
+            // Whole bakes: a triangle over the texture and past its border, at the levels
+            // whose micro-triangles are large enough to be read from the codes.
+            let uvs = [[-0.3f32, -0.2], [1.25, 0.1], [0.05, 1.3]];
+            let mut coarse_levels = 0;
+            for l in 0..=4 {
+                let level = Level::new(l).unwrap();
+                if baker.coarse_codes(uvs, level).is_none() {
+                    continue;
+                }
+                coarse_levels += 1;
+                assert!(!baker.needs_grid(uvs, level));
+                for format in [Format::FourState, Format::TwoState] {
+                    let ours = baker.bake(uvs, level, format, Mode::Exact);
+                    let mut by_grid = vec![OpacityState::Transparent; ours.len()];
+                    baker.bake_exact(&grid, uvs, level, format, &mut by_grid);
+                    assert_eq!(
+                        ours, by_grid,
+                        "{wrap_s:?} {wrap_t:?}, level {l}, {format:?}"
+                    );
+                }
+            }
+            assert!(
+                coarse_levels >= 1,
+                "{wrap_s:?} {wrap_t:?}: {coarse_levels} levels"
+            );
+        }
+    }
+
     /// The small-box path (a grown box of one square, or two side by side) gives the general
     /// path's verdict (box query, then the walk over the squares), for leaves and inner nodes,
     /// under both filters and at the texture's edges under every wrap: on sub-texel triangles
@@ -1519,7 +1818,18 @@ mod tests {
             let p = uvs.map(|uv| baker.texel_space(uv));
             let mut whole = vec![OpacityState::Transparent; split.len()];
             let samples = majority_samples();
-            baker.walk(&grid, &p, &uvs, level, format, &samples, (0, 0), &mut whole);
+            let bound = leaf_work_bound(level);
+            let classify = |q: &[DVec2; 3], leaf: bool| baker.classify(&grid, q, leaf, bound);
+            baker.walk(
+                &classify,
+                &p,
+                &uvs,
+                level,
+                format,
+                &samples,
+                (0, 0),
+                &mut whole,
+            );
             assert_eq!(split, whole, "{filter:?} {format:?}");
             // Not a trivial map: both sides, and (4-state) unknown micro-triangles at the edge.
             assert!(whole.contains(&OpacityState::Opaque));

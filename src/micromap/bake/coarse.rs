@@ -1,0 +1,442 @@
+//! The texels' 8-bit codes read straight, for coarse levels: what the square grid answers,
+//! without building it.
+//!
+//! At coarse levels a micro-triangle covers hundreds to thousands of texel squares (a 1024²
+//! texture at level 4: legs of 64 texels), the bake has few micro-triangles, and the grid's
+//! preparation (one pass over every texel, its tiles, its pyramid) costs more than the whole
+//! classification. But under [`CodeThresholds`] with no code near the cutoff, a square's
+//! class is a compare of its four corner codes against one threshold, so a run of squares is
+//! decided by the lowest (or highest) code of two texel rows' spans: an element-wise minimum
+//! that vectorises, over only the texels the micro-triangle covers. This type reads those
+//! spans, wrapped as the sampler wraps.
+//!
+//! ## Cost
+//!
+//! Nothing to build (the thresholds: 256 codes, at the baker's construction). A span of `n`
+//! codes costs `n / 16` vector minimums where it lies inside the image (one slice), `n` loads
+//! where it wraps (gathered into a buffer); a row of `n ≤ 64` squares' classes costs
+//! `2(n + 1)` compares. Every span is bounded by the micro-triangle it belongs to, so a bake
+//! reads each texel under its triangle about twice per level of the walk that tries it
+//! (`TriangleBaker::classify_coarse`).
+
+use super::grid::{AlphaMargin, CodeThresholds};
+use crate::micromap::alpha::{AlphaTexture, Filter, Texels, Wrap};
+
+/// An 8-bit alpha texture whose every code surely passes or surely fails the alpha test
+/// (bilinear filtering, values that follow their codes, no code within the margin of the
+/// cutoff, at every spread a square can have), read as codes.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CoarseCodes<'t> {
+    codes: &'t [u8],
+    width: usize,
+    height: u32,
+    wrap_s: Wrap,
+    wrap_t: Wrap,
+    /// Codes `>= pass_from` pass with margin; every other code fails with margin.
+    pass_from: u16,
+    /// Whether the CPU has AVX2 (then blocks are read 32 codes at a time).
+    avx2: bool,
+}
+
+impl<'t> CoarseCodes<'t> {
+    /// `texture` read as codes against `cutoff ± margin`, when it qualifies (see the type);
+    /// `None` otherwise (then only the square grid classifies it). 256 codes × 4 class
+    /// evaluations.
+    pub(crate) fn new(
+        texture: &AlphaTexture<'t>,
+        cutoff: f64,
+        margin: AlphaMargin,
+    ) -> Option<CoarseCodes<'t>> {
+        let Texels::Unorm8 { codes, values } = texture.texels else {
+            return None;
+        };
+        if texture.filter != Filter::Bilinear
+            || !values.windows(2).all(|p| p[0] <= p[1])
+            || codes.len() != texture.width as usize * texture.height as usize
+        {
+            return None;
+        }
+        let th = CodeThresholds::new(values, cutoff, margin)?;
+        (th.opaque_from == th.transparent_below).then_some(CoarseCodes {
+            codes,
+            width: texture.width as usize,
+            height: texture.height,
+            wrap_s: texture.wrap_s,
+            wrap_t: texture.wrap_t,
+            pass_from: th.opaque_from,
+            avx2: has_avx2(),
+        })
+    }
+
+    /// The texture's period in squares `(along x, along y)` when both axes repeat (or
+    /// mirror-repeat), as the square grid has it.
+    pub(crate) fn period(&self) -> Option<(f64, f64)> {
+        let px = self.wrap_s.period(self.width as u32)?;
+        let py = self.wrap_t.period(self.height)?;
+        Some((px as f64, py as f64))
+    }
+
+    /// The codes of texel row `y`, columns `x0..=x1` (both wrapped as the sampler wraps): a
+    /// slice of the image where the columns lie inside it, else gathered into `buffer`.
+    #[inline]
+    fn span<'b>(&'b self, y: i64, (x0, x1): (i64, i64), buffer: &'b mut Vec<u8>) -> &'b [u8] {
+        let w = self.width;
+        let row = &self.codes[self.wrap_t.texel(y, self.height) as usize * w..][..w];
+        if x0 >= 0 && x1 < w as i64 && x0 <= x1 {
+            return &row[x0 as usize..=x1 as usize];
+        }
+        // Outside the image one by one (at the texture's border, a column or two), the part
+        // inside copied.
+        buffer.clear();
+        let wrapped = |x: i64| row[self.wrap_s.texel(x, w as u32) as usize];
+        let (a, b) = (x0.max(0), x1.min(w as i64 - 1));
+        buffer.extend((x0..=x1.min(a - 1)).map(wrapped));
+        if a <= b {
+            buffer.extend_from_slice(&row[a as usize..=b as usize]);
+        }
+        buffer.extend((x0.max(b + 1).max(a)..=x1).map(wrapped));
+        buffer
+    }
+
+    /// The lowest and highest code of texel rows `y0..=y1`, columns `x0..=x1` (wrapped):
+    /// where the block lies inside the image, the rows' 16-code vectors are folded into one
+    /// minimum and one maximum, reduced once (a texel row costs `3·n/16` instructions and a
+    /// few more); elsewhere row by row.
+    pub(crate) fn block_range(&self, (y0, y1): (i64, i64), (x0, x1): (i64, i64)) -> (u8, u8) {
+        let w = self.width as i64;
+        let row = |y: i64| self.wrap_t.texel(y, self.height) as usize * self.width;
+        let (a, b) = (x0.max(0), x1.min(w - 1));
+        let mut range = (255u8, 0u8);
+        if a <= b {
+            let n = (b - a + 1) as usize;
+            // The rows' first codes, 16 rows at a time.
+            let mut starts = [0usize; 16];
+            let mut y = y0;
+            while y <= y1 {
+                let m = ((y1 - y + 1) as usize).min(16);
+                for (k, start) in starts[..m].iter_mut().enumerate() {
+                    *start = row(y + k as i64) + a as usize;
+                }
+                let (lo, hi) = self.rows_range(&starts[..m], n);
+                range = (range.0.min(lo), range.1.max(hi));
+                y += m as i64;
+            }
+        }
+        if x0 < a || x1 > b {
+            // The columns outside the image (at most two periods of them: more repeat them)
+            // whose wrapped column is not among those inside (under clamp-to-edge, none).
+            let most = 2 * w;
+            let left = x0..x1.min(-1).min(x0 + most - 1) + 1;
+            let right = (x1 - most + 1).max(x0).max(w)..x1 + 1;
+            for x in left.chain(right) {
+                let c = self.wrap_s.texel(x, w as u32) as i64;
+                if a <= c && c <= b {
+                    continue;
+                }
+                for y in y0..=y1 {
+                    let code = self.codes[row(y) + c as usize];
+                    range = (range.0.min(code), range.1.max(code));
+                }
+            }
+        }
+        range
+    }
+
+    /// The lowest and highest of the `n` codes from each of `starts` (each `start + n` at
+    /// most the texel count): [`block_range_of`], or its AVX2 twin where the CPU has it.
+    #[inline]
+    fn rows_range(&self, starts: &[usize], n: usize) -> (u8, u8) {
+        let rows = || starts.iter().map(move |&s| &self.codes[s..s + n]);
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 && n >= 32 && starts.iter().all(|&s| s + n <= self.codes.len()) {
+            // SAFETY: the CPU has AVX2 (detected at construction), and every row's `n` codes
+            // lie inside the texels (checked just above).
+            return unsafe { block_range_avx2(self.codes.as_ptr(), starts, n) };
+        }
+        block_range_of(rows(), n)
+    }
+
+    /// The code threshold: codes `>=` it pass with margin, the others fail with margin.
+    pub(crate) fn pass_from(&self) -> u16 {
+        self.pass_from
+    }
+
+    /// The surely opaque and surely transparent squares among squares `a..=b` of row `j`
+    /// (`b - a < 64`), as bits `i - a`: a square is opaque when its four corner codes pass,
+    /// transparent when all four fail, mixed otherwise (the square grid's classes, read from
+    /// texel rows `j` and `j + 1`, columns `a..=b + 1`).
+    pub(crate) fn square_row(
+        &self,
+        j: i64,
+        (a, b): (i64, i64),
+        buffers: &mut [Vec<u8>; 2],
+    ) -> (u64, u64) {
+        debug_assert!(a <= b && b - a < 64);
+        let [top, bottom] = buffers;
+        let n = (b - a + 1) as u32;
+        let corners = u128::MAX >> (127 - n);
+        let pt = pass_bits(self.span(j, (a, b + 1), top), self.pass_from);
+        let pb = pass_bits(self.span(j + 1, (a, b + 1), bottom), self.pass_from);
+        let (p, f) = (pt & pb, !pt & !pb & corners);
+        let squares = u64::MAX >> (64 - n);
+        (
+            (p & (p >> 1)) as u64 & squares,
+            (f & (f >> 1)) as u64 & squares,
+        )
+    }
+}
+
+/// The x-extents of a triangle's horizontal strips, as closed forms of its three edges, each
+/// widened by a hair: a superset of [`Polygon::strip_extent`](super::polygon::Polygon)'s,
+/// whatever the rounding of either, for proofs that hold on any superset of the squares a
+/// walk visits. About 30 flops a strip.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct StripExtents {
+    /// Per edge: its lower and upper y, the x at each, and dx/dy (0 on a horizontal edge).
+    edges: [(f64, f64, f64, f64, f64); 3],
+    /// The widening: far above the rounding of an x on the edge (`1e-9` relative).
+    slack: f64,
+}
+
+impl StripExtents {
+    pub(crate) fn new(q: &[glam::DVec2; 3]) -> StripExtents {
+        let edge = |a: glam::DVec2, b: glam::DVec2| {
+            let (lo, hi) = if a.y <= b.y { (a, b) } else { (b, a) };
+            let slope = if hi.y > lo.y {
+                (hi.x - lo.x) / (hi.y - lo.y)
+            } else {
+                0.0
+            };
+            (lo.y, hi.y, lo.x, hi.x, slope)
+        };
+        let size = q.iter().fold(1.0f64, |m, p| m.max(p.x.abs()));
+        StripExtents {
+            edges: [edge(q[0], q[1]), edge(q[1], q[2]), edge(q[2], q[0])],
+            slack: 1e-9 * size,
+        }
+    }
+
+    /// The lowest and highest x of the triangle within `ya <= y <= yb`, widened; `None` where
+    /// the strip misses it.
+    #[inline]
+    pub(crate) fn extent(&self, ya: f64, yb: f64) -> Option<(f64, f64)> {
+        // Plain compares rather than `f64::min` (whose NaN rules cost a few instructions
+        // each, on every row of every node walked): the corners are finite.
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &(y0, y1, x0, x1, slope) in &self.edges {
+            let s = if ya > y0 { ya } else { y0 };
+            let t = if yb < y1 { yb } else { y1 };
+            if s > t {
+                continue;
+            }
+            let (xs, xt) = if y1 > y0 {
+                (x0 + (s - y0) * slope, x0 + (t - y0) * slope)
+            } else {
+                (x0, x1)
+            };
+            let (a, b) = if xs < xt { (xs, xt) } else { (xt, xs) };
+            lo = if a < lo { a } else { lo };
+            hi = if b > hi { b } else { hi };
+        }
+        (lo <= hi).then_some((lo - self.slack, hi + self.slack))
+    }
+}
+
+/// The lowest and highest of `codes` (`(255, 0)` when empty): on x86-64, 16 at a time by
+/// SSE2 `pminub` / `pmaxub` (the last 16 read again where the length is not a multiple; 8
+/// to 15 as two overlapping halves), reduced in four shifts; elsewhere, and for fewer than
+/// 8, one by one.
+#[inline]
+fn range_of(codes: &[u8]) -> (u8, u8) {
+    #[cfg(target_arch = "x86_64")]
+    if codes.len() >= 8 {
+        use std::arch::x86_64::{
+            __m128i, _mm_cvtsi128_si32, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8,
+            _mm_min_epu8, _mm_srli_si128, _mm_unpacklo_epi64,
+        };
+        let n = codes.len();
+        // SAFETY: SSE2 is enabled on every x86-64 target; every 16-byte load reads at an
+        // offset at most `n - 16`, every 8-byte one at most `n - 8` (unaligned loads allowed).
+        unsafe {
+            let p = codes.as_ptr();
+            let load = |k: usize| _mm_loadu_si128(p.add(k) as *const __m128i);
+            let (mut lo, mut hi);
+            if n < 16 {
+                // 8 to 15 codes: the first 8 and the last 8, side by side.
+                let half = |k: usize| _mm_loadl_epi64(p.add(k) as *const __m128i);
+                lo = _mm_unpacklo_epi64(half(0), half(n - 8));
+                hi = lo;
+            } else {
+                (lo, hi) = (load(0), load(0));
+                let mut k = 16;
+                while k + 16 <= n {
+                    let v = load(k);
+                    (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
+                    k += 16;
+                }
+                if k < n {
+                    let v = load(n - 16);
+                    (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
+                }
+            }
+            lo = _mm_min_epu8(lo, _mm_srli_si128::<8>(lo));
+            hi = _mm_max_epu8(hi, _mm_srli_si128::<8>(hi));
+            lo = _mm_min_epu8(lo, _mm_srli_si128::<4>(lo));
+            hi = _mm_max_epu8(hi, _mm_srli_si128::<4>(hi));
+            lo = _mm_min_epu8(lo, _mm_srli_si128::<2>(lo));
+            hi = _mm_max_epu8(hi, _mm_srli_si128::<2>(hi));
+            lo = _mm_min_epu8(lo, _mm_srli_si128::<1>(lo));
+            hi = _mm_max_epu8(hi, _mm_srli_si128::<1>(hi));
+            return (_mm_cvtsi128_si32(lo) as u8, _mm_cvtsi128_si32(hi) as u8);
+        }
+    }
+    codes
+        .iter()
+        .fold((255u8, 0u8), |(lo, hi), &c| (lo.min(c), hi.max(c)))
+}
+
+/// Bit `k` set where `codes[k] >= pass_from`, for at most 128 codes: on x86-64, 16 at a time
+/// by one SSE2 compare (`c >= t` as `max(c, t) == c`) and `movemask`; the rest one by one.
+#[inline]
+fn pass_bits(codes: &[u8], pass_from: u16) -> u128 {
+    debug_assert!(codes.len() <= 128);
+    let mut bits = 0u128;
+    let mut k = 0;
+    #[cfg(target_arch = "x86_64")]
+    if (1..=255).contains(&pass_from) {
+        use std::arch::x86_64::{
+            __m128i, _mm_cmpeq_epi8, _mm_loadu_si128, _mm_max_epu8, _mm_movemask_epi8,
+            _mm_set1_epi8,
+        };
+        // SAFETY: SSE2 is enabled on every x86-64 target; each load reads `codes[k..k + 16]`,
+        // inside the slice (unaligned loads allowed).
+        unsafe {
+            let t = _mm_set1_epi8(pass_from as u8 as i8);
+            while k + 16 <= codes.len() {
+                let v = _mm_loadu_si128(codes.as_ptr().add(k) as *const __m128i);
+                let m = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v)) as u16;
+                bits |= (m as u128) << k;
+                k += 16;
+            }
+        }
+    }
+    for (i, &c) in codes.iter().enumerate().skip(k) {
+        bits |= ((c as u16 >= pass_from) as u128) << i;
+    }
+    bits
+}
+
+/// [`range_of`] over several rows of `n` codes each, their vectors folded together and
+/// reduced once.
+#[inline]
+fn block_range_of<'r>(rows: impl Iterator<Item = &'r [u8]>, n: usize) -> (u8, u8) {
+    #[cfg(target_arch = "x86_64")]
+    if n >= 8 {
+        use std::arch::x86_64::{
+            __m128i, _mm_cvtsi128_si32, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8,
+            _mm_min_epu8, _mm_set1_epi8, _mm_setzero_si128, _mm_srli_si128, _mm_unpacklo_epi64,
+        };
+        // SAFETY: SSE2 is enabled on every x86-64 target; every row has `n` codes, and every
+        // 16-byte load reads at an offset at most `n - 16`, every 8-byte one at most `n - 8`.
+        unsafe {
+            let (mut lo, mut hi) = (_mm_set1_epi8(-1), _mm_setzero_si128());
+            for row in rows {
+                debug_assert_eq!(row.len(), n);
+                let p = row.as_ptr();
+                let load = |k: usize| _mm_loadu_si128(p.add(k) as *const __m128i);
+                if n < 16 {
+                    let half = |k: usize| _mm_loadl_epi64(p.add(k) as *const __m128i);
+                    let v = _mm_unpacklo_epi64(half(0), half(n - 8));
+                    (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
+                    continue;
+                }
+                let mut k = 0;
+                while k + 16 <= n {
+                    let v = load(k);
+                    (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
+                    k += 16;
+                }
+                if k < n {
+                    let v = load(n - 16);
+                    (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
+                }
+            }
+            lo = _mm_min_epu8(lo, _mm_srli_si128::<8>(lo));
+            hi = _mm_max_epu8(hi, _mm_srli_si128::<8>(hi));
+            lo = _mm_min_epu8(lo, _mm_srli_si128::<4>(lo));
+            hi = _mm_max_epu8(hi, _mm_srli_si128::<4>(hi));
+            lo = _mm_min_epu8(lo, _mm_srli_si128::<2>(lo));
+            hi = _mm_max_epu8(hi, _mm_srli_si128::<2>(hi));
+            lo = _mm_min_epu8(lo, _mm_srli_si128::<1>(lo));
+            hi = _mm_max_epu8(hi, _mm_srli_si128::<1>(hi));
+            return (_mm_cvtsi128_si32(lo) as u8, _mm_cvtsi128_si32(hi) as u8);
+        }
+    }
+    rows.fold((255, 0), |(lo, hi), row| {
+        let (l, m) = range_of(row);
+        (lo.min(l), hi.max(m))
+    })
+}
+
+/// Whether this CPU has AVX2 (detected once, cached by the standard library).
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`block_range_of`] 32 codes at a time, for CPUs with AVX2, over the `n >= 32` codes at
+/// `codes + start` for each of `starts` (plain data: closures do not inline across the
+/// target-feature boundary).
+///
+/// # Safety
+///
+/// The CPU must have AVX2, and every `start + n` must lie within the allocation at `codes`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn block_range_avx2(codes: *const u8, starts: &[usize], n: usize) -> (u8, u8) {
+    use std::arch::x86_64::{
+        __m256i, _mm_cvtsi128_si32, _mm_max_epu8, _mm_min_epu8, _mm_srli_si128,
+        _mm256_castsi256_si128, _mm256_extracti128_si256, _mm256_loadu_si256, _mm256_max_epu8,
+        _mm256_min_epu8, _mm256_set1_epi8, _mm256_setzero_si256,
+    };
+    debug_assert!(n >= 32);
+    let (mut lo, mut hi) = (_mm256_set1_epi8(-1), _mm256_setzero_si256());
+    for &start in starts {
+        // SAFETY: every load reads 32 bytes at an offset at most `n - 32` of a row of `n`
+        // inside the allocation (the caller's promise).
+        let load = |k: usize| unsafe { _mm256_loadu_si256(codes.add(start + k) as *const __m256i) };
+        let mut k = 0;
+        while k + 32 <= n {
+            let v = load(k);
+            (lo, hi) = (_mm256_min_epu8(lo, v), _mm256_max_epu8(hi, v));
+            k += 32;
+        }
+        if k < n {
+            let v = load(n - 32);
+            (lo, hi) = (_mm256_min_epu8(lo, v), _mm256_max_epu8(hi, v));
+        }
+    }
+    let mut lo = _mm_min_epu8(
+        _mm256_castsi256_si128(lo),
+        _mm256_extracti128_si256::<1>(lo),
+    );
+    let mut hi = _mm_max_epu8(
+        _mm256_castsi256_si128(hi),
+        _mm256_extracti128_si256::<1>(hi),
+    );
+    lo = _mm_min_epu8(lo, _mm_srli_si128::<8>(lo));
+    hi = _mm_max_epu8(hi, _mm_srli_si128::<8>(hi));
+    lo = _mm_min_epu8(lo, _mm_srli_si128::<4>(lo));
+    hi = _mm_max_epu8(hi, _mm_srli_si128::<4>(hi));
+    lo = _mm_min_epu8(lo, _mm_srli_si128::<2>(lo));
+    hi = _mm_max_epu8(hi, _mm_srli_si128::<2>(hi));
+    lo = _mm_min_epu8(lo, _mm_srli_si128::<1>(lo));
+    hi = _mm_max_epu8(hi, _mm_srli_si128::<1>(hi));
+    (_mm_cvtsi128_si32(lo) as u8, _mm_cvtsi128_si32(hi) as u8)
+}
