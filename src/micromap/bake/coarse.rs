@@ -1,23 +1,27 @@
 //! The texels' 8-bit codes read straight, for coarse levels: what the square grid answers,
 //! without building it.
 //!
-//! At coarse levels a micro-triangle covers hundreds to thousands of texel squares (a 1024²
-//! texture at level 4: legs of 64 texels), the bake has few micro-triangles, and the grid's
-//! preparation (one pass over every texel, its tiles, its pyramid) costs more than the whole
-//! classification. But under [`CodeThresholds`] with no code near the cutoff, a square's
-//! class is a compare of its four corner codes against one threshold, so a run of squares is
-//! decided by the lowest (or highest) code of two texel rows' spans: an element-wise minimum
-//! that vectorises, over only the texels the micro-triangle covers. This type reads those
-//! spans, wrapped as the sampler wraps.
+//! At coarse levels a micro-triangle covers a thousand texel squares and more (a 1024²
+//! texture at levels 4 and 5: legs of 64 and 32 texels), the bake has few micro-triangles, and
+//! the grid's preparation (one pass over every texel, its tiles, its pyramid) costs more than
+//! the whole classification. But when every code surely passes or surely fails the alpha test
+//! ([`CodeThresholds`] with no code near the cutoff), a square's class is its four corner codes
+//! against one threshold, so a block of squares is decided by the lowest and highest code of
+//! the texels under it: an element-wise minimum and maximum that vectorise, over only the
+//! texels the micro-triangle covers. This type reads those blocks, wrapped as the sampler
+//! wraps; `TriangleBaker::classify_coarse` walks a micro-triangle a band of rows at a time
+//! with them.
 //!
 //! ## Cost
 //!
-//! Nothing to build (the thresholds: 256 codes, at the baker's construction). A span of `n`
-//! codes costs `n / 16` vector minimums where it lies inside the image (one slice), `n` loads
-//! where it wraps (gathered into a buffer); a row of `n ≤ 64` squares' classes costs
-//! `2(n + 1)` compares. Every span is bounded by the micro-triangle it belongs to, so a bake
-//! reads each texel under its triangle about twice per level of the walk that tries it
-//! (`TriangleBaker::classify_coarse`).
+//! Nothing to build: the threshold (256 codes × 4 class evaluations) at the baker's
+//! construction. A block of `r` texel rows of `n` codes inside the image costs about
+//! `r · (7 + 3n/32)` instructions with AVX2 (chosen at run time; `3n/16` with SSE2) and one
+//! reduction; rows outside it are wrapped one by one, columns outside it read one code a row
+//! (at the texture's border, a column). A row of `n ≤ 64` squares' exact classes costs two
+//! SSE2 compares per 16 corners. Every block lies under the micro-triangle (or node) it is read
+//! for, so a bake reads each texel under its triangle about once per level of the walk that
+//! tries it.
 
 use super::grid::{AlphaMargin, CodeThresholds};
 use crate::micromap::alpha::{AlphaTexture, Filter, Texels, Wrap};
@@ -109,13 +113,22 @@ impl<'t> CoarseCodes<'t> {
         let mut range = (255u8, 0u8);
         if a <= b {
             let n = (b - a + 1) as usize;
-            // The rows' first codes, 16 rows at a time.
+            // The rows' first codes, 16 rows at a time (each row wrapped only where the block
+            // leaves the image).
+            let inside = y0 >= 0 && y1 < self.height as i64;
             let mut starts = [0usize; 16];
             let mut y = y0;
             while y <= y1 {
                 let m = ((y1 - y + 1) as usize).min(16);
-                for (k, start) in starts[..m].iter_mut().enumerate() {
-                    *start = row(y + k as i64) + a as usize;
+                if inside {
+                    let first = y as usize * self.width + a as usize;
+                    for (k, start) in starts[..m].iter_mut().enumerate() {
+                        *start = first + k * self.width;
+                    }
+                } else {
+                    for (k, start) in starts[..m].iter_mut().enumerate() {
+                        *start = row(y + k as i64) + a as usize;
+                    }
                 }
                 let (lo, hi) = self.rows_range(&starts[..m], n);
                 range = (range.0.min(lo), range.1.max(hi));
@@ -142,18 +155,18 @@ impl<'t> CoarseCodes<'t> {
         range
     }
 
-    /// The lowest and highest of the `n` codes from each of `starts` (each `start + n` at
-    /// most the texel count): [`block_range_of`], or its AVX2 twin where the CPU has it.
+    /// The lowest and highest of the `n` codes from each of `starts`: [`block_range_of`], or
+    /// its AVX2 twin where the CPU has it and every row lies inside the codes (a panic on a
+    /// row outside them, never a read past them).
     #[inline]
     fn rows_range(&self, starts: &[usize], n: usize) -> (u8, u8) {
-        let rows = || starts.iter().map(move |&s| &self.codes[s..s + n]);
         #[cfg(target_arch = "x86_64")]
         if self.avx2 && n >= 32 && starts.iter().all(|&s| s + n <= self.codes.len()) {
             // SAFETY: the CPU has AVX2 (detected at construction), and every row's `n` codes
             // lie inside the texels (checked just above).
             return unsafe { block_range_avx2(self.codes.as_ptr(), starts, n) };
         }
-        block_range_of(rows(), n)
+        block_range_of(starts.iter().map(|&s| &self.codes[s..s + n]), n)
     }
 
     /// The code threshold: codes `>=` it pass with margin, the others fail with margin.

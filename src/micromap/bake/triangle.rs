@@ -76,16 +76,21 @@ const SPLIT_SQUARES: u64 = 16;
 
 /// Bakes whose micro-triangles' grown boxes hold at least this many squares (at most
 /// [`COARSE_MAX_SQUARES`]) are classified from the texel codes directly, without the square
-/// grid ([`TriangleBaker::bake_coarse`]): a 1024² texture at levels 4 to 6.
-const COARSE_SQUARES: u64 = 2048;
+/// grid ([`TriangleBaker::bake_coarse`]): a 1024² texture at levels 4 and 5. On
+/// `bench bake --peer meshopt`'s quad that takes 1.4 to 2.1 times fewer instructions than the
+/// grid's preparation and walk together there; at level 6 (324 squares) the two are even, and
+/// deeper the grid's walk is cheaper (`valgrind --tool=callgrind`, `docs/bake-peer.md`).
+const COARSE_SQUARES: u64 = 1024;
 
 /// The most squares in a micro-triangle's grown box for the codes to be read directly: the
 /// walk of one micro-triangle reads every square of it, so the cost of one is bounded by
 /// this (a 256 × 256 box), where the grid's walk has its work bound.
 const COARSE_MAX_SQUARES: u64 = 1 << 16;
 
-/// Rows of squares per band of the coarse walk ([`TriangleBaker::classify_coarse`]): one
-/// block of `COARSE_BAND_ROWS + 1` texel rows read per band.
+/// Rows of squares per band of the coarse walk ([`TriangleBaker::coarse_bands`]): one block
+/// of `COARSE_BAND_ROWS + 1` texel rows read per band, a band it does not decide split into
+/// bands of 4 rows, then of 1 (16 took the fewest instructions at level 4 of the quad, against
+/// 8, 32 and 64).
 const COARSE_BAND_ROWS: i64 = 16;
 
 /// The alpha test of one material, prepared for baking many triangles.
@@ -1021,9 +1026,9 @@ impl<'a> TriangleBaker<'a> {
     ///    block of texels under the band's strip of `q` ([`StripExtents`], a superset of the
     ///    rows' runs) proves every square the walk visits in the band opaque or transparent
     ///    ([`CoarseCodes::block_range`]).
-    /// 3. A band that neither proves splits a node (`None`); in a micro-triangle its rows are
-    ///    walked, 64 squares' classes at once, the mixed ones clipped
-    ///    ([`walk_coarse`](Self::walk_coarse)).
+    /// 3. A band that neither proves splits a node (`None`); in a micro-triangle it is split
+    ///    into bands of a quarter the rows, and those of one row are walked, 64 squares'
+    ///    classes at once, the mixed ones clipped ([`coarse_bands`](Self::coarse_bands)).
     fn classify_coarse(&self, codes: &CoarseCodes, q: &[DVec2; 3], leaf: bool) -> Option<Verdict> {
         let texture = self.test.texture.as_ref()?;
         let class = |i: i64, j: i64| {
@@ -1037,33 +1042,62 @@ impl<'a> TriangleBaker<'a> {
         if self.sample_evidence(class, q, 4) == (true, true) {
             return Some(Verdict::Mixed);
         }
-        let eps = self.position_margin;
         let (_, rows) = self.grown_box(q);
         let strips = StripExtents::new(q);
+        let mut seen = (false, false);
+        match self.coarse_bands(codes, q, &strips, rows, COARSE_BAND_ROWS, leaf, &mut seen) {
+            None => None,
+            Some(true) => Some(Verdict::Mixed),
+            Some(false) => Some(verdict_of(seen.0, seen.1)),
+        }
+    }
+
+    /// Adds the squares that the walk over `q` visits in `rows` to `seen` (opaque,
+    /// transparent), a band of `band` rows at a time: a band whose block of codes
+    /// ([`CoarseCodes::block_range`] under its strip of `q`, by `strips`) is all passing or all
+    /// failing adds that class; one that is neither is, in a micro-triangle (`leaf`), split
+    /// into bands of a quarter the rows, and below 4 rows walked exactly
+    /// ([`walk_coarse`](Self::walk_coarse)). `Some(true)` once proven mixed; `None` for a node
+    /// at its first band that is neither (it is split instead).
+    #[allow(clippy::too_many_arguments)]
+    fn coarse_bands(
+        &self,
+        codes: &CoarseCodes,
+        q: &[DVec2; 3],
+        strips: &StripExtents,
+        rows: (i64, i64),
+        band: i64,
+        leaf: bool,
+        seen: &mut (bool, bool),
+    ) -> Option<bool> {
+        let eps = self.position_margin;
         let pass_from = codes.pass_from();
-        let (mut opaque, mut transparent) = (false, false);
         let mut j0 = rows.0;
         while j0 <= rows.1 {
-            let j1 = rows.1.min(j0 + COARSE_BAND_ROWS - 1);
+            let j1 = rows.1.min(j0 + band - 1);
             if let Some((x0, x1)) = strips.extent(j0 as f64 - eps, j1 as f64 + 1.0 + eps) {
                 let columns = (floor(x0 - eps), floor(x1 + eps) + 1);
                 let (lo, hi) = codes.block_range((j0, j1 + 1), columns);
                 if lo as u16 >= pass_from {
-                    opaque = true;
+                    seen.0 = true;
                 } else if (hi as u16) < pass_from {
-                    transparent = true;
+                    seen.1 = true;
                 } else if !leaf {
                     return None;
-                } else if self.walk_coarse(codes, q, (j0, j1), (&mut opaque, &mut transparent)) {
-                    return Some(Verdict::Mixed);
+                } else if band >= 4 {
+                    if self.coarse_bands(codes, q, strips, (j0, j1), band / 4, leaf, seen)? {
+                        return Some(true);
+                    }
+                } else if self.walk_coarse(codes, q, (j0, j1), (&mut seen.0, &mut seen.1)) {
+                    return Some(true);
                 }
-                if opaque && transparent {
-                    return Some(Verdict::Mixed);
+                if seen.0 && seen.1 {
+                    return Some(true);
                 }
             }
             j0 = j1 + 1;
         }
-        Some(verdict_of(opaque, transparent))
+        Some(false)
     }
 
     /// [`walk_rows`](Self::walk_rows) over `rows` without the grid and without a work bound,
