@@ -120,17 +120,19 @@ impl<'t> CoarseCodes<'t> {
             let mut y = y0;
             while y <= y1 {
                 let m = ((y1 - y + 1) as usize).min(16);
-                if inside {
+                let last = if inside {
                     let first = y as usize * self.width + a as usize;
                     for (k, start) in starts[..m].iter_mut().enumerate() {
                         *start = first + k * self.width;
                     }
+                    starts[m - 1]
                 } else {
                     for (k, start) in starts[..m].iter_mut().enumerate() {
                         *start = row(y + k as i64) + a as usize;
                     }
-                }
-                let (lo, hi) = self.rows_range(&starts[..m], n);
+                    starts[..m].iter().copied().max().unwrap_or(0)
+                };
+                let (lo, hi) = self.rows_range(&starts[..m], last, n);
                 range = (range.0.min(lo), range.1.max(hi));
                 y += m as i64;
             }
@@ -155,15 +157,16 @@ impl<'t> CoarseCodes<'t> {
         range
     }
 
-    /// The lowest and highest of the `n` codes from each of `starts`: [`block_range_of`], or
-    /// its AVX2 twin where the CPU has it and every row lies inside the codes (a panic on a
-    /// row outside them, never a read past them).
+    /// The lowest and highest of the `n` codes from each of `starts`, whose greatest is
+    /// `last`: [`block_range_of`], or its AVX2 twin where the CPU has it and every row lies
+    /// inside the codes (a panic on a row outside them, never a read past them).
     #[inline]
-    fn rows_range(&self, starts: &[usize], n: usize) -> (u8, u8) {
+    fn rows_range(&self, starts: &[usize], last: usize, n: usize) -> (u8, u8) {
+        debug_assert_eq!(starts.iter().copied().max(), Some(last));
         #[cfg(target_arch = "x86_64")]
-        if self.avx2 && n >= 32 && starts.iter().all(|&s| s + n <= self.codes.len()) {
+        if self.avx2 && n >= 32 && last.saturating_add(n) <= self.codes.len() {
             // SAFETY: the CPU has AVX2 (detected at construction), and every row's `n` codes
-            // lie inside the texels (checked just above).
+            // lie inside the texels (the greatest start checked just above).
             return unsafe { block_range_avx2(self.codes.as_ptr(), starts, n) };
         }
         block_range_of(starts.iter().map(|&s| &self.codes[s..s + n]), n)

@@ -124,6 +124,14 @@ pub struct TriangleBaker<'a> {
     coarse: Option<CoarseCodes<'a>>,
 }
 
+/// How a walk classifies its nodes: by the square grid (with the leaves' work bound), or from
+/// the texel codes directly ([`TriangleBaker::classify_coarse`]).
+#[derive(Clone, Copy)]
+enum Classifier<'c> {
+    Grid(&'c GridView<'c>, u32),
+    Coarse(&'c CoarseCodes<'c>),
+}
+
 /// What a square grid build gives: `None` without a texture; an error when the grid could not
 /// be allocated.
 type GridState = Option<Result<SquareGrid, GridTooLarge>>;
@@ -376,8 +384,7 @@ impl<'a> TriangleBaker<'a> {
             return;
         }
         let bound = leaf_work_bound(level);
-        let classify = |q: &[DVec2; 3], leaf: bool| self.classify(grid, q, leaf, bound);
-        self.walk_all(&classify, &p, &uvs, level, format, out);
+        self.walk_all(Classifier::Grid(grid, bound), &p, &uvs, level, format, out);
     }
 
     /// The states of triangle `uvs`' micro-triangles at a coarse level, classified from the
@@ -395,8 +402,7 @@ impl<'a> TriangleBaker<'a> {
             return;
         };
         let p = uvs.map(|uv| self.texel_space(uv));
-        let classify = |q: &[DVec2; 3], leaf: bool| self.classify_coarse(&codes, q, leaf);
-        self.walk_all(&classify, &p, &uvs, level, format, out);
+        self.walk_all(Classifier::Coarse(&codes), &p, &uvs, level, format, out);
     }
 
     /// Walks the bird-curve hierarchy of triangle `p` (texel space) at `level` with
@@ -404,7 +410,7 @@ impl<'a> TriangleBaker<'a> {
     /// [`PARALLEL_SPLIT_DEPTH`] in parallel.
     fn walk_all(
         &self,
-        classify: &(impl Fn(&[DVec2; 3], bool) -> Option<Verdict> + Sync),
+        classify: Classifier,
         p: &[DVec2; 3],
         uvs: &[[f32; 2]; 3],
         level: Level,
@@ -434,7 +440,7 @@ impl<'a> TriangleBaker<'a> {
     #[allow(clippy::too_many_arguments)]
     fn walk(
         &self,
-        classify: &impl Fn(&[DVec2; 3], bool) -> Option<Verdict>,
+        classify: Classifier,
         p: &[DVec2; 3],
         uvs: &[[f32; 2]; 3],
         level: Level,
@@ -456,7 +462,10 @@ impl<'a> TriangleBaker<'a> {
             };
             let q = node_corners(p, &tri);
             let leaf = depth == l;
-            let verdict = classify(&q, leaf);
+            let verdict = match classify {
+                Classifier::Grid(grid, bound) => self.classify(grid, &q, leaf, bound),
+                Classifier::Coarse(codes) => self.classify_coarse(codes, &q, leaf),
+            };
             let span = 1usize << (2 * (l - depth));
             let start = index as usize * span - offset;
             match verdict {
@@ -607,6 +616,7 @@ impl<'a> TriangleBaker<'a> {
     /// alpha test surely gives that answer on all of it, `Some(Mixed)` when it surely does not
     /// (or, for a leaf, when its work bound ran out), `None` when a large node should rather be
     /// split. `leaf` forces a decision.
+    #[inline]
     fn classify(&self, grid: &GridView, q: &[DVec2; 3], leaf: bool, bound: u32) -> Option<Verdict> {
         let (columns, rows) = self.grown_box(q);
         if is_small_box(columns, rows) && q.iter().all(|p| p.is_finite()) {
@@ -1853,9 +1863,8 @@ mod tests {
             let mut whole = vec![OpacityState::Transparent; split.len()];
             let samples = majority_samples();
             let bound = leaf_work_bound(level);
-            let classify = |q: &[DVec2; 3], leaf: bool| baker.classify(&grid, q, leaf, bound);
             baker.walk(
-                &classify,
+                Classifier::Grid(&grid, bound),
                 &p,
                 &uvs,
                 level,
