@@ -258,57 +258,32 @@ impl StripExtents {
     }
 }
 
-/// The lowest and highest of `codes` (`(255, 0)` when empty): on x86-64, 16 at a time by
-/// SSE2 `pminub` / `pmaxub` (the last 16 read again where the length is not a multiple; 8
-/// to 15 as two overlapping halves), reduced in four shifts; elsewhere, and for fewer than
-/// 8, one by one.
+/// The lowest and highest of `codes` (`(255, 0)` when empty), one by one: rows of fewer
+/// than 8 codes, and targets other than x86-64.
 #[inline]
 fn range_of(codes: &[u8]) -> (u8, u8) {
-    #[cfg(target_arch = "x86_64")]
-    if codes.len() >= 8 {
-        use std::arch::x86_64::{
-            __m128i, _mm_cvtsi128_si32, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8,
-            _mm_min_epu8, _mm_srli_si128, _mm_unpacklo_epi64,
-        };
-        let n = codes.len();
-        // SAFETY: SSE2 is enabled on every x86-64 target; every 16-byte load reads at an
-        // offset at most `n - 16`, every 8-byte one at most `n - 8` (unaligned loads allowed).
-        unsafe {
-            let p = codes.as_ptr();
-            let load = |k: usize| _mm_loadu_si128(p.add(k) as *const __m128i);
-            let (mut lo, mut hi);
-            if n < 16 {
-                // 8 to 15 codes: the first 8 and the last 8, side by side.
-                let half = |k: usize| _mm_loadl_epi64(p.add(k) as *const __m128i);
-                lo = _mm_unpacklo_epi64(half(0), half(n - 8));
-                hi = lo;
-            } else {
-                (lo, hi) = (load(0), load(0));
-                let mut k = 16;
-                while k + 16 <= n {
-                    let v = load(k);
-                    (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
-                    k += 16;
-                }
-                if k < n {
-                    let v = load(n - 16);
-                    (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
-                }
-            }
-            lo = _mm_min_epu8(lo, _mm_srli_si128::<8>(lo));
-            hi = _mm_max_epu8(hi, _mm_srli_si128::<8>(hi));
-            lo = _mm_min_epu8(lo, _mm_srli_si128::<4>(lo));
-            hi = _mm_max_epu8(hi, _mm_srli_si128::<4>(hi));
-            lo = _mm_min_epu8(lo, _mm_srli_si128::<2>(lo));
-            hi = _mm_max_epu8(hi, _mm_srli_si128::<2>(hi));
-            lo = _mm_min_epu8(lo, _mm_srli_si128::<1>(lo));
-            hi = _mm_max_epu8(hi, _mm_srli_si128::<1>(hi));
-            return (_mm_cvtsi128_si32(lo) as u8, _mm_cvtsi128_si32(hi) as u8);
-        }
-    }
     codes
         .iter()
         .fold((255u8, 0u8), |(lo, hi), &c| (lo.min(c), hi.max(c)))
+}
+
+/// The lowest and highest of the 16 bytes of `lo` and of `hi`: four halving shifts each.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn reduce(mut lo: std::arch::x86_64::__m128i, mut hi: std::arch::x86_64::__m128i) -> (u8, u8) {
+    use std::arch::x86_64::{_mm_cvtsi128_si32, _mm_max_epu8, _mm_min_epu8, _mm_srli_si128};
+    // SAFETY: SSE2 is enabled on every x86-64 target; register operations only.
+    unsafe {
+        lo = _mm_min_epu8(lo, _mm_srli_si128::<8>(lo));
+        hi = _mm_max_epu8(hi, _mm_srli_si128::<8>(hi));
+        lo = _mm_min_epu8(lo, _mm_srli_si128::<4>(lo));
+        hi = _mm_max_epu8(hi, _mm_srli_si128::<4>(hi));
+        lo = _mm_min_epu8(lo, _mm_srli_si128::<2>(lo));
+        hi = _mm_max_epu8(hi, _mm_srli_si128::<2>(hi));
+        lo = _mm_min_epu8(lo, _mm_srli_si128::<1>(lo));
+        hi = _mm_max_epu8(hi, _mm_srli_si128::<1>(hi));
+        (_mm_cvtsi128_si32(lo) as u8, _mm_cvtsi128_si32(hi) as u8)
+    }
 }
 
 /// Bit `k` set where `codes[k] >= pass_from`, for at most 128 codes: on x86-64, 16 at a time
@@ -349,8 +324,8 @@ fn block_range_of<'r>(rows: impl Iterator<Item = &'r [u8]>, n: usize) -> (u8, u8
     #[cfg(target_arch = "x86_64")]
     if n >= 8 {
         use std::arch::x86_64::{
-            __m128i, _mm_cvtsi128_si32, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8,
-            _mm_min_epu8, _mm_set1_epi8, _mm_setzero_si128, _mm_srli_si128, _mm_unpacklo_epi64,
+            __m128i, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8, _mm_min_epu8, _mm_set1_epi8,
+            _mm_setzero_si128, _mm_unpacklo_epi64,
         };
         // SAFETY: SSE2 is enabled on every x86-64 target; every row has `n` codes, and every
         // 16-byte load reads at an offset at most `n - 16`, every 8-byte one at most `n - 8`.
@@ -377,15 +352,7 @@ fn block_range_of<'r>(rows: impl Iterator<Item = &'r [u8]>, n: usize) -> (u8, u8
                     (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
                 }
             }
-            lo = _mm_min_epu8(lo, _mm_srli_si128::<8>(lo));
-            hi = _mm_max_epu8(hi, _mm_srli_si128::<8>(hi));
-            lo = _mm_min_epu8(lo, _mm_srli_si128::<4>(lo));
-            hi = _mm_max_epu8(hi, _mm_srli_si128::<4>(hi));
-            lo = _mm_min_epu8(lo, _mm_srli_si128::<2>(lo));
-            hi = _mm_max_epu8(hi, _mm_srli_si128::<2>(hi));
-            lo = _mm_min_epu8(lo, _mm_srli_si128::<1>(lo));
-            hi = _mm_max_epu8(hi, _mm_srli_si128::<1>(hi));
-            return (_mm_cvtsi128_si32(lo) as u8, _mm_cvtsi128_si32(hi) as u8);
+            return reduce(lo, hi);
         }
     }
     rows.fold((255, 0), |(lo, hi), row| {
@@ -417,9 +384,9 @@ fn has_avx2() -> bool {
 #[target_feature(enable = "avx2")]
 unsafe fn block_range_avx2(codes: *const u8, starts: &[usize], n: usize) -> (u8, u8) {
     use std::arch::x86_64::{
-        __m256i, _mm_cvtsi128_si32, _mm_max_epu8, _mm_min_epu8, _mm_srli_si128,
-        _mm256_castsi256_si128, _mm256_extracti128_si256, _mm256_loadu_si256, _mm256_max_epu8,
-        _mm256_min_epu8, _mm256_set1_epi8, _mm256_setzero_si256,
+        __m256i, _mm_max_epu8, _mm_min_epu8, _mm256_castsi256_si128, _mm256_extracti128_si256,
+        _mm256_loadu_si256, _mm256_max_epu8, _mm256_min_epu8, _mm256_set1_epi8,
+        _mm256_setzero_si256,
     };
     debug_assert!(n >= 32);
     let (mut lo, mut hi) = (_mm256_set1_epi8(-1), _mm256_setzero_si256());
@@ -438,21 +405,13 @@ unsafe fn block_range_avx2(codes: *const u8, starts: &[usize], n: usize) -> (u8,
             (lo, hi) = (_mm256_min_epu8(lo, v), _mm256_max_epu8(hi, v));
         }
     }
-    let mut lo = _mm_min_epu8(
+    let lo = _mm_min_epu8(
         _mm256_castsi256_si128(lo),
         _mm256_extracti128_si256::<1>(lo),
     );
-    let mut hi = _mm_max_epu8(
+    let hi = _mm_max_epu8(
         _mm256_castsi256_si128(hi),
         _mm256_extracti128_si256::<1>(hi),
     );
-    lo = _mm_min_epu8(lo, _mm_srli_si128::<8>(lo));
-    hi = _mm_max_epu8(hi, _mm_srli_si128::<8>(hi));
-    lo = _mm_min_epu8(lo, _mm_srli_si128::<4>(lo));
-    hi = _mm_max_epu8(hi, _mm_srli_si128::<4>(hi));
-    lo = _mm_min_epu8(lo, _mm_srli_si128::<2>(lo));
-    hi = _mm_max_epu8(hi, _mm_srli_si128::<2>(hi));
-    lo = _mm_min_epu8(lo, _mm_srli_si128::<1>(lo));
-    hi = _mm_max_epu8(hi, _mm_srli_si128::<1>(hi));
-    (_mm_cvtsi128_si32(lo) as u8, _mm_cvtsi128_si32(hi) as u8)
+    reduce(lo, hi)
 }

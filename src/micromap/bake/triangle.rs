@@ -77,7 +77,7 @@ const SPLIT_SQUARES: u64 = 16;
 /// Bakes whose micro-triangles' grown boxes hold at least this many squares (at most
 /// [`COARSE_MAX_SQUARES`]) are classified from the texel codes directly, without the square
 /// grid ([`TriangleBaker::bake_coarse`]): a 1024² texture at levels 4 and 5. On
-/// `bench bake --peer meshopt`'s quad that takes 1.4 to 2.1 times fewer instructions than the
+/// `bench bake --peer meshopt`'s quad that takes 1.2 to 2.1 times fewer instructions than the
 /// grid's preparation and walk together there; at level 6 (324 squares) the two are even, and
 /// deeper the grid's walk is cheaper (`valgrind --tool=callgrind`, `docs/bake-peer.md`).
 const COARSE_SQUARES: u64 = 1024;
@@ -1461,6 +1461,24 @@ mod tests {
         }
     }
 
+    /// A triangle whose corners lie within `size` (drawn from `sizes`, at least 1) of a centre
+    /// drawn from `centres` on both axes, every coordinate by [`near_lines`].
+    fn triangle_near_lines(
+        rng: &mut SmallRng,
+        centres: std::ops::Range<f64>,
+        sizes: std::ops::Range<f64>,
+    ) -> [DVec2; 3] {
+        let mut coordinate = |range| near_lines(rng, range);
+        let c = DVec2::new(coordinate(centres.clone()), coordinate(centres));
+        let size = coordinate(sizes).max(1.0);
+        [0, 1, 2].map(|_| {
+            DVec2::new(
+                coordinate(c.x - size..c.x + size),
+                coordinate(c.y - size..c.y + size),
+            )
+        })
+    }
+
     /// Signed distance of `p` inside triangle `q` (positive inside): the least over its edges.
     fn depth(q: &[DVec2; 3], p: DVec2) -> f64 {
         let ccw = (q[1] - q[0]).perp_dot(q[2] - q[0]) > 0.0;
@@ -1565,15 +1583,7 @@ mod tests {
                     let grid = baker.grid_view().unwrap();
                     let (mut verdicts, mut uniform, mut walked) = ([0u32; 3], 0u32, 0u32);
                     for _ in 0..1500 {
-                        let mut coordinate = |range| near_lines(&mut rng, range);
-                        let c = DVec2::new(coordinate(-20.0..116.0), coordinate(-20.0..116.0));
-                        let size = coordinate(1.0..20.0).max(1.0);
-                        let q = [0, 1, 2].map(|_| {
-                            DVec2::new(
-                                coordinate(c.x - size..c.x + size),
-                                coordinate(c.y - size..c.y + size),
-                            )
-                        });
+                        let q = triangle_near_lines(&mut rng, -20.0..116.0, 1.0..20.0);
                         let (columns, rows) = baker.grown_box(&q);
                         let want = exhaustive_walk(&baker, &grid, &q, rows);
                         let mut bands = Evidence::new(u32::MAX);
@@ -1630,15 +1640,7 @@ mod tests {
             let mut verdicts = [0u32; 3];
             let mut inner_uniform = 0u32;
             for _ in 0..1500 {
-                let mut coordinate = |range| near_lines(&mut rng, range);
-                let c = DVec2::new(coordinate(-30.0..126.0), coordinate(-30.0..126.0));
-                let size = coordinate(1.0..60.0).max(1.0);
-                let q = [0, 1, 2].map(|_| {
-                    DVec2::new(
-                        coordinate(c.x - size..c.x + size),
-                        coordinate(c.y - size..c.y + size),
-                    )
-                });
+                let q = triangle_near_lines(&mut rng, -30.0..126.0, 1.0..60.0);
                 let (_, rows) = baker.grown_box(&q);
                 let want = exhaustive_walk(&baker, &grid, &q, rows);
                 let got = baker.classify_coarse(&codes, &q, true);
