@@ -331,17 +331,28 @@ impl<'a> TriangleBaker<'a> {
         let mut out = vec![OpacityState::Transparent; n];
         match mode {
             Mode::Sampled => self.bake_sampled(uvs, level, &mut out),
-            Mode::Exact if self.coarse_codes(uvs, level).is_some() => {
-                self.bake_coarse(uvs, level, format, &mut out)
-            }
-            Mode::Exact => match (self.grid_view(), format) {
-                (Some(grid), _) => self.bake_exact(&grid, uvs, level, format, &mut out),
-                // No grid could be had (see `prepare`): nothing is proven, all unknown.
-                (None, Format::FourState) => out.fill(OpacityState::UnknownTransparent),
-                (None, Format::TwoState) => self.bake_sampled(uvs, level, &mut out),
+            Mode::Exact => match self.coarse_codes(uvs, level) {
+                Some(codes) => self.bake_coarse(&codes, uvs, level, format, &mut out),
+                None => self.bake_by_grid(uvs, level, format, &mut out),
             },
         }
         out
+    }
+
+    /// An exact bake by the square grid, built here on first need.
+    fn bake_by_grid(
+        &self,
+        uvs: [[f32; 2]; 3],
+        level: Level,
+        format: Format,
+        out: &mut [OpacityState],
+    ) {
+        match (self.grid_view(), format) {
+            (Some(grid), _) => self.bake_exact(&grid, uvs, level, format, out),
+            // No grid could be had (see `prepare`): nothing is proven, all unknown.
+            (None, Format::FourState) => out.fill(OpacityState::UnknownTransparent),
+            (None, Format::TwoState) => self.bake_sampled(uvs, level, out),
+        }
     }
 
     fn uv_at(uvs: &[[f32; 2]; 3], b: [f64; 2]) -> [f32; 2] {
@@ -389,20 +400,18 @@ impl<'a> TriangleBaker<'a> {
 
     /// The states of triangle `uvs`' micro-triangles at a coarse level, classified from the
     /// texel codes without the square grid ([`classify_coarse`](Self::classify_coarse)): the
-    /// verdicts of the grid's walk over every square, with nothing prepared. Only where
-    /// [`coarse_codes`](Self::coarse_codes) says so.
+    /// verdicts of the grid's walk over every square, with nothing prepared. Only with the
+    /// `codes` that [`coarse_codes`](Self::coarse_codes) gives for this triangle and level.
     fn bake_coarse(
         &self,
+        codes: &CoarseCodes,
         uvs: [[f32; 2]; 3],
         level: Level,
         format: Format,
         out: &mut [OpacityState],
     ) {
-        let Some(codes) = self.coarse_codes(uvs, level) else {
-            return;
-        };
         let p = uvs.map(|uv| self.texel_space(uv));
-        self.walk_all(Classifier::Coarse(&codes), &p, &uvs, level, format, out);
+        self.walk_all(Classifier::Coarse(codes), &p, &uvs, level, format, out);
     }
 
     /// Walks the bird-curve hierarchy of triangle `p` (texel space) at `level` with
