@@ -15,9 +15,10 @@
 //! ## Cost
 //!
 //! Nothing to build: the threshold (256 codes × 4 class evaluations) at the baker's
-//! construction. A block of `r` texel rows of `n` codes inside the image costs about
-//! `r · (7 + 3n/32)` instructions with AVX2 (chosen at run time; `3n/16` with SSE2) and one
-//! reduction; rows outside it are wrapped one by one, columns outside it read one code a row
+//! construction. A block of `r` texel rows of `n` codes inside the image is read a column of
+//! 32-code vectors at a time down its rows, about `5·r` instructions per column of `⌈n/32⌉`
+//! with AVX2 (chosen at run time; SSE2 takes 16 codes a vector), and one reduction; rows
+//! outside it are wrapped one by one, columns outside it read one code a row
 //! (at the texture's border, a column). A row of `n ≤ 64` squares' exact classes costs two
 //! SSE2 compares per 16 corners. Every block lies under the micro-triangle (or node) it is read
 //! for, so a bake reads each texel under its triangle about once per level of the walk that
@@ -103,38 +104,24 @@ impl<'t> CoarseCodes<'t> {
     }
 
     /// The lowest and highest code of texel rows `y0..=y1`, columns `x0..=x1` (wrapped):
-    /// where the block lies inside the image, the rows' 16-code vectors are folded into one
-    /// minimum and one maximum, reduced once (a texel row costs `3·n/16` instructions and a
-    /// few more); elsewhere row by row.
+    /// the rows inside the image as one strided run of `n`-code rows, folded into one minimum
+    /// and one maximum and reduced once (about `5·⌈n/32⌉` instructions a row with AVX2); rows
+    /// outside it (at the texture's border, a row or two) one by one.
     pub(crate) fn block_range(&self, (y0, y1): (i64, i64), (x0, x1): (i64, i64)) -> (u8, u8) {
-        let w = self.width as i64;
+        let (w, h) = (self.width as i64, self.height as i64);
         let row = |y: i64| self.wrap_t.texel(y, self.height) as usize * self.width;
         let (a, b) = (x0.max(0), x1.min(w - 1));
         let mut range = (255u8, 0u8);
+        let mut add = |(lo, hi): (u8, u8)| range = (range.0.min(lo), range.1.max(hi));
         if a <= b {
             let n = (b - a + 1) as usize;
-            // The rows' first codes, 16 rows at a time (each row wrapped only where the block
-            // leaves the image).
-            let inside = y0 >= 0 && y1 < self.height as i64;
-            let mut starts = [0usize; 16];
-            let mut y = y0;
-            while y <= y1 {
-                let m = ((y1 - y + 1) as usize).min(16);
-                let last = if inside {
-                    let first = y as usize * self.width + a as usize;
-                    for (k, start) in starts[..m].iter_mut().enumerate() {
-                        *start = first + k * self.width;
-                    }
-                    starts[m - 1]
-                } else {
-                    for (k, start) in starts[..m].iter_mut().enumerate() {
-                        *start = row(y + k as i64) + a as usize;
-                    }
-                    starts[..m].iter().copied().max().unwrap_or(0)
-                };
-                let (lo, hi) = self.rows_range(&starts[..m], last, n);
-                range = (range.0.min(lo), range.1.max(hi));
-                y += m as i64;
+            let (i0, i1) = (y0.max(0), y1.min(h - 1));
+            if i0 <= i1 {
+                let first = i0 as usize * self.width + a as usize;
+                add(self.rows_range(first, (i1 - i0 + 1) as usize, n));
+            }
+            for y in (y0..=y1.min(i0 - 1)).chain((i1 + 1).max(y0)..=y1) {
+                add(self.rows_range(row(y) + a as usize, 1, n));
             }
         }
         if x0 < a || x1 > b {
@@ -149,27 +136,27 @@ impl<'t> CoarseCodes<'t> {
                     continue;
                 }
                 for y in y0..=y1 {
-                    let code = self.codes[row(y) + c as usize];
-                    range = (range.0.min(code), range.1.max(code));
+                    add(range_of(&[self.codes[row(y) + c as usize]]));
                 }
             }
         }
         range
     }
 
-    /// The lowest and highest of the `n` codes from each of `starts`, whose greatest is
-    /// `last`: [`block_range_of`], or its AVX2 twin where the CPU has it and every row lies
-    /// inside the codes (a panic on a row outside them, never a read past them).
+    /// The lowest and highest of the `n` codes of each of `rows` rows from `first`, one image
+    /// row apart: [`block_range_of`], or its AVX2 twin where the CPU has it (a panic on a row
+    /// outside the codes, never a read past them).
     #[inline]
-    fn rows_range(&self, starts: &[usize], last: usize, n: usize) -> (u8, u8) {
-        debug_assert_eq!(starts.iter().copied().max(), Some(last));
+    fn rows_range(&self, first: usize, rows: usize, n: usize) -> (u8, u8) {
+        let w = self.width;
+        let last = first + (rows - 1) * w;
         #[cfg(target_arch = "x86_64")]
         if self.avx2 && n >= 32 && last.saturating_add(n) <= self.codes.len() {
             // SAFETY: the CPU has AVX2 (detected at construction), and every row's `n` codes
-            // lie inside the texels (the greatest start checked just above).
-            return unsafe { block_range_avx2(self.codes.as_ptr(), starts, n) };
+            // lie inside the texels (the last row's checked just above).
+            return unsafe { block_range_avx2(self.codes.as_ptr().add(first), w, rows, n) };
         }
-        block_range_of(starts.iter().map(|&s| &self.codes[s..s + n]), n)
+        block_range_of((0..rows).map(|k| &self.codes[first + k * w..][..n]), n)
     }
 
     /// The code threshold: codes `>=` it pass with margin, the others fail with margin.
@@ -373,16 +360,17 @@ fn has_avx2() -> bool {
     }
 }
 
-/// [`block_range_of`] 32 codes at a time, for CPUs with AVX2, over the `n >= 32` codes at
-/// `codes + start` for each of `starts` (plain data: closures do not inline across the
+/// [`block_range_of`] 32 codes at a time, for CPUs with AVX2, over `rows` rows of `n >= 32`
+/// codes from `codes`, `stride` bytes apart (plain data: closures do not inline across the
 /// target-feature boundary).
 ///
 /// # Safety
 ///
-/// The CPU must have AVX2, and every `start + n` must lie within the allocation at `codes`.
+/// The CPU must have AVX2, and every row's `n` bytes (`codes + k·stride ..`, `k < rows`) must
+/// lie within the allocation at `codes`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn block_range_avx2(codes: *const u8, starts: &[usize], n: usize) -> (u8, u8) {
+unsafe fn block_range_avx2(codes: *const u8, stride: usize, rows: usize, n: usize) -> (u8, u8) {
     use std::arch::x86_64::{
         __m256i, _mm_max_epu8, _mm_min_epu8, _mm256_castsi256_si128, _mm256_extracti128_si256,
         _mm256_loadu_si256, _mm256_max_epu8, _mm256_min_epu8, _mm256_set1_epi8,
@@ -390,20 +378,23 @@ unsafe fn block_range_avx2(codes: *const u8, starts: &[usize], n: usize) -> (u8,
     };
     debug_assert!(n >= 32);
     let (mut lo, mut hi) = (_mm256_set1_epi8(-1), _mm256_setzero_si256());
-    for &start in starts {
-        // SAFETY: every load reads 32 bytes at an offset at most `n - 32` of a row of `n`
-        // inside the allocation (the caller's promise).
-        let load = |k: usize| unsafe { _mm256_loadu_si256(codes.add(start + k) as *const __m256i) };
-        let mut k = 0;
-        while k + 32 <= n {
-            let v = load(k);
+    // A column of 32-code vectors at a time, down the rows (the last column ends at `n`,
+    // overlapping the one before it).
+    let mut k = 0;
+    loop {
+        let at = if k + 32 <= n { k } else { n - 32 };
+        let mut p = codes.wrapping_add(at);
+        for _ in 0..rows {
+            // SAFETY: the load reads 32 bytes at an offset at most `n - 32` of a row of `n`
+            // inside the allocation (the caller's promise).
+            let v = unsafe { _mm256_loadu_si256(p as *const __m256i) };
             (lo, hi) = (_mm256_min_epu8(lo, v), _mm256_max_epu8(hi, v));
-            k += 32;
+            p = p.wrapping_add(stride);
         }
-        if k < n {
-            let v = load(n - 32);
-            (lo, hi) = (_mm256_min_epu8(lo, v), _mm256_max_epu8(hi, v));
+        if k + 32 >= n {
+            break;
         }
+        k += 32;
     }
     let lo = _mm_min_epu8(
         _mm256_castsi256_si128(lo),
