@@ -89,9 +89,11 @@ const COARSE_MAX_SQUARES: u64 = 1 << 16;
 
 /// Rows of squares per band of the coarse walk ([`TriangleBaker::coarse_bands`]): one block
 /// of `COARSE_BAND_ROWS + 1` texel rows read per band, a band it does not decide split into
-/// bands of 4 rows, then of 1 (16 took the fewest instructions at level 4 of the quad, against
-/// 8, 32 and 64).
-const COARSE_BAND_ROWS: i64 = 16;
+/// bands of a quarter the rows, down to 2, whose rows are walked. With blocks read a column
+/// of vectors at a time, 32 took the fewest instructions at levels 4 and 5 of the quad
+/// (1.34 M at level 4 on the circle, against 1.55 M with 16, 1.94 M with 8, 1.38 M with 64
+/// and 1.47 M with 128; splitting by 2 or 8 instead of 4 took more).
+const COARSE_BAND_ROWS: i64 = 32;
 
 /// The alpha test of one material, prepared for baking many triangles.
 ///
