@@ -36,8 +36,9 @@
 //! ## What is timed
 //!
 //! Per case and level, the best (least total) of a few repetitions (of more while the case has
-//! taken under half a second: [`SHORT_CASE_SECONDS`]), each in a rayon pool of
-//! `threads` threads:
+//! taken under half a second a thread count: [`SHORT_CASE_SECONDS`]), each in a rayon pool of
+//! each of the thread counts asked for, one after the other within each repetition (so the
+//! rows of one case and level share the machine's state and a ratio between them is fair):
 //!
 //! - ours, **prepare**: `TriangleBaker::new` over the same bytes meshoptimizer reads (8-bit
 //!   codes, `micromap::alpha::Texels::Unorm8`) and, where some triangle's bake needs the
@@ -304,6 +305,12 @@ pub struct PeerRow {
     pub peer_states: StateCounts,
     /// Micro-triangles whose classes differ.
     pub disagreements: u64,
+    /// Our total with one thread over our total with `threads` (the same case and level,
+    /// measured in the same run): what the threads give. `None` where one thread was not
+    /// among those measured.
+    pub ours_vs_one_thread: Option<f64>,
+    /// The same for meshoptimizer.
+    pub peer_vs_one_thread: Option<f64>,
 }
 
 /// meshoptimizer's 4-state micromap of the triangle `uvs` over `texture` at `level`, packed
@@ -381,98 +388,143 @@ pub const SHORT_CASE_SECONDS: f64 = 0.5;
 /// The most repetitions of one case and level.
 pub const MAX_REPETITIONS: usize = 200;
 
-/// Measures every case at its levels with `threads` threads (ours in a rayon pool of that
-/// size, meshoptimizer's per-triangle calls through the same pool when `threads > 1`), each
-/// the best of at least `repetitions` (at least 1), alternating, and of more while the case
-/// has taken under [`SHORT_CASE_SECONDS`] (at most [`MAX_REPETITIONS`]). `progress` gets a
-/// label per measurement.
+/// Measures every case at its levels with each of `threads` (ours in a rayon pool of that
+/// size, meshoptimizer's per-triangle calls through the same pool when it is over 1), each
+/// the best of at least `repetitions` (at least 1), the thread counts alternating within each
+/// repetition, and of more while the case has taken under [`SHORT_CASE_SECONDS`] per thread
+/// count (at most [`MAX_REPETITIONS`]). Rows come per case, level and thread count, in that
+/// order; `progress` gets a label per case and level.
 pub fn run(
     cases: &[PeerCase],
-    threads: usize,
+    threads: &[usize],
     repetitions: usize,
     mut progress: impl FnMut(&str),
 ) -> Result<Vec<PeerRow>, PeerError> {
-    let threads = threads.max(1);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| PeerError::Pool {
-            threads,
-            message: e.to_string(),
-        })?;
+    let mut counts: Vec<usize> = Vec::new();
+    for &t in threads {
+        if !counts.contains(&t.max(1)) {
+            counts.push(t.max(1));
+        }
+    }
+    if counts.is_empty() {
+        counts.push(1);
+    }
+    let pools = counts
+        .iter()
+        .map(|&threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| PeerError::Pool {
+                    threads,
+                    message: e.to_string(),
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let mut rows = Vec::new();
     for case in cases {
         case.check()?;
         for &level in &case.levels {
             progress(&format!(
-                "{}, level {level}, {threads} thread(s)",
+                "{}, level {level}, {counts:?} thread(s)",
                 case.name
             ));
-            let mut ours: Option<OursTimed> = None;
-            let mut peer: Option<(f64, Vec<Vec<u8>>)> = None;
+            // Per thread count, the best of ours and of the peer's (seconds, maps).
+            type Best = (Option<OursTimed>, Option<(f64, Vec<Vec<u8>>)>);
+            let mut best: Vec<Best> = counts.iter().map(|_| (None, None)).collect();
             let started = Instant::now();
+            let budget = SHORT_CASE_SECONDS * counts.len() as f64;
             let mut done = 0;
             while done < repetitions.max(1)
-                || (started.elapsed().as_secs_f64() < SHORT_CASE_SECONDS && done < MAX_REPETITIONS)
+                || (started.elapsed().as_secs_f64() < budget && done < MAX_REPETITIONS)
             {
                 done += 1;
-                let o = pool.install(|| ours_timed(case, level))?;
-                if ours
-                    .as_ref()
-                    .is_none_or(|b| o.prepare + o.classify < b.prepare + b.classify)
-                {
-                    ours = Some(o);
-                }
-                let start = Instant::now();
-                let maps: Vec<Vec<u8>> = if threads == 1 {
-                    case.triangles
-                        .iter()
-                        .map(|&uvs| peer_rasterize(&case.texture, uvs, level))
-                        .collect()
-                } else {
-                    pool.install(|| {
+                for ((&threads, pool), (ours, peer)) in counts.iter().zip(&pools).zip(&mut best) {
+                    let o = pool.install(|| ours_timed(case, level))?;
+                    if ours
+                        .as_ref()
+                        .is_none_or(|b| o.prepare + o.classify < b.prepare + b.classify)
+                    {
+                        *ours = Some(o);
+                    }
+                    let start = Instant::now();
+                    let maps: Vec<Vec<u8>> = if threads == 1 {
                         case.triangles
-                            .par_iter()
+                            .iter()
                             .map(|&uvs| peer_rasterize(&case.texture, uvs, level))
                             .collect()
-                    })
+                    } else {
+                        pool.install(|| {
+                            case.triangles
+                                .par_iter()
+                                .map(|&uvs| peer_rasterize(&case.texture, uvs, level))
+                                .collect()
+                        })
+                    };
+                    let seconds = start.elapsed().as_secs_f64();
+                    if peer.as_ref().is_none_or(|b| seconds < b.0) {
+                        *peer = Some((seconds, maps));
+                    }
+                }
+            }
+            let first = rows.len();
+            for (&threads, (ours, peer)) in counts.iter().zip(best) {
+                let (Some(ours), Some((peer_seconds, peer_maps))) = (ours, peer) else {
+                    continue;
                 };
-                let seconds = start.elapsed().as_secs_f64();
-                if peer.as_ref().is_none_or(|b| seconds < b.0) {
-                    peer = Some((seconds, maps));
-                }
+                rows.push(row(case, level, threads, &ours, peer_seconds, &peer_maps));
             }
-            let (Some(ours), Some((peer_seconds, peer_maps))) = (ours, peer) else {
-                continue;
-            };
-            let mut ours_states = StateCounts::default();
-            let mut peer_states = StateCounts::default();
-            let mut disagreements = 0u64;
-            for (o, p) in ours.states.iter().zip(&peer_maps) {
-                for (&a, b) in o.iter().zip(unpack_states(p, level)) {
-                    ours_states.add(a, 1);
-                    peer_states.add(b, 1);
-                    disagreements += (class(a) != class(b)) as u64;
-                }
+            // What the threads give, against one thread of this case and level.
+            let one = rows[first..]
+                .iter()
+                .find(|r| r.threads == 1)
+                .map(|r| (r.ours_total_ms, r.peer_total_ms));
+            for r in &mut rows[first..] {
+                r.ours_vs_one_thread = one.map(|(o, _)| o / r.ours_total_ms.max(1e-9));
+                r.peer_vs_one_thread = one.map(|(_, p)| p / r.peer_total_ms.max(1e-9));
             }
-            let ours_total = ours.prepare + ours.classify;
-            rows.push(PeerRow {
-                case: case.name.clone(),
-                level: level.get(),
-                threads,
-                ours_prepare_ms: ours.prepare * 1e3,
-                ours_classify_ms: ours.classify * 1e3,
-                ours_total_ms: ours_total * 1e3,
-                peer_total_ms: peer_seconds * 1e3,
-                speedup: peer_seconds / ours_total.max(1e-12),
-                known_states_agree: disagreements == 0,
-                ours_states,
-                peer_states,
-                disagreements,
-            });
         }
     }
     Ok(rows)
+}
+
+/// The row of one case, level and thread count: both bakers' best times, states and
+/// agreement (the thread ratios are filled in by [`run`]).
+fn row(
+    case: &PeerCase,
+    level: Level,
+    threads: usize,
+    ours: &OursTimed,
+    peer_seconds: f64,
+    peer_maps: &[Vec<u8>],
+) -> PeerRow {
+    let mut ours_states = StateCounts::default();
+    let mut peer_states = StateCounts::default();
+    let mut disagreements = 0u64;
+    for (o, p) in ours.states.iter().zip(peer_maps) {
+        for (&a, b) in o.iter().zip(unpack_states(p, level)) {
+            ours_states.add(a, 1);
+            peer_states.add(b, 1);
+            disagreements += (class(a) != class(b)) as u64;
+        }
+    }
+    let ours_total = ours.prepare + ours.classify;
+    PeerRow {
+        case: case.name.clone(),
+        level: level.get(),
+        threads,
+        ours_prepare_ms: ours.prepare * 1e3,
+        ours_classify_ms: ours.classify * 1e3,
+        ours_total_ms: ours_total * 1e3,
+        peer_total_ms: peer_seconds * 1e3,
+        speedup: peer_seconds / ours_total.max(1e-12),
+        known_states_agree: disagreements == 0,
+        ours_states,
+        peer_states,
+        disagreements,
+        ours_vs_one_thread: None,
+        peer_vs_one_thread: None,
+    }
 }
 
 /// A binary mask (0 or 255) of a centred disc of radius `0.375 · size` (texel centres inside
@@ -677,12 +729,13 @@ pub fn table(rows: &[PeerRow]) -> String {
         )
     };
     let mut out = String::from(
-        "| case | level | threads | ours prepare ms | ours classify ms | ours total ms | peer total ms | speedup | known agree | disagreements | ours O / T / UO / UT | peer O / T / UO / UT |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|\n",
+        "| case | level | threads | ours prepare ms | ours classify ms | ours total ms | peer total ms | speedup | ours vs 1 thread | peer vs 1 thread | known agree | disagreements | ours O / T / UO / UT | peer O / T / UO / UT |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|\n",
     );
+    let ratio = |r: Option<f64>| r.map_or("-".to_string(), |r| format!("{r:.2}"));
     for r in rows {
         out += &format!(
-            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {} | {} | {} |\n",
             r.case,
             r.level,
             r.threads,
@@ -691,6 +744,8 @@ pub fn table(rows: &[PeerRow]) -> String {
             r.ours_total_ms,
             r.peer_total_ms,
             r.speedup,
+            ratio(r.ours_vs_one_thread),
+            ratio(r.peer_vs_one_thread),
             if r.known_states_agree { "yes" } else { "no" },
             r.disagreements,
             counts(&r.ours_states),
@@ -746,6 +801,6 @@ mod tests {
         let e = case.check().unwrap_err().to_string();
         assert!(e.contains("0×4") && e.contains("16384"), "{e}");
         // `run` refuses it before meshoptimizer sees it.
-        assert!(run(&[case], 1, 1, |_| {}).is_err());
+        assert!(run(&[case], &[1], 1, |_| {}).is_err());
     }
 }

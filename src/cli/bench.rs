@@ -59,9 +59,11 @@ pub struct BenchArgs {
     /// 4,6,8,10,12).
     #[arg(long, value_delimiter = ',')]
     levels: Vec<ommscope::micromap::index::Level>,
-    /// `bench bake --peer`: threads of both bakers, 1..=1024 (default 1).
-    #[arg(long, value_parser = count(1, 1024))]
-    threads: Option<usize>,
+    /// `bench bake --peer`: threads of both bakers, 1..=1024, comma-separated (default 1);
+    /// with several (`--threads 1,2`), each case is measured with each, alternating, and the
+    /// rows say what the threads give against one.
+    #[arg(long, value_delimiter = ',', value_parser = count(1, 1024))]
+    threads: Vec<usize>,
     /// Frame benchmark: the tracers, comma-separated: `gpu` (the wgpu compute tracer,
     /// default), `cpu` (the CPU reference, bit-identical images), or `gpu,cpu` (both in one
     /// run, with the cpu/gpu ratio).
@@ -92,7 +94,9 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
         (Some(_), target) => {
             anyhow::bail!("--peer compares bakers: it goes with `bench bake`, not `bench {target}`")
         }
-        (None, _) if args.scene.is_some() || !args.levels.is_empty() || args.threads.is_some() => {
+        (None, _)
+            if args.scene.is_some() || !args.levels.is_empty() || !args.threads.is_empty() =>
+        {
             anyhow::bail!("--scene, --levels and --threads belong to `bench bake --peer meshopt`")
         }
         (None, _) => {}
@@ -231,8 +235,12 @@ mod peer {
             }
             cases.extend(scene_cases);
         }
-        let threads = args.threads.unwrap_or(1);
-        let rows = bake_peer::run(&cases, threads, args.repetitions.clamp(1, 3), |label| {
+        let threads = if args.threads.is_empty() {
+            vec![1]
+        } else {
+            args.threads.clone()
+        };
+        let rows = bake_peer::run(&cases, &threads, args.repetitions.clamp(1, 3), |label| {
             eprintln!("measuring {label}")
         })?;
         if args.json {

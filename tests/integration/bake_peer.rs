@@ -494,6 +494,8 @@ fn bench_bake_peer_json_is_one_array_of_rows_with_exactly_the_documented_fields(
         "ours_states",
         "peer_states",
         "disagreements",
+        "ours_vs_one_thread",
+        "peer_vs_one_thread",
     ];
     for row in &rows {
         let mut keys: Vec<&str> = row
@@ -507,6 +509,9 @@ fn bench_bake_peer_json_is_one_array_of_rows_with_exactly_the_documented_fields(
         want.sort();
         assert_eq!(keys, want, "{row}");
         assert_eq!(row["threads"], 1);
+        // One thread against itself.
+        assert_eq!(row["ours_vs_one_thread"], 1.0, "{row}");
+        assert_eq!(row["peer_vs_one_thread"], 1.0, "{row}");
         let ms = |k: &str| row[k].as_f64().unwrap();
         assert!(
             (ms("ours_prepare_ms") + ms("ours_classify_ms") - ms("ours_total_ms")).abs() < 1e-9
@@ -537,6 +542,59 @@ fn bench_bake_peer_json_is_one_array_of_rows_with_exactly_the_documented_fields(
     }
 }
 
+/// `--threads 2,1`: each case and level gets a row per thread count, in the order given,
+/// and each row's thread ratio is one thread's total over its own, from the same run; with
+/// no one-thread row there is no ratio.
+#[test]
+fn bench_bake_peer_measures_each_thread_count_and_says_what_the_threads_give() {
+    let run = |threads: &str| {
+        let out = ommscope(&[
+            "bench",
+            "bake",
+            "--peer",
+            "meshopt",
+            "--levels",
+            "3",
+            "--repetitions",
+            "1",
+            "--threads",
+            threads,
+            "--json",
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{stderr}");
+        serde_json::from_slice::<Vec<serde_json::Value>>(&out.stdout).unwrap()
+    };
+    let rows = run("2,1");
+    assert_eq!(rows.len(), 2 * 2, "two quads, one level, two thread counts");
+    for pair in rows.chunks(2) {
+        let (two, one) = (&pair[0], &pair[1]);
+        assert_eq!(two["case"], one["case"]);
+        assert_eq!(
+            (two["threads"].as_u64(), one["threads"].as_u64()),
+            (Some(2), Some(1))
+        );
+        let ms = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap();
+        for (side, total) in [
+            ("ours_vs_one_thread", "ours_total_ms"),
+            ("peer_vs_one_thread", "peer_total_ms"),
+        ] {
+            assert_eq!(ms(one, side), 1.0, "{one}");
+            let want = ms(one, total) / ms(two, total);
+            assert!((ms(two, side) - want).abs() < 1e-9 * want, "{side}: {two}");
+        }
+        assert_eq!(
+            two["ours_states"], one["ours_states"],
+            "states do not depend on threads"
+        );
+    }
+    for row in run("2") {
+        assert_eq!(row["threads"], 2);
+        assert!(row["ours_vs_one_thread"].is_null(), "{row}");
+        assert!(row["peer_vs_one_thread"].is_null(), "{row}");
+    }
+}
+
 #[test]
 fn bench_bake_peer_refuses_what_it_cannot_do_naming_it() {
     for (args, needle) in [
@@ -559,6 +617,10 @@ fn bench_bake_peer_refuses_what_it_cannot_do_naming_it() {
         (
             &["bench", "bake", "--peer", "meshopt", "--threads", "0"],
             "1..=1024",
+        ),
+        (
+            &["bench", "bake", "--peer", "meshopt", "--threads", "1,x"],
+            "invalid digit",
         ),
         (
             &[
