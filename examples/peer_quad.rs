@@ -1,6 +1,7 @@
-//! Profiling aid: our exact bake of `bench bake --peer meshopt`'s quad cases, one thread,
-//! repeated: the least time of each stage. `cargo run --release --example peer_quad -- LEVEL
-//! [circle|blobs] [REPEATS]`
+//! Profiling aid: our exact bake of `bench bake --peer meshopt`'s quad cases (or, given a
+//! scene, of its cases), one thread, repeated: the least time of each stage. `cargo run
+//! --release --example peer_quad -- LEVEL [circle|blobs|CASE] [REPEATS] [SCENE]` (CASE: a part
+//! of the case's name).
 use std::time::Instant;
 
 use ommscope::bench::bake_peer::quad_cases;
@@ -13,7 +14,13 @@ fn main() {
     let level = Level::new(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(4)).unwrap();
     let which = args.get(2).map(String::as_str).unwrap_or("blobs");
     let repeats: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(200);
-    let cases = quad_cases(&[level]);
+    let cases = match args.get(4) {
+        Some(spec) => {
+            let scene = ommscope::scene::load::open(spec).unwrap();
+            ommscope::bench::bake_peer::scene_cases(&scene, &[level]).0
+        }
+        None => quad_cases(&[level]),
+    };
     let case = cases.iter().find(|c| c.name.contains(which)).unwrap();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)

@@ -177,6 +177,11 @@ impl GridSlot<'_> {
     }
 }
 
+/// [`majority_samples`], computed once (a bake of a small triangle spent a fifth of its
+/// instructions recomputing them: 2 % of a level-4 bake of GlassVaseFlowers).
+static MAJORITY_SAMPLES: std::sync::LazyLock<[[f64; 2]; 16]> =
+    std::sync::LazyLock::new(majority_samples);
+
 /// Barycentric `(u, v)` of the 16 sample points used to pick the side of a mixed
 /// micro-triangle: the centroids of its level-2 sub-triangles.
 ///
@@ -428,10 +433,10 @@ impl<'a> TriangleBaker<'a> {
         format: Format,
         out: &mut [OpacityState],
     ) {
-        let samples = majority_samples();
+        let samples = &*MAJORITY_SAMPLES;
         let l = level.get();
         if l < PARALLEL_MIN_LEVEL {
-            self.walk(classify, p, uvs, level, format, &samples, (0, 0), out);
+            self.walk(classify, p, uvs, level, format, samples, (0, 0), out);
             return;
         }
         // Deep bakes: the subtrees below depth PARALLEL_SPLIT_DEPTH are walked in parallel, each
@@ -442,7 +447,7 @@ impl<'a> TriangleBaker<'a> {
         let span = 1usize << (2 * (l - PARALLEL_SPLIT_DEPTH));
         out.par_chunks_mut(span).enumerate().for_each(|(i, chunk)| {
             let root = (PARALLEL_SPLIT_DEPTH, i as u32);
-            self.walk(classify, p, uvs, level, format, &samples, root, chunk);
+            self.walk(classify, p, uvs, level, format, samples, root, chunk);
         });
     }
 
@@ -801,14 +806,12 @@ impl<'a> TriangleBaker<'a> {
         q: &[DVec2; 3],
         count: usize,
     ) -> (bool, bool) {
-        static POINTS: std::sync::LazyLock<[[f64; 2]; 16]> =
-            std::sync::LazyLock::new(majority_samples);
         const SLACK: f64 = 1e-9;
         let Some(texture) = &self.test.texture else {
             return (false, false);
         };
         let (mut not_opaque, mut not_transparent) = (false, false);
-        for &[u, v] in POINTS.iter().take(count) {
+        for &[u, v] in MAJORITY_SAMPLES.iter().take(count) {
             let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
             let (i, j) = (floor(p.x), floor(p.y));
             match class(i, j) {
