@@ -24,7 +24,7 @@
 //! for, so a bake reads each texel under its triangle about once per level of the walk that
 //! tries it.
 
-use super::grid::{AlphaMargin, CodeThresholds};
+use super::grid::{AlphaMargin, CodeThresholds, SquareClass};
 use crate::micromap::alpha::{AlphaTexture, Filter, Texels, Wrap};
 
 /// An 8-bit alpha texture whose every code surely passes or surely fails the alpha test
@@ -157,6 +157,33 @@ impl<'t> CoarseCodes<'t> {
             return unsafe { block_range_avx2(self.codes.as_ptr().add(first), w, rows, n) };
         }
         block_range_of((0..rows).map(|k| &self.codes[first + k * w..][..n]), n)
+    }
+
+    /// Square `(i, j)`'s class (the square grid's, for these codes): opaque where its four
+    /// corner codes (texels `i..=i + 1` by `j..=j + 1`, wrapped) pass, transparent where all
+    /// four fail, mixed otherwise. Four byte reads, fewer operations than the corners' values.
+    #[inline]
+    pub(crate) fn square_class(&self, i: i64, j: i64) -> SquareClass {
+        let (w, h) = (self.width as i64, self.height as i64);
+        let passes = if i >= 0 && j >= 0 && i < w - 1 && j < h - 1 {
+            let at = j as usize * self.width + i as usize;
+            let (top, bottom) = (&self.codes[at..at + 2], &self.codes[at + self.width..][..2]);
+            [top[0], top[1], bottom[0], bottom[1]].map(|c| c as u16 >= self.pass_from)
+        } else {
+            let (x1, y1) = (i.saturating_add(1), j.saturating_add(1));
+            [(i, j), (x1, j), (i, y1), (x1, y1)].map(|(x, y)| {
+                let (x, y) = (
+                    self.wrap_s.texel(x, self.width as u32) as usize,
+                    self.wrap_t.texel(y, self.height) as usize,
+                );
+                self.codes[y * self.width + x] as u16 >= self.pass_from
+            })
+        };
+        match passes.iter().filter(|&&p| p).count() {
+            4 => SquareClass::Opaque,
+            0 => SquareClass::Transparent,
+            _ => SquareClass::Mixed,
+        }
     }
 
     /// The code threshold: codes `>=` it pass with margin, the others fail with margin.

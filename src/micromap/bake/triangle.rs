@@ -8,7 +8,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 use super::coarse::{CoarseCodes, StripExtents};
-use super::grid::{AlphaMargin, GridTooLarge, GridView, SquareClass, SquareGrid, square_class_of};
+use super::grid::{AlphaMargin, GridTooLarge, GridView, SquareClass, SquareGrid};
 use super::polygon::{Bilinear, Polygon, point_inside_square};
 use super::{Mode, Verdict};
 use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, floor_to_int_f64 as floor};
@@ -1054,16 +1054,7 @@ impl<'a> TriangleBaker<'a> {
     ///    into bands of a quarter the rows, and those of one row are walked, 64 squares'
     ///    classes at once, the mixed ones clipped ([`coarse_bands`](Self::coarse_bands)).
     fn classify_coarse(&self, codes: &CoarseCodes, q: &[DVec2; 3], leaf: bool) -> Option<Verdict> {
-        let texture = self.test.texture.as_ref()?;
-        let class = |i: i64, j: i64| {
-            let c = texture.texel_block(i, j);
-            let (lo, hi) = (
-                c[0].min(c[1]).min(c[2].min(c[3])),
-                c[0].max(c[1]).max(c[2].max(c[3])),
-            );
-            square_class_of(self.cutoff, self.margin, lo, hi)
-        };
-        if self.sample_evidence(class, q, 4) == (true, true) {
+        if self.sample_evidence(|i, j| codes.square_class(i, j), q, 4) == (true, true) {
             return Some(Verdict::Mixed);
         }
         let (_, rows) = self.grown_box(q);
@@ -1651,6 +1642,18 @@ mod tests {
             let baker = TriangleBaker::new(test, 1.0);
             let codes = baker.coarse.expect("8-bit codes at magnitude 1 qualify");
             let grid = baker.grid_view().unwrap();
+            // Each square's class from its codes is the grid's, inside the texture and past
+            // its edges (one period and a few squares more).
+            let around = -(n as i64) - 3..2 * n as i64 + 3;
+            for j in around.clone() {
+                for i in around.clone() {
+                    assert_eq!(
+                        codes.square_class(i, j),
+                        grid.class(i, j),
+                        "{wrap_s:?} {wrap_t:?}: square ({i}, {j})"
+                    );
+                }
+            }
             let mut verdicts = [0u32; 3];
             let mut inner_uniform = 0u32;
             for _ in 0..1500 {
