@@ -464,22 +464,27 @@ fn meshoptimizer_orders_micro_triangles_along_our_bird_curve() {
     }
 }
 
-#[test]
-fn bench_bake_peer_json_is_one_array_of_rows_with_exactly_the_documented_fields() {
-    let out = ommscope(&[
+/// The JSON rows of `ommscope bench bake --peer meshopt --repetitions 1 --json` and `args`.
+fn peer_rows(args: &[&str]) -> Vec<serde_json::Value> {
+    let mut all = vec![
         "bench",
         "bake",
         "--peer",
         "meshopt",
-        "--levels",
-        "2,3",
         "--repetitions",
         "1",
         "--json",
-    ]);
+    ];
+    all.extend_from_slice(args);
+    let out = ommscope(&all);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let rows: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(out.status.success(), "{args:?}: {stderr}");
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn bench_bake_peer_json_is_one_array_of_rows_with_exactly_the_documented_fields() {
+    let rows = peer_rows(&["--levels", "2,3"]);
     assert_eq!(rows.len(), 2 * 2, "two quads, two levels");
     let fields = [
         "case",
@@ -547,24 +552,7 @@ fn bench_bake_peer_json_is_one_array_of_rows_with_exactly_the_documented_fields(
 /// no one-thread row there is no ratio.
 #[test]
 fn bench_bake_peer_measures_each_thread_count_and_says_what_the_threads_give() {
-    let run = |threads: &str| {
-        let out = ommscope(&[
-            "bench",
-            "bake",
-            "--peer",
-            "meshopt",
-            "--levels",
-            "3",
-            "--repetitions",
-            "1",
-            "--threads",
-            threads,
-            "--json",
-        ]);
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(out.status.success(), "{stderr}");
-        serde_json::from_slice::<Vec<serde_json::Value>>(&out.stdout).unwrap()
-    };
+    let run = |threads: &str| peer_rows(&["--levels", "3", "--threads", threads]);
     let rows = run("2,1");
     assert_eq!(rows.len(), 2 * 2, "two quads, one level, two thread counts");
     for pair in rows.chunks(2) {
