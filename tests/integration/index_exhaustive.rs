@@ -107,6 +107,31 @@ fn the_talks_recursion_walks_the_vulkan_curve() {
     }
 }
 
+/// A micro-triangle's children from its corners are those the index decoding gives, at every
+/// level up to 8 and on a sample of level 11's (whose children are at 12); level 12 has none.
+#[test]
+fn children_from_corners_are_the_decoded_children() {
+    let check = |parent: MicroTriangle| {
+        let down = Level::new(parent.level.get() + 1).unwrap();
+        for c in 0..4 {
+            let want = MicroTriangle::from_index(4 * parent.index + c, down).unwrap();
+            assert_eq!(parent.child(c), Some(want), "child {c} of {parent:?}");
+        }
+        assert_eq!(parent.child(4), None);
+    };
+    for level in levels_up_to_8() {
+        for index in 0..level.micro_triangle_count() {
+            check(MicroTriangle::from_index(index, level).unwrap());
+        }
+    }
+    let eleven = Level::new(11).unwrap();
+    for index in (0..eleven.micro_triangle_count()).step_by(997) {
+        check(MicroTriangle::from_index(index, eleven).unwrap());
+    }
+    let last = MicroTriangle::from_index(0, Level::MAX).unwrap();
+    assert_eq!(last.child(0), None);
+}
+
 #[test]
 fn level_12_samples_round_trip() {
     let level = Level::MAX;

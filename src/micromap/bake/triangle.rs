@@ -467,15 +467,16 @@ impl<'a> TriangleBaker<'a> {
     ) {
         let l = level.get();
         let offset = root.1 as usize * (1usize << (2 * (l - root.0)));
-        // Depth-first over (depth, index at that depth).
-        let mut stack: Vec<(u32, u32)> = vec![root];
-        while let Some((depth, index)) = stack.pop() {
-            let Ok(node_level) = Level::new(depth) else {
-                continue;
-            };
-            let Ok(tri) = MicroTriangle::from_index(index, node_level) else {
-                continue;
-            };
+        let Some(root) = Level::new(root.0)
+            .ok()
+            .and_then(|depth| MicroTriangle::from_index(root.1, depth).ok())
+        else {
+            return;
+        };
+        // Depth-first, each node's children made from its corners.
+        let mut stack: Vec<MicroTriangle> = vec![root];
+        while let Some(tri) = stack.pop() {
+            let (depth, index) = (tri.level.get(), tri.index);
             let q = node_corners(p, &tri);
             let leaf = depth == l;
             let verdict = match classify {
@@ -490,11 +491,7 @@ impl<'a> TriangleBaker<'a> {
                     out[start..start + span].fill(OpacityState::Transparent)
                 }
                 _ if leaf => out[start] = self.mixed_state(uvs, &tri, samples, format),
-                _ => {
-                    for c in (0..4).rev() {
-                        stack.push((depth + 1, 4 * index + c));
-                    }
-                }
+                _ => stack.extend((0..4).rev().filter_map(|c| tri.child(c))),
             }
         }
     }

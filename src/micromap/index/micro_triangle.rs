@@ -85,6 +85,41 @@ impl MicroTriangle {
         })
     }
 
+    /// Its child `c` (`0..4`) along the bird curve: the micro-triangle with index
+    /// `4·index + c` one level down, as [`from_index`](Self::from_index) gives it, but from
+    /// this one's corners (a walk down the hierarchy needs no index decoding). `None` below
+    /// level 12. O(1), a dozen integer ops.
+    ///
+    /// Child 1 is the middle one (inverted against this one), child 3 the one at corner 2;
+    /// children 0 and 2 are those at corners 0 and 1, in an order that swaps with each odd
+    /// digit (1 or 3) of the index from the root down, which is the curve's turn.
+    pub fn child(&self, c: u32) -> Option<MicroTriangle> {
+        let level = Level::new(self.level.get() + 1).ok()?;
+        let [p0, p1, p2] = self.corners;
+        let twice = |p: [u32; 2]| [2 * p[0], 2 * p[1]];
+        let mid = |p: [u32; 2], q: [u32; 2]| [p[0] + q[0], p[1] + q[1]];
+        let (ab, bc, ca) = (mid(p0, p1), mid(p1, p2), mid(p2, p0));
+        let at_0 = [twice(p0), ab, ca];
+        let at_1 = [ab, twice(p1), bc];
+        // The parity of the odd base-4 digits (their low bits).
+        let turned = (self.index & 0x5555_5555).count_ones() & 1 == 1;
+        let corners = match c {
+            0 if turned => at_1,
+            0 => at_0,
+            1 => [bc, ca, ab],
+            2 if turned => at_0,
+            2 => at_1,
+            3 => [ca, bc, twice(p2)],
+            _ => return None,
+        };
+        Some(MicroTriangle {
+            level,
+            index: 4 * self.index + c,
+            upright: self.upright ^ (c == 1),
+            corners,
+        })
+    }
+
     /// The grid cell `(iu, iv)` that holds it: the corner nearest the `w` vertex.
     pub fn cell(&self) -> (u32, u32) {
         if self.upright {
