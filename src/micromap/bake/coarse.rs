@@ -1,8 +1,8 @@
 //! The texels' 8-bit codes read straight, for coarse levels: what the square grid answers,
 //! without building it.
 //!
-//! At coarse levels a micro-triangle covers a thousand texel squares and more (a 1024²
-//! texture at levels 4 and 5: legs of 64 and 32 texels), the bake has few micro-triangles, and
+//! At coarse levels a micro-triangle covers hundreds of texel squares and more (a 1024²
+//! texture at levels 4 to 6: legs of 64, 32 and 16 texels), the bake has few micro-triangles, and
 //! the grid's preparation (one pass over every texel, its tiles, its pyramid) costs more than
 //! the whole classification. But when every code surely passes or surely fails the alpha test
 //! ([`CodeThresholds`] with no code near the cutoff), a square's class is its four corner codes

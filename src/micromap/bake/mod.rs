@@ -21,17 +21,18 @@
 //!
 //! ## Coarse levels: the codes read directly
 //!
-//! Where a micro-triangle's grown box holds 1024 to 2¹⁶ squares (a 1024² texture at levels 4
-//! and 5) and every 8-bit code surely passes or surely fails (bilinear filtering, no code
+//! Where a micro-triangle's grown box holds 256 to 2¹⁶ squares (a 1024² texture at levels 4
+//! to 6) and every 8-bit code surely passes or surely fails (bilinear filtering, no code
 //! within the margin of the cutoff), the bake builds no grid at all
-//! ([`TriangleBaker::needs_grid`] says so): the walk takes each node's band of 16 rows of
-//! squares at a time and decides it by the lowest and highest code of the block of texels
-//! under the band's strip (SSE2, or AVX2 where the CPU has it), splits a band it does not
-//! decide into bands of 4 rows and then walks those rows square by square, 64 squares' classes
-//! at once, clipping the mixed ones (`coarse`). The verdicts are those of the walk over every
-//! square, with no work bound (a micro-triangle reads at most 2¹⁶ squares' codes). There the
-//! grid's preparation, one pass over every texel plus its tiles and pyramid, cost more than
-//! the whole classification.
+//! ([`TriangleBaker::needs_grid`] says so): after four sample points, the walk takes each
+//! node's band of 32 rows of squares at a time and decides it by the lowest and highest code
+//! of the block of texels under the band's strip (read a column of 32-code vectors at a time
+//! with AVX2 where the CPU has it, else 16 with SSE2), splits a band it does not decide into
+//! bands of a quarter the rows, and walks those of 2 rows square by square, 64 squares'
+//! classes at once, clipping the mixed ones (`coarse`). The verdicts are those of the walk
+//! over every square, with no work bound (a micro-triangle reads at most 2¹⁶ squares' codes).
+//! There the grid's preparation, one pass over every texel plus its tiles and pyramid, cost
+//! more than the whole classification.
 //!
 //! ## Cost: bounded by the output, not by the UV span
 //!

@@ -76,11 +76,14 @@ const SPLIT_SQUARES: u64 = 16;
 
 /// Bakes whose micro-triangles' grown boxes hold at least this many squares (at most
 /// [`COARSE_MAX_SQUARES`]) are classified from the texel codes directly, without the square
-/// grid ([`TriangleBaker::bake_coarse`]): a 1024² texture at levels 4 and 5. On
-/// `bench bake --peer meshopt`'s quad that takes 1.2 to 2.1 times fewer instructions than the
-/// grid's preparation and walk together there; at level 6 (324 squares) the two are even, and
-/// deeper the grid's walk is cheaper (`valgrind --tool=callgrind`, `docs/bake-peer.md`).
-const COARSE_SQUARES: u64 = 1024;
+/// grid ([`TriangleBaker::bake_coarse`]): a 1024² texture at levels 4 to 6. On
+/// `bench bake --peer meshopt`'s quad that takes 0.6 to 0.8 times the instructions of the
+/// grid's preparation and walk together at levels 4 and 5; at level 6 (324 squares) the
+/// instructions are even (0.91 on the blobs, 1.08 on the circle) but the time is about 0.78 of
+/// theirs (the grid's preparation is one pass over the texels with tables to fill); at level
+/// 7 (100 squares) the grid's instructions are fewer, and past it its walk is cheaper
+/// (`valgrind --tool=callgrind` and `examples/peer_quad`, `docs/bake-peer.md`).
+const COARSE_SQUARES: u64 = 256;
 
 /// The most squares in a micro-triangle's grown box for the codes to be read directly: the
 /// walk of one micro-triangle reads every square of it, so the cost of one is bounded by
