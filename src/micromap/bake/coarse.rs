@@ -136,7 +136,8 @@ impl<'t> CoarseCodes<'t> {
                     continue;
                 }
                 for y in y0..=y1 {
-                    add(range_of(&[self.codes[row(y) + c as usize]]));
+                    let code = self.codes[row(y) + c as usize];
+                    add((code, code));
                 }
             }
         }

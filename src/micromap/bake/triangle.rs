@@ -436,10 +436,9 @@ impl<'a> TriangleBaker<'a> {
         format: Format,
         out: &mut [OpacityState],
     ) {
-        let samples = &*MAJORITY_SAMPLES;
         let l = level.get();
         if l < PARALLEL_MIN_LEVEL {
-            self.walk(classify, p, uvs, level, format, samples, (0, 0), out);
+            self.walk(classify, p, uvs, level, format, (0, 0), out);
             return;
         }
         // Deep bakes: the subtrees below depth PARALLEL_SPLIT_DEPTH are walked in parallel, each
@@ -450,7 +449,7 @@ impl<'a> TriangleBaker<'a> {
         let span = 1usize << (2 * (l - PARALLEL_SPLIT_DEPTH));
         out.par_chunks_mut(span).enumerate().for_each(|(i, chunk)| {
             let root = (PARALLEL_SPLIT_DEPTH, i as u32);
-            self.walk(classify, p, uvs, level, format, samples, root, chunk);
+            self.walk(classify, p, uvs, level, format, root, chunk);
         });
     }
 
@@ -464,7 +463,6 @@ impl<'a> TriangleBaker<'a> {
         uvs: &[[f32; 2]; 3],
         level: Level,
         format: Format,
-        samples: &[[f64; 2]; 16],
         root: (u32, u32),
         out: &mut [OpacityState],
     ) {
@@ -493,7 +491,7 @@ impl<'a> TriangleBaker<'a> {
                 Some(Verdict::Transparent) => {
                     out[start..start + span].fill(OpacityState::Transparent)
                 }
-                _ if leaf => out[start] = self.mixed_state(uvs, &tri, samples, format),
+                _ if leaf => out[start] = self.mixed_state(uvs, &tri, format),
                 _ => stack.extend((0..4).rev().filter_map(|c| tri.child(c))),
             }
         }
@@ -509,14 +507,13 @@ impl<'a> TriangleBaker<'a> {
         &self,
         uvs: &[[f32; 2]; 3],
         tri: &MicroTriangle,
-        samples: &[[f64; 2]; 16],
         format: Format,
     ) -> OpacityState {
         let n = tri.level.segments() as f64;
         let c = tri.corners.map(|k| [k[0] as f64 / n, k[1] as f64 / n]);
         let samples = match format {
-            Format::TwoState => &samples[..],
-            Format::FourState => &samples[..4],
+            Format::TwoState => &MAJORITY_SAMPLES[..],
+            Format::FourState => &MAJORITY_SAMPLES[..4],
         };
         let opaque = samples
             .iter()
@@ -1880,7 +1877,6 @@ mod tests {
             let grid = baker.grid_view().unwrap();
             let p = uvs.map(|uv| baker.texel_space(uv));
             let mut whole = vec![OpacityState::Transparent; split.len()];
-            let samples = majority_samples();
             let bound = leaf_work_bound(level);
             baker.walk(
                 Classifier::Grid(&grid, bound),
@@ -1888,7 +1884,6 @@ mod tests {
                 &uvs,
                 level,
                 format,
-                &samples,
                 (0, 0),
                 &mut whole,
             );
