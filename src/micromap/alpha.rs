@@ -30,9 +30,25 @@ pub fn floor_to_int(x: f32) -> i64 {
     }
 }
 
-/// `floor(x)` for f64, the same way.
-#[inline]
+/// `floor(x)` for f64, the same way. Below `2^52` in magnitude (every coordinate of a bake
+/// that is not far out of range) it truncates without the saturating cast's checks and
+/// subtracts the comparison: about half the instructions, on the hot paths of the walk.
+#[inline(always)]
 pub fn floor_to_int_f64(x: f64) -> i64 {
+    if x.abs() < 4_503_599_627_370_496.0 {
+        // SAFETY: `x` is finite and below 2^52 in magnitude, so its truncation fits an i64
+        // (and converts back exactly).
+        let i = unsafe { x.to_int_unchecked::<i64>() };
+        return i - ((i as f64) > x) as i64;
+    }
+    floor_far_f64(x)
+}
+
+/// [`floor_to_int_f64`] past `2^52` in magnitude and for NaN (out of line: rare, and it keeps
+/// the common path small where it inlines).
+#[cold]
+#[inline(never)]
+fn floor_far_f64(x: f64) -> i64 {
     let i = x as i64;
     if (i as f64) > x {
         i.saturating_sub(1)
@@ -265,6 +281,17 @@ impl AlphaTexture<'_> {
         ]
     }
 
+    /// Where bilinear filtering reads at `uv` (f32, as [`alpha_at`](Self::alpha_at) does):
+    /// the texel block from `(i, j)` ([`texel_block`](Self::texel_block)) and the fractions
+    /// `(fx, fy)` between its columns and rows.
+    #[inline]
+    pub fn bilinear_square(&self, uv: [f32; 2]) -> ((i64, i64), (f32, f32)) {
+        let x = uv[0] * self.width as f32 - 0.5;
+        let y = uv[1] * self.height as f32 - 0.5;
+        let (i, j) = (floor_to_int(x), floor_to_int(y));
+        ((i, j), (x - i as f32, y - j as f32))
+    }
+
     /// The filtered alpha at `uv`. Never panics; non-finite `uv` reads some texel.
     #[inline]
     pub fn alpha_at(&self, uv: [f32; 2]) -> f32 {
@@ -272,10 +299,7 @@ impl AlphaTexture<'_> {
         match self.filter {
             Filter::Nearest => self.texel(floor_to_int(uv[0] * w), floor_to_int(uv[1] * h)),
             Filter::Bilinear => {
-                let x = uv[0] * w - 0.5;
-                let y = uv[1] * h - 0.5;
-                let (i, j) = (floor_to_int(x), floor_to_int(y));
-                let (fx, fy) = (x - i as f32, y - j as f32);
+                let ((i, j), (fx, fy)) = self.bilinear_square(uv);
                 let [a00, a10, a01, a11] = self.texel_block(i, j);
                 let top = a00 + (a10 - a00) * fx;
                 let bottom = a01 + (a11 - a01) * fx;
@@ -320,6 +344,41 @@ mod tests {
     /// `floor` saturates at both ends of the `i64` range (never overflows), and an alpha
     /// look-up at UVs far past it, under every wrap and filter, returns instead of panicking
     /// (nearest filtering: one of the texels; the 2 × 2 block: texels of the image).
+    /// `floor_to_int_f64` is `f64::floor` on every kind of value its two paths meet: integers
+    /// and their neighbours, halves, negative zero, both sides of the 2^52 switch, and
+    /// random values over many magnitudes.
+    #[test]
+    fn the_f64_floor_is_the_floor_on_both_paths() {
+        let edge = 4_503_599_627_370_496.0f64;
+        let mut values = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300];
+        for x in [
+            1.0,
+            1023.0,
+            1024.0,
+            1e9,
+            edge / 2.0,
+            edge,
+            2.0 * edge,
+            1e18,
+            9.2e18,
+        ] {
+            for y in [x, -x] {
+                values.extend([y, y.next_up(), y.next_down()]);
+            }
+        }
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..10_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let mantissa = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            values.push(mantissa * 2f64.powi((state % 64) as i32));
+        }
+        for x in values {
+            assert_eq!(floor_to_int_f64(x), x.floor() as i64, "floor of {x:e}");
+        }
+    }
+
     #[test]
     fn huge_coordinates_saturate_and_read_a_texel() {
         assert_eq!(floor_to_int(-0.5), -1);

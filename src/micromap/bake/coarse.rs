@@ -1,9 +1,9 @@
 //! The texels' 8-bit codes read straight, for coarse levels: what the square grid answers,
 //! without building it.
 //!
-//! At coarse levels a micro-triangle covers hundreds of texel squares and more (a 1024²
-//! texture at levels 4 to 6: legs of 64, 32 and 16 texels), the bake has few micro-triangles, and
-//! the grid's preparation (one pass over every texel, its tiles, its pyramid) costs more than
+//! At coarse levels a micro-triangle covers dozens of texel squares and more (a 1024²
+//! texture at levels 4 to 7: legs of 64, 32, 16 and 8 texels), the bake has few
+//! micro-triangles, and the grid's preparation (one pass over every texel, its tiles, its pyramid) costs more than
 //! the whole classification. But when every code surely passes or surely fails the alpha test
 //! ([`CodeThresholds`] with no code near the cutoff), a square's class is its four corner codes
 //! against one threshold, so a block of squares is decided by the lowest and highest code of
@@ -16,8 +16,9 @@
 //!
 //! Nothing to build: the threshold (256 codes × 4 class evaluations) at the baker's
 //! construction. A block of `r` texel rows of `n` codes inside the image is read a column of
-//! 32-code vectors at a time down its rows, about `5·r` instructions per column of `⌈n/32⌉`
-//! with AVX2 (chosen at run time; SSE2 takes 16 codes a vector), and one reduction; rows
+//! 32-code vectors at a time down its rows, four rows an iteration, about `4.4·r`
+//! instructions per column of `⌈n/32⌉` with AVX2 (chosen at run time; below 32 codes, and
+//! without AVX2, SSE2 takes 16 codes a vector, or two 8-code halves), and one reduction; rows
 //! outside it are wrapped one by one, columns outside it read one code a row
 //! (at the texture's border, a column). A row of `n ≤ 64` squares' exact classes costs two
 //! SSE2 compares per 16 corners. Every block lies under the micro-triangle (or node) it is read
@@ -109,6 +110,11 @@ impl<'t> CoarseCodes<'t> {
     /// outside it (at the texture's border, a row or two) one by one.
     pub(crate) fn block_range(&self, (y0, y1): (i64, i64), (x0, x1): (i64, i64)) -> (u8, u8) {
         let (w, h) = (self.width as i64, self.height as i64);
+        if 0 <= x0 && x0 <= x1 && x1 < w && 0 <= y0 && y0 <= y1 && y1 < h {
+            // Inside the image (most blocks): one strided run.
+            let first = y0 as usize * self.width + x0 as usize;
+            return self.rows_range(first, (y1 - y0 + 1) as usize, (x1 - x0 + 1) as usize);
+        }
         let row = |y: i64| self.wrap_t.texel(y, self.height) as usize * self.width;
         let (a, b) = (x0.max(0), x1.min(w - 1));
         let mut range = (255u8, 0u8);
@@ -147,43 +153,48 @@ impl<'t> CoarseCodes<'t> {
     /// The lowest and highest of the `n` codes of each of `rows` rows from `first`, one image
     /// row apart: [`block_range_of`], or its AVX2 twin where the CPU has it (a panic on a row
     /// outside the codes, never a read past them).
-    #[inline]
+    #[inline(always)]
     fn rows_range(&self, first: usize, rows: usize, n: usize) -> (u8, u8) {
         let w = self.width;
         let last = first + (rows - 1) * w;
         #[cfg(target_arch = "x86_64")]
-        if self.avx2 && n >= 32 && last.saturating_add(n) <= self.codes.len() {
-            // SAFETY: the CPU has AVX2 (detected at construction), and every row's `n` codes
-            // lie inside the texels (the last row's checked just above).
-            return unsafe { block_range_avx2(self.codes.as_ptr().add(first), w, rows, n) };
+        if n >= 8 && last.saturating_add(n) <= self.codes.len() {
+            let codes = self.codes.as_ptr().wrapping_add(first);
+            if self.avx2 && n >= 32 {
+                // SAFETY: the CPU has AVX2 (detected at construction), and every row's `n`
+                // codes lie inside the texels (the last row's checked just above).
+                return unsafe { block_range_avx2(codes, w, rows, n) };
+            }
+            // SAFETY: as above (SSE2 is on every x86-64 CPU).
+            return unsafe { block_range_sse2(codes, w, rows, n) };
         }
         block_range_of((0..rows).map(|k| &self.codes[first + k * w..][..n]), n)
     }
 
     /// Square `(i, j)`'s class (the square grid's, for these codes): opaque where its four
     /// corner codes (texels `i..=i + 1` by `j..=j + 1`, wrapped) pass, transparent where all
-    /// four fail, mixed otherwise. Four byte reads, fewer operations than the corners' values.
-    #[inline]
+    /// four fail, mixed otherwise. Four byte reads (one bounds check inside the image), their
+    /// least and greatest against the threshold.
+    #[inline(always)]
     pub(crate) fn square_class(&self, i: i64, j: i64) -> SquareClass {
-        let (w, h) = (self.width as i64, self.height as i64);
-        let passes = if i >= 0 && j >= 0 && i < w - 1 && j < h - 1 {
-            let at = j as usize * self.width + i as usize;
-            let (top, bottom) = (&self.codes[at..at + 2], &self.codes[at + self.width..][..2]);
-            [top[0], top[1], bottom[0], bottom[1]].map(|c| c as u16 >= self.pass_from)
+        let w = self.width;
+        let [a, b, c, d] = if (i as u64) < (w - 1) as u64 && (j as u64) < (self.height - 1) as u64 {
+            let block = &self.codes[j as usize * w + i as usize..][..w + 2];
+            [block[0], block[1], block[w], block[w + 1]]
         } else {
             let (x1, y1) = (i.saturating_add(1), j.saturating_add(1));
             [(i, j), (x1, j), (i, y1), (x1, y1)].map(|(x, y)| {
-                let (x, y) = (
-                    self.wrap_s.texel(x, self.width as u32) as usize,
-                    self.wrap_t.texel(y, self.height) as usize,
-                );
-                self.codes[y * self.width + x] as u16 >= self.pass_from
+                let x = self.wrap_s.texel(x, w as u32) as usize;
+                self.codes[self.wrap_t.texel(y, self.height) as usize * w + x]
             })
         };
-        match passes.iter().filter(|&&p| p).count() {
-            4 => SquareClass::Opaque,
-            0 => SquareClass::Transparent,
-            _ => SquareClass::Mixed,
+        let (lo, hi) = (a.min(b).min(c.min(d)), a.max(b).max(c.max(d)));
+        if lo as u16 >= self.pass_from {
+            SquareClass::Opaque
+        } else if (hi as u16) < self.pass_from {
+            SquareClass::Transparent
+        } else {
+            SquareClass::Mixed
         }
     }
 
@@ -376,6 +387,67 @@ fn block_range_of<'r>(rows: impl Iterator<Item = &'r [u8]>, n: usize) -> (u8, u8
     })
 }
 
+/// [`block_range_of`] over `rows` rows of `n >= 8` codes from `codes`, `stride` bytes apart,
+/// by raw 16-byte loads (8-byte ones below 16 codes), four rows an iteration: the rows of
+/// fewer than 32 codes (micro-triangles 8 to 31 texels across: a 1024² texture at level 6)
+/// without a bounds check or an iterator per row.
+///
+/// # Safety
+///
+/// Every row's `n` bytes (`codes + k·stride ..`, `k < rows`) must lie within the allocation
+/// at `codes`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "sse2")]
+unsafe fn block_range_sse2(codes: *const u8, stride: usize, rows: usize, n: usize) -> (u8, u8) {
+    use std::arch::x86_64::{
+        __m128i, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8, _mm_min_epu8, _mm_set1_epi8,
+        _mm_setzero_si128, _mm_unpacklo_epi64,
+    };
+    debug_assert!(n >= 8);
+    let (mut lo, mut hi) = (_mm_set1_epi8(-1), _mm_setzero_si128());
+    // SAFETY (every load below): it reads 16 bytes at an offset at most `n - 16` (or 8 at most
+    // `n - 8`) of one of the `rows` rows, inside the allocation (the caller's promise).
+    let load = |p: *const u8, at: usize| -> __m128i {
+        unsafe {
+            if n < 16 {
+                let (a, b) = (p.add(at), p.add(n - 8));
+                _mm_unpacklo_epi64(
+                    _mm_loadl_epi64(a as *const __m128i),
+                    _mm_loadl_epi64(b as *const __m128i),
+                )
+            } else {
+                _mm_loadu_si128(p.add(at) as *const __m128i)
+            }
+        }
+    };
+    // A column of 16-code vectors at a time down the rows (the last ending at `n`).
+    let mut k = 0;
+    loop {
+        let at = if k + 16 <= n { k } else { n.saturating_sub(16) };
+        let mut p = codes;
+        for _ in 0..rows / 4 {
+            let (a, b) = (load(p, at), load(p.wrapping_add(stride), at));
+            let (c, d) = (
+                load(p.wrapping_add(2 * stride), at),
+                load(p.wrapping_add(3 * stride), at),
+            );
+            lo = _mm_min_epu8(lo, _mm_min_epu8(_mm_min_epu8(a, b), _mm_min_epu8(c, d)));
+            hi = _mm_max_epu8(hi, _mm_max_epu8(_mm_max_epu8(a, b), _mm_max_epu8(c, d)));
+            p = p.wrapping_add(4 * stride);
+        }
+        for _ in 0..rows % 4 {
+            let v = load(p, at);
+            (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
+            p = p.wrapping_add(stride);
+        }
+        if k + 16 >= n {
+            break;
+        }
+        k += 16;
+    }
+    reduce(lo, hi)
+}
+
 /// Whether this CPU has AVX2 (detected once, cached by the standard library).
 fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -408,14 +480,29 @@ unsafe fn block_range_avx2(codes: *const u8, stride: usize, rows: usize, n: usiz
     let (mut lo, mut hi) = (_mm256_set1_epi8(-1), _mm256_setzero_si256());
     // A column of 32-code vectors at a time, down the rows (the last column ends at `n`,
     // overlapping the one before it).
+    // Four rows an iteration (the loop's own instructions were half of its cost), then the
+    // rest one by one.
     let mut k = 0;
     loop {
         let at = if k + 32 <= n { k } else { n - 32 };
         let mut p = codes.wrapping_add(at);
-        for _ in 0..rows {
-            // SAFETY: the load reads 32 bytes at an offset at most `n - 32` of a row of `n`
-            // inside the allocation (the caller's promise).
-            let v = unsafe { _mm256_loadu_si256(p as *const __m256i) };
+        // SAFETY (every load below): it reads 32 bytes at an offset at most `n - 32` of one
+        // of the `rows` rows, inside the allocation (the caller's promise).
+        let load = |p: *const u8| unsafe { _mm256_loadu_si256(p as *const __m256i) };
+        for _ in 0..rows / 4 {
+            let (a, b) = (load(p), load(p.wrapping_add(stride)));
+            let (c, d) = (
+                load(p.wrapping_add(2 * stride)),
+                load(p.wrapping_add(3 * stride)),
+            );
+            let (ab_lo, cd_lo) = (_mm256_min_epu8(a, b), _mm256_min_epu8(c, d));
+            let (ab_hi, cd_hi) = (_mm256_max_epu8(a, b), _mm256_max_epu8(c, d));
+            lo = _mm256_min_epu8(lo, _mm256_min_epu8(ab_lo, cd_lo));
+            hi = _mm256_max_epu8(hi, _mm256_max_epu8(ab_hi, cd_hi));
+            p = p.wrapping_add(4 * stride);
+        }
+        for _ in 0..rows % 4 {
+            let v = load(p);
             (lo, hi) = (_mm256_min_epu8(lo, v), _mm256_max_epu8(hi, v));
             p = p.wrapping_add(stride);
         }

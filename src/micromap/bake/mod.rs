@@ -21,8 +21,8 @@
 //!
 //! ## Coarse levels: the codes read directly
 //!
-//! Where a micro-triangle's grown box holds 256 to 2¹⁶ squares (a 1024² texture at levels 4
-//! to 6) and every 8-bit code surely passes or surely fails (bilinear filtering, no code
+//! Where a micro-triangle's grown box holds 64 to 2¹⁶ squares (a 1024² texture at levels 4
+//! to 7) and every 8-bit code surely passes or surely fails (bilinear filtering, no code
 //! within the margin of the cutoff), the bake builds no grid at all
 //! ([`TriangleBaker::needs_grid`] says so): after four sample points, the walk takes each
 //! node's band of 32 rows of squares at a time and decides it by the lowest and highest code

@@ -76,14 +76,16 @@ const SPLIT_SQUARES: u64 = 16;
 
 /// Bakes whose micro-triangles' grown boxes hold at least this many squares (at most
 /// [`COARSE_MAX_SQUARES`]) are classified from the texel codes directly, without the square
-/// grid ([`TriangleBaker::bake_coarse`]): a 1024² texture at levels 4 to 6. On
+/// grid ([`TriangleBaker::bake_coarse`]): a 1024² texture at levels 4 to 7. On
 /// `bench bake --peer meshopt`'s quad that takes 0.6 to 0.8 times the instructions of the
 /// grid's preparation and walk together at levels 4 and 5; at level 6 (324 squares) the
-/// instructions are even (0.91 on the blobs, 1.08 on the circle) but the time is about 0.78 of
-/// theirs (the grid's preparation is one pass over the texels with tables to fill); at level
-/// 7 (100 squares) the grid's instructions are fewer, and past it its walk is cheaper
-/// (`valgrind --tool=callgrind` and `examples/peer_quad`, `docs/bake-peer.md`).
-const COARSE_SQUARES: u64 = 256;
+/// instructions are even but the time is about 0.78 of theirs (the grid's preparation is one
+/// pass over the texels with tables to fill); at level 7 (100 squares), with the coarse
+/// reads of 2026-12-24's third session, 7.22 M / 38.10 M instructions (circle / blobs)
+/// against the grid's 7.63 M / 40.37 M with its preparation, and less time; below 64
+/// squares the grid's walk is cheaper (`valgrind --tool=callgrind` and
+/// `examples/peer_quad`, `docs/bake-peer.md`).
+const COARSE_SQUARES: u64 = 64;
 
 /// The most squares in a micro-triangle's grown box for the codes to be read directly: the
 /// walk of one micro-triangle reads every square of it, so the cost of one is bounded by
@@ -180,28 +182,44 @@ impl GridSlot<'_> {
     }
 }
 
-/// [`majority_samples`], computed once (a bake of a small triangle spent a fifth of its
-/// instructions recomputing them: 2 % of a level-4 bake of GlassVaseFlowers).
-static MAJORITY_SAMPLES: std::sync::LazyLock<[[f64; 2]; 16]> =
-    std::sync::LazyLock::new(majority_samples);
-
 /// Barycentric `(u, v)` of the 16 sample points used to pick the side of a mixed
-/// micro-triangle: the centroids of its level-2 sub-triangles.
+/// micro-triangle: the centroids of its level-2 sub-triangles (coordinates in twelfths, as
+/// [`MicroTriangle::centroid`] gives them: the sums of three corners on the level-2 lattice,
+/// over 3 · 4), a constant (computing them per bake took 2 % of a level-4 bake of
+/// GlassVaseFlowers, and a lazy static's check on every read 2.6 % of a level-4 bake of the
+/// quad). The test `the_majority_samples_are_the_level_2_centroids` derives them again from
+/// the bird curve.
 ///
-/// Ordered so that the first four are the centroids of its level-1 sub-triangles.
-fn majority_samples() -> [[f64; 2]; 16] {
-    let level = Level::new(2).unwrap_or(Level::MAX);
-    // The middle child (digit 1) of a triangle shares its centroid, so level-2 indices
-    // 1, 5, 9, 13 are the level-1 centroids: put them first.
-    let order = [1u32, 5, 9, 13, 0, 2, 3, 4, 6, 7, 8, 10, 11, 12, 14, 15];
+/// Ordered so that the first four are the centroids of its level-1 sub-triangles: the middle
+/// child (digit 1) of a triangle shares its centroid, so level-2 indices 1, 5, 9, 13 come
+/// first, then 0, 2, 3, 4, 6, 7, 8, 10, 11, 12, 14, 15.
+const MAJORITY_SAMPLES: [[f64; 2]; 16] = {
+    const TWELFTHS: [[u32; 2]; 16] = [
+        [2, 2],
+        [4, 4],
+        [8, 2],
+        [2, 8],
+        [1, 1],
+        [4, 1],
+        [1, 4],
+        [2, 5],
+        [5, 5],
+        [5, 2],
+        [7, 1],
+        [10, 1],
+        [7, 4],
+        [4, 7],
+        [1, 7],
+        [1, 10],
+    ];
     let mut out = [[0.0; 2]; 16];
-    for (o, &i) in out.iter_mut().zip(&order) {
-        if let Ok(t) = MicroTriangle::from_index(i, level) {
-            *o = t.centroid();
-        }
+    let mut k = 0;
+    while k < 16 {
+        out[k] = [TWELFTHS[k][0] as f64 / 12.0, TWELFTHS[k][1] as f64 / 12.0];
+        k += 1;
     }
     out
-}
+};
 
 impl<'a> TriangleBaker<'a> {
     /// Prepares `test` for triangles whose UV coordinates are at most `uv_magnitude` in
@@ -509,8 +527,10 @@ impl<'a> TriangleBaker<'a> {
         tri: &MicroTriangle,
         format: Format,
     ) -> OpacityState {
-        let n = tri.level.segments() as f64;
-        let c = tri.corners.map(|k| [k[0] as f64 / n, k[1] as f64 / n]);
+        let step = 1.0 / tri.level.segments() as f64;
+        let c = tri
+            .corners
+            .map(|k| [k[0] as f64 * step, k[1] as f64 * step]);
         let samples = match format {
             Format::TwoState => &MAJORITY_SAMPLES[..],
             Format::FourState => &MAJORITY_SAMPLES[..4],
@@ -524,10 +544,29 @@ impl<'a> TriangleBaker<'a> {
                     sw * c[0][0] + su * c[1][0] + sv * c[2][0],
                     sw * c[0][1] + su * c[1][1] + sv * c[2][1],
                 ];
-                self.test.passes(Self::uv_at(uvs, b))
+                self.sample_passes(Self::uv_at(uvs, b))
             })
             .count();
         mixed_leaning(2 * opaque >= samples.len(), format)
+    }
+
+    /// Whether a hit at `uv` is opaque ([`AlphaTest::passes`]). Where the texture's codes
+    /// qualify for [`CoarseCodes`], the bilinear square the sampler reads there is first
+    /// classed from its four codes: four passing codes (values at least `2^-20` above the
+    /// cutoff) blend in f32 to at most a few `2^-24` below their least, so they pass, and
+    /// four failing ones fail; only a mixed square is blended. The same answer for a few
+    /// byte reads.
+    #[inline]
+    fn sample_passes(&self, uv: [f32; 2]) -> bool {
+        if let (Some(codes), Some(texture)) = (&self.coarse, &self.test.texture) {
+            let ((i, j), _) = texture.bilinear_square(uv);
+            match codes.square_class(i, j) {
+                SquareClass::Opaque => return true,
+                SquareClass::Transparent => return false,
+                SquareClass::Mixed => {}
+            }
+        }
+        self.test.passes(uv)
     }
 
     /// The state of every micro-triangle of triangle `p` (texel space) at `level` when each of
@@ -616,6 +655,7 @@ impl<'a> TriangleBaker<'a> {
 
     /// The squares of triangle `q`'s bounding box grown by the position margin:
     /// `(columns, rows)`, inclusive.
+    #[inline]
     fn grown_box(&self, q: &[DVec2; 3]) -> ((i64, i64), (i64, i64)) {
         let eps = self.position_margin;
         let (lo, hi) = bounds(q);
@@ -1259,10 +1299,12 @@ impl<'a> TriangleBaker<'a> {
 /// Texel-space corners of micro-triangle `tri` of the triangle `p` (barycentric interpolation
 /// in f64 of its exact dyadic corners).
 fn node_corners(p: &[DVec2; 3], tri: &MicroTriangle) -> [DVec2; 3] {
-    let n = tri.level.segments() as f64;
+    // 1 / 2^level is exact, so the products are the quotients, without a division.
+    let step = 1.0 / tri.level.segments() as f64;
+    let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
     tri.corners.map(|c| {
-        let (u, v) = (c[0] as f64 / n, c[1] as f64 / n);
-        p[0] + (p[1] - p[0]) * u + (p[2] - p[0]) * v
+        let (u, v) = (c[0] as f64 * step, c[1] as f64 * step);
+        p[0] + e1 * u + e2 * v
     })
 }
 
@@ -1497,6 +1539,26 @@ mod tests {
     /// every square the triangle overlaps says mixed too. And it is not idle: on random
     /// triangles across a soft alpha edge it proves a good share of the mixed ones, under both
     /// filters, over 8-bit codes and over f32 values.
+    /// The 16 sample points are the centroids of the level-2 micro-triangles, decoded from
+    /// their bird-curve indices, bit for bit: the four level-1 centroids (the middle children
+    /// 1, 5, 9, 13) first, then every other index once, in order.
+    #[test]
+    fn the_majority_samples_are_the_level_2_centroids() {
+        let level = Level::new(2).unwrap();
+        let order = [1u32, 5, 9, 13, 0, 2, 3, 4, 6, 7, 8, 10, 11, 12, 14, 15];
+        for (k, &i) in order.iter().enumerate() {
+            let centroid = MicroTriangle::from_index(i, level).unwrap().centroid();
+            assert_eq!(MAJORITY_SAMPLES[k], centroid, "sample {k} (index {i})");
+        }
+        let level1 = Level::new(1).unwrap();
+        for (k, sample) in MAJORITY_SAMPLES[..4].iter().enumerate() {
+            let centroid = MicroTriangle::from_index(k as u32, level1)
+                .unwrap()
+                .centroid();
+            assert_eq!(*sample, centroid, "level-1 centroid {k}");
+        }
+    }
+
     #[test]
     fn the_sample_proof_of_mixed_agrees_with_the_exhaustive_walk() {
         use crate::micromap::alpha::{UNORM8_VALUES, Wrap};

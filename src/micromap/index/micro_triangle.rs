@@ -93,6 +93,7 @@ impl MicroTriangle {
     /// Child 1 is the middle one (inverted against this one), child 3 the one at corner 2;
     /// children 0 and 2 are those at corners 0 and 1, in an order that swaps with each odd
     /// digit (1 or 3) of the index from the root down, which is the curve's turn.
+    #[inline]
     pub fn child(&self, c: u32) -> Option<MicroTriangle> {
         let level = Level::new(self.level.get() + 1).ok()?;
         let [p0, p1, p2] = self.corners;
