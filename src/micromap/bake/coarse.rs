@@ -258,6 +258,11 @@ impl StripExtents {
         }
     }
 
+    /// The widening of [`extent`](Self::extent)'s ends.
+    pub(crate) fn slack(&self) -> f64 {
+        self.slack
+    }
+
     /// The lowest and highest x of the triangle within `ya <= y <= yb`, widened; `None` where
     /// the strip misses it.
     #[inline]
@@ -322,18 +327,30 @@ fn pass_bits(codes: &[u8], pass_from: u16) -> u128 {
     #[cfg(target_arch = "x86_64")]
     if (1..=255).contains(&pass_from) {
         use std::arch::x86_64::{
-            __m128i, _mm_cmpeq_epi8, _mm_loadu_si128, _mm_max_epu8, _mm_movemask_epi8,
-            _mm_set1_epi8,
+            __m128i, _mm_cmpeq_epi8, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8,
+            _mm_movemask_epi8, _mm_set1_epi8, _mm_unpacklo_epi64,
         };
         // SAFETY: SSE2 is enabled on every x86-64 target; each load reads `codes[k..k + 16]`,
-        // inside the slice (unaligned loads allowed).
+        // or 8 bytes from `k` or from `len - 8`, inside the slice (unaligned loads allowed).
         unsafe {
             let t = _mm_set1_epi8(pass_from as u8 as i8);
+            let passing = |v: __m128i| _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v));
             while k + 16 <= codes.len() {
                 let v = _mm_loadu_si128(codes.as_ptr().add(k) as *const __m128i);
-                let m = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v)) as u16;
-                bits |= (m as u128) << k;
+                bits |= (passing(v) as u16 as u128) << k;
                 k += 16;
+            }
+            let rest = codes.len() - k;
+            if rest >= 8 {
+                // 8 to 15 left: the first 8 and the last 8 (overlapping), their bits placed.
+                let p = codes.as_ptr().add(k);
+                let v = _mm_unpacklo_epi64(
+                    _mm_loadl_epi64(p as *const __m128i),
+                    _mm_loadl_epi64(p.add(rest - 8) as *const __m128i),
+                );
+                let m = passing(v) as u32;
+                bits |= ((m & 0xff) as u128 | (((m >> 8) & 0xff) as u128) << (rest - 8)) << k;
+                k = codes.len();
             }
         }
     }
@@ -520,4 +537,66 @@ unsafe fn block_range_avx2(codes: *const u8, stride: usize, rows: usize, n: usiz
         _mm256_extracti128_si256::<1>(hi),
     );
     reduce(lo, hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::rngs::SmallRng;
+    use rand::{RngExt, SeedableRng};
+
+    /// The vector reads against the plain ones, on every length they branch on: the pass bits
+    /// of 0 to 128 codes (16 at a time, an 8-byte pair for 8 to 15 left, one by one below),
+    /// and the range of blocks of 1 to 9 rows of 1 to 80 codes at several strides (the SSE2
+    /// kernel below 32, AVX2 from 32 where the CPU has it), the block placed at every
+    /// offset of a 3-byte shift so no load is aligned by luck.
+    #[test]
+    fn the_vector_reads_agree_with_the_plain_ones() {
+        let mut rng = SmallRng::seed_from_u64(12);
+        let codes: Vec<u8> = (0..4096)
+            // Mostly mid codes, now and then an extreme: a code read past a row, or one
+            // skipped, changes a block's range.
+            .map(|_| match rng.random_range(0..100) {
+                0 => 0,
+                1 => 255,
+                _ => rng.random_range(64..=192),
+            })
+            .collect();
+        for n in 0..=128usize {
+            for start in [0, 1, 7, 301] {
+                let run = &codes[start..start + n];
+                for pass_from in [0u16, 1, 77, 128, 200, 255, 256] {
+                    let plain = run.iter().enumerate().fold(0u128, |b, (i, &c)| {
+                        b | ((c as u16 >= pass_from) as u128) << i
+                    });
+                    assert_eq!(pass_bits(run, pass_from), plain, "n {n}, start {start}");
+                }
+            }
+        }
+        for n in 8..=80usize {
+            for rows in 1..=9usize {
+                for (stride, start) in [(n, 0), (97, 3), (128, 5), (333, 1)] {
+                    let row = |k: usize| &codes[start + k * stride..][..n];
+                    let plain = (0..rows).fold((255u8, 0u8), |(lo, hi), k| {
+                        let (l, h) = range_of(row(k));
+                        (lo.min(l), hi.max(h))
+                    });
+                    // SAFETY: every row lies inside `codes` (4096 bytes; at most
+                    // 5 + 8·333 + 80), and SSE2 is on every x86-64 CPU.
+                    #[cfg(target_arch = "x86_64")]
+                    {
+                        let p = codes[start..].as_ptr();
+                        let sse2 = unsafe { block_range_sse2(p, stride, rows, n) };
+                        assert_eq!(sse2, plain, "SSE2: n {n}, rows {rows}, stride {stride}");
+                        if n >= 32 && has_avx2() {
+                            let avx2 = unsafe { block_range_avx2(p, stride, rows, n) };
+                            assert_eq!(avx2, plain, "AVX2: n {n}, rows {rows}, stride {stride}");
+                        }
+                    }
+                    let iterated = block_range_of((0..rows).map(row), n);
+                    assert_eq!(iterated, plain, "n {n}, rows {rows}, stride {stride}");
+                }
+            }
+        }
+    }
 }
