@@ -509,7 +509,13 @@ impl<'a> TriangleBaker<'a> {
                 Some(Verdict::Transparent) => {
                     out[start..start + span].fill(OpacityState::Transparent)
                 }
-                _ if leaf => out[start] = self.mixed_state(uvs, &tri, format),
+                _ if leaf => {
+                    let codes = match classify {
+                        Classifier::Coarse(codes) => Some(codes),
+                        Classifier::Grid(..) => None,
+                    };
+                    out[start] = self.mixed_state(uvs, &tri, format, codes)
+                }
                 _ => stack.extend((0..4).rev().filter_map(|c| tri.child(c))),
             }
         }
@@ -520,12 +526,16 @@ impl<'a> TriangleBaker<'a> {
     /// level-2 sub-triangles); in 4-state, unknown, leaning to the side that covers more of 4
     /// of them (the level-1 sub-triangles' centroids). The lean only matters where a renderer
     /// forces 2-state on a 4-state map, so 4-state spends a quarter of the samples: this halves
-    /// the cost of a level-8 bake near alpha edges.
+    /// the cost of a level-8 bake near alpha edges. On the coarse walk (`codes`), each sample
+    /// is first classed from the codes of the square it reads ([`sample_passes`]).
+    ///
+    /// [`sample_passes`]: Self::sample_passes
     fn mixed_state(
         &self,
         uvs: &[[f32; 2]; 3],
         tri: &MicroTriangle,
         format: Format,
+        codes: Option<&CoarseCodes>,
     ) -> OpacityState {
         let step = 1.0 / tri.level.segments() as f64;
         let c = tri
@@ -544,21 +554,26 @@ impl<'a> TriangleBaker<'a> {
                     sw * c[0][0] + su * c[1][0] + sv * c[2][0],
                     sw * c[0][1] + su * c[1][1] + sv * c[2][1],
                 ];
-                self.sample_passes(Self::uv_at(uvs, b))
+                let uv = Self::uv_at(uvs, b);
+                match codes {
+                    Some(codes) => self.sample_passes(codes, uv),
+                    None => self.test.passes(uv),
+                }
             })
             .count();
         mixed_leaning(2 * opaque >= samples.len(), format)
     }
 
-    /// Whether a hit at `uv` is opaque ([`AlphaTest::passes`]). Where the texture's codes
-    /// qualify for [`CoarseCodes`], the bilinear square the sampler reads there is first
-    /// classed from its four codes: four passing codes (values at least `2^-20` above the
+    /// Whether a hit at `uv` is opaque ([`AlphaTest::passes`]), on a texture whose codes
+    /// qualify for [`CoarseCodes`]: the bilinear square the sampler reads there is first
+    /// classed from its four codes. Four passing codes (values at least `2^-20` above the
     /// cutoff) blend in f32 to at most a few `2^-24` below their least, so they pass, and
     /// four failing ones fail; only a mixed square is blended. The same answer for a few
-    /// byte reads.
+    /// byte reads where micro-triangles span many squares (at deep levels most samples of
+    /// a mixed micro-triangle fall on mixed squares, so the grid's walk blends directly).
     #[inline]
-    fn sample_passes(&self, uv: [f32; 2]) -> bool {
-        if let (Some(codes), Some(texture)) = (&self.coarse, &self.test.texture) {
+    fn sample_passes(&self, codes: &CoarseCodes, uv: [f32; 2]) -> bool {
+        if let Some(texture) = &self.test.texture {
             let ((i, j), _) = texture.bilinear_square(uv);
             match codes.square_class(i, j) {
                 SquareClass::Opaque => return true,
@@ -655,7 +670,7 @@ impl<'a> TriangleBaker<'a> {
 
     /// The squares of triangle `q`'s bounding box grown by the position margin:
     /// `(columns, rows)`, inclusive.
-    #[inline]
+    #[inline(always)]
     fn grown_box(&self, q: &[DVec2; 3]) -> ((i64, i64), (i64, i64)) {
         let eps = self.position_margin;
         let (lo, hi) = bounds(q);
