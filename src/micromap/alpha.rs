@@ -30,25 +30,9 @@ pub fn floor_to_int(x: f32) -> i64 {
     }
 }
 
-/// `floor(x)` for f64, the same way. Below `2^52` in magnitude (every coordinate of a bake
-/// that is not far out of range) it truncates without the saturating cast's checks and
-/// subtracts the comparison: about half the instructions, on the hot paths of the walk.
-#[inline(always)]
+/// `floor(x)` for f64, the same way.
+#[inline]
 pub fn floor_to_int_f64(x: f64) -> i64 {
-    if x.abs() < 4_503_599_627_370_496.0 {
-        // SAFETY: `x` is finite and below 2^52 in magnitude, so its truncation fits an i64
-        // (and converts back exactly).
-        let i = unsafe { x.to_int_unchecked::<i64>() };
-        return i - ((i as f64) > x) as i64;
-    }
-    floor_far_f64(x)
-}
-
-/// [`floor_to_int_f64`] past `2^52` in magnitude and for NaN (out of line: rare, and it keeps
-/// the common path small where it inlines).
-#[cold]
-#[inline(never)]
-fn floor_far_f64(x: f64) -> i64 {
     let i = x as i64;
     if (i as f64) > x {
         i.saturating_sub(1)
@@ -341,14 +325,12 @@ impl AlphaTest<'_> {
 mod tests {
     use super::*;
 
-    /// `floor` saturates at both ends of the `i64` range (never overflows), and an alpha
-    /// look-up at UVs far past it, under every wrap and filter, returns instead of panicking
-    /// (nearest filtering: one of the texels; the 2 × 2 block: texels of the image).
-    /// `floor_to_int_f64` is `f64::floor` on every kind of value its two paths meet: integers
-    /// and their neighbours, halves, negative zero, both sides of the 2^52 switch, and
-    /// random values over many magnitudes.
+    /// `floor_to_int_f64` is `f64::floor` on every kind of value the walk's coordinates take:
+    /// integers and their neighbours, halves, negative zero, magnitudes about 2^52 (where an
+    /// f64 stops holding fractions) and past the `i64` range's edge, and random values over
+    /// many magnitudes.
     #[test]
-    fn the_f64_floor_is_the_floor_on_both_paths() {
+    fn the_f64_floor_is_the_floor() {
         let edge = 4_503_599_627_370_496.0f64;
         let mut values = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300];
         for x in [
@@ -379,6 +361,9 @@ mod tests {
         }
     }
 
+    /// `floor` saturates at both ends of the `i64` range (never overflows), and an alpha
+    /// look-up at UVs far past it, under every wrap and filter, returns instead of panicking
+    /// (nearest filtering: one of the texels; the 2 × 2 block: texels of the image).
     #[test]
     fn huge_coordinates_saturate_and_read_a_texel() {
         assert_eq!(floor_to_int(-0.5), -1);

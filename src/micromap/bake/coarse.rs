@@ -547,9 +547,9 @@ mod tests {
 
     /// The vector reads against the plain ones, on every length they branch on: the pass bits
     /// of 0 to 128 codes (16 at a time, an 8-byte pair for 8 to 15 left, one by one below),
-    /// and the range of blocks of 1 to 9 rows of 1 to 80 codes at several strides (the SSE2
-    /// kernel below 32, AVX2 from 32 where the CPU has it), the block placed at every
-    /// offset of a 3-byte shift so no load is aligned by luck.
+    /// and the range of blocks of 1 to 9 rows of 8 to 80 codes (the SSE2 kernel, and AVX2
+    /// from 32 where the CPU has it) at four strides and start offsets, so that no load is
+    /// aligned by luck.
     #[test]
     fn the_vector_reads_agree_with_the_plain_ones() {
         let mut rng = SmallRng::seed_from_u64(12);

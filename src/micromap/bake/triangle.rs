@@ -1363,12 +1363,10 @@ fn inner_evidence(
 /// Texel-space corners of micro-triangle `tri` of the triangle `p` (barycentric interpolation
 /// in f64 of its exact dyadic corners).
 fn node_corners(p: &[DVec2; 3], tri: &MicroTriangle) -> [DVec2; 3] {
-    // 1 / 2^level is exact, so the products are the quotients, without a division.
-    let step = 1.0 / tri.level.segments() as f64;
-    let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+    let n = tri.level.segments() as f64;
     tri.corners.map(|c| {
-        let (u, v) = (c[0] as f64 * step, c[1] as f64 * step);
-        p[0] + e1 * u + e2 * v
+        let (u, v) = (c[0] as f64 / n, c[1] as f64 / n);
+        p[0] + (p[1] - p[0]) * u + (p[2] - p[0]) * v
     })
 }
 
@@ -1599,10 +1597,6 @@ mod tests {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The 16-point proof of mixed is sound: wherever it says mixed, the exhaustive walk over
-    /// every square the triangle overlaps says mixed too. And it is not idle: on random
-    /// triangles across a soft alpha edge it proves a good share of the mixed ones, under both
-    /// filters, over 8-bit codes and over f32 values.
     /// The 16 sample points are the centroids of the level-2 micro-triangles, decoded from
     /// their bird-curve indices, bit for bit: the four level-1 centroids (the middle children
     /// 1, 5, 9, 13) first, then every other index once, in order.
@@ -1623,6 +1617,10 @@ mod tests {
         }
     }
 
+    /// The 16-point proof of mixed is sound: wherever it says mixed, the exhaustive walk over
+    /// every square the triangle overlaps says mixed too. And it is not idle: on random
+    /// triangles across a soft alpha edge it proves a good share of the mixed ones, under both
+    /// filters, over 8-bit codes and over f32 values.
     #[test]
     fn the_sample_proof_of_mixed_agrees_with_the_exhaustive_walk() {
         use crate::micromap::alpha::{UNORM8_VALUES, Wrap};
