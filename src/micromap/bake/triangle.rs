@@ -81,7 +81,7 @@ const SPLIT_SQUARES: u64 = 16;
 /// grid's preparation and walk together at levels 4 and 5; at level 6 (324 squares) the
 /// instructions are even but the time is about 0.78 of theirs (the grid's preparation is one
 /// pass over the texels with tables to fill); at level 7 (100 squares), with the coarse
-/// reads of 2026-12-24's third session, 7.22 M / 38.10 M instructions (circle / blobs)
+/// reads of 2026-12-24's third session, 7.05 M / 36.31 M instructions (circle / blobs)
 /// against the grid's 7.63 M / 40.37 M with its preparation, and less time; below 64
 /// squares the grid's walk is cheaper (`valgrind --tool=callgrind` and
 /// `examples/peer_quad`, `docs/bake-peer.md`).
@@ -1110,7 +1110,7 @@ impl<'a> TriangleBaker<'a> {
     ///    still open is split into bands of a quarter the rows, and those of one row are
     ///    walked, 64 squares' classes at once, the mixed ones clipped
     ///    ([`coarse_bands`](Self::coarse_bands)). The level-4 blobs of `bench bake --peer`
-    ///    took 1.53 M instructions so, against 1.75 M without the centres.
+    ///    took 1.53 M instructions so, against 1.75 M without the centres (`769aaec`).
     fn classify_coarse(&self, codes: &CoarseCodes, q: &[DVec2; 3], leaf: bool) -> Option<Verdict> {
         let (not_opaque, not_transparent) =
             self.sample_evidence(|i, j| codes.square_class(i, j), q, 4);
