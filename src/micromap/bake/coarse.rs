@@ -26,7 +26,7 @@
 //! tries it.
 
 use super::grid::{AlphaMargin, CodeThresholds, SquareClass};
-use crate::micromap::alpha::{AlphaTexture, Filter, Texels, Wrap};
+use crate::micromap::alpha::{AlphaTexture, Filter, Texels, Wrap, floor_to_int_f64 as floor_f64};
 
 /// An 8-bit alpha texture whose every code surely passes or surely fails the alpha test
 /// (bilinear filtering, values that follow their codes, no code within the margin of the
@@ -198,6 +198,56 @@ impl<'t> CoarseCodes<'t> {
         }
     }
 
+    /// The lowest and highest code of the texel centres (integer points of texel space)
+    /// that lie inside triangle `q` shrunk by `hair`, on texel rows `rows` inside the image,
+    /// `(255, 0)` when there are none: row by row, each row's run of centres between the
+    /// triangle's left and right edges at that row ([`InnerRuns`]), read by overlapping
+    /// 16-code loads folded into one minimum and maximum and reduced once. Centres outside
+    /// the image are left out (a subset: what this proves holds on the full set). About
+    /// `20 + 3·⌈n/16⌉` instructions a row of `n` centres.
+    #[inline(never)]
+    pub(crate) fn inner_range(
+        &self,
+        q: &[glam::DVec2; 3],
+        rows: (i64, i64),
+        hair: f64,
+    ) -> (u8, u8) {
+        let Some(runs) = InnerRuns::new(q, hair) else {
+            return (255, 0);
+        };
+        let (ya, yb) = runs.rows();
+        let (ya, yb) = (
+            ya.max(rows.0).max(0),
+            yb.min(rows.1).min(self.height as i64 - 1),
+        );
+        let w = self.width;
+        let wf = w as f64;
+        let codes = &self.codes;
+        let runs = (ya..=yb).filter_map(move |y| {
+            let (l, r) = runs.bounds(y as f64);
+            // ceil(l) and floor(r) clamped to the image's columns: from values clamped to
+            // [0, w] and [-1, w - 1], so truncation (after a shift by one) rounds them.
+            let l = if l > 0.0 { l } else { 0.0 };
+            let l = if l < wf { l } else { wf };
+            let r = if r > -1.0 { r } else { -1.0 };
+            let r = if r < wf - 1.0 { r } else { wf - 1.0 };
+            // SAFETY: both are finite and within [0, w].
+            let (t, u) = unsafe {
+                (
+                    l.to_int_unchecked::<i64>(),
+                    (r + 1.0).to_int_unchecked::<i64>(),
+                )
+            };
+            let x0 = t + ((t as f64) < l) as i64;
+            (x0 < u).then(|| {
+                let row = y as usize * w;
+                // SAFETY: 0 <= x0 < u <= w, and row y is inside the image.
+                unsafe { codes.get_unchecked(row + x0 as usize..row + u as usize) }
+            })
+        });
+        ragged_range(runs)
+    }
+
     /// The code threshold: codes `>=` it pass with margin, the others fail with margin.
     pub(crate) fn pass_from(&self) -> u16 {
         self.pass_from
@@ -289,6 +339,117 @@ impl StripExtents {
     }
 }
 
+/// The integer points inside a triangle, row by row: the triangle as the intersection of
+/// its edges' half-planes, each edge bounding x from the left or from the right at every y
+/// (its line's x there), so a row's run is the greatest left bound to the least right one,
+/// each pulled in by a hair (far above the rounding of a line's x). Horizontal edges bound
+/// only y, which [`rows`](Self::rows) applies. Three multiply-adds and two rounds a row.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct InnerRuns {
+    /// The lines bounding x from the left and from the right: `(x at y = 0, dx/dy)`, the
+    /// second a copy of the first where one edge bounds that side.
+    left: [(f64, f64); 2],
+    right: [(f64, f64); 2],
+    /// The triangle's y range, pulled in by the hair.
+    ys: (f64, f64),
+    hair: f64,
+}
+
+impl InnerRuns {
+    /// `None` for a degenerate (or non-finite) triangle.
+    pub(crate) fn new(q: &[glam::DVec2; 3], hair: f64) -> Option<InnerRuns> {
+        let orient = (q[1] - q[0]).perp_dot(q[2] - q[0]);
+        if !(orient != 0.0 && orient.is_finite()) {
+            return None;
+        }
+        // A triangle has at most two edges on each side.
+        let (mut left, mut right) = ([(0.0, 0.0); 2], [(0.0, 0.0); 2]);
+        let (mut lefts, mut rights) = (0, 0);
+        for (a, b) in [(q[0], q[1]), (q[1], q[2]), (q[2], q[0])] {
+            let (dx, dy) = (b.x - a.x, b.y - a.y);
+            if dy == 0.0 {
+                continue;
+            }
+            let k = dx / dy;
+            let line = (a.x - k * a.y, k);
+            // Inside: orient·(dx·(y - a.y) - dy·(x - a.x)) >= 0, so x <= the line's x where
+            // orient·dy > 0, x >= it where orient·dy < 0.
+            let (side, count) = if (orient > 0.0) == (dy > 0.0) {
+                (&mut right, &mut rights)
+            } else {
+                (&mut left, &mut lefts)
+            };
+            side[*count] = line;
+            side[1] = line;
+            *count += 1;
+        }
+        if lefts == 0 || rights == 0 {
+            return None;
+        }
+        let (lo, hi) = q
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.y), hi.max(p.y))
+            });
+        Some(InnerRuns {
+            left,
+            right,
+            ys: (lo + hair, hi - hair),
+            hair,
+        })
+    }
+
+    /// The rows of integer points the triangle can hold: `ceil(lowest y)..=floor(highest y)`,
+    /// pulled in by the hair.
+    pub(crate) fn rows(&self) -> (i64, i64) {
+        (-floor_f64(-self.ys.0), floor_f64(self.ys.1))
+    }
+
+    /// The triangle's x range at height `y`, pulled in by the hair (empty when `l > r`).
+    #[inline]
+    pub(crate) fn bounds(&self, y: f64) -> (f64, f64) {
+        let at = |(c, k): (f64, f64)| c + k * y;
+        let (l0, l1) = (at(self.left[0]), at(self.left[1]));
+        let (r0, r1) = (at(self.right[0]), at(self.right[1]));
+        let l = if l0 > l1 { l0 } else { l1 };
+        let r = if r0 < r1 { r0 } else { r1 };
+        (l + self.hair, r - self.hair)
+    }
+}
+
+/// The lowest and highest code of runs of any lengths (`(255, 0)` when there are none): on
+/// x86-64, 16 codes a load (the last load of a run overlapping the one before), 8 below 16,
+/// one by one below 8, folded into one minimum and maximum and reduced once.
+#[inline]
+fn ragged_range<'r>(runs: impl Iterator<Item = &'r [u8]>) -> (u8, u8) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_set1_epi8, _mm_setzero_si128};
+        let (mut small_lo, mut small_hi) = (255u8, 0u8);
+        // SAFETY: SSE2 is enabled on every x86-64 target; each run of 8 codes or more is
+        // read within its own `n` codes.
+        unsafe {
+            let (mut lo, mut hi) = (_mm_set1_epi8(-1), _mm_setzero_si128());
+            for run in runs {
+                if run.len() < 8 {
+                    for &c in run {
+                        (small_lo, small_hi) = (small_lo.min(c), small_hi.max(c));
+                    }
+                    continue;
+                }
+                (lo, hi) = fold_run(run.as_ptr(), run.len(), (lo, hi));
+            }
+            let (l, h) = reduce(lo, hi);
+            (l.min(small_lo), h.max(small_hi))
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    runs.fold((255, 0), |(lo, hi), run| {
+        let (l, m) = range_of(run);
+        (lo.min(l), hi.max(m))
+    })
+}
+
 /// The lowest and highest of `codes` (`(255, 0)` when empty), one by one: rows of fewer
 /// than 8 codes, and targets other than x86-64.
 #[inline]
@@ -360,40 +521,61 @@ fn pass_bits(codes: &[u8], pass_from: u16) -> u128 {
     bits
 }
 
+/// Folds the `n >= 8` codes from `p` into the running byte-wise minimum and maximum
+/// `(lo, hi)`: 16 codes a load, the last load overlapping the one before; below 16, the first
+/// 8 and the last 8.
+///
+/// # Safety
+///
+/// The `n` bytes from `p` must be readable.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn fold_run(
+    p: *const u8,
+    n: usize,
+    (lo, hi): (std::arch::x86_64::__m128i, std::arch::x86_64::__m128i),
+) -> (std::arch::x86_64::__m128i, std::arch::x86_64::__m128i) {
+    use std::arch::x86_64::{
+        __m128i, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8, _mm_min_epu8, _mm_unpacklo_epi64,
+    };
+    debug_assert!(n >= 8);
+    // SAFETY: every 16-byte load reads at an offset at most `n - 16`, every 8-byte one at
+    // most `n - 8` (the caller's `n` bytes; SSE2 is on every x86-64 CPU).
+    unsafe {
+        let (mut lo, mut hi) = (lo, hi);
+        if n < 16 {
+            let half = |k: usize| _mm_loadl_epi64(p.add(k) as *const __m128i);
+            let v = _mm_unpacklo_epi64(half(0), half(n - 8));
+            return (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
+        }
+        let load = |k: usize| _mm_loadu_si128(p.add(k) as *const __m128i);
+        let mut k = 0;
+        while k + 16 <= n {
+            let v = load(k);
+            (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
+            k += 16;
+        }
+        if k < n {
+            let v = load(n - 16);
+            (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
+        }
+        (lo, hi)
+    }
+}
+
 /// [`range_of`] over several rows of `n` codes each, their vectors folded together and
 /// reduced once.
 #[inline]
 fn block_range_of<'r>(rows: impl Iterator<Item = &'r [u8]>, n: usize) -> (u8, u8) {
     #[cfg(target_arch = "x86_64")]
     if n >= 8 {
-        use std::arch::x86_64::{
-            __m128i, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8, _mm_min_epu8, _mm_set1_epi8,
-            _mm_setzero_si128, _mm_unpacklo_epi64,
-        };
-        // SAFETY: SSE2 is enabled on every x86-64 target; every row has `n` codes, and every
-        // 16-byte load reads at an offset at most `n - 16`, every 8-byte one at most `n - 8`.
+        use std::arch::x86_64::{_mm_set1_epi8, _mm_setzero_si128};
+        // SAFETY: SSE2 is enabled on every x86-64 target; every row has `n` codes.
         unsafe {
             let (mut lo, mut hi) = (_mm_set1_epi8(-1), _mm_setzero_si128());
             for row in rows {
                 debug_assert_eq!(row.len(), n);
-                let p = row.as_ptr();
-                let load = |k: usize| _mm_loadu_si128(p.add(k) as *const __m128i);
-                if n < 16 {
-                    let half = |k: usize| _mm_loadl_epi64(p.add(k) as *const __m128i);
-                    let v = _mm_unpacklo_epi64(half(0), half(n - 8));
-                    (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
-                    continue;
-                }
-                let mut k = 0;
-                while k + 16 <= n {
-                    let v = load(k);
-                    (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
-                    k += 16;
-                }
-                if k < n {
-                    let v = load(n - 16);
-                    (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
-                }
+                (lo, hi) = fold_run(row.as_ptr(), n, (lo, hi));
             }
             return reduce(lo, hi);
         }
@@ -598,5 +780,130 @@ mod tests {
                 }
             }
         }
+        // Runs of every length to 80 (16 at a time with an overlapping last load, an 8-byte
+        // pair for 8 to 15, one by one below), one after another and several together.
+        for n in 0..=80usize {
+            for start in [0, 1, 7, 301] {
+                let runs = [&codes[start..start + n], &codes[1000 + n..1000 + 2 * n]];
+                let plain = runs.iter().fold((255u8, 0u8), |(lo, hi), run| {
+                    let (l, h) = range_of(run);
+                    (lo.min(l), hi.max(h))
+                });
+                assert_eq!(
+                    ragged_range(runs.into_iter()),
+                    plain,
+                    "n {n}, start {start}"
+                );
+                let short = &codes[2000..2000 + n % 9];
+                let mixed = [runs[0], short, runs[1]];
+                let (l, h) = range_of(short);
+                let plain = (plain.0.min(l), plain.1.max(h));
+                assert_eq!(
+                    ragged_range(mixed.into_iter()),
+                    plain,
+                    "n {n} with {}",
+                    n % 9
+                );
+            }
+        }
+    }
+
+    /// [`CoarseCodes::inner_range`] reads every texel centre at least 10⁻⁶ texels inside the
+    /// triangle on the rows asked for and inside the image, and none outside the triangle,
+    /// against a naive oracle of signed distances to the edges: each centre of a 40 × 40
+    /// image is probed alone (code 0 there, 255 elsewhere) on random triangles that stick out
+    /// of the image, triangles with corners on texel centres and half-texels (edges through
+    /// centres, horizontal and vertical edges on a row or a column of them), both windings,
+    /// and degenerate ones.
+    #[test]
+    fn the_inner_range_reads_the_texel_centres_inside_the_triangle() {
+        const N: i64 = 40;
+        let mut rng = SmallRng::seed_from_u64(7);
+        let mut codes = vec![255u8; (N * N) as usize];
+        let point = |rng: &mut SmallRng| -> glam::DVec2 {
+            match rng.random_range(0..3) {
+                0 => glam::DVec2::new(rng.random_range(-6.0..46.0), rng.random_range(-6.0..46.0)),
+                1 => glam::DVec2::new(
+                    rng.random_range(-6..46) as f64,
+                    rng.random_range(-6..46) as f64,
+                ),
+                _ => glam::DVec2::new(
+                    rng.random_range(-12..92) as f64 / 2.0,
+                    rng.random_range(-12..92) as f64 / 2.0,
+                ),
+            }
+        };
+        let (mut deep, mut outside) = (0, 0);
+        for t in 0..300 {
+            let mut q = [point(&mut rng), point(&mut rng), point(&mut rng)];
+            match t % 10 {
+                // An axis-aligned right triangle (a micro-triangle of a quad), on centres.
+                0 => {
+                    let (a, d) = (q[0].round(), rng.random_range(1..30) as f64);
+                    q = [
+                        a,
+                        a + glam::DVec2::new(d, 0.0),
+                        a + glam::DVec2::new(0.0, d),
+                    ];
+                }
+                // Degenerate: three points on a line.
+                1 => q[2] = q[0] + (q[1] - q[0]) * 0.5,
+                _ => {}
+            }
+            let rows = if t % 3 == 0 {
+                (i64::MIN / 4, i64::MAX / 4)
+            } else {
+                let a = rng.random_range(-8..48);
+                (a, a + rng.random_range(0..20))
+            };
+            let orient = (q[1] - q[0]).perp_dot(q[2] - q[0]).signum();
+            // The least signed distance of `p` to the three edges (positive inside).
+            let depth = |p: glam::DVec2| {
+                (0..3)
+                    .map(|k| {
+                        let (a, b) = (q[k], q[(k + 1) % 3]);
+                        orient * (b - a).perp_dot(p - a) / (b - a).length()
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let codes_of = |codes: &[u8]| -> (u8, u8) {
+                CoarseCodes {
+                    codes,
+                    width: N as usize,
+                    height: N as u32,
+                    wrap_s: Wrap::ClampToEdge,
+                    wrap_t: Wrap::ClampToEdge,
+                    pass_from: 128,
+                    avx2: has_avx2(),
+                }
+                .inner_range(&q, rows, 2e-7)
+            };
+            for y in 0..N {
+                for x in 0..N {
+                    codes[(y * N + x) as usize] = 0;
+                    let (lo, _) = codes_of(&codes);
+                    codes[(y * N + x) as usize] = 255;
+                    let read = lo == 0;
+                    let d = depth(glam::DVec2::new(x as f64, y as f64));
+                    let on_rows = rows.0 <= y && y <= rows.1;
+                    if orient != 0.0 && on_rows && d >= 1e-6 {
+                        assert!(read, "centre ({x}, {y}) inside {q:?} (depth {d}) not read");
+                        deep += 1;
+                    }
+                    if !on_rows || orient == 0.0 || d < 0.0 {
+                        assert!(
+                            !read,
+                            "centre ({x}, {y}) outside {q:?} or rows {rows:?} read"
+                        );
+                        outside += 1;
+                    }
+                }
+            }
+        }
+        // The probes met both cases many times.
+        assert!(
+            deep > 10_000 && outside > 100_000,
+            "{deep} inside, {outside} outside"
+        );
     }
 }

@@ -498,9 +498,11 @@ impl<'a> TriangleBaker<'a> {
             let (depth, index) = (tri.level.get(), tri.index);
             let q = node_corners(p, &tri);
             let leaf = depth == l;
+            // On the coarse walk, which of the four sample points pass (the 4-state lean).
+            let mut passing = 0u8;
             let verdict = match classify {
                 Classifier::Grid(grid, bound) => self.classify(grid, &q, leaf, bound),
-                Classifier::Coarse(codes) => self.classify_coarse(codes, &q, leaf),
+                Classifier::Coarse(codes) => self.classify_coarse(codes, &q, leaf, &mut passing),
             };
             let span = 1usize << (2 * (l - depth));
             let start = index as usize * span - offset;
@@ -509,33 +511,58 @@ impl<'a> TriangleBaker<'a> {
                 Some(Verdict::Transparent) => {
                     out[start..start + span].fill(OpacityState::Transparent)
                 }
-                _ if leaf => {
-                    let codes = match classify {
-                        Classifier::Coarse(codes) => Some(codes),
-                        Classifier::Grid(..) => None,
-                    };
-                    out[start] = self.mixed_state(uvs, &tri, format, codes)
-                }
+                _ if leaf => out[start] = self.lean(classify, &q, passing, uvs, &tri, format),
                 _ => stack.extend((0..4).rev().filter_map(|c| tri.child(c))),
             }
         }
     }
 
-    /// The state of a micro-triangle on which the alpha test changes (or nears the cutoff):
-    /// in 2-state, the side that covers more of its 16 sample points (the centroids of its
-    /// level-2 sub-triangles); in 4-state, unknown, leaning to the side that covers more of 4
-    /// of them (the level-1 sub-triangles' centroids). The lean only matters where a renderer
-    /// forces 2-state on a 4-state map, so 4-state spends a quarter of the samples: this halves
-    /// the cost of a level-8 bake near alpha edges. On the coarse walk (`codes`), each sample
-    /// is first classed from the codes of the square it reads ([`sample_passes`]).
+    /// The state of a micro-triangle `q` (texel space) on which the alpha test changes (or
+    /// nears the cutoff): in 2-state, the side that covers more of its 16 sample points (the
+    /// centroids of its level-2 sub-triangles); in 4-state, unknown, leaning to the side that
+    /// covers more of 4 of them (the level-1 sub-triangles' centroids). The lean only matters
+    /// where a renderer forces 2-state on a 4-state map, so 4-state spends a quarter of the
+    /// samples.
     ///
-    /// [`sample_passes`]: Self::sample_passes
+    /// Under bilinear filtering each sample is read at its texel-space point
+    /// ([`read_sample`](Self::read_sample)) with the walk's square classes: the coarse walk's
+    /// first four are its `passing` bits, already read ([`coarse_samples`](Self::coarse_samples)).
+    /// Otherwise (nearest filtering, no texture) the alpha test runs at the sample's
+    /// f32-interpolated UV ([`mixed_state`](Self::mixed_state)). The two readings differ only
+    /// where a sample's alpha is within rounding (about `2^-20`) of the cutoff. Reading at the
+    /// UV took 12 % of a level-8 bake of the quad's blobs, and 18 % at level 4.
+    fn lean(
+        &self,
+        classify: Classifier,
+        q: &[DVec2; 3],
+        passing: u8,
+        uvs: &[[f32; 2]; 3],
+        tri: &MicroTriangle,
+        format: Format,
+    ) -> OpacityState {
+        let samples = match format {
+            Format::TwoState => &MAJORITY_SAMPLES[..],
+            Format::FourState => &MAJORITY_SAMPLES[..4],
+        };
+        let opaque = match (classify, &self.test.texture) {
+            (Classifier::Coarse(_), Some(texture)) => {
+                passing.count_ones() as usize + self.passing_samples(texture, q, &samples[4..])
+            }
+            (Classifier::Grid(..), Some(texture)) if texture.filter == Filter::Bilinear => {
+                self.passing_samples(texture, q, samples)
+            }
+            _ => return self.mixed_state(uvs, tri, format),
+        };
+        mixed_leaning(2 * opaque >= samples.len(), format)
+    }
+
+    /// [`lean`](Self::lean) at each sample's f32-interpolated UV, by the alpha test itself
+    /// ([`AlphaTest::passes`]): for nearest filtering and for no texture.
     fn mixed_state(
         &self,
         uvs: &[[f32; 2]; 3],
         tri: &MicroTriangle,
         format: Format,
-        codes: Option<&CoarseCodes>,
     ) -> OpacityState {
         let step = 1.0 / tri.level.segments() as f64;
         let c = tri
@@ -554,34 +581,10 @@ impl<'a> TriangleBaker<'a> {
                     sw * c[0][0] + su * c[1][0] + sv * c[2][0],
                     sw * c[0][1] + su * c[1][1] + sv * c[2][1],
                 ];
-                let uv = Self::uv_at(uvs, b);
-                match codes {
-                    Some(codes) => self.sample_passes(codes, uv),
-                    None => self.test.passes(uv),
-                }
+                self.test.passes(Self::uv_at(uvs, b))
             })
             .count();
         mixed_leaning(2 * opaque >= samples.len(), format)
-    }
-
-    /// Whether a hit at `uv` is opaque ([`AlphaTest::passes`]), on a texture whose codes
-    /// qualify for [`CoarseCodes`]: the bilinear square the sampler reads there is first
-    /// classed from its four codes. Four passing codes (values at least `2^-20` above the
-    /// cutoff) blend in f32 to at most a few `2^-24` below their least, so they pass, and
-    /// four failing ones fail; only a mixed square is blended. The same answer for a few
-    /// byte reads where micro-triangles span many squares (at deep levels most samples of
-    /// a mixed micro-triangle fall on mixed squares, so the grid's walk blends directly).
-    #[inline]
-    fn sample_passes(&self, codes: &CoarseCodes, uv: [f32; 2]) -> bool {
-        if let Some(texture) = &self.test.texture {
-            let ((i, j), _) = texture.bilinear_square(uv);
-            match codes.square_class(i, j) {
-                SquareClass::Opaque => return true,
-                SquareClass::Transparent => return false,
-                SquareClass::Mixed => {}
-            }
-        }
-        self.test.passes(uv)
     }
 
     /// The state of every micro-triangle of triangle `p` (texel space) at `level` when each of
@@ -858,33 +861,115 @@ impl<'a> TriangleBaker<'a> {
         q: &[DVec2; 3],
         count: usize,
     ) -> (bool, bool) {
-        const SLACK: f64 = 1e-9;
         let Some(texture) = &self.test.texture else {
             return (false, false);
         };
         let (mut not_opaque, mut not_transparent) = (false, false);
-        for &[u, v] in MAJORITY_SAMPLES.iter().take(count) {
-            let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
-            let (i, j) = (floor(p.x), floor(p.y));
-            match class(i, j) {
-                SquareClass::Opaque => not_transparent = true,
-                SquareClass::Transparent => not_opaque = true,
-                SquareClass::Mixed if texture.filter == Filter::Nearest => return (true, true),
-                SquareClass::Mixed => {
-                    let (c, m) = self.square_corners(texture, i, j);
-                    let (fx, fy) = (p.x - i as f64, p.y - j as f64);
-                    let top = c[0] + (c[1] - c[0]) * fx;
-                    let bottom = c[2] + (c[3] - c[2]) * fx;
-                    let alpha = top + (bottom - top) * fy;
-                    not_opaque |= alpha < self.cutoff + m - SLACK;
-                    not_transparent |= alpha > self.cutoff - m + SLACK;
-                }
-            }
+        for &b in MAJORITY_SAMPLES.iter().take(count) {
+            let reading = self.read_sample(texture, &class, q, b);
+            not_opaque |= reading.not_opaque;
+            not_transparent |= reading.not_transparent;
             if not_opaque && not_transparent {
                 break;
             }
         }
         (not_opaque, not_transparent)
+    }
+
+    /// [`sample_evidence`](Self::sample_evidence)'s first four points on the coarse walk,
+    /// all four read: what they show (`not_opaque`, `not_transparent`) and, as bits `k`,
+    /// which of them pass ([`SampleReading::passes`]), for the 4-state lean of a mixed
+    /// micro-triangle without a second read.
+    fn coarse_samples(&self, codes: &CoarseCodes, q: &[DVec2; 3]) -> (bool, bool, u8) {
+        let Some(texture) = &self.test.texture else {
+            return (false, false, 0);
+        };
+        let (mut not_opaque, mut not_transparent, mut passes) = (false, false, 0u8);
+        for (k, &[u, v]) in MAJORITY_SAMPLES[..4].iter().enumerate() {
+            // As `read_sample`, spelled out: its reading through a struct took 1.5 % more
+            // instructions on the coarse walk.
+            let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
+            let (i, j) = (floor(p.x), floor(p.y));
+            let pass = match codes.square_class(i, j) {
+                SquareClass::Opaque => {
+                    not_transparent = true;
+                    true
+                }
+                SquareClass::Transparent => {
+                    not_opaque = true;
+                    false
+                }
+                SquareClass::Mixed => {
+                    let reading = self.mixed_sample(texture, p, (i, j));
+                    not_opaque |= reading.not_opaque;
+                    not_transparent |= reading.not_transparent;
+                    reading.passes
+                }
+            };
+            passes |= (pass as u8) << k;
+        }
+        (not_opaque, not_transparent, passes)
+    }
+
+    /// How many of `samples` (barycentric points of triangle `q`, texel space) pass the
+    /// alpha test under bilinear filtering, as [`SampleReading::passes`] has it: the exact
+    /// (f64) bilinear alpha at the point at least the cutoff. Four texel reads a point.
+    fn passing_samples(
+        &self,
+        texture: &AlphaTexture,
+        q: &[DVec2; 3],
+        samples: &[[f64; 2]],
+    ) -> usize {
+        samples
+            .iter()
+            .filter(|&&[u, v]| {
+                let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
+                let (i, j) = (floor(p.x), floor(p.y));
+                let c = texture.texel_block(i, j).map(f64::from);
+                blend(c, p - DVec2::new(i as f64, j as f64)) >= self.cutoff
+            })
+            .count()
+    }
+
+    /// What the bilinear alpha shows at barycentric point `[u, v]` of triangle `q` (texel
+    /// space), with squares classed by `class`: a point on a surely opaque square passes and
+    /// shows a square the walk visits not transparent, on a surely transparent one fails and
+    /// shows one not opaque; on a mixed square, the exact (f64) bilinear alpha there against
+    /// the cutoff and its margins. A slack of 10⁻⁹ keeps f64 rounding from deciding the
+    /// evidence; under nearest filtering a mixed square shows both (the walk calls any
+    /// mixed square it meets mixed) and `passes` is not read.
+    #[inline(always)]
+    fn read_sample(
+        &self,
+        texture: &AlphaTexture,
+        class: &impl Fn(i64, i64) -> SquareClass,
+        q: &[DVec2; 3],
+        [u, v]: [f64; 2],
+    ) -> SampleReading {
+        let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
+        let (i, j) = (floor(p.x), floor(p.y));
+        match class(i, j) {
+            SquareClass::Opaque => SampleReading::new(false, true, true),
+            SquareClass::Transparent => SampleReading::new(true, false, false),
+            SquareClass::Mixed if texture.filter == Filter::Nearest => {
+                SampleReading::new(true, true, false)
+            }
+            SquareClass::Mixed => self.mixed_sample(texture, p, (i, j)),
+        }
+    }
+
+    /// [`read_sample`](Self::read_sample) at point `p` on mixed square `(i, j)` under
+    /// bilinear filtering: the exact (f64) bilinear alpha against the cutoff and its margins.
+    #[inline(always)]
+    fn mixed_sample(&self, texture: &AlphaTexture, p: DVec2, (i, j): (i64, i64)) -> SampleReading {
+        const SLACK: f64 = 1e-9;
+        let (c, m) = self.square_corners(texture, i, j);
+        let alpha = blend(c, p - DVec2::new(i as f64, j as f64));
+        SampleReading::new(
+            alpha < self.cutoff + m - SLACK,
+            alpha > self.cutoff - m + SLACK,
+            alpha >= self.cutoff,
+        )
     }
 
     /// Whether the squares that lie wholly inside triangle `q` (inside an inscribed
@@ -1096,24 +1181,34 @@ impl<'a> TriangleBaker<'a> {
     /// with no work bound.
     ///
     /// 1. Four sample points (the first of [`samples_mixed`](Self::samples_mixed)'s), each
-    ///    square classed from its corners: mixed when they show a square that is not opaque
-    ///    and one that is not transparent. What they show counts as seen by the walk (their
-    ///    squares are among those it visits).
+    ///    square classed from its corners ([`coarse_samples`](Self::coarse_samples)): mixed
+    ///    when they show a square that is not opaque and one that is not transparent. What
+    ///    they show counts as seen by the walk (their squares are among those it visits).
+    ///    Which of them pass goes to `passing`: a mixed micro-triangle's 4-state lean
+    ///    ([`lean`](Self::lean)).
     /// 2. Bands of [`COARSE_BAND_ROWS`] rows of squares: the lowest and highest code of the
     ///    block of texels under the band's strip of `q` ([`StripExtents`], a superset of the
     ///    rows' runs) proves every square the walk visits in the band opaque or transparent
     ///    ([`CoarseCodes::block_range`]).
     /// 3. A band that neither proves splits a node (`None`). In a micro-triangle, a band at
-    ///    least four times as wide as it is tall first reads the texel centres inside `q` on
-    ///    its rows (`inner_evidence`: a passing one proves `q` not transparent, a failing one
-    ///    not opaque, which with the samples' evidence usually proves it mixed at once); one
-    ///    still open is split into bands of a quarter the rows, and those of one row are
-    ///    walked, 64 squares' classes at once, the mixed ones clipped
-    ///    ([`coarse_bands`](Self::coarse_bands)). The level-4 blobs of `bench bake --peer`
-    ///    took 1.53 M instructions so, against 1.75 M without the centres (`769aaec`).
-    fn classify_coarse(&self, codes: &CoarseCodes, q: &[DVec2; 3], leaf: bool) -> Option<Verdict> {
-        let (not_opaque, not_transparent) =
-            self.sample_evidence(|i, j| codes.square_class(i, j), q, 4);
+    ///    least four times as wide as it is tall first reads every texel centre inside `q` on
+    ///    its rows ([`CoarseCodes::inner_range`]: a texel centre's alpha is its texel's, so a
+    ///    passing one proves `q` not transparent, a failing one not opaque, which with the
+    ///    samples' evidence usually proves it mixed at once); one still open is split into
+    ///    bands of a quarter the rows, and those of one row are walked, 64 squares' classes
+    ///    at once, the mixed ones clipped ([`coarse_bands`](Self::coarse_bands)). The
+    ///    level-4 blobs of `bench bake --peer` took 1.35 M instructions so; 1.50 M with the
+    ///    samples read again for the lean, 1.53 M with the centres of one rectangle per band
+    ///    instead of each row's run (`fc01385`), 1.75 M without the centres (`4dfeb3a`).
+    fn classify_coarse(
+        &self,
+        codes: &CoarseCodes,
+        q: &[DVec2; 3],
+        leaf: bool,
+        passing: &mut u8,
+    ) -> Option<Verdict> {
+        let (not_opaque, not_transparent, passes) = self.coarse_samples(codes, q);
+        *passing = passes;
         if not_opaque && not_transparent {
             return Some(Verdict::Mixed);
         }
@@ -1161,7 +1256,8 @@ impl<'a> TriangleBaker<'a> {
                 } else if !leaf {
                     return None;
                 } else if columns.1 - columns.0 >= 4 * (j1 - j0 + 1) && {
-                    let (fails, passes) = inner_evidence(codes, q, strips, (j0, j1 + 1));
+                    let (l, h) = codes.inner_range(q, (j0, j1 + 1), 2.0 * strips.slack());
+                    let (fails, passes) = ((l as u16) < pass_from, h as u16 >= pass_from);
                     seen.0 |= passes;
                     seen.1 |= fails;
                     seen.0 && seen.1
@@ -1327,37 +1423,13 @@ impl<'a> TriangleBaker<'a> {
     }
 }
 
-/// What the texel centres inside triangle `q` on texel rows `rows` show:
-/// `(a failing code, a passing code)` among them. A texel centre's alpha is its texel's, and
-/// every code passes or fails with margin, so a failing one inside `q` proves it not opaque,
-/// a passing one not transparent. The centres read are those between `q`'s slices at both
-/// ends of the rows (for a convex `q` they lie inside it on every row between), shrunk by
-/// twice the strips' widening. One block read, a subset of the band's.
-fn inner_evidence(
-    codes: &CoarseCodes,
-    q: &[DVec2; 3],
-    strips: &StripExtents,
-    rows: (i64, i64),
-) -> (bool, bool) {
-    let (lo, hi) = bounds(q);
-    let (ya, yb) = (rows.0.max(-floor(-lo.y)), rows.1.min(floor(hi.y)));
-    if ya > yb {
-        return (false, false);
-    }
-    let (Some((a0, a1)), Some((b0, b1))) = (
-        strips.extent(ya as f64, ya as f64),
-        strips.extent(yb as f64, yb as f64),
-    ) else {
-        return (false, false);
-    };
-    let hair = 2.0 * strips.slack();
-    let (x0, x1) = (-floor(-(a0.max(b0) + hair)), floor(a1.min(b1) - hair));
-    if x0 > x1 {
-        return (false, false);
-    }
-    let (l, h) = codes.block_range((ya, yb), (x0, x1));
-    let t = codes.pass_from();
-    ((l as u16) < t, h as u16 >= t)
+/// The bilinear blend of a square's corner values `c` (in [`Bilinear::new`]'s order) at
+/// offset `f` from its lower corner, in f64.
+#[inline(always)]
+fn blend(c: [f64; 4], f: DVec2) -> f64 {
+    let top = c[0] + (c[1] - c[0]) * f.x;
+    let bottom = c[2] + (c[3] - c[2]) * f.x;
+    top + (bottom - top) * f.y
 }
 
 /// Texel-space corners of micro-triangle `tri` of the triangle `p` (barycentric interpolation
@@ -1372,6 +1444,30 @@ fn node_corners(p: &[DVec2; 3], tri: &MicroTriangle) -> [DVec2; 3] {
 
 fn bounds(q: &[DVec2; 3]) -> (DVec2, DVec2) {
     (q[0].min(q[1]).min(q[2]), q[0].max(q[1]).max(q[2]))
+}
+
+/// What one sample point shows ([`TriangleBaker::read_sample`]).
+#[derive(Clone, Copy)]
+struct SampleReading {
+    /// A square the walk visits is not surely opaque.
+    not_opaque: bool,
+    /// A square the walk visits is not surely transparent.
+    not_transparent: bool,
+    /// The alpha test passes at the point, as the exact bilinear alpha at its texel-space
+    /// point has it (the sampler's f32 value at the f32-interpolated UV differs from that
+    /// only within its rounding, far inside the margins): the lean of a mixed micro-triangle.
+    passes: bool,
+}
+
+impl SampleReading {
+    #[inline(always)]
+    fn new(not_opaque: bool, not_transparent: bool, passes: bool) -> SampleReading {
+        SampleReading {
+            not_opaque,
+            not_transparent,
+            passes,
+        }
+    }
 }
 
 /// What a walk has seen so far of one micro-triangle.
@@ -1597,6 +1693,79 @@ mod tests {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// A mixed micro-triangle's lean, read at its samples' texel-space points (on the coarse
+    /// walk from the four samples it already read), is the alpha test's at their UVs
+    /// ([`TriangleBaker::mixed_state`]) wherever no sample's alpha is within 10⁻⁵ of the
+    /// cutoff: 2- and 4-state, on the coarse walk and on the grid's, on a wavy ramp where
+    /// many samples fall on mixed squares.
+    #[test]
+    fn the_lean_is_the_alpha_tests_at_the_samples() {
+        let n = 256;
+        let codes = wavy_edge(n, 40.0, 9.0, 6.0);
+        let values: [f32; 256] = std::array::from_fn(|c| c as f32 / 255.0);
+        let texels = Texels::Unorm8 {
+            codes: &codes,
+            values: &values,
+        };
+        let wraps = (
+            crate::micromap::alpha::Wrap::ClampToEdge,
+            crate::micromap::alpha::Wrap::ClampToEdge,
+        );
+        let test = square_test(n, texels, wraps, Filter::Bilinear);
+        let baker = TriangleBaker::new(test, 1.0);
+        baker.prepare().unwrap();
+        let near_cutoff = |uvs: &[[f32; 2]; 3], tri: &MicroTriangle, format: Format| {
+            let step = 1.0 / tri.level.segments() as f64;
+            let c = tri
+                .corners
+                .map(|k| [k[0] as f64 * step, k[1] as f64 * step]);
+            let count = if format == Format::TwoState { 16 } else { 4 };
+            MAJORITY_SAMPLES[..count].iter().any(|&[su, sv]| {
+                let sw = 1.0 - su - sv;
+                let b = [
+                    sw * c[0][0] + su * c[1][0] + sv * c[2][0],
+                    sw * c[0][1] + su * c[1][1] + sv * c[2][1],
+                ];
+                (test.alpha_at(TriangleBaker::uv_at(uvs, b)) - 0.5).abs() < 1e-5
+            })
+        };
+        let (mut compared, mut excused) = (0, 0);
+        let mut paths = [false; 2];
+        for uvs in [
+            [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+            [[1.0, 1.0], [0.0, 1.0], [1.0, 0.0]],
+            [[0.1, 0.05], [0.93, 0.2], [0.3, 0.97]],
+        ] {
+            for l in 2..=7 {
+                let level = Level::new(l).unwrap();
+                paths[baker.needs_grid(uvs, level) as usize] = true;
+                let four = baker.bake(uvs, level, Format::FourState, Mode::Exact);
+                let two = baker.bake(uvs, level, Format::TwoState, Mode::Exact);
+                for (index, state) in four.iter().enumerate() {
+                    if state.is_known() {
+                        continue;
+                    }
+                    let tri = MicroTriangle::from_index(index as u32, level).unwrap();
+                    for (format, got) in
+                        [(Format::FourState, *state), (Format::TwoState, two[index])]
+                    {
+                        compared += 1;
+                        if got != baker.mixed_state(&uvs, &tri, format) {
+                            assert!(
+                                near_cutoff(&uvs, &tri, format),
+                                "level {l}, micro-triangle {index} ({format:?}): {got:?}"
+                            );
+                            excused += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(paths, [true, true], "both walks ran");
+        eprintln!("{compared} leans compared, {excused} differing with a sample at the cutoff");
+        assert!(compared > 2000, "{compared} leans compared");
+    }
+
     /// The 16 sample points are the centroids of the level-2 micro-triangles, decoded from
     /// their bird-curve indices, bit for bit: the four level-1 centroids (the middle children
     /// 1, 5, 9, 13) first, then every other index once, in order.
@@ -1781,10 +1950,10 @@ mod tests {
                 let q = triangle_near_lines(&mut rng, -30.0..126.0, 1.0..60.0);
                 let (_, rows) = baker.grown_box(&q);
                 let want = exhaustive_walk(&baker, &grid, &q, rows);
-                let got = baker.classify_coarse(&codes, &q, true);
+                let got = baker.classify_coarse(&codes, &q, true, &mut 0);
                 assert_eq!(got, Some(want), "{wrap_s:?} {wrap_t:?}: {q:?}");
                 verdicts[want as usize] += 1;
-                match baker.classify_coarse(&codes, &q, false) {
+                match baker.classify_coarse(&codes, &q, false, &mut 0) {
                     Some(v @ (Verdict::Opaque | Verdict::Transparent)) => {
                         assert_eq!(v, want, "inner node, {wrap_s:?} {wrap_t:?}: {q:?}");
                         inner_uniform += 1;
