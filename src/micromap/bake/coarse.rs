@@ -44,6 +44,9 @@ pub(crate) struct CoarseCodes<'t> {
     avx2: bool,
 }
 
+/// The rows of texel centres that [`CoarseCodes::inner_range`] reads as one rectangle.
+const INNER_GROUP_ROWS: i64 = 8;
+
 impl<'t> CoarseCodes<'t> {
     /// `texture` read as codes against `cutoff ± margin`, when it qualifies (see the type);
     /// `None` otherwise (then only the square grid classifies it). 256 codes × 4 class
@@ -198,13 +201,18 @@ impl<'t> CoarseCodes<'t> {
         }
     }
 
-    /// The lowest and highest code of the texel centres (integer points of texel space)
-    /// that lie inside triangle `q` shrunk by `hair`, on texel rows `rows` inside the image,
-    /// `(255, 0)` when there are none: row by row, each row's run of centres between the
-    /// triangle's left and right edges at that row ([`InnerRuns`]), read by overlapping
-    /// 16-code loads folded into one minimum and maximum and reduced once. Centres outside
-    /// the image are left out (a subset: what this proves holds on the full set). About
-    /// `20 + 3·⌈n/16⌉` instructions a row of `n` centres.
+    /// The lowest and highest code of texel centres (integer points of texel space) inside
+    /// triangle `q` shrunk by `hair`, on texel rows `rows` inside the image, `(255, 0)` when
+    /// there are none. The rows are taken [`INNER_GROUP_ROWS`] at a time, each group as the
+    /// rectangle of centres between the triangle's left and right edges at both its end rows
+    /// ([`InnerRuns`]; a triangle's left edge is convex in y and its right edge concave, so
+    /// that range lies inside the triangle on every row between), one strided block read
+    /// each ([`rows_range`](Self::rows_range)): the centres near the slanted edges are left
+    /// out, as are those outside the image (a subset: what it proves holds on the full set).
+    /// About a block read per 8 rows; reading each row's own run instead took 2-5 % more
+    /// instructions at levels 4-7 (the bounds and the rounding on every row).
+    ///
+    /// Out of line: inlined into the band walk, levels 4-7 took 1-4 % more instructions.
     #[inline(never)]
     pub(crate) fn inner_range(
         &self,
@@ -222,9 +230,14 @@ impl<'t> CoarseCodes<'t> {
         );
         let w = self.width;
         let wf = w as f64;
-        let codes = &self.codes;
-        let runs = (ya..=yb).filter_map(move |y| {
-            let (l, r) = runs.bounds(y as f64);
+        let mut range = (255u8, 0u8);
+        let mut y0 = ya;
+        while y0 <= yb {
+            let y1 = yb.min(y0 + INNER_GROUP_ROWS - 1);
+            let (la, ra) = runs.bounds(y0 as f64);
+            let (lb, rb) = runs.bounds(y1 as f64);
+            let l = if la > lb { la } else { lb };
+            let r = if ra < rb { ra } else { rb };
             // ceil(l) and floor(r) clamped to the image's columns: from values clamped to
             // [0, w] and [-1, w - 1], so truncation (after a shift by one) rounds them.
             let l = if l > 0.0 { l } else { 0.0 };
@@ -239,13 +252,14 @@ impl<'t> CoarseCodes<'t> {
                 )
             };
             let x0 = t + ((t as f64) < l) as i64;
-            (x0 < u).then(|| {
-                let row = y as usize * w;
-                // SAFETY: 0 <= x0 < u <= w, and row y is inside the image.
-                unsafe { codes.get_unchecked(row + x0 as usize..row + u as usize) }
-            })
-        });
-        ragged_range(runs)
+            if x0 < u {
+                let first = y0 as usize * w + x0 as usize;
+                let (lo, hi) = self.rows_range(first, (y1 - y0 + 1) as usize, (u - x0) as usize);
+                range = (range.0.min(lo), range.1.max(hi));
+            }
+            y0 = y1 + 1;
+        }
+        range
     }
 
     /// The code threshold: codes `>=` it pass with margin, the others fail with margin.
@@ -339,11 +353,11 @@ impl StripExtents {
     }
 }
 
-/// The integer points inside a triangle, row by row: the triangle as the intersection of
-/// its edges' half-planes, each edge bounding x from the left or from the right at every y
-/// (its line's x there), so a row's run is the greatest left bound to the least right one,
-/// each pulled in by a hair (far above the rounding of a line's x). Horizontal edges bound
-/// only y, which [`rows`](Self::rows) applies. Three multiply-adds and two rounds a row.
+/// A triangle's x range at each height: the triangle as the intersection of its edges'
+/// half-planes, each edge bounding x from the left or from the right at every y (its line's
+/// x there), so the range is the greatest left bound to the least right one, each pulled in
+/// by a hair (far above the rounding of a line's x). Horizontal edges bound only y, which
+/// [`rows`](Self::rows) applies. Four multiply-adds a height.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct InnerRuns {
     /// The lines bounding x from the left and from the right: `(x at y = 0, dx/dy)`, the
@@ -415,39 +429,6 @@ impl InnerRuns {
         let r = if r0 < r1 { r0 } else { r1 };
         (l + self.hair, r - self.hair)
     }
-}
-
-/// The lowest and highest code of runs of any lengths (`(255, 0)` when there are none): on
-/// x86-64, 16 codes a load (the last load of a run overlapping the one before), 8 below 16,
-/// one by one below 8, folded into one minimum and maximum and reduced once.
-#[inline]
-fn ragged_range<'r>(runs: impl Iterator<Item = &'r [u8]>) -> (u8, u8) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_set1_epi8, _mm_setzero_si128};
-        let (mut small_lo, mut small_hi) = (255u8, 0u8);
-        // SAFETY: SSE2 is enabled on every x86-64 target; each run of 8 codes or more is
-        // read within its own `n` codes.
-        unsafe {
-            let (mut lo, mut hi) = (_mm_set1_epi8(-1), _mm_setzero_si128());
-            for run in runs {
-                if run.len() < 8 {
-                    for &c in run {
-                        (small_lo, small_hi) = (small_lo.min(c), small_hi.max(c));
-                    }
-                    continue;
-                }
-                (lo, hi) = fold_run(run.as_ptr(), run.len(), (lo, hi));
-            }
-            let (l, h) = reduce(lo, hi);
-            (l.min(small_lo), h.max(small_hi))
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    runs.fold((255, 0), |(lo, hi), run| {
-        let (l, m) = range_of(run);
-        (lo.min(l), hi.max(m))
-    })
 }
 
 /// The lowest and highest of `codes` (`(255, 0)` when empty), one by one: rows of fewer
@@ -780,41 +761,16 @@ mod tests {
                 }
             }
         }
-        // Runs of every length to 80 (16 at a time with an overlapping last load, an 8-byte
-        // pair for 8 to 15, one by one below), one after another and several together.
-        for n in 0..=80usize {
-            for start in [0, 1, 7, 301] {
-                let runs = [&codes[start..start + n], &codes[1000 + n..1000 + 2 * n]];
-                let plain = runs.iter().fold((255u8, 0u8), |(lo, hi), run| {
-                    let (l, h) = range_of(run);
-                    (lo.min(l), hi.max(h))
-                });
-                assert_eq!(
-                    ragged_range(runs.into_iter()),
-                    plain,
-                    "n {n}, start {start}"
-                );
-                let short = &codes[2000..2000 + n % 9];
-                let mixed = [runs[0], short, runs[1]];
-                let (l, h) = range_of(short);
-                let plain = (plain.0.min(l), plain.1.max(h));
-                assert_eq!(
-                    ragged_range(mixed.into_iter()),
-                    plain,
-                    "n {n} with {}",
-                    n % 9
-                );
-            }
-        }
     }
 
-    /// [`CoarseCodes::inner_range`] reads every texel centre at least 10⁻⁶ texels inside the
-    /// triangle on the rows asked for and inside the image, and none outside the triangle,
-    /// against a naive oracle of signed distances to the edges: each centre of a 40 × 40
-    /// image is probed alone (code 0 there, 255 elsewhere) on random triangles that stick out
-    /// of the image, triangles with corners on texel centres and half-texels (edges through
-    /// centres, horizontal and vertical edges on a row or a column of them), both windings,
-    /// and degenerate ones.
+    /// [`CoarseCodes::inner_range`] reads no texel centre outside the triangle, the rows asked
+    /// for or the image, and every centre whose column stays at least 10⁻⁶ texels inside the
+    /// triangle over the rows around it that one group can span (so both ends of its group
+    /// hold it), against a naive oracle of signed distances to the edges: each centre of a
+    /// 40 × 40 image is probed alone (code 0 there, 255 elsewhere) on random triangles that
+    /// stick out of the image, triangles with corners on texel centres and half-texels (edges
+    /// through centres, horizontal and vertical edges on a row or a column of them), both
+    /// windings, and degenerate ones.
     #[test]
     fn the_inner_range_reads_the_texel_centres_inside_the_triangle() {
         const N: i64 = 40;
@@ -886,7 +842,12 @@ mod tests {
                     let read = lo == 0;
                     let d = depth(glam::DVec2::new(x as f64, y as f64));
                     let on_rows = rows.0 <= y && y <= rows.1;
-                    if orient != 0.0 && on_rows && d >= 1e-6 {
+                    let span = (y - INNER_GROUP_ROWS + 1).max(rows.0).max(0)
+                        ..=(y + INNER_GROUP_ROWS - 1).min(rows.1).min(N - 1);
+                    let column_inside = span
+                        .clone()
+                        .all(|v| depth(glam::DVec2::new(x as f64, v as f64)) >= 1e-6);
+                    if orient != 0.0 && on_rows && column_inside {
                         assert!(read, "centre ({x}, {y}) inside {q:?} (depth {d}) not read");
                         deep += 1;
                     }
@@ -902,7 +863,7 @@ mod tests {
         }
         // The probes met both cases many times.
         assert!(
-            deep > 10_000 && outside > 100_000,
+            deep > 3_000 && outside > 100_000,
             "{deep} inside, {outside} outside"
         );
     }

@@ -100,6 +100,14 @@ const COARSE_MAX_SQUARES: u64 = 1 << 16;
 /// and 1.47 M with 128; splitting by 2 or 8 instead of 4 took more).
 const COARSE_BAND_ROWS: i64 = 32;
 
+/// The least width, in squares, of a micro-triangle's grown box from which the coarse walk
+/// reads the texel centres inside it on its undecided bands at least twice as wide as tall
+/// ([`CoarseCodes::inner_range`]): on narrower ones (a 1024² texture from level 6) the
+/// centres seldom prove what the bands do not. Level 4-7 blobs of `bench bake --peer`:
+/// 1.24 / 4.73 / 11.97 / 31.96 M instructions so; with centres read at every band four
+/// times as wide as tall, whatever the width, 1.28 / 4.68 / 12.09 / 33.08 M.
+const COARSE_CENTRES_WIDTH: i64 = 32;
+
 /// The alpha test of one material, prepared for baking many triangles.
 ///
 /// Classification is conservative against the f32 alpha test that a hit shader runs
@@ -1190,16 +1198,17 @@ impl<'a> TriangleBaker<'a> {
     ///    block of texels under the band's strip of `q` ([`StripExtents`], a superset of the
     ///    rows' runs) proves every square the walk visits in the band opaque or transparent
     ///    ([`CoarseCodes::block_range`]).
-    /// 3. A band that neither proves splits a node (`None`). In a micro-triangle, a band at
-    ///    least four times as wide as it is tall first reads every texel centre inside `q` on
-    ///    its rows ([`CoarseCodes::inner_range`]: a texel centre's alpha is its texel's, so a
-    ///    passing one proves `q` not transparent, a failing one not opaque, which with the
-    ///    samples' evidence usually proves it mixed at once); one still open is split into
-    ///    bands of a quarter the rows, and those of one row are walked, 64 squares' classes
-    ///    at once, the mixed ones clipped ([`coarse_bands`](Self::coarse_bands)). The
-    ///    level-4 blobs of `bench bake --peer` took 1.35 M instructions so; 1.50 M with the
-    ///    samples read again for the lean, 1.53 M with the centres of one rectangle per band
-    ///    instead of each row's run (`fc01385`), 1.75 M without the centres (`4dfeb3a`).
+    /// 3. A band that neither proves splits a node (`None`). In a micro-triangle at least
+    ///    [`COARSE_CENTRES_WIDTH`] squares across, a band at least twice as wide as it is tall
+    ///    first reads texel centres inside `q` on its rows ([`CoarseCodes::inner_range`]: a
+    ///    texel centre's alpha is its texel's, so a passing one proves `q` not transparent, a
+    ///    failing one not opaque, which with the samples' evidence usually proves it mixed at
+    ///    once); one still open is split into bands of a quarter the rows, and those of one
+    ///    row are walked, 64 squares' classes at once, the mixed ones clipped
+    ///    ([`coarse_bands`](Self::coarse_bands)). The level-4 blobs of `bench bake --peer`
+    ///    took 1.24 M instructions so. With the samples read again for the lean and the
+    ///    centres of one rectangle per band four times as wide as tall, 1.51 M (`fc01385`);
+    ///    without the centres, 1.75 M (`4dfeb3a`).
     fn classify_coarse(
         &self,
         codes: &CoarseCodes,
@@ -1212,11 +1221,13 @@ impl<'a> TriangleBaker<'a> {
         if not_opaque && not_transparent {
             return Some(Verdict::Mixed);
         }
-        let (_, rows) = self.grown_box(q);
+        let (columns, rows) = self.grown_box(q);
         let strips = StripExtents::new(q);
         // What the samples showed is what the walk would see of their squares.
         let mut seen = (not_transparent, not_opaque);
-        match self.coarse_bands(codes, q, &strips, rows, COARSE_BAND_ROWS, leaf, &mut seen) {
+        let centres = leaf && columns.1 - columns.0 >= COARSE_CENTRES_WIDTH;
+        let node = (leaf, centres);
+        match self.coarse_bands(codes, q, &strips, rows, COARSE_BAND_ROWS, node, &mut seen) {
             None => None,
             Some(true) => Some(Verdict::Mixed),
             Some(false) => Some(verdict_of(seen.0, seen.1)),
@@ -1238,7 +1249,7 @@ impl<'a> TriangleBaker<'a> {
         strips: &StripExtents,
         rows: (i64, i64),
         band: i64,
-        leaf: bool,
+        (leaf, centres): (bool, bool),
         seen: &mut (bool, bool),
     ) -> Option<bool> {
         let eps = self.position_margin;
@@ -1255,7 +1266,7 @@ impl<'a> TriangleBaker<'a> {
                     seen.1 = true;
                 } else if !leaf {
                     return None;
-                } else if columns.1 - columns.0 >= 4 * (j1 - j0 + 1) && {
+                } else if centres && columns.1 - columns.0 >= 2 * (j1 - j0 + 1) && {
                     let (l, h) = codes.inner_range(q, (j0, j1 + 1), 2.0 * strips.slack());
                     let (fails, passes) = ((l as u16) < pass_from, h as u16 >= pass_from);
                     seen.0 |= passes;
@@ -1264,7 +1275,8 @@ impl<'a> TriangleBaker<'a> {
                 } {
                     return Some(true);
                 } else if band >= 4 {
-                    if self.coarse_bands(codes, q, strips, (j0, j1), band / 4, leaf, seen)? {
+                    let node = (leaf, centres);
+                    if self.coarse_bands(codes, q, strips, (j0, j1), band / 4, node, seen)? {
                         return Some(true);
                     }
                 } else if self.walk_coarse(codes, q, (j0, j1), (&mut seen.0, &mut seen.1)) {
