@@ -205,14 +205,15 @@ impl<'t> CoarseCodes<'t> {
     /// triangle `q` shrunk by `hair`, on texel rows `rows` inside the image, `(255, 0)` when
     /// there are none. The rows are taken [`INNER_GROUP_ROWS`] at a time, each group as the
     /// rectangle of centres between the triangle's left and right edges at both its end rows
-    /// ([`InnerRuns`]; a triangle's left edge is convex in y and its right edge concave, so
+    /// ([`EdgeLines`]; a triangle's left edge is convex in y and its right edge concave, so
     /// that range lies inside the triangle on every row between), one strided block read
     /// each ([`rows_range`](Self::rows_range)): the centres near the slanted edges are left
     /// out, as are those outside the image (a subset: what it proves holds on the full set).
-    /// About a block read per 8 rows; reading each row's own run instead took 2-5 % more
-    /// instructions at levels 4-7 (the bounds and the rounding on every row).
+    /// About a block read per 8 rows. Reading each row's own run instead took up to 3.6 % more
+    /// instructions at levels 4 and 5 of `bench bake --peer`'s quad (the bounds and the
+    /// rounding on every row) and 0.5 % fewer at 6 and 7.
     ///
-    /// Out of line: inlined into the band walk, levels 4-7 took 1-4 % more instructions.
+    /// Out of line: inlined into the band walk, levels 4-7 took 2-7 % more instructions.
     #[inline(never)]
     pub(crate) fn inner_range(
         &self,
@@ -220,7 +221,7 @@ impl<'t> CoarseCodes<'t> {
         rows: (i64, i64),
         hair: f64,
     ) -> (u8, u8) {
-        let Some(runs) = InnerRuns::new(q, hair) else {
+        let Some(runs) = EdgeLines::new(q, hair) else {
             return (255, 0);
         };
         let (ya, yb) = runs.rows();
@@ -359,7 +360,7 @@ impl StripExtents {
 /// by a hair (far above the rounding of a line's x). Horizontal edges bound only y, which
 /// [`rows`](Self::rows) applies. Four multiply-adds a height.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct InnerRuns {
+pub(crate) struct EdgeLines {
     /// The lines bounding x from the left and from the right: `(x at y = 0, dx/dy)`, the
     /// second a copy of the first where one edge bounds that side.
     left: [(f64, f64); 2],
@@ -369,9 +370,9 @@ pub(crate) struct InnerRuns {
     hair: f64,
 }
 
-impl InnerRuns {
+impl EdgeLines {
     /// `None` for a degenerate (or non-finite) triangle.
-    pub(crate) fn new(q: &[glam::DVec2; 3], hair: f64) -> Option<InnerRuns> {
+    pub(crate) fn new(q: &[glam::DVec2; 3], hair: f64) -> Option<EdgeLines> {
         let orient = (q[1] - q[0]).perp_dot(q[2] - q[0]);
         if !(orient != 0.0 && orient.is_finite()) {
             return None;
@@ -405,7 +406,7 @@ impl InnerRuns {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
                 (lo.min(p.y), hi.max(p.y))
             });
-        Some(InnerRuns {
+        Some(EdgeLines {
             left,
             right,
             ys: (lo + hair, hi - hair),

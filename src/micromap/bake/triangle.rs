@@ -532,13 +532,15 @@ impl<'a> TriangleBaker<'a> {
     /// where a renderer forces 2-state on a 4-state map, so 4-state spends a quarter of the
     /// samples.
     ///
-    /// Under bilinear filtering each sample is read at its texel-space point
-    /// ([`read_sample`](Self::read_sample)) with the walk's square classes: the coarse walk's
-    /// first four are its `passing` bits, already read ([`coarse_samples`](Self::coarse_samples)).
-    /// Otherwise (nearest filtering, no texture) the alpha test runs at the sample's
-    /// f32-interpolated UV ([`mixed_state`](Self::mixed_state)). The two readings differ only
-    /// where a sample's alpha is within rounding (about `2^-20`) of the cutoff. Reading at the
-    /// UV took 12 % of a level-8 bake of the quad's blobs, and 18 % at level 4.
+    /// Under bilinear filtering a sample passes where the exact (f64) bilinear alpha at its
+    /// texel-space point reaches the cutoff ([`passing_samples`](Self::passing_samples)); on
+    /// the coarse walk the first four are its `passing` bits, already read with its proofs
+    /// ([`coarse_samples`](Self::coarse_samples)). Otherwise (nearest filtering, no texture)
+    /// the alpha test runs at the sample's f32-interpolated UV
+    /// ([`mixed_state`](Self::mixed_state)). The two readings differ only where a sample's
+    /// alpha is within the f32 evaluation's error of the cutoff (what the bake's margins
+    /// allow for). Reading at the UV took 12 % of a level-8 bake of the quad's blobs, and 17 %
+    /// of a level-4 one, where the samples had already been read.
     fn lean(
         &self,
         classify: Classifier,
@@ -1465,9 +1467,10 @@ struct SampleReading {
     not_opaque: bool,
     /// A square the walk visits is not surely transparent.
     not_transparent: bool,
-    /// The alpha test passes at the point, as the exact bilinear alpha at its texel-space
-    /// point has it (the sampler's f32 value at the f32-interpolated UV differs from that
-    /// only within its rounding, far inside the margins): the lean of a mixed micro-triangle.
+    /// The alpha test passes at the point, as the exact (f64) bilinear alpha at its
+    /// texel-space point has it (the sampler's f32 value at the f32-interpolated UV differs
+    /// from that by rounding alone, so the two disagree only that near the cutoff): what a
+    /// mixed micro-triangle's lean counts.
     passes: bool,
 }
 
