@@ -102,10 +102,12 @@ const COARSE_BAND_ROWS: i64 = 32;
 
 /// The least width, in squares, of a micro-triangle's grown box from which the coarse walk
 /// reads the texel centres inside it on its undecided bands at least twice as wide as tall
-/// ([`CoarseCodes::inner_range`]): on narrower ones (a 1024² texture from level 6) the
-/// centres seldom prove what the bands do not. Level 4-7 blobs of `bench bake --peer`:
-/// 1.24 / 4.73 / 11.97 / 31.96 M instructions so; with centres read at every band four
-/// times as wide as tall, whatever the width, 1.28 / 4.68 / 12.09 / 33.08 M.
+/// ([`CoarseCodes::inner_range`]) and splits an undecided band into bands of a quarter the
+/// rows. On narrower ones (a 1024² texture from level 6) the centres seldom prove what the
+/// bands do not, and an undecided band goes straight to bands of 2 rows. Level 4-7 blobs of
+/// `bench bake --peer`: 1.24 / 4.74 / 11.77 / 30.11 M instructions so; with narrow ones
+/// split by quarters too, 1.24 / 4.73 / 11.97 / 31.96 M; with centres read at every band
+/// four times as wide as tall, whatever the width, 1.28 / 4.68 / 12.09 / 33.08 M.
 const COARSE_CENTRES_WIDTH: i64 = 32;
 
 /// The alpha test of one material, prepared for baking many triangles.
@@ -1205,8 +1207,9 @@ impl<'a> TriangleBaker<'a> {
     ///    first reads texel centres inside `q` on its rows ([`CoarseCodes::inner_range`]: a
     ///    texel centre's alpha is its texel's, so a passing one proves `q` not transparent, a
     ///    failing one not opaque, which with the samples' evidence usually proves it mixed at
-    ///    once); one still open is split into bands of a quarter the rows, and those of one
-    ///    row are walked, 64 squares' classes at once, the mixed ones clipped
+    ///    once); one still open is split into bands of a quarter the rows (of 2 rows in a
+    ///    narrower micro-triangle), and those under 4 rows are walked row by row, 64 squares'
+    ///    classes at once, the mixed ones clipped
     ///    ([`coarse_bands`](Self::coarse_bands)). The level-4 blobs of `bench bake --peer`
     ///    took 1.24 M instructions so. With the samples read again for the lean and the
     ///    centres of one rectangle per band four times as wide as tall, 1.51 M (`fc01385`);
@@ -1239,10 +1242,11 @@ impl<'a> TriangleBaker<'a> {
     /// Adds the squares that the walk over `q` visits in `rows` to `seen` (opaque,
     /// transparent), a band of `band` rows at a time: a band whose block of codes
     /// ([`CoarseCodes::block_range`] under its strip of `q`, by `strips`) is all passing or all
-    /// failing adds that class; one that is neither is, in a micro-triangle (`leaf`), split
-    /// into bands of a quarter the rows, and below 4 rows walked exactly
-    /// ([`walk_coarse`](Self::walk_coarse)). `Some(true)` once proven mixed; `None` for a node
-    /// at its first band that is neither (it is split instead).
+    /// failing adds that class; one that is neither is, in a micro-triangle (`leaf`), first
+    /// tried by its texel centres where `centres` (the micro-triangle is wide), then split
+    /// into bands of a quarter the rows (of 2 rows where it is narrow), and below 4 rows
+    /// walked exactly ([`walk_coarse`](Self::walk_coarse)). `Some(true)` once proven mixed;
+    /// `None` for a node at its first band that is neither (it is split instead).
     #[allow(clippy::too_many_arguments)]
     fn coarse_bands(
         &self,
@@ -1277,8 +1281,15 @@ impl<'a> TriangleBaker<'a> {
                 } {
                     return Some(true);
                 } else if band >= 4 {
+                    // Narrow micro-triangles straight to bands of 2 rows: their bands of 8
+                    // seldom decide what those do not (see `COARSE_CENTRES_WIDTH`).
+                    let sub = if centres {
+                        band / 4
+                    } else {
+                        (band / 16).max(1)
+                    };
                     let node = (leaf, centres);
-                    if self.coarse_bands(codes, q, strips, (j0, j1), band / 4, node, seen)? {
+                    if self.coarse_bands(codes, q, strips, (j0, j1), sub, node, seen)? {
                         return Some(true);
                     }
                 } else if self.walk_coarse(codes, q, (j0, j1), (&mut seen.0, &mut seen.1)) {
