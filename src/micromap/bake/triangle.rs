@@ -877,10 +877,19 @@ impl<'a> TriangleBaker<'a> {
             return (false, false);
         };
         let (mut not_opaque, mut not_transparent) = (false, false);
-        for &b in MAJORITY_SAMPLES.iter().take(count) {
-            let reading = self.read_sample(texture, &class, q, b);
-            not_opaque |= reading.not_opaque;
-            not_transparent |= reading.not_transparent;
+        for &[u, v] in MAJORITY_SAMPLES.iter().take(count) {
+            let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
+            let (i, j) = (floor(p.x), floor(p.y));
+            match class(i, j) {
+                SquareClass::Opaque => not_transparent = true,
+                SquareClass::Transparent => not_opaque = true,
+                SquareClass::Mixed if texture.filter == Filter::Nearest => return (true, true),
+                SquareClass::Mixed => {
+                    let reading = self.mixed_sample(texture, p, (i, j));
+                    not_opaque |= reading.not_opaque;
+                    not_transparent |= reading.not_transparent;
+                }
+            }
             if not_opaque && not_transparent {
                 break;
             }
@@ -898,8 +907,8 @@ impl<'a> TriangleBaker<'a> {
         };
         let (mut not_opaque, mut not_transparent, mut passes) = (false, false, 0u8);
         for (k, &[u, v]) in MAJORITY_SAMPLES[..4].iter().enumerate() {
-            // As `read_sample`, spelled out: its reading through a struct took 1.5 % more
-            // instructions on the coarse walk.
+            // As `sample_evidence` reads a point, with the pass bit kept (a shared reading
+            // through a struct took 1.5 % more instructions on the coarse walk).
             let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
             let (i, j) = (floor(p.x), floor(p.y));
             let pass = match codes.square_class(i, j) {
@@ -943,45 +952,19 @@ impl<'a> TriangleBaker<'a> {
             .count()
     }
 
-    /// What the bilinear alpha shows at barycentric point `[u, v]` of triangle `q` (texel
-    /// space), with squares classed by `class`: a point on a surely opaque square passes and
-    /// shows a square the walk visits not transparent, on a surely transparent one fails and
-    /// shows one not opaque; on a mixed square, the exact (f64) bilinear alpha there against
-    /// the cutoff and its margins. A slack of 10⁻⁹ keeps f64 rounding from deciding the
-    /// evidence; under nearest filtering a mixed square shows both (the walk calls any
-    /// mixed square it meets mixed) and `passes` is not read.
-    #[inline(always)]
-    fn read_sample(
-        &self,
-        texture: &AlphaTexture,
-        class: &impl Fn(i64, i64) -> SquareClass,
-        q: &[DVec2; 3],
-        [u, v]: [f64; 2],
-    ) -> SampleReading {
-        let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
-        let (i, j) = (floor(p.x), floor(p.y));
-        match class(i, j) {
-            SquareClass::Opaque => SampleReading::new(false, true, true),
-            SquareClass::Transparent => SampleReading::new(true, false, false),
-            SquareClass::Mixed if texture.filter == Filter::Nearest => {
-                SampleReading::new(true, true, false)
-            }
-            SquareClass::Mixed => self.mixed_sample(texture, p, (i, j)),
-        }
-    }
-
-    /// [`read_sample`](Self::read_sample) at point `p` on mixed square `(i, j)` under
-    /// bilinear filtering: the exact (f64) bilinear alpha against the cutoff and its margins.
+    /// What a sample point `p` on mixed square `(i, j)` shows under bilinear filtering: the
+    /// exact (f64) bilinear alpha there against the cutoff and its margins (a slack of 10⁻⁹
+    /// keeps f64 rounding from deciding the evidence), and whether it passes.
     #[inline(always)]
     fn mixed_sample(&self, texture: &AlphaTexture, p: DVec2, (i, j): (i64, i64)) -> SampleReading {
         const SLACK: f64 = 1e-9;
         let (c, m) = self.square_corners(texture, i, j);
         let alpha = blend(c, p - DVec2::new(i as f64, j as f64));
-        SampleReading::new(
-            alpha < self.cutoff + m - SLACK,
-            alpha > self.cutoff - m + SLACK,
-            alpha >= self.cutoff,
-        )
+        SampleReading {
+            not_opaque: alpha < self.cutoff + m - SLACK,
+            not_transparent: alpha > self.cutoff - m + SLACK,
+            passes: alpha >= self.cutoff,
+        }
     }
 
     /// Whether the squares that lie wholly inside triangle `q` (inside an inscribed
@@ -1471,7 +1454,7 @@ fn bounds(q: &[DVec2; 3]) -> (DVec2, DVec2) {
     (q[0].min(q[1]).min(q[2]), q[0].max(q[1]).max(q[2]))
 }
 
-/// What one sample point shows ([`TriangleBaker::read_sample`]).
+/// What a sample point on a mixed square shows ([`TriangleBaker::mixed_sample`]).
 #[derive(Clone, Copy)]
 struct SampleReading {
     /// A square the walk visits is not surely opaque.
@@ -1483,17 +1466,6 @@ struct SampleReading {
     /// from that by rounding alone, so the two disagree only that near the cutoff): what a
     /// mixed micro-triangle's lean counts.
     passes: bool,
-}
-
-impl SampleReading {
-    #[inline(always)]
-    fn new(not_opaque: bool, not_transparent: bool, passes: bool) -> SampleReading {
-        SampleReading {
-            not_opaque,
-            not_transparent,
-            passes,
-        }
-    }
 }
 
 /// What a walk has seen so far of one micro-triangle.
