@@ -1184,7 +1184,9 @@ impl<'a> TriangleBaker<'a> {
     /// 2. Bands of [`COARSE_BAND_ROWS`] rows of squares: the lowest and highest code of the
     ///    block of texels under the band's strip of `q` ([`StripExtents`], a superset of the
     ///    rows' runs) proves every square the walk visits in the band opaque or transparent
-    ///    ([`CoarseCodes::block_range`]).
+    ///    ([`CoarseCodes::block_range`]). A remainder of up to 2 rows joins the band before
+    ///    it: a micro-triangle whose corners lie on texel lines (the quad's) has a row more at
+    ///    each end of its grown box, 34 rows at a leg of 32, which was a second block read.
     /// 3. A band that neither proves splits a node (`None`). In a micro-triangle at least
     ///    [`COARSE_CENTRES_WIDTH`] squares across, a band at least twice as wide as it is tall
     ///    first reads texel centres inside `q` on its rows ([`CoarseCodes::inner_range`]: a
@@ -1193,10 +1195,11 @@ impl<'a> TriangleBaker<'a> {
     ///    once); one still open is split into bands of a quarter the rows (of 2 rows in a
     ///    narrower micro-triangle), and those under 4 rows are walked row by row, 64 squares'
     ///    classes at once, the mixed ones clipped
-    ///    ([`coarse_bands`](Self::coarse_bands)). The level-4 blobs of `bench bake --peer`
-    ///    took 1.24 M instructions so. With the samples read again for the lean and the
-    ///    centres of one rectangle per band four times as wide as tall, 1.51 M (`fc01385`);
-    ///    without the centres, 1.75 M (`4dfeb3a`).
+    ///    ([`coarse_bands`](Self::coarse_bands)). The level-4 / 5 blobs of `bench bake
+    ///    --peer` took 1.22 / 4.54 M instructions so; with each band's remainder read as a
+    ///    band of its own, 1.24 / 4.74 M (`687e20c`). With the samples read again for the
+    ///    lean and the centres of one rectangle per band four times as wide as tall, 1.51 M
+    ///    at level 4 (`fc01385`); without the centres, 1.75 M (`4dfeb3a`).
     fn classify_coarse(
         &self,
         codes: &CoarseCodes,
@@ -1223,7 +1226,9 @@ impl<'a> TriangleBaker<'a> {
     }
 
     /// Adds the squares that the walk over `q` visits in `rows` to `seen` (opaque,
-    /// transparent), a band of `band` rows at a time: a band whose block of codes
+    /// transparent), a band of `band` rows at a time (the last one taking a remainder of up
+    /// to `band / 16` rows, and tried by its centres as a band of `band` rows would be): a
+    /// band whose block of codes
     /// ([`CoarseCodes::block_range`] under its strip of `q`, by `strips`) is all passing or all
     /// failing adds that class; one that is neither is, in a micro-triangle (`leaf`), first
     /// tried by its texel centres where `centres` (the micro-triangle is wide), then split
@@ -1245,7 +1250,12 @@ impl<'a> TriangleBaker<'a> {
         let pass_from = codes.pass_from();
         let mut j0 = rows.0;
         while j0 <= rows.1 {
-            let j1 = rows.1.min(j0 + band - 1);
+            // The last band takes a remainder of a row or two (of a 32-row band) whole.
+            let j1 = if rows.1 - (j0 + band - 1) <= band / 16 {
+                rows.1
+            } else {
+                j0 + band - 1
+            };
             if let Some((x0, x1)) = strips.extent(j0 as f64 - eps, j1 as f64 + 1.0 + eps) {
                 let columns = (floor(x0 - eps), floor(x1 + eps) + 1);
                 let (lo, hi) = codes.block_range((j0, j1 + 1), columns);
@@ -1255,7 +1265,7 @@ impl<'a> TriangleBaker<'a> {
                     seen.1 = true;
                 } else if !leaf {
                     return None;
-                } else if centres && columns.1 - columns.0 >= 2 * (j1 - j0 + 1) && {
+                } else if centres && columns.1 - columns.0 >= 2 * (j1 - j0 + 1).min(band) && {
                     let (l, h) = codes.inner_range(q, (j0, j1 + 1), 2.0 * strips.slack());
                     let (fails, passes) = ((l as u16) < pass_from, h as u16 >= pass_from);
                     seen.0 |= passes;
@@ -1918,14 +1928,24 @@ mod tests {
     fn the_coarse_walk_agrees_with_the_exhaustive_walk() {
         use crate::micromap::alpha::{UNORM8_VALUES, Wrap};
         let n = 96u32;
-        let codes = wavy_edge(n, 9.0, 7.0, 12.0);
-        let texels = Texels::Unorm8 {
-            codes: &codes,
-            values: &UNORM8_VALUES,
-        };
+        let upright = wavy_edge(n, 9.0, 7.0, 12.0);
+        // The same edge lying along x, so that it also crosses the bands' first and last
+        // rows (where a band's block of codes must reach the texel row below the band).
+        let lying: Vec<u8> = (0..n * n)
+            .map(|k| upright[((k % n) * n + k / n) as usize])
+            .collect();
         let mut rng = SmallRng::seed_from_u64(47);
         let wraps = [Wrap::Repeat, Wrap::ClampToEdge, Wrap::MirroredRepeat];
-        for (wrap_s, wrap_t) in wraps.iter().flat_map(|&s| wraps.map(|t| (s, t))) {
+        let cases = [&upright, &lying].into_iter().flat_map(|codes| {
+            wraps
+                .iter()
+                .flat_map(move |&s| wraps.map(|t| (codes, (s, t))))
+        });
+        for (codes, (wrap_s, wrap_t)) in cases {
+            let texels = Texels::Unorm8 {
+                codes,
+                values: &UNORM8_VALUES,
+            };
             let test = square_test(n, texels, (wrap_s, wrap_t), Filter::Bilinear);
             let baker = TriangleBaker::new(test, 1.0);
             let codes = baker.coarse.expect("8-bit codes at magnitude 1 qualify");
