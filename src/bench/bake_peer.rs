@@ -64,7 +64,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::micromap::alpha::{AlphaTest, AlphaTexture, Filter, Texels, UNORM8_VALUES, Wrap};
-use crate::micromap::bake::{Mode, TriangleBaker};
+use crate::micromap::bake::{Mode, TRIANGLES_PER_TASK, TriangleBaker};
 use crate::micromap::index::Level;
 use crate::micromap::state::{Format, OpacityState};
 use crate::scene::{AlphaMode, Scene};
@@ -370,6 +370,7 @@ fn ours_timed(case: &PeerCase, level: Level) -> Result<OursTimed, PeerError> {
     let states: Vec<Vec<OpacityState>> = case
         .triangles
         .par_iter()
+        .with_max_len(TRIANGLES_PER_TASK)
         .map(|&uvs| baker.bake(uvs, level, Format::FourState, Mode::Exact))
         .collect();
     let classify = start.elapsed().as_secs_f64();
@@ -457,6 +458,7 @@ pub fn run(
                         pool.install(|| {
                             case.triangles
                                 .par_iter()
+                                .with_max_len(TRIANGLES_PER_TASK)
                                 .map(|&uvs| peer_rasterize(&case.texture, uvs, level))
                                 .collect()
                         })

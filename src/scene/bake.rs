@@ -17,7 +17,7 @@ use rayon::prelude::*;
 
 use super::{AlphaMode, AlphaSource, Scene};
 use crate::micromap::alpha::AlphaTest;
-use crate::micromap::bake::{GridCache, LevelChoice, Mode, TriangleBaker};
+use crate::micromap::bake::{GridCache, LevelChoice, Mode, TRIANGLES_PER_TASK, TriangleBaker};
 use crate::micromap::index::Level;
 use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
@@ -377,6 +377,7 @@ fn bake_from(
     let total = jobs.len();
     let baked: Vec<RawMicromap> = jobs
         .par_iter()
+        .with_max_len(TRIANGLES_PER_TASK)
         .map(|&(t, level)| {
             let tri = &scene.triangles[t as usize];
             let uvs = tri.uvs.map(|p| [p.x, p.y]);

@@ -25,7 +25,7 @@ use rayon::prelude::*;
 use super::bake::{BakeError, BakeSettings, check_work_by, distinct_jobs};
 use super::{AlphaMode, Scene};
 use crate::micromap::alpha::AlphaTest;
-use crate::micromap::bake::{ALPHA_ERROR, Mode, TriangleBaker};
+use crate::micromap::bake::{ALPHA_ERROR, Mode, TRIANGLES_PER_TASK, TriangleBaker};
 use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
 use crate::micromap::state::{Format, OpacityState};
@@ -120,6 +120,7 @@ pub fn bake_blend(scene: &Scene, settings: &BakeSettings) -> Result<Micromaps, B
     })?;
     let baked: Vec<RawMicromap> = jobs
         .par_iter()
+        .with_max_len(TRIANGLES_PER_TASK)
         .map(|&(t, level)| {
             let tri = &scene.triangles[t as usize];
             let uvs = tri.uvs.map(|p| [p.x, p.y]);

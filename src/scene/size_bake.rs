@@ -62,6 +62,7 @@ use super::size_checkpoint::{
     BakeIdentity, CheckpointError, CheckpointWriter, Checkpointing, Restored, Saved,
 };
 use super::stats::StateCounts;
+use crate::micromap::bake::TRIANGLES_PER_TASK;
 use crate::micromap::index::Level;
 use crate::micromap::micromaps::{Micromaps, MicromapsBuilder};
 use crate::micromap::raw::RawMicromap;
@@ -591,6 +592,7 @@ pub fn bake_sizes_with(
             // The sample's maps are not in the checkpoint: baked again (at most `sample`).
             let states: Vec<Vec<OpacityState>> = sampled_inputs
                 .par_iter()
+                .with_max_len(TRIANGLES_PER_TASK)
                 .map(|&job| bake_states(jobs[job]))
                 .collect();
             for (&job, states) in sampled_inputs.iter().zip(&states) {
@@ -612,6 +614,7 @@ pub fn bake_sizes_with(
     let bake_batch = |chunk: &[(u32, Level)]| -> Result<Vec<Baked>, SuccinctError> {
         chunk
             .par_iter()
+            .with_max_len(TRIANGLES_PER_TASK)
             .map(|&(t, level)| -> Result<Baked, SuccinctError> {
                 let states = bake_states((t, level));
                 if let Some(&first) = states.first()
