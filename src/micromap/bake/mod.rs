@@ -112,9 +112,10 @@ use crate::micromap::index::Level;
 /// parallel (`with_max_len`): one. A triangle's bake takes from microseconds to milliseconds
 /// and neighbours (one mesh, one region of the texture) cost alike, so rayon's default split
 /// into a few long runs per thread left a thread idle at the end: on GlassVaseFlowers' 1698
-/// distinct triangles two threads gave 1.68× one at level 4 and 1.64× at level 6, and 1.99×
-/// and 1.98× with one triangle a task (`bench bake --peer meshopt --threads 1,2`, see
-/// `docs/bake-peer.md`). A task costs rayon well under a microsecond.
+/// distinct triangles two threads gave 1.67× one at level 4 and 1.53–1.70× at level 6, and
+/// 1.95–1.97× with one triangle a task, with meshoptimizer's 1.99× in the same runs (`bench
+/// bake --peer meshopt --threads 1,2`, `docs/bake-peer.md`). A task costs rayon well under a
+/// microsecond.
 pub const TRIANGLES_PER_TASK: usize = 1;
 
 /// How a triangle's micro-triangles are classified.
