@@ -932,6 +932,39 @@ impl<'a> TriangleBaker<'a> {
         (not_opaque, not_transparent, passes)
     }
 
+    /// What micro-triangle `q`'s three corners show (`not_opaque`, `not_transparent`), as
+    /// the walk would see it: a corner's square is among those the walk visits (the corner
+    /// lies in `q` and in the square), so an opaque or transparent one shows its class. A
+    /// mixed one shows the exact alpha at the corner (as [`mixed_sample`](Self::mixed_sample)
+    /// reads a sample) only where the corner lies strictly inside it: then the part of `q`
+    /// that the walk clips to that square holds the corner, and its patch's range holds the
+    /// corner's alpha. On a square's edge the part can shrink to the corner alone, which the
+    /// walk does not count.
+    ///
+    /// Most mixed micro-triangles whose samples all fall on one side have the other side
+    /// near a corner: on the quad's blobs this took levels 4 / 5 / 6 from 1.22 / 4.54 /
+    /// 11.61 M instructions to 0.77 / 3.0 / 8.5 M.
+    fn corner_evidence(&self, codes: &CoarseCodes, q: &[DVec2; 3]) -> (bool, bool) {
+        let Some(texture) = &self.test.texture else {
+            return (false, false);
+        };
+        let (mut not_opaque, mut not_transparent) = (false, false);
+        for &p in q {
+            let (i, j) = (floor(p.x), floor(p.y));
+            match codes.square_class(i, j) {
+                SquareClass::Opaque => not_transparent = true,
+                SquareClass::Transparent => not_opaque = true,
+                SquareClass::Mixed if p.x > i as f64 && p.y > j as f64 => {
+                    let reading = self.mixed_sample(texture, p, (i, j));
+                    not_opaque |= reading.not_opaque;
+                    not_transparent |= reading.not_transparent;
+                }
+                SquareClass::Mixed => {}
+            }
+        }
+        (not_opaque, not_transparent)
+    }
+
     /// How many of `samples` (barycentric points of triangle `q`, texel space) pass the
     /// alpha test under bilinear filtering, as [`SampleReading::passes`] has it: the exact
     /// (f64) bilinear alpha at the point at least the cutoff. Four texel reads a point.
@@ -1207,8 +1240,12 @@ impl<'a> TriangleBaker<'a> {
         leaf: bool,
         passing: &mut u8,
     ) -> Option<Verdict> {
-        let (not_opaque, not_transparent, passes) = self.coarse_samples(codes, q);
+        let (mut not_opaque, mut not_transparent, passes) = self.coarse_samples(codes, q);
         *passing = passes;
+        if leaf && !(not_opaque && not_transparent) {
+            let (o, t) = self.corner_evidence(codes, q);
+            (not_opaque, not_transparent) = (not_opaque | o, not_transparent | t);
+        }
         if not_opaque && not_transparent {
             return Some(Verdict::Mixed);
         }
@@ -1855,6 +1892,71 @@ mod tests {
     /// texture's borders, corners on texel-square lines and a hair either side of them. And
     /// its band queries decide: each verdict comes up hundreds of times, and most triangles
     /// that the walk calls uniform are decided without walking a band's rows.
+    /// Each side that a micro-triangle's corners show ([`TriangleBaker::corner_evidence`]) is
+    /// one the exhaustive walk sees: where the corners show a passing point the walk does not
+    /// call the triangle transparent, where they show a failing one not opaque. Corners on
+    /// square edges and texel centres (with hairs either side), mixed squares among them.
+    #[test]
+    fn the_corners_show_what_the_walk_sees() {
+        use crate::micromap::alpha::{UNORM8_VALUES, Wrap};
+        let n = 64u32;
+        let upright = wavy_edge(n, 6.0, 5.0, 9.0);
+        let lying: Vec<u8> = (0..n * n)
+            .map(|k| upright[((k % n) * n + k / n) as usize])
+            .collect();
+        let mut rng = SmallRng::seed_from_u64(29);
+        for codes in [&upright, &lying] {
+            let texels = Texels::Unorm8 {
+                codes,
+                values: &UNORM8_VALUES,
+            };
+            let test = square_test(
+                n,
+                texels,
+                (Wrap::Repeat, Wrap::ClampToEdge),
+                Filter::Bilinear,
+            );
+            let baker = TriangleBaker::new(test, 1.0);
+            let coarse = baker.coarse.expect("8-bit codes at magnitude 1 qualify");
+            let grid = baker.grid_view().unwrap();
+            let (mut shown, mut beyond_samples, mut on_mixed) = (0, 0, 0);
+            for _ in 0..6000 {
+                let mut q = triangle_near_lines(&mut rng, 8.0..56.0, 1.0..24.0);
+                // Some corners on half-integers (texel centres), as the quad's are.
+                for p in &mut q {
+                    if rng.random_range(0..3) == 0 {
+                        p.x = p.x.floor() + 0.5;
+                    }
+                    if rng.random_range(0..3) == 0 {
+                        p.y = p.y.floor() + 0.5;
+                    }
+                }
+                let (_, rows) = baker.grown_box(&q);
+                let walk = exhaustive_walk(&baker, &grid, &q, rows);
+                let (not_opaque, not_transparent) = baker.corner_evidence(&coarse, &q);
+                assert!(
+                    !not_opaque || walk != Verdict::Opaque,
+                    "{q:?}: walk says {walk:?}"
+                );
+                assert!(
+                    !not_transparent || walk != Verdict::Transparent,
+                    "{q:?}: walk says {walk:?}"
+                );
+                shown += (not_opaque || not_transparent) as u32;
+                let (o, t, _) = baker.coarse_samples(&coarse, &q);
+                beyond_samples += ((not_opaque && !o) || (not_transparent && !t)) as u32;
+                on_mixed += q
+                    .iter()
+                    .filter(|p| coarse.square_class(floor(p.x), floor(p.y)) == SquareClass::Mixed)
+                    .count() as u32;
+            }
+            assert!(
+                shown > 4000 && beyond_samples > 300 && on_mixed > 400,
+                "{shown} shown, {beyond_samples} beyond the samples, {on_mixed} corners on mixed squares"
+            );
+        }
+    }
+
     #[test]
     fn the_band_walk_agrees_with_the_exhaustive_walk() {
         use crate::micromap::alpha::{UNORM8_VALUES, Wrap};
