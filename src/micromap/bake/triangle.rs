@@ -1218,8 +1218,8 @@ impl<'a> TriangleBaker<'a> {
     ///    block of texels under the band's strip of `q` ([`StripExtents`], a superset of the
     ///    rows' runs) proves every square the walk visits in the band opaque or transparent
     ///    ([`CoarseCodes::block_range`]). A remainder of up to 2 rows joins the band before
-    ///    it: a micro-triangle whose corners lie on texel lines (the quad's) has a row more at
-    ///    each end of its grown box, 34 rows at a leg of 32, which was a second block read.
+    ///    it: the grown box of a micro-triangle 32 squares tall spans 33 rows (34 where its
+    ///    ends lie on square edges), and the last row or two was a second block read.
     /// 3. A band that neither proves splits a node (`None`). In a micro-triangle at least
     ///    [`COARSE_CENTRES_WIDTH`] squares across, a band at least twice as wide as it is tall
     ///    first reads texel centres inside `q` on its rows ([`CoarseCodes::inner_range`]: a
