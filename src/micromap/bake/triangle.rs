@@ -807,6 +807,11 @@ impl<'a> TriangleBaker<'a> {
             return Verdict::Mixed;
         }
         if squares <= DIRECT_WALK_SQUARES {
+            // The corners first: one that fails and one that passes prove it mixed.
+            let (o, t) = self.corner_evidence(|i, j| grid.class(i, j), q);
+            if o && t {
+                return Verdict::Mixed;
+            }
             return if self.walk_rows(grid, q, rows, &mut evidence) {
                 Verdict::Mixed
             } else {
@@ -853,7 +858,8 @@ impl<'a> TriangleBaker<'a> {
     }
 
     /// Whether 16 interior points of triangle `q` (the centroids of its level-2 sub-triangles)
-    /// prove it mixed, as the walk over every square it overlaps would: a point on a surely
+    /// and its three corners ([`corner_evidence`](Self::corner_evidence)) prove it mixed, as
+    /// the walk over every square it overlaps would: a point on a surely
     /// transparent square, or on a mixed square where the exact bilinear alpha is below
     /// `cutoff + margin`, shows that a square the walk visits is not opaque (its verdict is
     /// transparent or mixed); a point on a surely opaque square, or on a mixed one above
@@ -861,7 +867,12 @@ impl<'a> TriangleBaker<'a> {
     /// verdict mixed. (A slack of 10⁻⁹ keeps f64 rounding of the point's alpha from deciding;
     /// under nearest filtering the walk calls any mixed square it meets mixed.)
     fn samples_mixed(&self, grid: &GridView, q: &[DVec2; 3]) -> bool {
-        self.sample_evidence(|i, j| grid.class(i, j), q, 16) == (true, true)
+        let (o, t) = self.sample_evidence(|i, j| grid.class(i, j), q, 16);
+        if o && t {
+            return true;
+        }
+        let (co, ct) = self.corner_evidence(|i, j| grid.class(i, j), q);
+        (o || co) && (t || ct)
     }
 
     /// What the first `count` of the 16 points of [`samples_mixed`](Self::samples_mixed) show
@@ -941,20 +952,31 @@ impl<'a> TriangleBaker<'a> {
     /// corner's alpha. On a square's edge the part can shrink to the corner alone, which the
     /// walk does not count.
     ///
-    /// Most mixed micro-triangles whose samples all fall on one side have the other side
-    /// near a corner: on the quad's blobs this took levels 4 / 5 / 6 from 1.22 / 4.54 /
-    /// 11.61 M instructions to 0.77 / 3.0 / 8.5 M.
-    fn corner_evidence(&self, codes: &CoarseCodes, q: &[DVec2; 3]) -> (bool, bool) {
+    /// `class` is the coarse walk's ([`CoarseCodes::square_class`]) or the grid's; under
+    /// nearest filtering a mixed square shows nothing. Most mixed micro-triangles whose
+    /// samples all fall on one side have the other side near a corner: on the quad's blobs
+    /// the coarse walk's levels 4 / 5 / 6 took 0.78 / 3.03 / 8.56 M instructions with them
+    /// (1.22 / 4.54 / 11.61 M without), and on the grid's walk, where they also come before
+    /// the square-by-square walk of a small micro-triangle, levels 8 / 9 / 10 took 46.5 /
+    /// 102.0 / 291.3 M (69.6 / 133.8 / 334.7 M). On micro-triangles of up to 4 squares the
+    /// look-ups cost about what they save (1.5 % more at level 11).
+    #[inline(always)]
+    fn corner_evidence(
+        &self,
+        class: impl Fn(i64, i64) -> SquareClass,
+        q: &[DVec2; 3],
+    ) -> (bool, bool) {
         let Some(texture) = &self.test.texture else {
             return (false, false);
         };
+        let bilinear = texture.filter == Filter::Bilinear;
         let (mut not_opaque, mut not_transparent) = (false, false);
         for &p in q {
             let (i, j) = (floor(p.x), floor(p.y));
-            match codes.square_class(i, j) {
+            match class(i, j) {
                 SquareClass::Opaque => not_transparent = true,
                 SquareClass::Transparent => not_opaque = true,
-                SquareClass::Mixed if p.x > i as f64 && p.y > j as f64 => {
+                SquareClass::Mixed if bilinear && p.x > i as f64 && p.y > j as f64 => {
                     let reading = self.mixed_sample(texture, p, (i, j));
                     not_opaque |= reading.not_opaque;
                     not_transparent |= reading.not_transparent;
@@ -1243,7 +1265,7 @@ impl<'a> TriangleBaker<'a> {
         let (mut not_opaque, mut not_transparent, passes) = self.coarse_samples(codes, q);
         *passing = passes;
         if leaf && !(not_opaque && not_transparent) {
-            let (o, t) = self.corner_evidence(codes, q);
+            let (o, t) = self.corner_evidence(|i, j| codes.square_class(i, j), q);
             (not_opaque, not_transparent) = (not_opaque | o, not_transparent | t);
         }
         if not_opaque && not_transparent {
@@ -1904,21 +1926,43 @@ mod tests {
         let lying: Vec<u8> = (0..n * n)
             .map(|k| upright[((k % n) * n + k / n) as usize])
             .collect();
+        let values: Vec<f32> = upright.iter().map(|&c| UNORM8_VALUES[c as usize]).collect();
         let mut rng = SmallRng::seed_from_u64(29);
-        for codes in [&upright, &lying] {
-            let texels = Texels::Unorm8 {
-                codes,
-                values: &UNORM8_VALUES,
-            };
-            let test = square_test(
-                n,
-                texels,
-                (Wrap::Repeat, Wrap::ClampToEdge),
+        // The coarse walk's classes (8-bit codes), and the grid's (f32 texels; nearest).
+        let cases = [
+            (
+                Texels::Unorm8 {
+                    codes: &upright,
+                    values: &UNORM8_VALUES,
+                },
                 Filter::Bilinear,
-            );
+            ),
+            (
+                Texels::Unorm8 {
+                    codes: &lying,
+                    values: &UNORM8_VALUES,
+                },
+                Filter::Bilinear,
+            ),
+            (Texels::F32(&values), Filter::Bilinear),
+            (
+                Texels::Unorm8 {
+                    codes: &lying,
+                    values: &UNORM8_VALUES,
+                },
+                Filter::Nearest,
+            ),
+        ];
+        for (k, (texels, filter)) in cases.into_iter().enumerate() {
+            let test = square_test(n, texels, (Wrap::Repeat, Wrap::ClampToEdge), filter);
             let baker = TriangleBaker::new(test, 1.0);
-            let coarse = baker.coarse.expect("8-bit codes at magnitude 1 qualify");
+            let coarse = baker.coarse.filter(|_| k < 2);
+            assert_eq!(coarse.is_some(), k < 2, "case {k}: the codes qualify");
             let grid = baker.grid_view().unwrap();
+            let class = |i, j| match &coarse {
+                Some(codes) => codes.square_class(i, j),
+                None => grid.class(i, j),
+            };
             let (mut shown, mut beyond_samples, mut on_mixed) = (0, 0, 0);
             for _ in 0..6000 {
                 let mut q = triangle_near_lines(&mut rng, 8.0..56.0, 1.0..24.0);
@@ -1933,26 +1977,28 @@ mod tests {
                 }
                 let (_, rows) = baker.grown_box(&q);
                 let walk = exhaustive_walk(&baker, &grid, &q, rows);
-                let (not_opaque, not_transparent) = baker.corner_evidence(&coarse, &q);
+                let (not_opaque, not_transparent) = baker.corner_evidence(class, &q);
                 assert!(
                     !not_opaque || walk != Verdict::Opaque,
-                    "{q:?}: walk says {walk:?}"
+                    "case {k}, {q:?}: walk says {walk:?}"
                 );
                 assert!(
                     !not_transparent || walk != Verdict::Transparent,
-                    "{q:?}: walk says {walk:?}"
+                    "case {k}, {q:?}: walk says {walk:?}"
                 );
                 shown += (not_opaque || not_transparent) as u32;
-                let (o, t, _) = baker.coarse_samples(&coarse, &q);
+                let (o, t) = baker.sample_evidence(class, &q, 4);
                 beyond_samples += ((not_opaque && !o) || (not_transparent && !t)) as u32;
                 on_mixed += q
                     .iter()
-                    .filter(|p| coarse.square_class(floor(p.x), floor(p.y)) == SquareClass::Mixed)
+                    .filter(|p| class(floor(p.x), floor(p.y)) == SquareClass::Mixed)
                     .count() as u32;
             }
             assert!(
-                shown > 4000 && beyond_samples > 300 && on_mixed > 400,
-                "{shown} shown, {beyond_samples} beyond the samples, {on_mixed} corners on mixed squares"
+                // Nearest filtering's squares are texels, none of them mixed.
+                shown > 4000 && beyond_samples > 300 && (on_mixed > 400 || k == 3),
+                "case {k}: {shown} shown, {beyond_samples} beyond the samples, {on_mixed} \
+                 corners on mixed squares"
             );
         }
     }
