@@ -1720,6 +1720,12 @@ mod tests {
 
     /// A coordinate in `range`; a third of the time on the nearest texel-square line instead,
     /// or a hair either side of it (where the margins and the clips decide).
+    /// An `n × n` image with its axes swapped (an edge along y then lies along x).
+    fn transposed(codes: &[u8], n: u32) -> Vec<u8> {
+        (0..n * n)
+            .map(|k| codes[((k % n) * n + k / n) as usize])
+            .collect()
+    }
     fn near_lines(rng: &mut SmallRng, range: std::ops::Range<f64>) -> f64 {
         const HAIRS: [f64; 5] = [0.0, 1e-12, -1e-12, 1e-4, -1e-4];
         let x: f64 = rng.random_range(range);
@@ -1907,13 +1913,6 @@ mod tests {
         }
     }
 
-    /// The band walk gives the exhaustive walk's verdict (every square the grown triangle
-    /// overlaps, visited one by one), with no work bound, under both filters, every wrap mode,
-    /// from 8-bit codes (by code thresholds at UV magnitude 1, by code pairs at 3000) and from
-    /// f32 values: on triangles of 2 to 40 texels across, over a wavy soft edge and across the
-    /// texture's borders, corners on texel-square lines and a hair either side of them. And
-    /// its band queries decide: each verdict comes up hundreds of times, and most triangles
-    /// that the walk calls uniform are decided without walking a band's rows.
     /// Each side that a micro-triangle's corners show ([`TriangleBaker::corner_evidence`]) is
     /// one the exhaustive walk sees: where the corners show a passing point the walk does not
     /// call the triangle transparent, where they show a failing one not opaque. Corners on
@@ -1923,9 +1922,7 @@ mod tests {
         use crate::micromap::alpha::{UNORM8_VALUES, Wrap};
         let n = 64u32;
         let upright = wavy_edge(n, 6.0, 5.0, 9.0);
-        let lying: Vec<u8> = (0..n * n)
-            .map(|k| upright[((k % n) * n + k / n) as usize])
-            .collect();
+        let lying = transposed(&upright, n);
         let values: Vec<f32> = upright.iter().map(|&c| UNORM8_VALUES[c as usize]).collect();
         let mut rng = SmallRng::seed_from_u64(29);
         // The coarse walk's classes (8-bit codes), and the grid's (f32 texels; nearest).
@@ -2003,6 +2000,13 @@ mod tests {
         }
     }
 
+    /// The band walk gives the exhaustive walk's verdict (every square the grown triangle
+    /// overlaps, visited one by one), with no work bound, under both filters, every wrap mode,
+    /// from 8-bit codes (by code thresholds at UV magnitude 1, by code pairs at 3000) and from
+    /// f32 values: on triangles of 2 to 40 texels across, over a wavy soft edge and across the
+    /// texture's borders, corners on texel-square lines and a hair either side of them. And
+    /// its band queries decide: each verdict comes up hundreds of times, and most triangles
+    /// that the walk calls uniform are decided without walking a band's rows.
     #[test]
     fn the_band_walk_agrees_with_the_exhaustive_walk() {
         use crate::micromap::alpha::{UNORM8_VALUES, Wrap};
@@ -2079,9 +2083,7 @@ mod tests {
         let upright = wavy_edge(n, 9.0, 7.0, 12.0);
         // The same edge lying along x, so that it also crosses the bands' first and last
         // rows (where a band's block of codes must reach the texel row below the band).
-        let lying: Vec<u8> = (0..n * n)
-            .map(|k| upright[((k % n) * n + k / n) as usize])
-            .collect();
+        let lying = transposed(&upright, n);
         let mut rng = SmallRng::seed_from_u64(47);
         let wraps = [Wrap::Repeat, Wrap::ClampToEdge, Wrap::MirroredRepeat];
         let cases = [&upright, &lying].into_iter().flat_map(|codes| {
