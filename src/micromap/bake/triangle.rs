@@ -1235,7 +1235,8 @@ impl<'a> TriangleBaker<'a> {
     ///    when they show a square that is not opaque and one that is not transparent. What
     ///    they show counts as seen by the walk (their squares are among those it visits).
     ///    Which of them pass goes to `passing`: a mixed micro-triangle's 4-state lean
-    ///    ([`lean`](Self::lean)).
+    ///    ([`lean`](Self::lean)). In a micro-triangle (`leaf`) left open, its three corners
+    ///    next ([`corner_evidence`](Self::corner_evidence)), their evidence counted the same way.
     /// 2. Bands of [`COARSE_BAND_ROWS`] rows of squares: the lowest and highest code of the
     ///    block of texels under the band's strip of `q` ([`StripExtents`], a superset of the
     ///    rows' runs) proves every square the walk visits in the band opaque or transparent
@@ -1273,7 +1274,7 @@ impl<'a> TriangleBaker<'a> {
         }
         let (columns, rows) = self.grown_box(q);
         let strips = StripExtents::new(q);
-        // What the samples showed is what the walk would see of their squares.
+        // What the samples and corners showed is what the walk would see of their squares.
         let mut seen = (not_transparent, not_opaque);
         let centres = leaf && columns.1 - columns.0 >= COARSE_CENTRES_WIDTH;
         let node = (leaf, centres);
@@ -1718,14 +1719,14 @@ mod tests {
         }
     }
 
-    /// A coordinate in `range`; a third of the time on the nearest texel-square line instead,
-    /// or a hair either side of it (where the margins and the clips decide).
     /// An `n × n` image with its axes swapped (an edge along y then lies along x).
     fn transposed(codes: &[u8], n: u32) -> Vec<u8> {
         (0..n * n)
             .map(|k| codes[((k % n) * n + k / n) as usize])
             .collect()
     }
+    /// A coordinate in `range`; a third of the time on the nearest texel-square line instead,
+    /// or a hair either side of it (where the margins and the clips decide).
     fn near_lines(rng: &mut SmallRng, range: std::ops::Range<f64>) -> f64 {
         const HAIRS: [f64; 5] = [0.0, 1e-12, -1e-12, 1e-4, -1e-4];
         let x: f64 = rng.random_range(range);
@@ -1916,7 +1917,9 @@ mod tests {
     /// Each side that a micro-triangle's corners show ([`TriangleBaker::corner_evidence`]) is
     /// one the exhaustive walk sees: where the corners show a passing point the walk does not
     /// call the triangle transparent, where they show a failing one not opaque. Corners on
-    /// square edges and texel centres (with hairs either side), mixed squares among them.
+    /// square edges and texel centres (with hairs either side), mixed squares among them, with
+    /// the coarse walk's classes (8-bit codes, the edge upright and lying) and the grid's (f32
+    /// texels; nearest filtering).
     #[test]
     fn the_corners_show_what_the_walk_sees() {
         use crate::micromap::alpha::{UNORM8_VALUES, Wrap};
