@@ -1,38 +1,44 @@
-//! The texels' 8-bit codes read straight, for coarse levels: what the square grid answers,
-//! without building it.
+//! The texels' 8-bit codes read as pass bits, for coarse levels: what the square grid
+//! answers, without building it.
 //!
 //! At coarse levels a micro-triangle covers dozens of texel squares and more (a 1024²
 //! texture at levels 4 to 7: legs of 64, 32, 16 and 8 texels), the bake has few
-//! micro-triangles, and the grid's preparation (one pass over every texel, its tiles, its pyramid) costs more than
-//! the whole classification. But when every code surely passes or surely fails the alpha test
-//! ([`CodeThresholds`] with no code near the cutoff), a square's class is its four corner codes
-//! against one threshold, so a block of squares is decided by the lowest and highest code of
-//! the texels under it: an element-wise minimum and maximum that vectorise, over only the
-//! texels the micro-triangle covers. This type reads those blocks, wrapped as the sampler
-//! wraps; `TriangleBaker::classify_coarse` walks a micro-triangle a band of rows at a time
-//! with them.
+//! micro-triangles, and the grid's preparation (one pass over every texel, its tiles, its
+//! pyramid) costs more than the whole classification. But when every code surely passes or
+//! surely fails the alpha test ([`CodeThresholds`] with no code near the cutoff), a square's
+//! class is its four corner codes against one threshold, so a block of squares is decided by
+//! whether some texel under it passes and some fails: one bit a texel ([`PassBits`]), folded
+//! by `or` and `and` over only the texels the micro-triangle covers. [`CoarseCodes`] reads
+//! those blocks, wrapped as the sampler wraps; `TriangleBaker::classify_coarse` walks a
+//! micro-triangle a band of rows at a time with them.
 //!
 //! ## Cost
 //!
-//! Nothing to build: the threshold (256 codes × 4 class evaluations) at the baker's
-//! construction. A block of `r` texel rows of `n` codes inside the image is read a column of
-//! 32-code vectors at a time down its rows, four rows an iteration, about `4.4·r`
-//! instructions per column of `⌈n/32⌉` with AVX2 (chosen at run time; below 32 codes, and
-//! without AVX2, SSE2 takes 16 codes a vector, or two 8-code halves), and one reduction; rows
-//! outside it are wrapped one by one, columns outside it read one code a row
-//! (at the texture's border, a column). A row of `n ≤ 64` squares' exact classes costs two
-//! SSE2 compares per 16 corners. Every block lies under the micro-triangle (or node) it is read
-//! for, so a bake reads each texel under its triangle about once per level of the walk that
-//! tries it.
+//! At the baker's construction, the threshold (256 codes × 4 class evaluations,
+//! [`CoarseTexture`]); at the first coarse bake, the pass bits (one pass over the texels,
+//! 21 µs for a 1024² texture on this project's AMD EPYC), kept with the square grid for every
+//! later bake. A block of `r` texel rows of `n` codes inside the image reads `r` words for
+//! each column of 64-texel words it meets (see [`PassBits`]); rows outside it are wrapped one
+//! by one, columns outside it read one code a row (at the texture's border, a column). A row of
+//! `n ≤ 64` squares' exact classes costs two SSE2 compares per 16 corner codes. Every block
+//! lies under the micro-triangle (or node) it is read for, so a bake reads each texel's bit
+//! under its triangle about once per level of the walk that tries it.
+//!
+//! Before the pass bits, the blocks were the lowest and highest code of the codes themselves
+//! (AVX2 minimum and maximum, nothing to build): at level 4 of `bench bake --peer`'s quad the
+//! walk then missed L1 54 K times against under 5 K, and a bake took 0.68–0.70× the time of
+//! meshoptimizer's on the circle against 0.91 with the bits, their build included (see
+//! `docs/bake-peer.md`).
 
 use super::grid::{AlphaMargin, CodeThresholds, SquareClass};
 use crate::micromap::alpha::{AlphaTexture, Filter, Texels, Wrap, floor_to_int_f64 as floor_f64};
 
 /// An 8-bit alpha texture whose every code surely passes or surely fails the alpha test
 /// (bilinear filtering, values that follow their codes, no code within the margin of the
-/// cutoff, at every spread a square can have), read as codes.
+/// cutoff, at every spread a square can have): what [`CoarseCodes`] reads, before its
+/// [`PassBits`] are built.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct CoarseCodes<'t> {
+pub(crate) struct CoarseTexture<'t> {
     codes: &'t [u8],
     width: usize,
     height: u32,
@@ -40,14 +46,167 @@ pub(crate) struct CoarseCodes<'t> {
     wrap_t: Wrap,
     /// Codes `>= pass_from` pass with margin; every other code fails with margin.
     pass_from: u16,
-    /// Whether the CPU has AVX2 (then blocks are read 32 codes at a time).
-    avx2: bool,
+}
+
+/// A [`CoarseTexture`] with its pass bits: what the coarse walk reads.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CoarseCodes<'t> {
+    texture: CoarseTexture<'t>,
+    bits: &'t PassBits,
+}
+
+/// One bit a texel, set where its code passes, for the blocks the coarse walk reads: the
+/// texture's one per-texture preparation at coarse levels, built in one pass over the codes
+/// and kept with the square grid ([`GridCache`](super::GridCache)), so that later triangles,
+/// levels and rebakes read it again for nothing.
+///
+/// ## Layout
+///
+/// The texels of each row in words of 64 (bit `k` of word `c` is column `64·c + k`; the last
+/// word's bits past the width are 0), stored by columns of words: word `(c, y)` at
+/// `c · stride + y`, so that a block's rows within one column of words are consecutive words.
+/// `stride` is the height plus [`COLUMN_PAD`] zero words: at a stride of a multiple of 4 KiB
+/// (1024 rows) the build's stores to the columns of one row fell in one cache set, and the
+/// build took 52 µs instead of 21 on a 1024² texture.
+///
+/// ## Cost
+///
+/// Build: 8 bits per texel's byte, so a 1024² texture takes 128 KiB and one streaming pass
+/// (about 15 instructions a word with AVX2, two 32-code compares and their masks; `pass_bits`'
+/// SSE2 elsewhere): 21 µs on this project's AMD EPYC, next to 17 µs for a plain minimum and
+/// maximum over the same megabyte. A block of `r` rows and `n` columns reads `r` words per
+/// column of words it meets (`⌈n/64⌉` or one more), an `or` and an `and` each: an eighth of the
+/// bytes of the codes, which at level 4 of `bench bake --peer`'s quad took the walk's L1 misses
+/// from 54 K to under 5 K (`valgrind --tool=callgrind --cache-sim=yes`).
+#[derive(Clone, Debug)]
+pub(crate) struct PassBits {
+    words: Vec<u64>,
+    /// Words from one column of words to the next.
+    stride: usize,
+    /// Columns of words.
+    columns: usize,
+}
+
+/// The zero words after each column of words of [`PassBits`] (see its layout).
+const COLUMN_PAD: usize = 8;
+
+impl PassBits {
+    /// The pass bits of `codes` (`height` rows of `width`): bit set where a code is
+    /// `>= pass_from`.
+    pub(crate) fn new(codes: &[u8], width: usize, height: usize, pass_from: u16) -> PassBits {
+        assert_eq!(
+            codes.len(),
+            width * height,
+            "a {width} × {height} texture's codes"
+        );
+        let columns = width.div_ceil(64);
+        let stride = height + COLUMN_PAD;
+        let mut words: Vec<u64> = Vec::with_capacity(columns * stride);
+        let out = &mut words.spare_capacity_mut()[..columns * stride];
+        // Whole words by AVX2 where the CPU has it (the compare wants a byte threshold).
+        #[cfg(target_arch = "x86_64")]
+        let vector_words = if has_avx2() && (1..=255).contains(&pass_from) {
+            width / 64
+        } else {
+            0
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let vector_words = 0;
+        for (y, row) in codes.chunks_exact(width.max(1)).enumerate().take(height) {
+            #[cfg(target_arch = "x86_64")]
+            if vector_words > 0 {
+                // SAFETY: the CPU has AVX2; the row holds `64 · vector_words` codes, and every
+                // word written, `(c, y)` for `c < vector_words`, lies in `out`.
+                unsafe { pass_words_avx2(row, vector_words, pass_from as u8, out, stride, y) };
+            }
+            for c in vector_words..columns {
+                let n = (width - 64 * c).min(64);
+                out[c * stride + y].write(pass_bits(&row[64 * c..][..n], pass_from) as u64);
+            }
+        }
+        for c in 0..columns {
+            for pad in &mut out[c * stride + height..][..COLUMN_PAD] {
+                pad.write(0);
+            }
+        }
+        // SAFETY: every one of the `columns · stride` words was written above: each row's
+        // word of each column, then each column's padding.
+        unsafe { words.set_len(columns * stride) };
+        PassBits {
+            words,
+            stride,
+            columns,
+        }
+    }
+
+    /// `(some passes, some fails)` among the texels of rows `y0..y0 + rows`, columns
+    /// `x0..x0 + n`, all inside the texture (`rows, n >= 1`; a panic outside it). Per column
+    /// of words it meets, its `rows` words folded by `or` and `and`, then masked to the
+    /// block's columns.
+    #[inline]
+    pub(crate) fn block(&self, y0: usize, rows: usize, x0: usize, n: usize) -> (bool, bool) {
+        debug_assert!(rows >= 1 && n >= 1);
+        let x1 = x0 + n - 1;
+        let (c0, c1) = (x0 / 64, x1 / 64);
+        assert!(c1 < self.columns && y0 + rows <= self.stride - COLUMN_PAD);
+        let (mut passes, mut fails) = (false, false);
+        for c in c0..=c1 {
+            let lo = if c == c0 { x0 % 64 } else { 0 };
+            let hi = if c == c1 { x1 % 64 } else { 63 };
+            let mask = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+            let (mut any, mut all) = (0u64, u64::MAX);
+            for &w in &self.words[c * self.stride + y0..][..rows] {
+                any |= w;
+                all &= w;
+            }
+            passes |= any & mask != 0;
+            fails |= all & mask != mask;
+        }
+        (passes, fails)
+    }
+}
+
+/// The pass bits of the first `words` 64-code words of `row` (code `>= t`, as `max(c, t) ==
+/// c`), word `c` written to `out[c · stride + y]`.
+///
+/// # Safety
+///
+/// The CPU must have AVX2, `row` must hold at least `64 · words` codes, and `out` at least
+/// `(words - 1) · stride + y + 1` words.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pass_words_avx2(
+    row: &[u8],
+    words: usize,
+    t: u8,
+    out: &mut [std::mem::MaybeUninit<u64>],
+    stride: usize,
+    y: usize,
+) {
+    use std::arch::x86_64::{
+        __m256i, _mm256_cmpeq_epi8, _mm256_loadu_si256, _mm256_max_epu8, _mm256_movemask_epi8,
+        _mm256_set1_epi8,
+    };
+    debug_assert!(row.len() >= 64 * words && out.len() > (words.max(1) - 1) * stride + y);
+    let t = _mm256_set1_epi8(t as i8);
+    let p = row.as_ptr();
+    let passing = |v: __m256i| _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_max_epu8(v, t), v));
+    for c in 0..words {
+        // SAFETY: both loads read inside the row's first `64 · words` codes, and the word
+        // written lies in `out` (the caller's promises); AVX2 is enabled here.
+        unsafe {
+            let a = _mm256_loadu_si256(p.add(64 * c) as *const __m256i);
+            let b = _mm256_loadu_si256(p.add(64 * c + 32) as *const __m256i);
+            let bits = passing(a) as u32 as u64 | (passing(b) as u32 as u64) << 32;
+            out.get_unchecked_mut(c * stride + y).write(bits);
+        }
+    }
 }
 
 /// The rows of texel centres that [`CoarseCodes::inner_range`] reads as one rectangle.
 const INNER_GROUP_ROWS: i64 = 8;
 
-impl<'t> CoarseCodes<'t> {
+impl<'t> CoarseTexture<'t> {
     /// `texture` read as codes against `cutoff ± margin`, when it qualifies (see the type);
     /// `None` otherwise (then only the square grid classifies it). 256 codes × 4 class
     /// evaluations.
@@ -55,7 +214,7 @@ impl<'t> CoarseCodes<'t> {
         texture: &AlphaTexture<'t>,
         cutoff: f64,
         margin: AlphaMargin,
-    ) -> Option<CoarseCodes<'t>> {
+    ) -> Option<CoarseTexture<'t>> {
         let Texels::Unorm8 { codes, values } = texture.texels else {
             return None;
         };
@@ -66,14 +225,13 @@ impl<'t> CoarseCodes<'t> {
             return None;
         }
         let th = CodeThresholds::new(values, cutoff, margin)?;
-        (th.opaque_from == th.transparent_below).then_some(CoarseCodes {
+        (th.opaque_from == th.transparent_below).then_some(CoarseTexture {
             codes,
             width: texture.width as usize,
             height: texture.height,
             wrap_s: texture.wrap_s,
             wrap_t: texture.wrap_t,
             pass_from: th.opaque_from,
-            avx2: has_avx2(),
         })
     }
 
@@ -85,19 +243,32 @@ impl<'t> CoarseCodes<'t> {
         Some((px as f64, py as f64))
     }
 
+    /// Its [`PassBits`], built: one pass over the codes.
+    pub(crate) fn pass_bits(&self) -> PassBits {
+        PassBits::new(self.codes, self.width, self.height as usize, self.pass_from)
+    }
+}
+
+impl<'t> CoarseCodes<'t> {
+    /// `texture` read with `bits`, which must be its [`pass_bits`](CoarseTexture::pass_bits).
+    pub(crate) fn new(texture: CoarseTexture<'t>, bits: &'t PassBits) -> CoarseCodes<'t> {
+        CoarseCodes { texture, bits }
+    }
+
     /// The codes of texel row `y`, columns `x0..=x1` (both wrapped as the sampler wraps): a
     /// slice of the image where the columns lie inside it, else gathered into `buffer`.
     #[inline]
     fn span<'b>(&'b self, y: i64, (x0, x1): (i64, i64), buffer: &'b mut Vec<u8>) -> &'b [u8] {
-        let w = self.width;
-        let row = &self.codes[self.wrap_t.texel(y, self.height) as usize * w..][..w];
+        let w = self.texture.width;
+        let row = &self.texture.codes
+            [self.texture.wrap_t.texel(y, self.texture.height) as usize * w..][..w];
         if x0 >= 0 && x1 < w as i64 && x0 <= x1 {
             return &row[x0 as usize..=x1 as usize];
         }
         // Outside the image one by one (at the texture's border, a column or two), the part
         // inside copied.
         buffer.clear();
-        let wrapped = |x: i64| row[self.wrap_s.texel(x, w as u32) as usize];
+        let wrapped = |x: i64| row[self.texture.wrap_s.texel(x, w as u32) as usize];
         let (a, b) = (x0.max(0), x1.min(w as i64 - 1));
         buffer.extend((x0..=x1.min(a - 1)).map(wrapped));
         if a <= b {
@@ -107,30 +278,33 @@ impl<'t> CoarseCodes<'t> {
         buffer
     }
 
-    /// The lowest and highest code of texel rows `y0..=y1`, columns `x0..=x1` (wrapped):
-    /// the rows inside the image as one strided run of `n`-code rows, folded into one minimum
-    /// and one maximum and reduced once (about `5·⌈n/32⌉` instructions a row with AVX2); rows
-    /// outside it (at the texture's border, a row or two) one by one.
-    pub(crate) fn block_range(&self, (y0, y1): (i64, i64), (x0, x1): (i64, i64)) -> (u8, u8) {
-        let (w, h) = (self.width as i64, self.height as i64);
+    /// `(some passes, some fails)` among the codes of texel rows `y0..=y1`, columns
+    /// `x0..=x1` (wrapped): the part inside the image as one [`PassBits::block`], rows
+    /// outside it (at the texture's border, a row or two) one by one, columns outside it a
+    /// code at a time.
+    pub(crate) fn block_range(&self, (y0, y1): (i64, i64), (x0, x1): (i64, i64)) -> (bool, bool) {
+        let t = &self.texture;
+        let (w, h) = (t.width as i64, t.height as i64);
         if 0 <= x0 && x0 <= x1 && x1 < w && 0 <= y0 && y0 <= y1 && y1 < h {
-            // Inside the image (most blocks): one strided run.
-            let first = y0 as usize * self.width + x0 as usize;
-            return self.rows_range(first, (y1 - y0 + 1) as usize, (x1 - x0 + 1) as usize);
+            // Inside the image (most blocks): one block of bits.
+            return self.rows_range(
+                y0 as usize,
+                (y1 - y0 + 1) as usize,
+                x0 as usize,
+                x1 - x0 + 1,
+            );
         }
-        let row = |y: i64| self.wrap_t.texel(y, self.height) as usize * self.width;
+        let row = |y: i64| t.wrap_t.texel(y, t.height) as usize;
         let (a, b) = (x0.max(0), x1.min(w - 1));
-        let mut range = (255u8, 0u8);
-        let mut add = |(lo, hi): (u8, u8)| range = (range.0.min(lo), range.1.max(hi));
+        let mut range = (false, false);
+        let mut add = |(p, f): (bool, bool)| range = (range.0 | p, range.1 | f);
         if a <= b {
-            let n = (b - a + 1) as usize;
             let (i0, i1) = (y0.max(0), y1.min(h - 1));
             if i0 <= i1 {
-                let first = i0 as usize * self.width + a as usize;
-                add(self.rows_range(first, (i1 - i0 + 1) as usize, n));
+                add(self.rows_range(i0 as usize, (i1 - i0 + 1) as usize, a as usize, b - a + 1));
             }
             for y in (y0..=y1.min(i0 - 1)).chain((i1 + 1).max(y0)..=y1) {
-                add(self.rows_range(row(y) + a as usize, 1, n));
+                add(self.rows_range(row(y), 1, a as usize, b - a + 1));
             }
         }
         if x0 < a || x1 > b {
@@ -140,38 +314,24 @@ impl<'t> CoarseCodes<'t> {
             let left = x0..x1.min(-1).min(x0 + most - 1) + 1;
             let right = (x1 - most + 1).max(x0).max(w)..x1 + 1;
             for x in left.chain(right) {
-                let c = self.wrap_s.texel(x, w as u32) as i64;
+                let c = t.wrap_s.texel(x, w as u32) as i64;
                 if a <= c && c <= b {
                     continue;
                 }
                 for y in y0..=y1 {
-                    let code = self.codes[row(y) + c as usize];
-                    add((code, code));
+                    let passes = t.codes[row(y) * t.width + c as usize] as u16 >= t.pass_from;
+                    add((passes, !passes));
                 }
             }
         }
         range
     }
 
-    /// The lowest and highest of the `n` codes of each of `rows` rows from `first`, one image
-    /// row apart: [`block_range_of`], or its AVX2 twin where the CPU has it (a panic on a row
-    /// outside the codes, never a read past them).
+    /// `(some passes, some fails)` among texel rows `y0..y0 + rows`, columns
+    /// `x0..x0 + n`, inside the image ([`PassBits::block`]; `n >= 1`).
     #[inline(always)]
-    fn rows_range(&self, first: usize, rows: usize, n: usize) -> (u8, u8) {
-        let w = self.width;
-        let last = first + (rows - 1) * w;
-        #[cfg(target_arch = "x86_64")]
-        if n >= 8 && last.saturating_add(n) <= self.codes.len() {
-            let codes = self.codes.as_ptr().wrapping_add(first);
-            if self.avx2 && n >= 32 {
-                // SAFETY: the CPU has AVX2 (detected at construction), and every row's `n`
-                // codes lie inside the texels (the last row's checked just above).
-                return unsafe { block_range_avx2(codes, w, rows, n) };
-            }
-            // SAFETY: as above (SSE2 is on every x86-64 CPU).
-            return unsafe { block_range_sse2(codes, w, rows, n) };
-        }
-        block_range_of((0..rows).map(|k| &self.codes[first + k * w..][..n]), n)
+    fn rows_range(&self, y0: usize, rows: usize, x0: usize, n: i64) -> (bool, bool) {
+        self.bits.block(y0, rows, x0, n as usize)
     }
 
     /// Square `(i, j)`'s class (the square grid's, for these codes): opaque where its four
@@ -180,34 +340,36 @@ impl<'t> CoarseCodes<'t> {
     /// least and greatest against the threshold.
     #[inline(always)]
     pub(crate) fn square_class(&self, i: i64, j: i64) -> SquareClass {
-        let w = self.width;
-        let [a, b, c, d] = if (i as u64) < (w - 1) as u64 && (j as u64) < (self.height - 1) as u64 {
-            let block = &self.codes[j as usize * w + i as usize..][..w + 2];
-            [block[0], block[1], block[w], block[w + 1]]
-        } else {
-            let (x1, y1) = (i.saturating_add(1), j.saturating_add(1));
-            [(i, j), (x1, j), (i, y1), (x1, y1)].map(|(x, y)| {
-                let x = self.wrap_s.texel(x, w as u32) as usize;
-                self.codes[self.wrap_t.texel(y, self.height) as usize * w + x]
-            })
-        };
+        let w = self.texture.width;
+        let [a, b, c, d] =
+            if (i as u64) < (w - 1) as u64 && (j as u64) < (self.texture.height - 1) as u64 {
+                let block = &self.texture.codes[j as usize * w + i as usize..][..w + 2];
+                [block[0], block[1], block[w], block[w + 1]]
+            } else {
+                let (x1, y1) = (i.saturating_add(1), j.saturating_add(1));
+                [(i, j), (x1, j), (i, y1), (x1, y1)].map(|(x, y)| {
+                    let x = self.texture.wrap_s.texel(x, w as u32) as usize;
+                    self.texture.codes
+                        [self.texture.wrap_t.texel(y, self.texture.height) as usize * w + x]
+                })
+            };
         let (lo, hi) = (a.min(b).min(c.min(d)), a.max(b).max(c.max(d)));
-        if lo as u16 >= self.pass_from {
+        if lo as u16 >= self.texture.pass_from {
             SquareClass::Opaque
-        } else if (hi as u16) < self.pass_from {
+        } else if (hi as u16) < self.texture.pass_from {
             SquareClass::Transparent
         } else {
             SquareClass::Mixed
         }
     }
 
-    /// The lowest and highest code of texel centres (integer points of texel space) inside
-    /// triangle `q` shrunk by `hair`, on texel rows `rows` inside the image, `(255, 0)` when
-    /// there are none. The rows are taken [`INNER_GROUP_ROWS`] at a time, each group as the
-    /// rectangle of centres between the triangle's left and right edges at both its end rows
-    /// ([`EdgeLines`]; a triangle's left edge is convex in y and its right edge concave, so
-    /// that range lies inside the triangle on every row between), one strided block read
-    /// each ([`rows_range`](Self::rows_range)): the centres near the slanted edges are left
+    /// `(some passes, some fails)` among the texel centres (integer points of texel space)
+    /// inside triangle `q` shrunk by `hair`, on texel rows `rows` inside the image, `(false,
+    /// false)` when there are none. The rows are taken [`INNER_GROUP_ROWS`] at a time, each
+    /// group as the rectangle of centres between the triangle's left and right edges at both
+    /// its end rows ([`EdgeLines`]; a triangle's left edge is convex in y and its right edge
+    /// concave, so that range lies inside the triangle on every row between), one block of
+    /// pass bits each ([`PassBits::block`]): the centres near the slanted edges are left
     /// out, as are those outside the image (a subset: what it proves holds on the full set).
     /// About a block read per 8 rows. Reading each row's own run instead took up to 3.6 % more
     /// instructions at levels 4 and 5 of `bench bake --peer`'s quad (the bounds and the
@@ -220,18 +382,17 @@ impl<'t> CoarseCodes<'t> {
         q: &[glam::DVec2; 3],
         rows: (i64, i64),
         hair: f64,
-    ) -> (u8, u8) {
+    ) -> (bool, bool) {
         let Some(runs) = EdgeLines::new(q, hair) else {
-            return (255, 0);
+            return (false, false);
         };
         let (ya, yb) = runs.rows();
         let (ya, yb) = (
             ya.max(rows.0).max(0),
-            yb.min(rows.1).min(self.height as i64 - 1),
+            yb.min(rows.1).min(self.texture.height as i64 - 1),
         );
-        let w = self.width;
-        let wf = w as f64;
-        let mut range = (255u8, 0u8);
+        let wf = self.texture.width as f64;
+        let mut range = (false, false);
         let mut y0 = ya;
         while y0 <= yb {
             let y1 = yb.min(y0 + INNER_GROUP_ROWS - 1);
@@ -254,18 +415,13 @@ impl<'t> CoarseCodes<'t> {
             };
             let x0 = t + ((t as f64) < l) as i64;
             if x0 < u {
-                let first = y0 as usize * w + x0 as usize;
-                let (lo, hi) = self.rows_range(first, (y1 - y0 + 1) as usize, (u - x0) as usize);
-                range = (range.0.min(lo), range.1.max(hi));
+                let (p, f) =
+                    self.rows_range(y0 as usize, (y1 - y0 + 1) as usize, x0 as usize, u - x0);
+                range = (range.0 | p, range.1 | f);
             }
             y0 = y1 + 1;
         }
         range
-    }
-
-    /// The code threshold: codes `>=` it pass with margin, the others fail with margin.
-    pub(crate) fn pass_from(&self) -> u16 {
-        self.pass_from
     }
 
     /// The surely opaque and surely transparent squares among squares `a..=b` of row `j`
@@ -282,8 +438,8 @@ impl<'t> CoarseCodes<'t> {
         let [top, bottom] = buffers;
         let n = (b - a + 1) as u32;
         let corners = u128::MAX >> (127 - n);
-        let pt = pass_bits(self.span(j, (a, b + 1), top), self.pass_from);
-        let pb = pass_bits(self.span(j + 1, (a, b + 1), bottom), self.pass_from);
+        let pt = pass_bits(self.span(j, (a, b + 1), top), self.texture.pass_from);
+        let pb = pass_bits(self.span(j + 1, (a, b + 1), bottom), self.texture.pass_from);
         let (p, f) = (pt & pb, !pt & !pb & corners);
         let squares = u64::MAX >> (64 - n);
         (
@@ -432,34 +588,6 @@ impl EdgeLines {
     }
 }
 
-/// The lowest and highest of `codes` (`(255, 0)` when empty), one by one: rows of fewer
-/// than 8 codes, and targets other than x86-64.
-#[inline]
-fn range_of(codes: &[u8]) -> (u8, u8) {
-    codes
-        .iter()
-        .fold((255u8, 0u8), |(lo, hi), &c| (lo.min(c), hi.max(c)))
-}
-
-/// The lowest and highest of the 16 bytes of `lo` and of `hi`: four halving shifts each.
-#[cfg(target_arch = "x86_64")]
-#[inline]
-fn reduce(mut lo: std::arch::x86_64::__m128i, mut hi: std::arch::x86_64::__m128i) -> (u8, u8) {
-    use std::arch::x86_64::{_mm_cvtsi128_si32, _mm_max_epu8, _mm_min_epu8, _mm_srli_si128};
-    // SAFETY: SSE2 is enabled on every x86-64 target; register operations only.
-    unsafe {
-        lo = _mm_min_epu8(lo, _mm_srli_si128::<8>(lo));
-        hi = _mm_max_epu8(hi, _mm_srli_si128::<8>(hi));
-        lo = _mm_min_epu8(lo, _mm_srli_si128::<4>(lo));
-        hi = _mm_max_epu8(hi, _mm_srli_si128::<4>(hi));
-        lo = _mm_min_epu8(lo, _mm_srli_si128::<2>(lo));
-        hi = _mm_max_epu8(hi, _mm_srli_si128::<2>(hi));
-        lo = _mm_min_epu8(lo, _mm_srli_si128::<1>(lo));
-        hi = _mm_max_epu8(hi, _mm_srli_si128::<1>(hi));
-        (_mm_cvtsi128_si32(lo) as u8, _mm_cvtsi128_si32(hi) as u8)
-    }
-}
-
 /// Bit `k` set where `codes[k] >= pass_from`, for at most 128 codes: on x86-64, 16 at a time
 /// by one SSE2 compare (`c >= t` as `max(c, t) == c`) and `movemask`; the rest one by one.
 #[inline]
@@ -503,132 +631,6 @@ fn pass_bits(codes: &[u8], pass_from: u16) -> u128 {
     bits
 }
 
-/// Folds the `n >= 8` codes from `p` into the running byte-wise minimum and maximum
-/// `(lo, hi)`: 16 codes a load, the last load overlapping the one before; below 16, the first
-/// 8 and the last 8.
-///
-/// # Safety
-///
-/// The `n` bytes from `p` must be readable.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-unsafe fn fold_run(
-    p: *const u8,
-    n: usize,
-    (lo, hi): (std::arch::x86_64::__m128i, std::arch::x86_64::__m128i),
-) -> (std::arch::x86_64::__m128i, std::arch::x86_64::__m128i) {
-    use std::arch::x86_64::{
-        __m128i, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8, _mm_min_epu8, _mm_unpacklo_epi64,
-    };
-    debug_assert!(n >= 8);
-    // SAFETY: every 16-byte load reads at an offset at most `n - 16`, every 8-byte one at
-    // most `n - 8` (the caller's `n` bytes; SSE2 is on every x86-64 CPU).
-    unsafe {
-        let (mut lo, mut hi) = (lo, hi);
-        if n < 16 {
-            let half = |k: usize| _mm_loadl_epi64(p.add(k) as *const __m128i);
-            let v = _mm_unpacklo_epi64(half(0), half(n - 8));
-            return (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
-        }
-        let load = |k: usize| _mm_loadu_si128(p.add(k) as *const __m128i);
-        let mut k = 0;
-        while k + 16 <= n {
-            let v = load(k);
-            (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
-            k += 16;
-        }
-        if k < n {
-            let v = load(n - 16);
-            (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
-        }
-        (lo, hi)
-    }
-}
-
-/// [`range_of`] over several rows of `n` codes each, their vectors folded together and
-/// reduced once.
-#[inline]
-fn block_range_of<'r>(rows: impl Iterator<Item = &'r [u8]>, n: usize) -> (u8, u8) {
-    #[cfg(target_arch = "x86_64")]
-    if n >= 8 {
-        use std::arch::x86_64::{_mm_set1_epi8, _mm_setzero_si128};
-        // SAFETY: SSE2 is enabled on every x86-64 target; every row has `n` codes.
-        unsafe {
-            let (mut lo, mut hi) = (_mm_set1_epi8(-1), _mm_setzero_si128());
-            for row in rows {
-                debug_assert_eq!(row.len(), n);
-                (lo, hi) = fold_run(row.as_ptr(), n, (lo, hi));
-            }
-            return reduce(lo, hi);
-        }
-    }
-    rows.fold((255, 0), |(lo, hi), row| {
-        let (l, m) = range_of(row);
-        (lo.min(l), hi.max(m))
-    })
-}
-
-/// [`block_range_of`] over `rows` rows of `n >= 8` codes from `codes`, `stride` bytes apart,
-/// by raw 16-byte loads (8-byte ones below 16 codes), four rows an iteration: the rows of
-/// fewer than 32 codes (micro-triangles 8 to 31 texels across: a 1024² texture at level 6)
-/// without a bounds check or an iterator per row.
-///
-/// # Safety
-///
-/// Every row's `n` bytes (`codes + k·stride ..`, `k < rows`) must lie within the allocation
-/// at `codes`.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "sse2")]
-unsafe fn block_range_sse2(codes: *const u8, stride: usize, rows: usize, n: usize) -> (u8, u8) {
-    use std::arch::x86_64::{
-        __m128i, _mm_loadl_epi64, _mm_loadu_si128, _mm_max_epu8, _mm_min_epu8, _mm_set1_epi8,
-        _mm_setzero_si128, _mm_unpacklo_epi64,
-    };
-    debug_assert!(n >= 8);
-    let (mut lo, mut hi) = (_mm_set1_epi8(-1), _mm_setzero_si128());
-    // SAFETY (every load below): it reads 16 bytes at an offset at most `n - 16` (or 8 at most
-    // `n - 8`) of one of the `rows` rows, inside the allocation (the caller's promise).
-    let load = |p: *const u8, at: usize| -> __m128i {
-        unsafe {
-            if n < 16 {
-                let (a, b) = (p.add(at), p.add(n - 8));
-                _mm_unpacklo_epi64(
-                    _mm_loadl_epi64(a as *const __m128i),
-                    _mm_loadl_epi64(b as *const __m128i),
-                )
-            } else {
-                _mm_loadu_si128(p.add(at) as *const __m128i)
-            }
-        }
-    };
-    // A column of 16-code vectors at a time down the rows (the last ending at `n`).
-    let mut k = 0;
-    loop {
-        let at = if k + 16 <= n { k } else { n.saturating_sub(16) };
-        let mut p = codes;
-        for _ in 0..rows / 4 {
-            let (a, b) = (load(p, at), load(p.wrapping_add(stride), at));
-            let (c, d) = (
-                load(p.wrapping_add(2 * stride), at),
-                load(p.wrapping_add(3 * stride), at),
-            );
-            lo = _mm_min_epu8(lo, _mm_min_epu8(_mm_min_epu8(a, b), _mm_min_epu8(c, d)));
-            hi = _mm_max_epu8(hi, _mm_max_epu8(_mm_max_epu8(a, b), _mm_max_epu8(c, d)));
-            p = p.wrapping_add(4 * stride);
-        }
-        for _ in 0..rows % 4 {
-            let v = load(p, at);
-            (lo, hi) = (_mm_min_epu8(lo, v), _mm_max_epu8(hi, v));
-            p = p.wrapping_add(stride);
-        }
-        if k + 16 >= n {
-            break;
-        }
-        k += 16;
-    }
-    reduce(lo, hi)
-}
-
 /// Whether this CPU has AVX2 (detected once, cached by the standard library).
 fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -641,68 +643,6 @@ fn has_avx2() -> bool {
     }
 }
 
-/// [`block_range_of`] 32 codes at a time, for CPUs with AVX2, over `rows` rows of `n >= 32`
-/// codes from `codes`, `stride` bytes apart (plain data: closures do not inline across the
-/// target-feature boundary).
-///
-/// # Safety
-///
-/// The CPU must have AVX2, and every row's `n` bytes (`codes + k·stride ..`, `k < rows`) must
-/// lie within the allocation at `codes`.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn block_range_avx2(codes: *const u8, stride: usize, rows: usize, n: usize) -> (u8, u8) {
-    use std::arch::x86_64::{
-        __m256i, _mm_max_epu8, _mm_min_epu8, _mm256_castsi256_si128, _mm256_extracti128_si256,
-        _mm256_loadu_si256, _mm256_max_epu8, _mm256_min_epu8, _mm256_set1_epi8,
-        _mm256_setzero_si256,
-    };
-    debug_assert!(n >= 32);
-    let (mut lo, mut hi) = (_mm256_set1_epi8(-1), _mm256_setzero_si256());
-    // A column of 32-code vectors at a time, down the rows (the last column ends at `n`,
-    // overlapping the one before it).
-    // Four rows an iteration (the loop's own instructions were half of its cost), then the
-    // rest one by one.
-    let mut k = 0;
-    loop {
-        let at = if k + 32 <= n { k } else { n - 32 };
-        let mut p = codes.wrapping_add(at);
-        // SAFETY (every load below): it reads 32 bytes at an offset at most `n - 32` of one
-        // of the `rows` rows, inside the allocation (the caller's promise).
-        let load = |p: *const u8| unsafe { _mm256_loadu_si256(p as *const __m256i) };
-        for _ in 0..rows / 4 {
-            let (a, b) = (load(p), load(p.wrapping_add(stride)));
-            let (c, d) = (
-                load(p.wrapping_add(2 * stride)),
-                load(p.wrapping_add(3 * stride)),
-            );
-            let (ab_lo, cd_lo) = (_mm256_min_epu8(a, b), _mm256_min_epu8(c, d));
-            let (ab_hi, cd_hi) = (_mm256_max_epu8(a, b), _mm256_max_epu8(c, d));
-            lo = _mm256_min_epu8(lo, _mm256_min_epu8(ab_lo, cd_lo));
-            hi = _mm256_max_epu8(hi, _mm256_max_epu8(ab_hi, cd_hi));
-            p = p.wrapping_add(4 * stride);
-        }
-        for _ in 0..rows % 4 {
-            let v = load(p);
-            (lo, hi) = (_mm256_min_epu8(lo, v), _mm256_max_epu8(hi, v));
-            p = p.wrapping_add(stride);
-        }
-        if k + 32 >= n {
-            break;
-        }
-        k += 32;
-    }
-    let lo = _mm_min_epu8(
-        _mm256_castsi256_si128(lo),
-        _mm256_extracti128_si256::<1>(lo),
-    );
-    let hi = _mm_max_epu8(
-        _mm256_castsi256_si128(hi),
-        _mm256_extracti128_si256::<1>(hi),
-    );
-    reduce(lo, hi)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -710,22 +650,11 @@ mod tests {
     use rand::{RngExt, SeedableRng};
 
     /// The vector reads against the plain ones, on every length they branch on: the pass bits
-    /// of 0 to 128 codes (16 at a time, an 8-byte pair for 8 to 15 left, one by one below),
-    /// and the range of blocks of 1 to 9 rows of 8 to 80 codes (the SSE2 kernel, and AVX2
-    /// from 32 where the CPU has it) at four strides and start offsets, so that no load is
-    /// aligned by luck.
+    /// of 0 to 128 codes (16 at a time, an 8-byte pair for 8 to 15 left, one by one below).
     #[test]
-    fn the_vector_reads_agree_with_the_plain_ones() {
+    fn the_pass_bits_of_a_run_are_its_codes_against_the_threshold() {
         let mut rng = SmallRng::seed_from_u64(12);
-        let codes: Vec<u8> = (0..4096)
-            // Mostly mid codes, now and then an extreme: a code read past a row, or one
-            // skipped, changes a block's range.
-            .map(|_| match rng.random_range(0..100) {
-                0 => 0,
-                1 => 255,
-                _ => rng.random_range(64..=192),
-            })
-            .collect();
+        let codes: Vec<u8> = (0..4096).map(|_| rng.random()).collect();
         for n in 0..=128usize {
             for start in [0, 1, 7, 301] {
                 let run = &codes[start..start + n];
@@ -737,28 +666,58 @@ mod tests {
                 }
             }
         }
-        for n in 8..=80usize {
-            for rows in 1..=9usize {
-                for (stride, start) in [(n, 0), (97, 3), (128, 5), (333, 1)] {
-                    let row = |k: usize| &codes[start + k * stride..][..n];
-                    let plain = (0..rows).fold((255u8, 0u8), |(lo, hi), k| {
-                        let (l, h) = range_of(row(k));
-                        (lo.min(l), hi.max(h))
-                    });
-                    // SAFETY: every row lies inside `codes` (4096 bytes; at most
-                    // 5 + 8·333 + 80), and SSE2 is on every x86-64 CPU.
-                    #[cfg(target_arch = "x86_64")]
-                    {
-                        let p = codes[start..].as_ptr();
-                        let sse2 = unsafe { block_range_sse2(p, stride, rows, n) };
-                        assert_eq!(sse2, plain, "SSE2: n {n}, rows {rows}, stride {stride}");
-                        if n >= 32 && has_avx2() {
-                            let avx2 = unsafe { block_range_avx2(p, stride, rows, n) };
-                            assert_eq!(avx2, plain, "AVX2: n {n}, rows {rows}, stride {stride}");
+    }
+
+    /// [`PassBits`] against a naive oracle (every code of the block against the threshold):
+    /// textures whose widths are below, at and past multiples of 64 (the AVX2 build's whole
+    /// words, `pass_bits`' last word), up to 1024 × 1024 (whose columns of words the padding
+    /// keeps off a 4 KiB stride), at thresholds inside and past the ends of the codes (0 and
+    /// 256 take `pass_bits` throughout); blocks of 1 to 70 rows and 1 to
+    /// 200 columns anywhere inside, on word edges and across two and three columns of words.
+    /// Codes are mostly passing with a few failing ones (and the other way round), so that a
+    /// code read from the wrong row or column, or a mask one bit off, changes an answer.
+    #[test]
+    fn a_block_of_pass_bits_tells_what_its_codes_tell() {
+        let mut rng = SmallRng::seed_from_u64(21);
+        for (width, height) in [(1, 1), (63, 5), (64, 64), (65, 3), (200, 90), (1024, 1024)] {
+            for (pass_from, rare) in [
+                (128u16, 0.02),
+                (128, 0.98),
+                (1, 0.01),
+                (255, 0.5),
+                (0, 0.5),
+                (256, 0.5),
+            ] {
+                let codes: Vec<u8> = (0..width * height)
+                    .map(|_| match rng.random_bool(rare) {
+                        true => rng.random_range(0..=127),
+                        false => rng.random_range(128..=255),
+                    })
+                    .collect();
+                let bits = PassBits::new(&codes, width, height, pass_from);
+                for _ in 0..300 {
+                    let x0 = rng.random_range(0..width);
+                    let y0 = rng.random_range(0..height);
+                    let n = match rng.random_range(0..3) {
+                        0 => rng.random_range(1..=(width - x0).min(200)),
+                        // To the next word edge or the image's, or just past a word edge.
+                        1 => ((x0 / 64 + 1) * 64).min(width) - x0,
+                        _ => ((x0 / 64 + 1) * 64 + 1).min(width) - x0,
+                    };
+                    let rows = rng.random_range(1..=(height - y0).min(70));
+                    let (mut passes, mut fails) = (false, false);
+                    for y in y0..y0 + rows {
+                        for &c in &codes[y * width + x0..][..n] {
+                            passes |= c as u16 >= pass_from;
+                            fails |= (c as u16) < pass_from;
                         }
                     }
-                    let iterated = block_range_of((0..rows).map(row), n);
-                    assert_eq!(iterated, plain, "n {n}, rows {rows}, stride {stride}");
+                    assert_eq!(
+                        bits.block(y0, rows, x0, n),
+                        (passes, fails),
+                        "{width} × {height}, threshold {pass_from}: rows {y0} + {rows}, \
+                         columns {x0} + {n}"
+                    );
                 }
             }
         }
@@ -823,24 +782,24 @@ mod tests {
                     })
                     .fold(f64::INFINITY, f64::min)
             };
-            let codes_of = |codes: &[u8]| -> (u8, u8) {
-                CoarseCodes {
+            let codes_of = |codes: &[u8]| -> (bool, bool) {
+                let texture = CoarseTexture {
                     codes,
                     width: N as usize,
                     height: N as u32,
                     wrap_s: Wrap::ClampToEdge,
                     wrap_t: Wrap::ClampToEdge,
                     pass_from: 128,
-                    avx2: has_avx2(),
-                }
-                .inner_range(&q, rows, 2e-7)
+                };
+                let bits = texture.pass_bits();
+                CoarseCodes::new(texture, &bits).inner_range(&q, rows, 2e-7)
             };
             for y in 0..N {
                 for x in 0..N {
                     codes[(y * N + x) as usize] = 0;
-                    let (lo, _) = codes_of(&codes);
+                    let (_, fails) = codes_of(&codes);
                     codes[(y * N + x) as usize] = 255;
-                    let read = lo == 0;
+                    let read = fails;
                     let d = depth(glam::DVec2::new(x as f64, y as f64));
                     let on_rows = rows.0 <= y && y <= rows.1;
                     let span = (y - INNER_GROUP_ROWS + 1).max(rows.0).max(0)

@@ -23,14 +23,15 @@
 //!
 //! Where a micro-triangle's grown box holds 64 to 2¹⁶ squares (a 1024² texture at levels 4
 //! to 7) and every 8-bit code surely passes or surely fails (bilinear filtering, no code
-//! within the margin of the cutoff), the bake builds no grid at all
+//! within the margin of the cutoff), the bake builds no grid
 //! ([`TriangleBaker::needs_grid`] says so): after four sample points, the walk takes each
-//! node's band of 32 rows of squares at a time and decides it by the lowest and highest code
-//! of the block of texels under the band's strip (read a column of 32-code vectors at a time
-//! with AVX2 where the CPU has it, else 16 with SSE2), splits a band it does not decide into
-//! bands of a quarter the rows, and walks those of 2 rows square by square, 64 squares'
-//! classes at once, clipping the mixed ones (`coarse`). The verdicts are those of the walk
-//! over every square, with no work bound (a micro-triangle reads at most 2¹⁶ squares' codes).
+//! node's band of 32 rows of squares at a time and decides it by whether some texel of the
+//! block under the band's strip passes and some fails (the texture's pass bits, one bit a
+//! texel, built by the first such bake and kept with the grid's cache), splits a band it
+//! does not decide into bands of a quarter the rows, and walks those of 2 rows square by
+//! square, 64 squares' classes at once, clipping the mixed ones (`coarse`). The verdicts
+//! are those of the walk over every square, with no work bound (a micro-triangle reads at
+//! most 2¹⁶ squares' codes).
 //! There the grid's preparation, one pass over every texel plus its tiles and pyramid, cost
 //! more than the whole classification.
 //!

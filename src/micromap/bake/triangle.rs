@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::coarse::{CoarseCodes, StripExtents};
+use super::coarse::{CoarseCodes, CoarseTexture, PassBits, StripExtents};
 use super::grid::{AlphaMargin, GridTooLarge, GridView, SquareClass, SquareGrid};
 use super::polygon::{Bilinear, Polygon, point_inside_square};
 use super::{Mode, Verdict};
@@ -137,8 +137,8 @@ pub struct TriangleBaker<'a> {
     /// The alpha margin, by the spread of the texel square read ([`AlphaMargin`]).
     pub margin: AlphaMargin,
     /// The texture read as codes, where coarse levels are classified from them without the
-    /// square grid ([`CoarseCodes`]).
-    coarse: Option<CoarseCodes<'a>>,
+    /// square grid ([`CoarseTexture`]).
+    coarse: Option<CoarseTexture<'a>>,
 }
 
 /// How a walk classifies its nodes: by the square grid (with the leaves' work bound), or from
@@ -156,9 +156,12 @@ type GridState = Option<Result<SquareGrid, GridTooLarge>>;
 /// A square grid built once and kept across bakers: the preparation of one material's alpha
 /// texture, reused across triangles, levels, formats and rebakes
 /// ([`TriangleBaker::with_grid_cache`]). Empty until the first exact bake needs it.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct GridCache {
     grid: OnceLock<GridState>,
+    /// The coarse levels' pass bits ([`PassBits`]), built by the first bake read from the
+    /// codes.
+    bits: OnceLock<PassBits>,
 }
 
 impl GridCache {
@@ -178,16 +181,16 @@ impl GridCache {
 enum GridSlot<'a> {
     /// In the baker (boxed: a grid's table headers are some 300 bytes, a cache's slot one
     /// reference).
-    Own(Box<OnceLock<GridState>>),
+    Own(Box<GridCache>),
     /// In a cache that outlives it.
     Shared(&'a GridCache),
 }
 
 impl GridSlot<'_> {
-    fn cell(&self) -> &OnceLock<GridState> {
+    fn cache(&self) -> &GridCache {
         match self {
-            GridSlot::Own(cell) => cell,
-            GridSlot::Shared(cache) => &cache.grid,
+            GridSlot::Own(cache) => cache,
+            GridSlot::Shared(cache) => cache,
         }
     }
 }
@@ -277,7 +280,7 @@ impl<'a> TriangleBaker<'a> {
         let coarse = test
             .texture
             .as_ref()
-            .and_then(|t| CoarseCodes::new(t, cutoff, margin));
+            .and_then(|t| CoarseTexture::new(t, cutoff, margin));
         TriangleBaker {
             test,
             grid,
@@ -301,7 +304,8 @@ impl<'a> TriangleBaker<'a> {
 
     fn grid_result(&self) -> Option<&Result<SquareGrid, GridTooLarge>> {
         self.grid
-            .cell()
+            .cache()
+            .grid
             .get_or_init(|| {
                 let t = self.test.texture.as_ref()?;
                 Some(SquareGrid::new(t, self.cutoff, self.margin))
@@ -369,8 +373,8 @@ impl<'a> TriangleBaker<'a> {
         let mut out = vec![OpacityState::Transparent; n];
         match mode {
             Mode::Sampled => self.bake_sampled(uvs, level, &mut out),
-            Mode::Exact => match self.coarse_codes(uvs, level) {
-                Some(codes) => self.bake_coarse(&codes, uvs, level, format, &mut out),
+            Mode::Exact => match self.coarse_texture(uvs, level) {
+                Some(texture) => self.bake_coarse(texture, uvs, level, format, &mut out),
                 None => self.bake_by_grid(uvs, level, format, &mut out),
             },
         }
@@ -438,18 +442,22 @@ impl<'a> TriangleBaker<'a> {
 
     /// The states of triangle `uvs`' micro-triangles at a coarse level, classified from the
     /// texel codes without the square grid ([`classify_coarse`](Self::classify_coarse)): the
-    /// verdicts of the grid's walk over every square, with nothing prepared. Only with the
-    /// `codes` that [`coarse_codes`](Self::coarse_codes) gives for this triangle and level.
+    /// verdicts of the grid's walk over every square, without the grid. Only with the
+    /// `texture` that [`coarse_texture`](Self::coarse_texture) gives for this triangle and
+    /// level. The texture's pass bits are built by the first such bake over the baker's cache
+    /// (one pass over the texels, [`PassBits`]) and kept there.
     fn bake_coarse(
         &self,
-        codes: &CoarseCodes,
+        texture: CoarseTexture,
         uvs: [[f32; 2]; 3],
         level: Level,
         format: Format,
         out: &mut [OpacityState],
     ) {
         let p = uvs.map(|uv| self.texel_space(uv));
-        self.walk_all(Classifier::Coarse(codes), &p, &uvs, level, format, out);
+        let bits = self.grid.cache().bits.get_or_init(|| texture.pass_bits());
+        let codes = CoarseCodes::new(texture, bits);
+        self.walk_all(Classifier::Coarse(&codes), &p, &uvs, level, format, out);
     }
 
     /// Walks the bird-curve hierarchy of triangle `p` (texel space) at `level` with
@@ -644,7 +652,7 @@ impl<'a> TriangleBaker<'a> {
         }
         // A sampled bake never builds the grid (not even to estimate its work), nor one read
         // from the codes: that walk reads each micro-triangle's squares a few times.
-        if mode == Mode::Exact && self.coarse_codes(uvs, level).is_some() {
+        if mode == Mode::Exact && self.coarse_texture(uvs, level).is_some() {
             let p = uvs.map(|uv| self.texel_space(uv));
             let squares = MicroTriangle::from_index(0, level)
                 .map(|first| {
@@ -1199,7 +1207,7 @@ impl<'a> TriangleBaker<'a> {
     /// qualifies ([`CoarseCodes`]), the corners are finite, a micro-triangle's grown box holds
     /// [`COARSE_SQUARES`] to [`COARSE_MAX_SQUARES`] squares, and none contains a whole texture
     /// period (that case the grid's whole-bake fill decides). O(1).
-    fn coarse_codes(&self, uvs: [[f32; 2]; 3], level: Level) -> Option<CoarseCodes<'a>> {
+    fn coarse_texture(&self, uvs: [[f32; 2]; 3], level: Level) -> Option<CoarseTexture<'a>> {
         let codes = self.coarse?;
         let p = uvs.map(|uv| self.texel_space(uv));
         if !p.iter().all(|c| c.is_finite()) {
@@ -1223,7 +1231,7 @@ impl<'a> TriangleBaker<'a> {
     /// [`prepare`](Self::prepare) builds): not where it is classified from the texel codes
     /// directly. O(1).
     pub fn needs_grid(&self, uvs: [[f32; 2]; 3], level: Level) -> bool {
-        self.test.texture.is_some() && self.coarse_codes(uvs, level).is_none()
+        self.test.texture.is_some() && self.coarse_texture(uvs, level).is_none()
     }
 
     /// [`classify`](Self::classify) from the texel codes, without the square grid: the
@@ -1237,12 +1245,12 @@ impl<'a> TriangleBaker<'a> {
     ///    Which of them pass goes to `passing`: a mixed micro-triangle's 4-state lean
     ///    ([`lean`](Self::lean)). In a micro-triangle (`leaf`) left open, its three corners
     ///    next ([`corner_evidence`](Self::corner_evidence)), their evidence counted the same way.
-    /// 2. Bands of [`COARSE_BAND_ROWS`] rows of squares: the lowest and highest code of the
-    ///    block of texels under the band's strip of `q` ([`StripExtents`], a superset of the
-    ///    rows' runs) proves every square the walk visits in the band opaque or transparent
-    ///    ([`CoarseCodes::block_range`]). A remainder of up to 2 rows joins the band before
-    ///    it: the grown box of a micro-triangle 32 squares tall spans 33 rows (34 where its
-    ///    ends lie on square edges), and the last row or two was a second block read.
+    /// 2. Bands of [`COARSE_BAND_ROWS`] rows of squares: the pass bits of the block of texels
+    ///    under the band's strip of `q` ([`StripExtents`], a superset of the rows' runs), all
+    ///    set or all clear, prove every square the walk visits in the band opaque or
+    ///    transparent ([`CoarseCodes::block_range`]). A remainder of up to 2 rows joins the
+    ///    band before it: the grown box of a micro-triangle 32 squares tall spans 33 rows (34
+    ///    where its ends lie on square edges), and the last row or two was a second block read.
     /// 3. A band that neither proves splits a node (`None`). In a micro-triangle at least
     ///    [`COARSE_CENTRES_WIDTH`] squares across, a band at least twice as wide as it is tall
     ///    first reads texel centres inside `q` on its rows ([`CoarseCodes::inner_range`]: a
@@ -1307,7 +1315,6 @@ impl<'a> TriangleBaker<'a> {
         seen: &mut (bool, bool),
     ) -> Option<bool> {
         let eps = self.position_margin;
-        let pass_from = codes.pass_from();
         let mut j0 = rows.0;
         while j0 <= rows.1 {
             // The last band takes a remainder of a row or two (of a 32-row band) whole.
@@ -1318,16 +1325,15 @@ impl<'a> TriangleBaker<'a> {
             };
             if let Some((x0, x1)) = strips.extent(j0 as f64 - eps, j1 as f64 + 1.0 + eps) {
                 let columns = (floor(x0 - eps), floor(x1 + eps) + 1);
-                let (lo, hi) = codes.block_range((j0, j1 + 1), columns);
-                if lo as u16 >= pass_from {
+                let (passes, fails) = codes.block_range((j0, j1 + 1), columns);
+                if !fails {
                     seen.0 = true;
-                } else if (hi as u16) < pass_from {
+                } else if !passes {
                     seen.1 = true;
                 } else if !leaf {
                     return None;
                 } else if centres && columns.1 - columns.0 >= 2 * (j1 - j0 + 1).min(band) && {
-                    let (l, h) = codes.inner_range(q, (j0, j1 + 1), 2.0 * strips.slack());
-                    let (fails, passes) = ((l as u16) < pass_from, h as u16 >= pass_from);
+                    let (passes, fails) = codes.inner_range(q, (j0, j1 + 1), 2.0 * strips.slack());
                     seen.0 |= passes;
                     seen.1 |= fails;
                     seen.0 && seen.1
@@ -1956,8 +1962,12 @@ mod tests {
         for (k, (texels, filter)) in cases.into_iter().enumerate() {
             let test = square_test(n, texels, (Wrap::Repeat, Wrap::ClampToEdge), filter);
             let baker = TriangleBaker::new(test, 1.0);
-            let coarse = baker.coarse.filter(|_| k < 2);
-            assert_eq!(coarse.is_some(), k < 2, "case {k}: the codes qualify");
+            let texture = baker.coarse.filter(|_| k < 2);
+            assert_eq!(texture.is_some(), k < 2, "case {k}: the codes qualify");
+            let bits = texture.map(|t| t.pass_bits());
+            let coarse = texture
+                .zip(bits.as_ref())
+                .map(|(t, b)| CoarseCodes::new(t, b));
             let grid = baker.grid_view().unwrap();
             let class = |i, j| match &coarse {
                 Some(codes) => codes.square_class(i, j),
@@ -2101,7 +2111,9 @@ mod tests {
             };
             let test = square_test(n, texels, (wrap_s, wrap_t), Filter::Bilinear);
             let baker = TriangleBaker::new(test, 1.0);
-            let codes = baker.coarse.expect("8-bit codes at magnitude 1 qualify");
+            let texture = baker.coarse.expect("8-bit codes at magnitude 1 qualify");
+            let bits = texture.pass_bits();
+            let codes = CoarseCodes::new(texture, &bits);
             let grid = baker.grid_view().unwrap();
             // Each square's class from its codes is the grid's, inside the texture and past
             // its edges (one period and a few squares more).
@@ -2146,7 +2158,7 @@ mod tests {
             let mut coarse_levels = 0;
             for l in 0..=4 {
                 let level = Level::new(l).unwrap();
-                if baker.coarse_codes(uvs, level).is_none() {
+                if baker.coarse_texture(uvs, level).is_none() {
                     continue;
                 }
                 coarse_levels += 1;
