@@ -42,9 +42,10 @@
 //!
 //! - ours, **prepare**: `TriangleBaker::new` over the same bytes meshoptimizer reads (8-bit
 //!   codes, `micromap::alpha::Texels::Unorm8`) and, where some triangle's bake needs the
-//!   square grid (`TriangleBaker::needs_grid`: not at the coarse levels, which read the codes
-//!   directly), `prepare`: the grid's tile ranges and pyramid, one pass over the texels;
-//!   square classes come later, inside classify, per tile as the walk needs them;
+//!   square grid (`TriangleBaker::needs_grid`: not at the coarse levels, which read the
+//!   texture's pass bits), `prepare`: the grid's tile ranges and pyramid, one pass over the
+//!   texels; square classes come later, inside classify, per tile as the walk needs them, and
+//!   so do the coarse levels' pass bits (one pass over the texels, by the first bake);
 //!   **classify**: `TriangleBaker::bake` of every triangle (one byte per state, unpacked),
 //!   triangles in parallel, and within a triangle at level 9 and deeper;
 //! - the peer, **total**: `opacity_map_rasterize` of every triangle into its packed buffer.

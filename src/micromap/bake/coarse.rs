@@ -25,10 +25,11 @@
 //! under its triangle about once per level of the walk that tries it.
 //!
 //! Before the pass bits, the blocks were the lowest and highest code of the codes themselves
-//! (AVX2 minimum and maximum, nothing to build): at level 4 of `bench bake --peer`'s quad the
-//! walk then missed L1 54 K times against under 5 K, and a bake took 0.68–0.70× the time of
-//! meshoptimizer's on the circle against 0.91 with the bits, their build included (see
-//! `docs/bake-peer.md`).
+//! (AVX2 minimum and maximum, nothing to build). At level 4 of `bench bake --peer`'s quad, on
+//! the circle, the bake then missed L1 54 K times, against 23 K with the bits (16 K of them the
+//! build's one pass). It ran at 0.67–0.70× meshoptimizer's speed there, and at 0.83–0.97× with
+//! the bits, build included, in the best of 3000 bakes (`examples/peer_quad`). The bench
+//! command's few hundred bakes did not show that gain (`docs/bake-peer.md`).
 
 use super::grid::{AlphaMargin, CodeThresholds, SquareClass};
 use crate::micromap::alpha::{AlphaTexture, Filter, Texels, Wrap, floor_to_int_f64 as floor_f64};
@@ -71,13 +72,13 @@ pub(crate) struct CoarseCodes<'t> {
 ///
 /// ## Cost
 ///
-/// Build: 8 bits per texel's byte, so a 1024² texture takes 128 KiB and one streaming pass
+/// Build: one bit a texel (an eighth of the codes' bytes), so a 1024² texture takes 128 KiB
+/// and one streaming pass
 /// (about 15 instructions a word with AVX2, two 32-code compares and their masks; `pass_bits`'
 /// SSE2 elsewhere): 21 µs on this project's AMD EPYC, next to 17 µs for a plain minimum and
 /// maximum over the same megabyte. A block of `r` rows and `n` columns reads `r` words per
 /// column of words it meets (`⌈n/64⌉` or one more), an `or` and an `and` each: an eighth of the
-/// bytes of the codes, which at level 4 of `bench bake --peer`'s quad took the walk's L1 misses
-/// from 54 K to under 5 K (`valgrind --tool=callgrind --cache-sim=yes`).
+/// bytes of the codes (see the module's cost).
 #[derive(Clone, Debug)]
 pub(crate) struct PassBits {
     words: Vec<u64>,
