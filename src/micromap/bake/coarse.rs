@@ -105,14 +105,11 @@ impl PassBits {
         let mut words: Vec<u64> = Vec::with_capacity(columns * stride);
         let out = &mut words.spare_capacity_mut()[..columns * stride];
         // Whole words by AVX2 where the CPU has it (the compare wants a byte threshold).
-        #[cfg(target_arch = "x86_64")]
         let vector_words = if has_avx2() && (1..=255).contains(&pass_from) {
             width / 64
         } else {
             0
         };
-        #[cfg(not(target_arch = "x86_64"))]
-        let vector_words = 0;
         for (y, row) in codes.chunks_exact(width.max(1)).enumerate().take(height) {
             #[cfg(target_arch = "x86_64")]
             if vector_words > 0 {

@@ -153,9 +153,10 @@ enum Classifier<'c> {
 /// be allocated.
 type GridState = Option<Result<SquareGrid, GridTooLarge>>;
 
-/// A square grid built once and kept across bakers: the preparation of one material's alpha
-/// texture, reused across triangles, levels, formats and rebakes
-/// ([`TriangleBaker::with_grid_cache`]). Empty until the first exact bake needs it.
+/// The preparation of one material's alpha texture, built once and kept across bakers: its
+/// square grid and, for coarse levels, its pass bits (a bit a texel), reused across triangles,
+/// levels, formats and rebakes ([`TriangleBaker::with_grid_cache`]). Each is empty until the
+/// first exact bake that needs it.
 #[derive(Clone, Debug, Default)]
 pub struct GridCache {
     grid: OnceLock<GridState>,
@@ -179,7 +180,7 @@ impl GridCache {
 /// Where a baker's grid lives.
 #[derive(Clone, Debug)]
 enum GridSlot<'a> {
-    /// In the baker (boxed: a grid's table headers are some 300 bytes, a cache's slot one
+    /// In the baker (boxed: a cache's headers are some 300 bytes, a shared cache's slot one
     /// reference).
     Own(Box<GridCache>),
     /// In a cache that outlives it.
@@ -2322,6 +2323,46 @@ mod tests {
         assert!(
             proven.iter().all(|&p| p > 300),
             "proven {proven:?} of {straddling}"
+        );
+    }
+
+    /// The coarse levels' pass bits live in the shared cache: the first coarse bake builds
+    /// them there, a second baker over the cache at another level reads the same ones (no
+    /// second build), no square grid is built for either, and the states equal those of a
+    /// baker with a cache of its own.
+    #[test]
+    fn the_pass_bits_are_built_once_per_cache() {
+        use crate::micromap::alpha::Wrap;
+        let n = 256;
+        let codes = wavy_edge(n, 6.0, 9.0, 40.0);
+        let texels = Texels::Unorm8 {
+            codes: &codes,
+            values: &crate::micromap::alpha::UNORM8_VALUES,
+        };
+        let test = square_test(
+            n,
+            texels,
+            (Wrap::ClampToEdge, Wrap::ClampToEdge),
+            Filter::Bilinear,
+        );
+        let uvs = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        let (l2, l3) = (Level::new(2).unwrap(), Level::new(3).unwrap());
+        let cache = GridCache::new();
+        let first = TriangleBaker::with_grid_cache(test, 1.0, &cache);
+        assert!(!first.needs_grid(uvs, l2) && !first.needs_grid(uvs, l3));
+        assert!(cache.bits.get().is_none(), "nothing is built before a bake");
+        let states = first.bake(uvs, l3, Format::FourState, Mode::Exact);
+        let built: *const PassBits = cache.bits.get().expect("the first coarse bake builds them");
+        let second = TriangleBaker::with_grid_cache(test, 1.0, &cache);
+        let coarser = second.bake(uvs, l2, Format::TwoState, Mode::Exact);
+        assert_eq!(cache.bits.get().map(|b| b as *const PassBits), Some(built));
+        assert!(!cache.is_built(), "no square grid at coarse levels");
+        let own = TriangleBaker::new(test, 1.0);
+        assert_eq!(own.bake(uvs, l3, Format::FourState, Mode::Exact), states);
+        assert_eq!(own.bake(uvs, l2, Format::TwoState, Mode::Exact), coarser);
+        // The wavy edge crosses the triangle: both sides and mixed ones are there to compare.
+        assert!(
+            states.contains(&OpacityState::Opaque) && states.contains(&OpacityState::Transparent)
         );
     }
 
