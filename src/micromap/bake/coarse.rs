@@ -164,6 +164,24 @@ impl PassBits {
     }
 }
 
+impl PassBits {
+    /// The pass bits of texels `x0..x0 + n` of row `y` (`n <= 65`, all inside the texture; a
+    /// panic outside it), bit `k` for column `x0 + k`: the two words the run can meet, shifted
+    /// into place. Two word reads, in one column of words or two.
+    #[inline]
+    pub(crate) fn run(&self, y: usize, x0: usize, n: usize) -> u128 {
+        debug_assert!((1..=65).contains(&n) && y + COLUMN_PAD < self.stride);
+        let (c, k) = (x0 / 64, x0 % 64);
+        let low = self.words[c * self.stride + y] as u128;
+        // A run of up to 65 bits from bit `k <= 63` ends by bit 127: the next word at most.
+        let high = match self.words.get((c + 1) * self.stride + y) {
+            Some(&w) if k + n > 64 => w as u128,
+            _ => 0,
+        };
+        ((high << 64 | low) >> k) & (u128::MAX >> (128 - n))
+    }
+}
+
 /// The pass bits of the first `words` 64-code words of `row` (code `>= t`, as `max(c, t) ==
 /// c`), word `c` written to `out[c · stride + y]`.
 ///
@@ -334,23 +352,33 @@ impl<'t> CoarseCodes<'t> {
 
     /// Square `(i, j)`'s class (the square grid's, for these codes): opaque where its four
     /// corner codes (texels `i..=i + 1` by `j..=j + 1`, wrapped) pass, transparent where all
-    /// four fail, mixed otherwise. Four byte reads (one bounds check inside the image), their
+    /// four fail, mixed otherwise. Inside the image, two runs of two pass bits
+    /// ([`PassBits::run`]: an eighth of the codes' bytes, so the samples' and corners' squares
+    /// come from a smaller block of memory); past its edges, the four codes wrapped, their
     /// least and greatest against the threshold.
     #[inline(always)]
     pub(crate) fn square_class(&self, i: i64, j: i64) -> SquareClass {
         let w = self.texture.width;
-        let [a, b, c, d] =
-            if (i as u64) < (w - 1) as u64 && (j as u64) < (self.texture.height - 1) as u64 {
-                let block = &self.texture.codes[j as usize * w + i as usize..][..w + 2];
-                [block[0], block[1], block[w], block[w + 1]]
+        if (i as u64) < (w - 1) as u64 && (j as u64) < (self.texture.height - 1) as u64 {
+            // Inside the image: two bits of each of two rows of the pass bits.
+            let (x, y) = (i as usize, j as usize);
+            let (top, bottom) = (self.bits.run(y, x, 2), self.bits.run(y + 1, x, 2));
+            return if top & bottom == 3 {
+                SquareClass::Opaque
+            } else if top | bottom == 0 {
+                SquareClass::Transparent
             } else {
-                let (x1, y1) = (i.saturating_add(1), j.saturating_add(1));
-                [(i, j), (x1, j), (i, y1), (x1, y1)].map(|(x, y)| {
-                    let x = self.texture.wrap_s.texel(x, w as u32) as usize;
-                    self.texture.codes
-                        [self.texture.wrap_t.texel(y, self.texture.height) as usize * w + x]
-                })
+                SquareClass::Mixed
             };
+        }
+        let [a, b, c, d] = {
+            let (x1, y1) = (i.saturating_add(1), j.saturating_add(1));
+            [(i, j), (x1, j), (i, y1), (x1, y1)].map(|(x, y)| {
+                let x = self.texture.wrap_s.texel(x, w as u32) as usize;
+                self.texture.codes
+                    [self.texture.wrap_t.texel(y, self.texture.height) as usize * w + x]
+            })
+        };
         let (lo, hi) = (a.min(b).min(c.min(d)), a.max(b).max(c.max(d)));
         if lo as u16 >= self.texture.pass_from {
             SquareClass::Opaque
@@ -425,7 +453,8 @@ impl<'t> CoarseCodes<'t> {
     /// The surely opaque and surely transparent squares among squares `a..=b` of row `j`
     /// (`b - a < 64`), as bits `i - a`: a square is opaque when its four corner codes pass,
     /// transparent when all four fail, mixed otherwise (the square grid's classes, read from
-    /// texel rows `j` and `j + 1`, columns `a..=b + 1`).
+    /// texel rows `j` and `j + 1`, columns `a..=b + 1`: inside the image as two runs of pass
+    /// bits, [`PassBits::run`], else from the codes wrapped).
     pub(crate) fn square_row(
         &self,
         j: i64,
@@ -436,8 +465,17 @@ impl<'t> CoarseCodes<'t> {
         let [top, bottom] = buffers;
         let n = (b - a + 1) as u32;
         let corners = u128::MAX >> (127 - n);
-        let pt = pass_bits(self.span(j, (a, b + 1), top), self.texture.pass_from);
-        let pb = pass_bits(self.span(j + 1, (a, b + 1), bottom), self.texture.pass_from);
+        let t = &self.texture;
+        let (pt, pb) = if a >= 0 && b + 1 < t.width as i64 && j >= 0 && j + 1 < t.height as i64 {
+            // Inside the image: the two rows' runs of pass bits.
+            let (x, y, m) = (a as usize, j as usize, n as usize + 1);
+            (self.bits.run(y, x, m), self.bits.run(y + 1, x, m))
+        } else {
+            (
+                pass_bits(self.span(j, (a, b + 1), top), t.pass_from),
+                pass_bits(self.span(j + 1, (a, b + 1), bottom), t.pass_from),
+            )
+        };
         let (p, f) = (pt & pb, !pt & !pb & corners);
         let squares = u64::MAX >> (64 - n);
         (
@@ -666,7 +704,8 @@ mod tests {
         }
     }
 
-    /// [`PassBits`] against a naive oracle (every code of the block against the threshold):
+    /// [`PassBits`] against a naive oracle (every code of the block, and of a run of up to 65
+    /// of its first row, against the threshold):
     /// textures whose widths are below, at and past multiples of 64 (the AVX2 build's whole
     /// words, `pass_bits`' last word), up to 1024 × 1024 (whose columns of words the padding
     /// keeps off a 4 KiB stride), at thresholds inside and past the ends of the codes (0 and
@@ -710,6 +749,15 @@ mod tests {
                             fails |= (c as u16) < pass_from;
                         }
                     }
+                    // A run of up to 65 bits from the block's first row.
+                    let m = n.min(65);
+                    let plain = codes[y0 * width + x0..][..m]
+                        .iter()
+                        .enumerate()
+                        .fold(0u128, |b, (k, &c)| {
+                            b | ((c as u16 >= pass_from) as u128) << k
+                        });
+                    assert_eq!(bits.run(y0, x0, m), plain, "row {y0}, columns {x0} + {m}");
                     assert_eq!(
                         bits.block(y0, rows, x0, n),
                         (passes, fails),
