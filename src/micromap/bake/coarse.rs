@@ -26,10 +26,10 @@
 //!
 //! Before the pass bits, the blocks were the lowest and highest code of the codes themselves
 //! (AVX2 minimum and maximum, nothing to build). At level 4 of `bench bake --peer`'s quad, on
-//! the circle, the bake then missed L1 54 K times, against 23 K with the bits (16 K of them the
-//! build's one pass). It ran at 0.67–0.70× meshoptimizer's speed there, and at 0.83–0.97× with
-//! the bits, build included, in the best of 3000 bakes (`examples/peer_quad`). The bench
-//! command's few hundred bakes did not show that gain (`docs/bake-peer.md`).
+//! the circle, the bake then missed L1 54 K times, against 21 K with the bits (16 K of them the
+//! build's one pass). The bench command put it at 0.49–0.72× meshoptimizer's speed there
+//! before and at 0.91–1.00× with the bits, build included; on the blobs, whose walk reads few
+//! codes, at 0.88–0.94× before and 0.84–0.88× with them (`docs/bake-peer.md`).
 
 use super::grid::{AlphaMargin, CodeThresholds, SquareClass};
 use crate::micromap::alpha::{AlphaTexture, Filter, Texels, Wrap, floor_to_int_f64 as floor_f64};
