@@ -56,6 +56,13 @@ fn main() {
             {
                 baker.prepare().unwrap();
             }
+            if case
+                .triangles
+                .iter()
+                .any(|&uvs| baker.needs_pass_bits(uvs, level))
+            {
+                baker.prepare_pass_bits();
+            }
             prepare = prepare.min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             for &uvs in &case.triangles {

@@ -44,8 +44,9 @@
 //!   codes, `micromap::alpha::Texels::Unorm8`) and, where some triangle's bake needs the
 //!   square grid (`TriangleBaker::needs_grid`: not at the coarse levels, which read the
 //!   texture's pass bits), `prepare`: the grid's tile ranges and pyramid, one pass over the
-//!   texels; square classes come later, inside classify, per tile as the walk needs them, and
-//!   so do the coarse levels' pass bits (one pass over the texels, by the first bake);
+//!   texels; at the coarse levels (`needs_pass_bits`), `prepare_pass_bits`: one bit a texel,
+//!   one pass over the texels; square classes come later, inside classify, per tile as the
+//!   walk needs them;
 //!   **classify**: `TriangleBaker::bake` of every triangle (one byte per state, unpacked),
 //!   triangles in parallel, and within a triangle at level 9 and deeper;
 //! - the peer, **total**: `opacity_map_rasterize` of every triangle into its packed buffer.
@@ -354,8 +355,8 @@ struct OursTimed {
 fn ours_timed(case: &PeerCase, level: Level) -> Result<OursTimed, PeerError> {
     let start = Instant::now();
     let baker = TriangleBaker::new(case.texture.test(), case.uv_magnitude());
-    // The square grid only where some triangle's bake needs it (coarse levels read the codes
-    // directly).
+    // The square grid only where some triangle's bake needs it (coarse levels read the pass
+    // bits instead).
     if case
         .triangles
         .iter()
@@ -365,6 +366,14 @@ fn ours_timed(case: &PeerCase, level: Level) -> Result<OursTimed, PeerError> {
             case: case.name.clone(),
             grid,
         })?;
+    }
+    // The pass bits where some triangle's bake reads them (coarse levels).
+    if case
+        .triangles
+        .iter()
+        .any(|&uvs| baker.needs_pass_bits(uvs, level))
+    {
+        baker.prepare_pass_bits();
     }
     let prepare = start.elapsed().as_secs_f64();
     let start = Instant::now();

@@ -31,7 +31,7 @@
 //! does not decide into bands of a quarter the rows, and walks those of 2 rows square by
 //! square, 64 squares' classes at once, clipping the mixed ones (`coarse`). The verdicts
 //! are those of the walk over every square, with no work bound (a micro-triangle reads at
-//! most 2¹⁶ squares' codes).
+//! most 2¹⁶ squares' pass bits).
 //! There the grid's preparation, one pass over every texel plus its tiles and pyramid, cost
 //! more than the whole classification.
 //!

@@ -326,6 +326,21 @@ impl<'a> TriangleBaker<'a> {
         }
     }
 
+    /// Builds the texture's pass bits now rather than on the first coarse bake (so that timings
+    /// can tell preparation from classification), where the texture has them: one pass over
+    /// the texels ([`PassBits`]), kept in the baker's cache. Only bakes for which
+    /// [`needs_pass_bits`](Self::needs_pass_bits) holds read them.
+    pub fn prepare_pass_bits(&self) {
+        if let Some(texture) = self.coarse {
+            self.pass_bits(texture);
+        }
+    }
+
+    /// The texture's pass bits, built on first use and kept in the cache.
+    fn pass_bits(&self, texture: CoarseTexture) -> &PassBits {
+        self.grid.cache().bits.get_or_init(|| texture.pass_bits())
+    }
+
     /// The alpha test being baked.
     pub fn test(&self) -> &AlphaTest<'a> {
         &self.test
@@ -456,8 +471,7 @@ impl<'a> TriangleBaker<'a> {
         out: &mut [OpacityState],
     ) {
         let p = uvs.map(|uv| self.texel_space(uv));
-        let bits = self.grid.cache().bits.get_or_init(|| texture.pass_bits());
-        let codes = CoarseCodes::new(texture, bits);
+        let codes = CoarseCodes::new(texture, self.pass_bits(texture));
         self.walk_all(Classifier::Coarse(&codes), &p, &uvs, level, format, out);
     }
 
@@ -1233,6 +1247,13 @@ impl<'a> TriangleBaker<'a> {
     /// directly. O(1).
     pub fn needs_grid(&self, uvs: [[f32; 2]; 3], level: Level) -> bool {
         self.test.texture.is_some() && self.coarse_texture(uvs, level).is_none()
+    }
+
+    /// Whether an exact bake of triangle `uvs` at `level` reads the texture's pass bits (which
+    /// [`prepare_pass_bits`](Self::prepare_pass_bits) builds): where it is classified from the
+    /// texel codes, without the grid. O(1).
+    pub fn needs_pass_bits(&self, uvs: [[f32; 2]; 3], level: Level) -> bool {
+        self.coarse_texture(uvs, level).is_some()
     }
 
     /// [`classify`](Self::classify) from the texel codes, without the square grid: the
@@ -2327,9 +2348,9 @@ mod tests {
     }
 
     /// The coarse levels' pass bits live in the shared cache: the first coarse bake builds
-    /// them there, a second baker over the cache at another level reads the same ones (no
-    /// second build), no square grid is built for either, and the states equal those of a
-    /// baker with a cache of its own.
+    /// them there (or `prepare_pass_bits` before it), a second baker over the cache at another
+    /// level reads the same ones (no second build), no square grid is built for either, and
+    /// the states equal those of a baker with a cache of its own.
     #[test]
     fn the_pass_bits_are_built_once_per_cache() {
         use crate::micromap::alpha::Wrap;
@@ -2351,6 +2372,9 @@ mod tests {
         let first = TriangleBaker::with_grid_cache(test, 1.0, &cache);
         assert!(!first.needs_grid(uvs, l2) && !first.needs_grid(uvs, l3));
         assert!(cache.bits.get().is_none(), "nothing is built before a bake");
+        assert!(
+            first.needs_pass_bits(uvs, l3) && !first.needs_pass_bits(uvs, Level::new(6).unwrap())
+        );
         let states = first.bake(uvs, l3, Format::FourState, Mode::Exact);
         let built: *const PassBits = cache.bits.get().expect("the first coarse bake builds them");
         let second = TriangleBaker::with_grid_cache(test, 1.0, &cache);
@@ -2360,6 +2384,10 @@ mod tests {
         let own = TriangleBaker::new(test, 1.0);
         assert_eq!(own.bake(uvs, l3, Format::FourState, Mode::Exact), states);
         assert_eq!(own.bake(uvs, l2, Format::TwoState, Mode::Exact), coarser);
+        // `prepare_pass_bits` builds them ahead of any bake, in the cache.
+        let early = GridCache::new();
+        TriangleBaker::with_grid_cache(test, 1.0, &early).prepare_pass_bits();
+        assert!(early.bits.get().is_some() && !early.is_built());
         // The wavy edge crosses the triangle: both sides and mixed ones are there to compare.
         assert!(
             states.contains(&OpacityState::Opaque) && states.contains(&OpacityState::Transparent)
