@@ -107,15 +107,18 @@ fn the_talks_recursion_walks_the_vulkan_curve() {
     }
 }
 
-/// A micro-triangle's children from its corners are those the index decoding gives, at every
-/// level up to 8 and on a sample of level 11's (whose children are at 12); level 12 has none.
+/// A micro-triangle's children from its corners, one by one and all four at once, are those
+/// the index decoding gives, at every level up to 8 and on a sample of level 11's (whose
+/// children are at 12); level 12 has none.
 #[test]
 fn children_from_corners_are_the_decoded_children() {
     let check = |parent: MicroTriangle| {
         let down = Level::new(parent.level.get() + 1).unwrap();
+        let all = parent.children().expect("children above level 12");
         for c in 0..4 {
             let want = MicroTriangle::from_index(4 * parent.index + c, down).unwrap();
             assert_eq!(parent.child(c), Some(want), "child {c} of {parent:?}");
+            assert_eq!(all[c as usize], want, "children()[{c}] of {parent:?}");
         }
         assert_eq!(parent.child(4), None);
     };
@@ -130,6 +133,7 @@ fn children_from_corners_are_the_decoded_children() {
     }
     let last = MicroTriangle::from_index(0, Level::MAX).unwrap();
     assert_eq!(last.child(0), None);
+    assert_eq!(last.children(), None);
 }
 
 #[test]

@@ -16,8 +16,8 @@
 //!
 //! At the baker's construction, the threshold (256 codes × 4 class evaluations,
 //! [`CoarseTexture`]); at the first coarse bake, the pass bits (one pass over the texels,
-//! 21 µs for a 1024² texture on this project's AMD EPYC), kept with the square grid for every
-//! later bake. A block of `r` texel rows of `n` codes inside the image reads `r` words for
+//! 19–20 µs for a 1024² texture on this project's AMD EPYC), kept with the square grid for
+//! every later bake. A block of `r` texel rows of `n` codes inside the image reads `r` words for
 //! each column of 64-texel words it meets (see [`PassBits`]); rows outside it are wrapped one
 //! by one, columns outside it read one code a row (at the texture's border, a column). A row of
 //! `n ≤ 64` squares' exact classes costs two SSE2 compares per 16 corner codes. Every block
@@ -73,12 +73,14 @@ pub(crate) struct CoarseCodes<'t> {
 /// ## Cost
 ///
 /// Build: one bit a texel (an eighth of the codes' bytes), so a 1024² texture takes 128 KiB
-/// and one streaming pass
-/// (about 15 instructions a word with AVX2, two 32-code compares and their masks; `pass_bits`'
-/// SSE2 elsewhere): 21 µs on this project's AMD EPYC, next to 17 µs for a plain minimum and
-/// maximum over the same megabyte. A block of `r` rows and `n` columns reads `r` words per
-/// column of words it meets (`⌈n/64⌉` or one more), an `or` and an `and` each: an eighth of the
-/// bytes of the codes (see the module's cost).
+/// and one streaming pass (about 9 instructions a word with AVX2, a saturating add or
+/// subtract per 32 codes and their sign masks, see `pass_words_avx2`; `pass_bits`' SSE2
+/// elsewhere): 19–20 µs on this project's AMD EPYC (21–22 µs with a compare of two
+/// instructions, about 13 a word), next to 17 µs for a plain minimum and maximum over the
+/// same megabyte: the pass is bound by reading the megabyte more than by its instructions.
+/// A block of `r` rows and `n` columns reads `r` words per column of words it meets (`⌈n/64⌉`
+/// or one more), folded by SSE2 `or` and `and` four words a step: an eighth of the bytes of
+/// the codes (see the module's cost).
 #[derive(Clone, Debug)]
 pub(crate) struct PassBits {
     words: Vec<u64>,
@@ -110,16 +112,18 @@ impl PassBits {
         } else {
             0
         };
-        for (y, row) in codes.chunks_exact(width.max(1)).enumerate().take(height) {
-            #[cfg(target_arch = "x86_64")]
-            if vector_words > 0 {
-                // SAFETY: the CPU has AVX2; the row holds `64 · vector_words` codes, and every
-                // word written, `(c, y)` for `c < vector_words`, lies in `out`.
-                unsafe { pass_words_avx2(row, vector_words, pass_from as u8, out, stride, y) };
-            }
-            for c in vector_words..columns {
-                let n = (width - 64 * c).min(64);
-                out[c * stride + y].write(pass_bits(&row[64 * c..][..n], pass_from) as u64);
+        #[cfg(target_arch = "x86_64")]
+        if vector_words > 0 {
+            // SAFETY: the CPU has AVX2; each of the `height` rows holds `64 · vector_words`
+            // codes, and every word written, `(c, y)` for `c < vector_words`, lies in `out`.
+            unsafe { pass_words_avx2(codes, width, height, vector_words, pass_from as u8, out) };
+        }
+        if vector_words < columns {
+            for (y, row) in codes.chunks_exact(width.max(1)).enumerate().take(height) {
+                for c in vector_words..columns {
+                    let n = (width - 64 * c).min(64);
+                    out[c * stride + y].write(pass_bits(&row[64 * c..][..n], pass_from) as u64);
+                }
             }
         }
         for c in 0..columns {
@@ -152,11 +156,7 @@ impl PassBits {
             let lo = if c == c0 { x0 % 64 } else { 0 };
             let hi = if c == c1 { x1 % 64 } else { 63 };
             let mask = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
-            let (mut any, mut all) = (0u64, u64::MAX);
-            for &w in &self.words[c * self.stride + y0..][..rows] {
-                any |= w;
-                all &= w;
-            }
+            let (any, all) = fold_words(&self.words[c * self.stride + y0..][..rows]);
             passes |= any & mask != 0;
             fails |= all & mask != mask;
         }
@@ -164,7 +164,75 @@ impl PassBits {
     }
 }
 
+/// The `or` and the `and` of `words`: by SSE2, two words a lane and two lanes at a time,
+/// on x86-64 (the compiler's own loop took 5 to 6 instructions a word), else one by one.
+#[inline]
+fn fold_words(words: &[u64]) -> (u64, u64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{
+            __m128i, _mm_and_si128, _mm_cvtsi128_si64, _mm_loadu_si128, _mm_or_si128,
+            _mm_set1_epi8, _mm_setzero_si128, _mm_unpackhi_epi64,
+        };
+        let quads = words.len() / 4;
+        // SAFETY: SSE2 is enabled on every x86-64 target; each load reads words `4q..4q + 4`
+        // of the slice, `q < quads` (unaligned loads allowed).
+        let (any, all) = unsafe {
+            let p = words.as_ptr() as *const __m128i;
+            let (mut any, mut all) = ([_mm_setzero_si128(); 2], [_mm_set1_epi8(-1); 2]);
+            for q in 0..quads {
+                for k in 0..2 {
+                    let v = _mm_loadu_si128(p.add(2 * q + k));
+                    any[k] = _mm_or_si128(any[k], v);
+                    all[k] = _mm_and_si128(all[k], v);
+                }
+            }
+            let (any, all) = (_mm_or_si128(any[0], any[1]), _mm_and_si128(all[0], all[1]));
+            let fold = |v: __m128i| {
+                (
+                    _mm_cvtsi128_si64(v) as u64,
+                    _mm_cvtsi128_si64(_mm_unpackhi_epi64(v, v)) as u64,
+                )
+            };
+            let ((a0, a1), (b0, b1)) = (fold(any), fold(all));
+            (a0 | a1, b0 & b1)
+        };
+        words[4 * quads..]
+            .iter()
+            .fold((any, all), |(any, all), &w| (any | w, all & w))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        words
+            .iter()
+            .fold((0, u64::MAX), |(any, all), &w| (any | w, all & w))
+    }
+}
+
 impl PassBits {
+    /// The pass bits of texels `x, x + 1` of rows `y` and `y + 1` (all inside the texture; a
+    /// panic outside it), as `(row y's, row y + 1's)`, bit 0 for column `x`: the two rows'
+    /// words are neighbours in their column of words, so one read of two words, and a second
+    /// where `x` ends its word.
+    #[inline]
+    pub(crate) fn square(&self, y: usize, x: usize) -> (u64, u64) {
+        debug_assert!(y + 1 + COLUMN_PAD < self.stride);
+        let (c, k) = (x / 64, x % 64);
+        let [top, bottom] = self.words[c * self.stride + y..][..2] else {
+            unreachable!("a slice of two words")
+        };
+        if k < 63 {
+            return ((top >> k) & 3, (bottom >> k) & 3);
+        }
+        let [next_top, next_bottom] = self.words[(c + 1) * self.stride + y..][..2] else {
+            unreachable!("a slice of two words")
+        };
+        (
+            top >> 63 | (next_top & 1) << 1,
+            bottom >> 63 | (next_bottom & 1) << 1,
+        )
+    }
+
     /// The pass bits of texels `x0..x0 + n` of row `y` (`n <= 65`, all inside the texture; a
     /// panic outside it), bit `k` for column `x0 + k`: the two words the run can meet, shifted
     /// into place. Two word reads, in one column of words or two.
@@ -182,39 +250,60 @@ impl PassBits {
     }
 }
 
-/// The pass bits of the first `words` 64-code words of `row` (code `>= t`, as `max(c, t) ==
-/// c`), word `c` written to `out[c · stride + y]`.
+/// The pass bits of the first `words` 64-code words of each of the `height` rows of
+/// `codes` (`width` a row; code `>= t`), word `(c, y)` written to `out[c · stride + y]` with
+/// `stride = height + COLUMN_PAD`. A code passes where one saturating byte add or subtract
+/// sets its sign bit (`t <= 128`: `code + (128 - t)`, else `code - (t - 128)`): one
+/// instruction a 32 codes, their sign bits the mask, about 9 instructions a word in all.
 ///
 /// # Safety
 ///
-/// The CPU must have AVX2, `row` must hold at least `64 · words` codes, and `out` at least
-/// `(words - 1) · stride + y + 1` words.
+/// The CPU must have AVX2, `codes` must hold `width · height` codes with `64 · words <=
+/// width`, and `out` at least `(words - 1) · stride + height` words.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn pass_words_avx2(
-    row: &[u8],
+    codes: &[u8],
+    width: usize,
+    height: usize,
     words: usize,
     t: u8,
     out: &mut [std::mem::MaybeUninit<u64>],
-    stride: usize,
-    y: usize,
 ) {
     use std::arch::x86_64::{
-        __m256i, _mm256_cmpeq_epi8, _mm256_loadu_si256, _mm256_max_epu8, _mm256_movemask_epi8,
-        _mm256_set1_epi8,
+        __m256i, _mm256_adds_epu8, _mm256_loadu_si256, _mm256_movemask_epi8, _mm256_set1_epi8,
+        _mm256_subs_epu8,
     };
-    debug_assert!(row.len() >= 64 * words && out.len() > (words.max(1) - 1) * stride + y);
-    let t = _mm256_set1_epi8(t as i8);
-    let p = row.as_ptr();
-    let passing = |v: __m256i| _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_max_epu8(v, t), v));
-    for c in 0..words {
-        // SAFETY: both loads read inside the row's first `64 · words` codes, and the word
-        // written lies in `out` (the caller's promises); AVX2 is enabled here.
-        unsafe {
-            let a = _mm256_loadu_si256(p.add(64 * c) as *const __m256i);
-            let b = _mm256_loadu_si256(p.add(64 * c + 32) as *const __m256i);
-            let bits = passing(a) as u32 as u64 | (passing(b) as u32 as u64) << 32;
-            out.get_unchecked_mut(c * stride + y).write(bits);
+    let stride = height + COLUMN_PAD;
+    debug_assert!(codes.len() >= width * height && 64 * words <= width);
+    debug_assert!(words == 0 || out.len() >= (words - 1) * stride + height);
+    // One loop for either sign of the shift, the add or subtract chosen once.
+    macro_rules! rows {
+        ($shift:expr) => {
+            for y in 0..height {
+                let row = codes.as_ptr().add(y * width);
+                let mut at = out.as_mut_ptr().add(y);
+                for c in 0..words {
+                    // SAFETY: both loads read inside row `y`'s first `64 · words` codes, and
+                    // the word written lies in `out` (the caller's promises).
+                    let a = _mm256_loadu_si256(row.add(64 * c) as *const __m256i);
+                    let b = _mm256_loadu_si256(row.add(64 * c + 32) as *const __m256i);
+                    let low = _mm256_movemask_epi8($shift(a)) as u32 as u64;
+                    let high = _mm256_movemask_epi8($shift(b)) as u32 as u64;
+                    (*at).write(low | high << 32);
+                    at = at.add(stride);
+                }
+            }
+        };
+    }
+    // SAFETY: every read and write stays inside `codes` and `out` (see `rows`).
+    unsafe {
+        if t <= 128 {
+            let k = _mm256_set1_epi8((128 - t) as i8);
+            rows!(|v| _mm256_adds_epu8(v, k));
+        } else {
+            let k = _mm256_set1_epi8((t - 128) as i8);
+            rows!(|v| _mm256_subs_epu8(v, k));
         }
     }
 }
@@ -362,7 +451,7 @@ impl<'t> CoarseCodes<'t> {
         if (i as u64) < (w - 1) as u64 && (j as u64) < (self.texture.height - 1) as u64 {
             // Inside the image: two bits of each of two rows of the pass bits.
             let (x, y) = (i as usize, j as usize);
-            let (top, bottom) = (self.bits.run(y, x, 2), self.bits.run(y + 1, x, 2));
+            let (top, bottom) = self.bits.square(y, x);
             return if top & bottom == 3 {
                 SquareClass::Opaque
             } else if top | bottom == 0 {
@@ -732,6 +821,25 @@ mod tests {
                     })
                     .collect();
                 let bits = PassBits::new(&codes, width, height, pass_from);
+                // Every square of three rows (across every word edge): the two bits of each
+                // of its two rows.
+                for y in [0, height / 2, height.saturating_sub(2)] {
+                    for x in 0..width.saturating_sub(1) {
+                        if y + 1 >= height {
+                            continue;
+                        }
+                        let pair = |y: usize| {
+                            let c = &codes[y * width + x..][..2];
+                            (c[0] as u16 >= pass_from) as u64
+                                | ((c[1] as u16 >= pass_from) as u64) << 1
+                        };
+                        assert_eq!(
+                            bits.square(y, x),
+                            (pair(y), pair(y + 1)),
+                            "square ({x}, {y})"
+                        );
+                    }
+                }
                 for _ in 0..300 {
                     let x0 = rng.random_range(0..width);
                     let y0 = rng.random_range(0..height);
@@ -758,6 +866,7 @@ mod tests {
                             b | ((c as u16 >= pass_from) as u128) << k
                         });
                     assert_eq!(bits.run(y0, x0, m), plain, "row {y0}, columns {x0} + {m}");
+
                     assert_eq!(
                         bits.block(y0, rows, x0, n),
                         (passes, fails),

@@ -545,7 +545,7 @@ impl<'a> TriangleBaker<'a> {
                     out[start..start + span].fill(OpacityState::Transparent)
                 }
                 _ if leaf => out[start] = self.lean(classify, &q, passing, uvs, &tri, format),
-                _ => stack.extend((0..4).rev().filter_map(|c| tri.child(c))),
+                _ => stack.extend(tri.children().into_iter().flatten().rev()),
             }
         }
     }
@@ -1541,9 +1541,10 @@ fn blend(c: [f64; 4], f: DVec2) -> f64 {
 /// Texel-space corners of micro-triangle `tri` of the triangle `p` (barycentric interpolation
 /// in f64 of its exact dyadic corners).
 fn node_corners(p: &[DVec2; 3], tri: &MicroTriangle) -> [DVec2; 3] {
-    let n = tri.level.segments() as f64;
+    // A power of two: its reciprocal is exact, and a product by it the quotient.
+    let inverse = 1.0 / tri.level.segments() as f64;
     tri.corners.map(|c| {
-        let (u, v) = (c[0] as f64 / n, c[1] as f64 / n);
+        let (u, v) = (c[0] as f64 * inverse, c[1] as f64 * inverse);
         p[0] + (p[1] - p[0]) * u + (p[2] - p[0]) * v
     })
 }

@@ -121,6 +121,33 @@ impl MicroTriangle {
         })
     }
 
+    /// Its four children, `[child(0), child(1), child(2), child(3)]`
+    /// ([`child`](Self::child)), from one computation of the midpoints and the curve's turn
+    /// (a walk pushes all four). `None` below level 12.
+    #[inline]
+    pub fn children(&self) -> Option<[MicroTriangle; 4]> {
+        let level = Level::new(self.level.get() + 1).ok()?;
+        let [p0, p1, p2] = self.corners;
+        let twice = |p: [u32; 2]| [2 * p[0], 2 * p[1]];
+        let mid = |p: [u32; 2], q: [u32; 2]| [p[0] + q[0], p[1] + q[1]];
+        let (ab, bc, ca) = (mid(p0, p1), mid(p1, p2), mid(p2, p0));
+        let (at_0, at_1) = ([twice(p0), ab, ca], [ab, twice(p1), bc]);
+        let turned = (self.index & 0x5555_5555).count_ones() & 1 == 1;
+        let (first, third) = if turned { (at_1, at_0) } else { (at_0, at_1) };
+        let corners = [first, [bc, ca, ab], third, [ca, bc, twice(p2)]];
+        let mut c = 0;
+        Some(corners.map(|corners| {
+            let child = MicroTriangle {
+                level,
+                index: 4 * self.index + c,
+                upright: self.upright ^ (c == 1),
+                corners,
+            };
+            c += 1;
+            child
+        }))
+    }
+
     /// The grid cell `(iu, iv)` that holds it: the corner nearest the `w` vertex.
     pub fn cell(&self) -> (u32, u32) {
         if self.upright {
