@@ -29,19 +29,22 @@ fn main() {
     // The least of each stage over the repetitions (this machine is shared and noisy).
     let (mut prepare, mut classify) = (f64::INFINITY, f64::INFINITY);
     if std::env::var_os("PEER").is_some() {
-        // meshoptimizer's bake of the same triangles instead (for its instruction count).
+        // meshoptimizer's bake of the same triangles instead (for its instruction count), on
+        // the pool's thread as ours.
         let mut least = f64::INFINITY;
-        for _ in 0..repeats {
-            let s = Instant::now();
-            for &uvs in &case.triangles {
-                std::hint::black_box(ommscope::bench::bake_peer::peer_rasterize(
-                    &case.texture,
-                    uvs,
-                    level,
-                ));
+        pool.install(|| {
+            for _ in 0..repeats {
+                let s = Instant::now();
+                for &uvs in &case.triangles {
+                    std::hint::black_box(ommscope::bench::bake_peer::peer_rasterize(
+                        &case.texture,
+                        uvs,
+                        level,
+                    ));
+                }
+                least = least.min(s.elapsed().as_secs_f64());
             }
-            least = least.min(s.elapsed().as_secs_f64());
-        }
+        });
         println!("peer {:.3} ms (least of {repeats})", least * 1e3);
         return;
     }

@@ -400,7 +400,8 @@ pub const SHORT_CASE_SECONDS: f64 = 0.5;
 pub const MAX_REPETITIONS: usize = 200;
 
 /// Measures every case at its levels with each of `threads` (ours in a rayon pool of that
-/// size, meshoptimizer's per-triangle calls through the same pool when it is over 1), each
+/// size, meshoptimizer's per-triangle calls through the same pool: at 1, one after another
+/// on its one worker thread, where ours runs too), each
 /// the best of at least `repetitions` (at least 1), the thread counts alternating within each
 /// repetition, and of more while the case has taken under [`SHORT_CASE_SECONDS`] per thread
 /// count (at most [`MAX_REPETITIONS`]). Rows come per case, level and thread count, in that
@@ -458,22 +459,26 @@ pub fn run(
                     {
                         *ours = Some(o);
                     }
-                    let start = Instant::now();
-                    let maps: Vec<Vec<u8>> = if threads == 1 {
-                        case.triangles
-                            .iter()
-                            .map(|&uvs| peer_rasterize(&case.texture, uvs, level))
-                            .collect()
-                    } else {
-                        pool.install(|| {
+                    // In the same pool as ours, one thread included: on a shared machine the
+                    // caller's thread and the pool's can sit on cores of different speeds for
+                    // seconds, and one thread's bakes then differed by up to 1.6× between the
+                    // two bakers in one run (level 4 of the quad, 2026-12-24).
+                    let (maps, seconds) = pool.install(|| {
+                        let start = Instant::now();
+                        let maps: Vec<Vec<u8>> = if threads == 1 {
+                            case.triangles
+                                .iter()
+                                .map(|&uvs| peer_rasterize(&case.texture, uvs, level))
+                                .collect()
+                        } else {
                             case.triangles
                                 .par_iter()
                                 .with_max_len(TRIANGLES_PER_TASK)
                                 .map(|&uvs| peer_rasterize(&case.texture, uvs, level))
                                 .collect()
-                        })
-                    };
-                    let seconds = start.elapsed().as_secs_f64();
+                        };
+                        (maps, start.elapsed().as_secs_f64())
+                    });
                     if peer.as_ref().is_none_or(|b| seconds < b.0) {
                         *peer = Some((seconds, maps));
                     }
