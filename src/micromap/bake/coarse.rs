@@ -164,29 +164,37 @@ impl PassBits {
     }
 }
 
-/// The `or` and the `and` of `words`: by SSE2, two words a lane and two lanes at a time,
-/// on x86-64 (the compiler's own loop took 5 to 6 instructions a word), else one by one.
+/// The `or` and the `and` of `words`: by SSE2 on x86-64, four words a step (two lanes of
+/// two), the last step ending at the slice's end and overlapping the one before it where the
+/// length is not a multiple of 4 (`or` and `and` do not mind a word twice), so no word is
+/// left to a loop of its own; else one by one. The compiler's own loop took 5 to 6
+/// instructions a word, and a remainder loop after the steps about 10 a block's column.
 #[inline]
 fn fold_words(words: &[u64]) -> (u64, u64) {
     #[cfg(target_arch = "x86_64")]
-    {
+    if words.len() >= 4 {
         use std::arch::x86_64::{
             __m128i, _mm_and_si128, _mm_cvtsi128_si64, _mm_loadu_si128, _mm_or_si128,
             _mm_set1_epi8, _mm_setzero_si128, _mm_unpackhi_epi64,
         };
-        let quads = words.len() / 4;
-        // SAFETY: SSE2 is enabled on every x86-64 target; each load reads words `4q..4q + 4`
-        // of the slice, `q < quads` (unaligned loads allowed).
-        let (any, all) = unsafe {
-            let p = words.as_ptr() as *const __m128i;
+        let n = words.len();
+        // SAFETY: SSE2 is enabled on every x86-64 target; each step reads words `s..s + 4`
+        // of the slice with `s + 4 <= n` (the steps at `4q` for `4q + 4 < n`, which reach
+        // `n - 4`, then the last one at `n - 4`), unaligned loads allowed.
+        return unsafe {
+            let p = words.as_ptr();
             let (mut any, mut all) = ([_mm_setzero_si128(); 2], [_mm_set1_epi8(-1); 2]);
-            for q in 0..quads {
+            let mut step = |s: usize| {
                 for k in 0..2 {
-                    let v = _mm_loadu_si128(p.add(2 * q + k));
+                    let v = _mm_loadu_si128(p.add(s + 2 * k) as *const __m128i);
                     any[k] = _mm_or_si128(any[k], v);
                     all[k] = _mm_and_si128(all[k], v);
                 }
+            };
+            for q in 0..(n - 1) / 4 {
+                step(4 * q);
             }
+            step(n - 4);
             let (any, all) = (_mm_or_si128(any[0], any[1]), _mm_and_si128(all[0], all[1]));
             let fold = |v: __m128i| {
                 (
@@ -197,16 +205,10 @@ fn fold_words(words: &[u64]) -> (u64, u64) {
             let ((a0, a1), (b0, b1)) = (fold(any), fold(all));
             (a0 | a1, b0 & b1)
         };
-        words[4 * quads..]
-            .iter()
-            .fold((any, all), |(any, all), &w| (any | w, all & w))
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        words
-            .iter()
-            .fold((0, u64::MAX), |(any, all), &w| (any | w, all & w))
-    }
+    words
+        .iter()
+        .fold((0, u64::MAX), |(any, all), &w| (any | w, all & w))
 }
 
 impl PassBits {

@@ -94,11 +94,14 @@ const COARSE_MAX_SQUARES: u64 = 1 << 16;
 
 /// Rows of squares per band of the coarse walk ([`TriangleBaker::coarse_bands`]): one block
 /// of `COARSE_BAND_ROWS + 1` texel rows read per band, a band it does not decide split into
-/// bands of a quarter the rows, down to 2, whose rows are walked. With blocks read a column
-/// of vectors at a time, 32 took the fewest instructions at levels 4 and 5 of the quad
-/// (1.34 M at level 4 on the circle, against 1.55 M with 16, 1.94 M with 8, 1.38 M with 64
-/// and 1.47 M with 128; splitting by 2 or 8 instead of 4 took more).
-const COARSE_BAND_ROWS: i64 = 32;
+/// bands of a quarter the rows, down to 2, whose rows are walked. With pass bits folded by
+/// SSE2 four words a step, 64 takes the fewest instructions at levels 4 to 7 of the quad:
+/// 0.83 / 1.64 / 2.66 / 4.89 M on the circle and 0.85 / 2.83 / 7.67 / 19.64 M on the blobs,
+/// against 0.91 / 1.64 / 2.74 / 5.00 M and 0.87 / 2.86 / 7.78 / 19.88 M with 32, 1.11 M and
+/// 0.94 M at level 4 with 16, 0.88 M and 0.87 M with 128 (a block's cost is mostly per
+/// column of words it meets, which taller bands share). Before the SSE2 fold (and the pass
+/// bits), 32 took the fewest (1.34 M at level 4 on the circle, 1.38 M with 64).
+const COARSE_BAND_ROWS: i64 = 64;
 
 /// The least width, in squares, of a micro-triangle's grown box from which the coarse walk
 /// reads the texel centres inside it on its undecided bands at least twice as wide as tall
@@ -1270,8 +1273,8 @@ impl<'a> TriangleBaker<'a> {
     /// 2. Bands of [`COARSE_BAND_ROWS`] rows of squares: the pass bits of the block of texels
     ///    under the band's strip of `q` ([`StripExtents`], a superset of the rows' runs), all
     ///    set or all clear, prove every square the walk visits in the band opaque or
-    ///    transparent ([`CoarseCodes::block_range`]). A remainder of up to 2 rows joins the
-    ///    band before it: the grown box of a micro-triangle 32 squares tall spans 33 rows (34
+    ///    transparent ([`CoarseCodes::block_range`]). A remainder of up to 4 rows joins the
+    ///    band before it: the grown box of a micro-triangle 64 squares tall spans 65 rows (66
     ///    where its ends lie on square edges), and the last row or two was a second block read.
     /// 3. A band that neither proves splits a node (`None`). In a micro-triangle at least
     ///    [`COARSE_CENTRES_WIDTH`] squares across, a band at least twice as wide as it is tall
@@ -1339,7 +1342,7 @@ impl<'a> TriangleBaker<'a> {
         let eps = self.position_margin;
         let mut j0 = rows.0;
         while j0 <= rows.1 {
-            // The last band takes a remainder of a row or two (of a 32-row band) whole.
+            // The last band takes a remainder of up to 4 rows (of a 64-row band) whole.
             let j1 = if rows.1 - (j0 + band - 1) <= band / 16 {
                 rows.1
             } else {
@@ -1364,11 +1367,7 @@ impl<'a> TriangleBaker<'a> {
                 } else if band >= 4 {
                     // Narrow micro-triangles straight to bands of 2 rows: their bands of 8
                     // seldom decide what those do not (see `COARSE_CENTRES_WIDTH`).
-                    let sub = if centres {
-                        band / 4
-                    } else {
-                        (band / 16).max(1)
-                    };
+                    let sub = if centres { band / 4 } else { 2 };
                     let node = (leaf, centres);
                     if self.coarse_bands(codes, q, strips, (j0, j1), sub, node, seen)? {
                         return Some(true);
