@@ -461,7 +461,7 @@ pub fn run(
                     }
                     // In the same pool as ours, one thread included: on a shared machine the
                     // caller's thread and the pool's can sit on cores of different speeds for
-                    // seconds, and one thread's bakes then differed by up to 1.6× between the
+                    // seconds, and one thread's bakes then differed by up to 1.8× between the
                     // two bakers in one run (level 4 of the quad, 2026-12-24).
                     let (maps, seconds) = pool.install(|| {
                         let start = Instant::now();
