@@ -88,6 +88,8 @@ pub(crate) struct PassBits {
     stride: usize,
     /// Columns of words.
     columns: usize,
+    /// Whether the CPU has AVX2 (for [`fold_words_avx2`]), detected once at the build.
+    avx2: bool,
 }
 
 /// The zero words after each column of words of [`PassBits`] (see its layout).
@@ -138,6 +140,7 @@ impl PassBits {
             words,
             stride,
             columns,
+            avx2: has_avx2(),
         }
     }
 
@@ -156,7 +159,13 @@ impl PassBits {
             let lo = if c == c0 { x0 % 64 } else { 0 };
             let hi = if c == c1 { x1 % 64 } else { 63 };
             let mask = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
-            let (any, all) = fold_words(&self.words[c * self.stride + y0..][..rows]);
+            let words = &self.words[c * self.stride + y0..][..rows];
+            let (any, all) = if self.avx2 && rows >= 8 {
+                // SAFETY: the CPU has AVX2 (detected at the build) and `words` holds 8 or more.
+                unsafe { fold_words_avx2(words) }
+            } else {
+                fold_words(words)
+            };
             passes |= any & mask != 0;
             fails |= all & mask != mask;
         }
@@ -211,12 +220,74 @@ fn fold_words(words: &[u64]) -> (u64, u64) {
         .fold((0, u64::MAX), |(any, all), &w| (any | w, all & w))
 }
 
+/// [`fold_words`] by AVX2, for blocks of 8 or more rows: eight words a step (two lanes of
+/// four), the last step ending at the slice's end and overlapping the one before, over raw
+/// pointers (the SSE2 loop's range counter took as many instructions as its loads). About 9
+/// instructions a step: a word and a bit where SSE2 took 2¼; out of line (the rest of the
+/// crate is built without AVX2), so a call and the lanes' reduction a block's column. A
+/// level-4 bake of `bench bake --peer`'s quad took 0.77 / 0.84 M instructions (circle / blobs,
+/// preparation included) with it instead of 0.83 / 0.85 M.
+///
+/// # Safety
+///
+/// The CPU must have AVX2, and `words` must hold at least 8 words.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn fold_words_avx2(words: &[u64]) -> (u64, u64) {
+    use std::arch::x86_64::{
+        __m256i, _mm_and_si128, _mm_cvtsi128_si64, _mm_or_si128, _mm_unpackhi_epi64,
+        _mm256_and_si256, _mm256_castsi256_si128, _mm256_extracti128_si256, _mm256_loadu_si256,
+        _mm256_or_si256, _mm256_set1_epi8, _mm256_setzero_si256,
+    };
+    let n = words.len();
+    debug_assert!(n >= 8);
+    // SAFETY: every step reads words `s..s + 8` with `s + 8 <= n`: those at `8q` below
+    // `n - 8`, then the last at `n - 8`; unaligned loads allowed.
+    unsafe {
+        let p = words.as_ptr();
+        let last = p.add(n - 8);
+        let (mut any0, mut any1) = (_mm256_setzero_si256(), _mm256_setzero_si256());
+        let (mut all0, mut all1) = (_mm256_set1_epi8(-1), _mm256_set1_epi8(-1));
+        let mut step = |at: *const u64| {
+            let a = _mm256_loadu_si256(at as *const __m256i);
+            let b = _mm256_loadu_si256(at.add(4) as *const __m256i);
+            any0 = _mm256_or_si256(any0, a);
+            any1 = _mm256_or_si256(any1, b);
+            all0 = _mm256_and_si256(all0, a);
+            all1 = _mm256_and_si256(all1, b);
+        };
+        let mut s = p;
+        while s < last {
+            step(s);
+            s = s.add(8);
+        }
+        step(last);
+        let (any, all) = (_mm256_or_si256(any0, any1), _mm256_and_si256(all0, all1));
+        let any = _mm_or_si128(
+            _mm256_castsi256_si128(any),
+            _mm256_extracti128_si256::<1>(any),
+        );
+        let all = _mm_and_si128(
+            _mm256_castsi256_si128(all),
+            _mm256_extracti128_si256::<1>(all),
+        );
+        let any = _mm_or_si128(any, _mm_unpackhi_epi64(any, any));
+        let all = _mm_and_si128(all, _mm_unpackhi_epi64(all, all));
+        (_mm_cvtsi128_si64(any) as u64, _mm_cvtsi128_si64(all) as u64)
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn fold_words_avx2(words: &[u64]) -> (u64, u64) {
+    fold_words(words)
+}
+
 impl PassBits {
     /// The pass bits of texels `x, x + 1` of rows `y` and `y + 1` (all inside the texture; a
     /// panic outside it), as `(row y's, row y + 1's)`, bit 0 for column `x`: the two rows'
     /// words are neighbours in their column of words, so one read of two words, and a second
     /// where `x` ends its word.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn square(&self, y: usize, x: usize) -> (u64, u64) {
         debug_assert!(y + 1 + COLUMN_PAD < self.stride);
         let (c, k) = (x / 64, x % 64);
@@ -439,6 +510,42 @@ impl<'t> CoarseCodes<'t> {
     #[inline(always)]
     fn rows_range(&self, y0: usize, rows: usize, x0: usize, n: i64) -> (bool, bool) {
         self.bits.block(y0, rows, x0, n as usize)
+    }
+
+    /// The squares that hold `points` (texel space; `N <= 8`) and their classes
+    /// ([`PointClasses`]), when every point lies in a square inside the image
+    /// (`[0, width - 1) × [0, height - 1)`); `None` otherwise (NaN included). There a
+    /// point's floor is its truncation ([`truncate`]), and its square's two pass-bit pairs
+    /// are one read ([`PassBits::square`]): about 45 instructions a point on the quad's
+    /// blobs at level 4, the call included. Out of line and unrolled by `N`: inlined into
+    /// the walk, its values lived on the stack and a point took about 65; over a slice,
+    /// about 60.
+    #[inline(never)]
+    pub(crate) fn inside_classes<const N: usize>(
+        &self,
+        points: &[glam::DVec2; N],
+    ) -> Option<PointClasses<N>> {
+        let (w, h) = (
+            self.texture.width as f64 - 1.0,
+            self.texture.height as f64 - 1.0,
+        );
+        let inside = |p: &glam::DVec2| (p.x >= 0.0) & (p.y >= 0.0) & (p.x < w) & (p.y < h);
+        if N > 8 || !points.iter().fold(true, |all, p| all & inside(p)) {
+            return None;
+        }
+        let (mut opaque, mut transparent, mut squares) = (0u8, 0u8, [(0, 0); N]);
+        for (k, p) in points.iter().enumerate() {
+            let (i, j) = (truncate(p.x), truncate(p.y));
+            let (top, bottom) = self.bits.square(j as usize, i as usize);
+            opaque |= ((top & bottom == 3) as u8) << k;
+            transparent |= ((top | bottom == 0) as u8) << k;
+            squares[k] = (i, j);
+        }
+        Some(PointClasses {
+            opaque,
+            transparent,
+            squares,
+        })
     }
 
     /// Square `(i, j)`'s class (the square grid's, for these codes): opaque where its four
@@ -758,6 +865,33 @@ fn pass_bits(codes: &[u8], pass_from: u16) -> u128 {
     bits
 }
 
+/// The squares of `N` points and their classes ([`CoarseCodes::inside_classes`]).
+pub(crate) struct PointClasses<const N: usize> {
+    /// Bit `k`: point `k`'s square is opaque.
+    pub(crate) opaque: u8,
+    /// Bit `k`: point `k`'s square is transparent (neither bit: mixed).
+    pub(crate) transparent: u8,
+    /// Point `k`'s square `(i, j)`: the floors of its coordinates.
+    pub(crate) squares: [(i64, i64); N],
+}
+
+/// `x` truncated toward zero, for `x` in `[0, 2^31)` (where it is its floor): one
+/// truncating conversion on x86-64 (`floor_to_int_f64` takes about 11 instructions: Rust's
+/// saturating cast, then the correction below zero). Outside the i32 range, i32::MIN.
+#[inline(always)]
+fn truncate(x: f64) -> i64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_cvttsd_si32, _mm_set_sd};
+        // SAFETY: SSE2 is enabled on every x86-64 target.
+        unsafe { _mm_cvttsd_si32(_mm_set_sd(x)) as i64 }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        x as i32 as i64
+    }
+}
+
 /// Whether this CPU has AVX2 (detected once, cached by the standard library).
 fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -877,6 +1011,117 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// The AVX2 fold is the plain `or` and `and` of its words on every length from 8 to 80
+    /// (every count of whole steps and every overlap of the last one): one word set (or
+    /// clear) among clear (or set) ones, at each position, shows in `or` (and `and`).
+    #[test]
+    fn the_avx2_fold_is_the_or_and_the_and_of_its_words() {
+        if !has_avx2() {
+            eprintln!("skipped: this CPU has no AVX2");
+            return;
+        }
+        let mut rng = SmallRng::seed_from_u64(5);
+        let naive = |w: &[u64]| w.iter().fold((0, u64::MAX), |(o, a), &x| (o | x, a & x));
+        for n in 8..=80 {
+            for k in 0..n {
+                let bit = 1u64 << rng.random_range(0..64);
+                let mut lone = vec![0u64; n];
+                lone[k] = bit;
+                let mut hole = vec![u64::MAX; n];
+                hole[k] = !bit;
+                let random: Vec<u64> = (0..n).map(|_| rng.random()).collect();
+                for words in [&lone, &hole, &random] {
+                    // SAFETY: the CPU has AVX2 (checked above), and `n >= 8`.
+                    let fold = unsafe { fold_words_avx2(words) };
+                    assert_eq!(fold, naive(words), "{n} words, word {k} odd");
+                    assert_eq!(fold_words(words), naive(words), "SSE2, {n} words");
+                }
+            }
+        }
+    }
+
+    /// [`CoarseCodes::inside_classes`] gives every point's square and its class as
+    /// [`CoarseCodes::square_class`] has it at the point's floor, where all points lie in
+    /// squares inside the image, and `None` where one does not: on points at and next to
+    /// word edges, on the image's first and last inner squares, just past them (0 minus an
+    /// ulp, `w - 1`), at NaN, and random, on random textures.
+    #[test]
+    fn the_inside_classes_are_the_square_classes_at_the_floors() {
+        let mut rng = SmallRng::seed_from_u64(9);
+        for (width, height) in [(2usize, 2u32), (65, 3), (130, 70), (200, 129)] {
+            let codes: Vec<u8> = (0..width * height as usize)
+                .map(|_| if rng.random_bool(0.6) { 200 } else { 20 })
+                .collect();
+            let texture = CoarseTexture {
+                codes: &codes,
+                width,
+                height,
+                wrap_s: Wrap::Repeat,
+                wrap_t: Wrap::MirroredRepeat,
+                pass_from: 128,
+            };
+            let bits = texture.pass_bits();
+            let coarse = CoarseCodes::new(texture, &bits);
+            let (w, h) = (width as f64, height as f64);
+            // Half the sets only from values inside (the first five), half from all.
+            let edge = |rng: &mut SmallRng, size: f64, all: bool| -> f64 {
+                let word = (rng.random_range(1..=(size as i64 - 1) / 64 + 1) * 64) as f64;
+                let word = word.min(size - 1.0);
+                match rng.random_range(0..if all { 9 } else { 5 }) {
+                    0 => 0.0,
+                    1 => (size - 1.0).next_down(),
+                    2 => word.next_down(),
+                    3 => (word - 1.0).max(0.0),
+                    4 => rng.random_range(0.0..size - 1.0),
+                    5 => -f64::MIN_POSITIVE,
+                    6 => size - 1.0,
+                    7 => f64::NAN,
+                    _ => rng.random_range(-1.0..size),
+                }
+            };
+            let (mut some, mut none) = (0, 0);
+            for t in 0..3000 {
+                let all = t % 2 == 1;
+                let points: [glam::DVec2; 4] = std::array::from_fn(|_| {
+                    glam::DVec2::new(edge(&mut rng, w, all), edge(&mut rng, h, all))
+                });
+                let inside = points
+                    .iter()
+                    .all(|p| (0.0..w - 1.0).contains(&p.x) && (0.0..h - 1.0).contains(&p.y));
+                let Some(PointClasses {
+                    opaque,
+                    transparent,
+                    squares,
+                }) = coarse.inside_classes(&points)
+                else {
+                    assert!(
+                        !inside,
+                        "{points:?} lie in inner squares of {width} × {height}"
+                    );
+                    none += 1;
+                    continue;
+                };
+                assert!(
+                    inside,
+                    "{points:?} reach past {width} × {height}'s inner squares"
+                );
+                some += 1;
+                for (k, p) in points.iter().enumerate() {
+                    let square = (floor_f64(p.x), floor_f64(p.y));
+                    assert_eq!(squares[k], square, "point {p}");
+                    let class = match (opaque >> k & 1, transparent >> k & 1) {
+                        (1, 0) => SquareClass::Opaque,
+                        (0, 1) => SquareClass::Transparent,
+                        (0, 0) => SquareClass::Mixed,
+                        _ => panic!("point {p}: opaque and transparent"),
+                    };
+                    assert_eq!(class, coarse.square_class(square.0, square.1), "point {p}");
+                }
+            }
+            assert!(some > 100 && none > 100, "{some} inside, {none} not");
         }
     }
 

@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::coarse::{CoarseCodes, CoarseTexture, PassBits, StripExtents};
+use super::coarse::{CoarseCodes, CoarseTexture, PassBits, PointClasses, StripExtents};
 use super::grid::{AlphaMargin, GridTooLarge, GridView, SquareClass, SquareGrid};
 use super::polygon::{Bilinear, Polygon, point_inside_square};
 use super::{Mode, Verdict};
@@ -937,16 +937,46 @@ impl<'a> TriangleBaker<'a> {
     /// [`sample_evidence`](Self::sample_evidence)'s first four points on the coarse walk,
     /// all four read: what they show (`not_opaque`, `not_transparent`) and, as bits `k`,
     /// which of them pass ([`SampleReading::passes`]), for the 4-state lean of a mixed
-    /// micro-triangle without a second read.
+    /// micro-triangle without a second read. Where all four lie in squares inside the image
+    /// (all but the micro-triangles at its border), their classes come at once
+    /// ([`CoarseCodes::inside_classes`]). With the corners' likewise
+    /// ([`coarse_corners`](Self::coarse_corners)), a level-4 bake of `bench bake --peer`'s
+    /// quad took 0.77 / 0.74 M instructions (blobs / circle, preparation included) instead
+    /// of 0.84 / 0.77 M.
     fn coarse_samples(&self, codes: &CoarseCodes, q: &[DVec2; 3]) -> (bool, bool, u8) {
         let Some(texture) = &self.test.texture else {
             return (false, false, 0);
         };
+        let (e1, e2) = (q[1] - q[0], q[2] - q[0]);
+        let points = [0, 1, 2, 3].map(|k| {
+            let [u, v] = MAJORITY_SAMPLES[k];
+            q[0] + e1 * u + e2 * v
+        });
+        if let Some(PointClasses {
+            opaque,
+            transparent,
+            squares,
+        }) = codes.inside_classes(&points)
+        {
+            // All four in squares inside the image: their classes at once, the mixed ones
+            // read as below.
+            let (mut not_opaque, mut not_transparent, mut passes) =
+                (transparent != 0, opaque != 0, opaque);
+            let mut mixed = !(opaque | transparent) & 0b1111;
+            while mixed != 0 {
+                let k = mixed.trailing_zeros() as usize;
+                mixed &= mixed - 1;
+                let reading = self.mixed_sample(texture, points[k], squares[k]);
+                not_opaque |= reading.not_opaque;
+                not_transparent |= reading.not_transparent;
+                passes |= (reading.passes as u8) << k;
+            }
+            return (not_opaque, not_transparent, passes);
+        }
         let (mut not_opaque, mut not_transparent, mut passes) = (false, false, 0u8);
-        for (k, &[u, v]) in MAJORITY_SAMPLES[..4].iter().enumerate() {
+        for (k, &p) in points.iter().enumerate() {
             // As `sample_evidence` reads a point, with the pass bit kept (a shared reading
             // through a struct took 1.5 % more instructions on the coarse walk).
-            let p = q[0] + (q[1] - q[0]) * u + (q[2] - q[0]) * v;
             let (i, j) = (floor(p.x), floor(p.y));
             let pass = match codes.square_class(i, j) {
                 SquareClass::Opaque => {
@@ -967,6 +997,38 @@ impl<'a> TriangleBaker<'a> {
             passes |= (pass as u8) << k;
         }
         (not_opaque, not_transparent, passes)
+    }
+
+    /// [`corner_evidence`](Self::corner_evidence) on the coarse walk: where all three
+    /// corners lie in squares inside the image (most micro-triangles), their classes at once
+    /// ([`CoarseCodes::inside_classes`]); else one by one.
+    fn coarse_corners(&self, codes: &CoarseCodes, q: &[DVec2; 3]) -> (bool, bool) {
+        let Some(texture) = &self.test.texture else {
+            return (false, false);
+        };
+        let Some(PointClasses {
+            opaque,
+            transparent,
+            squares,
+        }) = codes.inside_classes(q)
+        else {
+            return self.corner_evidence(|i, j| codes.square_class(i, j), q);
+        };
+        let (mut not_opaque, mut not_transparent) = (transparent != 0, opaque != 0);
+        if texture.filter == Filter::Bilinear {
+            let mut mixed = !(opaque | transparent) & 0b111;
+            while mixed != 0 {
+                let k = mixed.trailing_zeros() as usize;
+                mixed &= mixed - 1;
+                let (p, (i, j)) = (q[k], squares[k]);
+                if p.x > i as f64 && p.y > j as f64 {
+                    let reading = self.mixed_sample(texture, p, (i, j));
+                    not_opaque |= reading.not_opaque;
+                    not_transparent |= reading.not_transparent;
+                }
+            }
+        }
+        (not_opaque, not_transparent)
     }
 
     /// What micro-triangle `q`'s three corners show (`not_opaque`, `not_transparent`), as
@@ -1299,7 +1361,7 @@ impl<'a> TriangleBaker<'a> {
         let (mut not_opaque, mut not_transparent, passes) = self.coarse_samples(codes, q);
         *passing = passes;
         if leaf && !(not_opaque && not_transparent) {
-            let (o, t) = self.corner_evidence(|i, j| codes.square_class(i, j), q);
+            let (o, t) = self.coarse_corners(codes, q);
             (not_opaque, not_transparent) = (not_opaque | o, not_transparent | t);
         }
         if not_opaque && not_transparent {
@@ -1998,18 +2060,28 @@ mod tests {
             let (mut shown, mut beyond_samples, mut on_mixed) = (0, 0, 0);
             for _ in 0..6000 {
                 let mut q = triangle_near_lines(&mut rng, 8.0..56.0, 1.0..24.0);
-                // Some corners on half-integers (texel centres), as the quad's are.
+                // Some corners on half-integers (texel centres), as the quad's are, and some
+                // on integers (square edges, where a mixed square shows nothing).
                 for p in &mut q {
-                    if rng.random_range(0..3) == 0 {
-                        p.x = p.x.floor() + 0.5;
+                    match rng.random_range(0..6) {
+                        0 | 1 => p.x = p.x.floor() + 0.5,
+                        2 => p.x = p.x.floor(),
+                        _ => {}
                     }
-                    if rng.random_range(0..3) == 0 {
-                        p.y = p.y.floor() + 0.5;
+                    match rng.random_range(0..6) {
+                        0 | 1 => p.y = p.y.floor() + 0.5,
+                        2 => p.y = p.y.floor(),
+                        _ => {}
                     }
                 }
                 let (_, rows) = baker.grown_box(&q);
                 let walk = exhaustive_walk(&baker, &grid, &q, rows);
                 let (not_opaque, not_transparent) = baker.corner_evidence(class, &q);
+                if let Some(codes) = &coarse {
+                    // The coarse walk's three squares at once, as one by one.
+                    let at_once = baker.coarse_corners(codes, &q);
+                    assert_eq!(at_once, (not_opaque, not_transparent), "case {k}, {q:?}");
+                }
                 assert!(
                     !not_opaque || walk != Verdict::Opaque,
                     "case {k}, {q:?}: walk says {walk:?}"
