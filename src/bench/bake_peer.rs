@@ -396,8 +396,12 @@ fn ours_timed(case: &PeerCase, level: Level) -> Result<OursTimed, PeerError> {
 /// a run, and the best of many is what stands out of a shared machine's noise.
 pub const SHORT_CASE_SECONDS: f64 = 0.5;
 
-/// The most repetitions of one case and level.
-pub const MAX_REPETITIONS: usize = 200;
+/// The most repetitions of one case and level. Level 4 of the quad takes about 0.2 ms a
+/// repetition (both bakers), so it stops here, after 0.4 s; level 5 at the half second. With
+/// at most 200, one run's best of either baker at level 4 often missed its floor on this
+/// project's shared machine by 20 % or more (the preparation read 24–33 µs where the best of
+/// 3000 reads 19–21 µs, 2026-12-24), and the ratio of one run swung with it.
+pub const MAX_REPETITIONS: usize = 2000;
 
 /// Measures every case at its levels with each of `threads` (ours in a rayon pool of that
 /// size, meshoptimizer's per-triangle calls through the same pool: at 1, one after another
