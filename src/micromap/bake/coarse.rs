@@ -284,26 +284,21 @@ unsafe fn fold_words_avx2(words: &[u64]) -> (u64, u64) {
 
 impl PassBits {
     /// The pass bits of texels `x, x + 1` of rows `y` and `y + 1` (all inside the texture; a
-    /// panic outside it), as `(row y's, row y + 1's)`, bit 0 for column `x`: the two rows'
-    /// words are neighbours in their column of words, so one read of two words, and a second
-    /// where `x` ends its word.
+    /// panic outside it) as one nibble: bit 0 for `(x, y)`, 1 for `(x + 1, y)`, 2 and 3 for
+    /// row `y + 1`'s, so that the square is opaque where it is `0b1111` and transparent where
+    /// it is 0. The two rows' words are neighbours in their column of words: two scalar reads,
+    /// and two more where `x` ends its word.
     #[inline(always)]
-    pub(crate) fn square(&self, y: usize, x: usize) -> (u64, u64) {
-        debug_assert!(y + 1 + COLUMN_PAD < self.stride);
+    pub(crate) fn square_nibble(&self, y: usize, x: usize) -> u64 {
         let (c, k) = (x / 64, x % 64);
-        let [top, bottom] = self.words[c * self.stride + y..][..2] else {
-            unreachable!("a slice of two words")
-        };
+        let at = c * self.stride + y;
+        let (top, bottom) = (self.words[at], self.words[at + 1]);
         if k < 63 {
-            return ((top >> k) & 3, (bottom >> k) & 3);
+            return (top >> k) & 3 | ((bottom >> k) & 3) << 2;
         }
-        let [next_top, next_bottom] = self.words[(c + 1) * self.stride + y..][..2] else {
-            unreachable!("a slice of two words")
-        };
-        (
-            top >> 63 | (next_top & 1) << 1,
-            bottom >> 63 | (next_bottom & 1) << 1,
-        )
+        let next = at + self.stride;
+        let (next_top, next_bottom) = (self.words[next], self.words[next + 1]);
+        top >> 63 | (next_top & 1) << 1 | (bottom >> 63) << 2 | (next_bottom & 1) << 3
     }
 
     /// The pass bits of texels `x0..x0 + n` of row `y` (`n <= 65`, all inside the texture; a
@@ -512,19 +507,22 @@ impl<'t> CoarseCodes<'t> {
         self.bits.block(y0, rows, x0, n as usize)
     }
 
-    /// The squares that hold `points` (texel space; `N <= 8`) and their classes
-    /// ([`PointClasses`]), when every point lies in a square inside the image
+    /// The classes of the squares that hold `points` (texel space; `N <= 8`,
+    /// [`PointClasses`]), when every point lies in a square inside the image
     /// (`[0, width - 1) × [0, height - 1)`); `None` otherwise (NaN included). There a
-    /// point's floor is its truncation ([`truncate`]), and its square's two pass-bit pairs
-    /// are one read ([`PassBits::square`]): about 45 instructions a point on the quad's
+    /// point's floor is its truncation ([`truncate`]), and its square's four pass bits are
+    /// one nibble ([`PassBits::square_nibble`]): about 47 instructions a point on the quad's
     /// blobs at level 4, the call included. Out of line and unrolled by `N`: inlined into
     /// the walk, its values lived on the stack and a point took about 65; over a slice,
-    /// about 60.
+    /// about 60. The squares themselves are not returned (the caller floors the few mixed
+    /// ones' points again), so the class bits come back in a register: with the squares
+    /// returned through memory and each square's two words read as one 16-byte pair, a
+    /// point took about 58.
     #[inline(never)]
     pub(crate) fn inside_classes<const N: usize>(
         &self,
         points: &[glam::DVec2; N],
-    ) -> Option<PointClasses<N>> {
+    ) -> Option<PointClasses> {
         let (w, h) = (
             self.texture.width as f64 - 1.0,
             self.texture.height as f64 - 1.0,
@@ -533,18 +531,17 @@ impl<'t> CoarseCodes<'t> {
         if N > 8 || !points.iter().fold(true, |all, p| all & inside(p)) {
             return None;
         }
-        let (mut opaque, mut transparent, mut squares) = (0u8, 0u8, [(0, 0); N]);
+        let (mut opaque, mut transparent) = (0u8, 0u8);
         for (k, p) in points.iter().enumerate() {
-            let (i, j) = (truncate(p.x), truncate(p.y));
-            let (top, bottom) = self.bits.square(j as usize, i as usize);
-            opaque |= ((top & bottom == 3) as u8) << k;
-            transparent |= ((top | bottom == 0) as u8) << k;
-            squares[k] = (i, j);
+            let corners = self
+                .bits
+                .square_nibble(truncate(p.y) as usize, truncate(p.x) as usize);
+            opaque |= ((corners == 0b1111) as u8) << k;
+            transparent |= ((corners == 0) as u8) << k;
         }
         Some(PointClasses {
             opaque,
             transparent,
-            squares,
         })
     }
 
@@ -560,10 +557,10 @@ impl<'t> CoarseCodes<'t> {
         if (i as u64) < (w - 1) as u64 && (j as u64) < (self.texture.height - 1) as u64 {
             // Inside the image: two bits of each of two rows of the pass bits.
             let (x, y) = (i as usize, j as usize);
-            let (top, bottom) = self.bits.square(y, x);
-            return if top & bottom == 3 {
+            let corners = self.bits.square_nibble(y, x);
+            return if corners == 0b1111 {
                 SquareClass::Opaque
-            } else if top | bottom == 0 {
+            } else if corners == 0 {
                 SquareClass::Transparent
             } else {
                 SquareClass::Mixed
@@ -865,14 +862,13 @@ fn pass_bits(codes: &[u8], pass_from: u16) -> u128 {
     bits
 }
 
-/// The squares of `N` points and their classes ([`CoarseCodes::inside_classes`]).
-pub(crate) struct PointClasses<const N: usize> {
+/// The classes of the squares of up to 8 points ([`CoarseCodes::inside_classes`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct PointClasses {
     /// Bit `k`: point `k`'s square is opaque.
     pub(crate) opaque: u8,
     /// Bit `k`: point `k`'s square is transparent (neither bit: mixed).
     pub(crate) transparent: u8,
-    /// Point `k`'s square `(i, j)`: the floors of its coordinates.
-    pub(crate) squares: [(i64, i64); N],
 }
 
 /// `x` truncated toward zero, for `x` in `[0, 2^31)` (where it is its floor): one
@@ -970,8 +966,8 @@ mod tests {
                                 | ((c[1] as u16 >= pass_from) as u64) << 1
                         };
                         assert_eq!(
-                            bits.square(y, x),
-                            (pair(y), pair(y + 1)),
+                            bits.square_nibble(y, x),
+                            pair(y) | pair(y + 1) << 2,
                             "square ({x}, {y})"
                         );
                     }
@@ -1043,7 +1039,7 @@ mod tests {
         }
     }
 
-    /// [`CoarseCodes::inside_classes`] gives every point's square and its class as
+    /// [`CoarseCodes::inside_classes`] gives every point's square's class as
     /// [`CoarseCodes::square_class`] has it at the point's floor, where all points lie in
     /// squares inside the image, and `None` where one does not: on points at and next to
     /// word edges, on the image's first and last inner squares, just past them (0 minus an
@@ -1094,7 +1090,6 @@ mod tests {
                 let Some(PointClasses {
                     opaque,
                     transparent,
-                    squares,
                 }) = coarse.inside_classes(&points)
                 else {
                     assert!(
@@ -1111,7 +1106,6 @@ mod tests {
                 some += 1;
                 for (k, p) in points.iter().enumerate() {
                     let square = (floor_f64(p.x), floor_f64(p.y));
-                    assert_eq!(squares[k], square, "point {p}");
                     let class = match (opaque >> k & 1, transparent >> k & 1) {
                         (1, 0) => SquareClass::Opaque,
                         (0, 1) => SquareClass::Transparent,

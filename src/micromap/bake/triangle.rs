@@ -528,9 +528,14 @@ impl<'a> TriangleBaker<'a> {
         else {
             return;
         };
-        // Depth-first, each node's children made from its corners.
-        let mut stack: Vec<MicroTriangle> = vec![root];
-        while let Some(tri) = stack.pop() {
+        // Depth-first, each node's children made from its corners, on a stack of fixed size:
+        // it holds at most 3 waiting siblings a level below the root, and the last node's 4
+        // children (a `Vec` took 3 % of a level-4 bake of the quad's blobs).
+        let mut stack = [root; WALK_STACK];
+        let mut waiting = 1;
+        while waiting > 0 {
+            waiting -= 1;
+            let tri = stack[waiting];
             let (depth, index) = (tri.level.get(), tri.index);
             let q = node_corners(p, &tri);
             let leaf = depth == l;
@@ -548,7 +553,12 @@ impl<'a> TriangleBaker<'a> {
                     out[start..start + span].fill(OpacityState::Transparent)
                 }
                 _ if leaf => out[start] = self.lean(classify, &q, passing, uvs, &tri, format),
-                _ => stack.extend(tri.children().into_iter().flatten().rev()),
+                _ => {
+                    if let Some([a, b, c, d]) = tri.children() {
+                        stack[waiting..waiting + 4].copy_from_slice(&[d, c, b, a]);
+                        waiting += 4;
+                    }
+                }
             }
         }
     }
@@ -583,9 +593,11 @@ impl<'a> TriangleBaker<'a> {
             Format::FourState => &MAJORITY_SAMPLES[..4],
         };
         let opaque = match (classify, &self.test.texture) {
-            (Classifier::Coarse(_), Some(texture)) => {
-                passing.count_ones() as usize + self.passing_samples(texture, q, &samples[4..])
-            }
+            (Classifier::Coarse(_), Some(texture)) => match &samples[4..] {
+                // 4-state: the four are all there is (the call for none took 1.6 %).
+                [] => passing.count_ones() as usize,
+                rest => passing.count_ones() as usize + self.passing_samples(texture, q, rest),
+            },
             (Classifier::Grid(..), Some(texture)) if texture.filter == Filter::Bilinear => {
                 self.passing_samples(texture, q, samples)
             }
@@ -955,7 +967,6 @@ impl<'a> TriangleBaker<'a> {
         if let Some(PointClasses {
             opaque,
             transparent,
-            squares,
         }) = codes.inside_classes(&points)
         {
             // All four in squares inside the image: their classes at once, the mixed ones
@@ -966,7 +977,8 @@ impl<'a> TriangleBaker<'a> {
             while mixed != 0 {
                 let k = mixed.trailing_zeros() as usize;
                 mixed &= mixed - 1;
-                let reading = self.mixed_sample(texture, points[k], squares[k]);
+                let p = points[k];
+                let reading = self.mixed_sample(texture, p, (floor(p.x), floor(p.y)));
                 not_opaque |= reading.not_opaque;
                 not_transparent |= reading.not_transparent;
                 passes |= (reading.passes as u8) << k;
@@ -1009,7 +1021,6 @@ impl<'a> TriangleBaker<'a> {
         let Some(PointClasses {
             opaque,
             transparent,
-            squares,
         }) = codes.inside_classes(q)
         else {
             return self.corner_evidence(|i, j| codes.square_class(i, j), q);
@@ -1020,7 +1031,8 @@ impl<'a> TriangleBaker<'a> {
             while mixed != 0 {
                 let k = mixed.trailing_zeros() as usize;
                 mixed &= mixed - 1;
-                let (p, (i, j)) = (q[k], squares[k]);
+                let p = q[k];
+                let (i, j) = (floor(p.x), floor(p.y));
                 if p.x > i as f64 && p.y > j as f64 {
                     let reading = self.mixed_sample(texture, p, (i, j));
                     not_opaque |= reading.not_opaque;
@@ -1599,14 +1611,20 @@ fn blend(c: [f64; 4], f: DVec2) -> f64 {
     top + (bottom - top) * f.y
 }
 
+/// The most nodes [`TriangleBaker::walk`]'s depth-first stack holds: 3 waiting siblings at
+/// each of up to 12 levels below the root, and the last node's 4 children.
+const WALK_STACK: usize = 3 * 12 + 4;
+
 /// Texel-space corners of micro-triangle `tri` of the triangle `p` (barycentric interpolation
 /// in f64 of its exact dyadic corners).
 fn node_corners(p: &[DVec2; 3], tri: &MicroTriangle) -> [DVec2; 3] {
     // A power of two: its reciprocal is exact, and a product by it the quotient.
     let inverse = 1.0 / tri.level.segments() as f64;
+    let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
     tri.corners.map(|c| {
-        let (u, v) = (c[0] as f64 * inverse, c[1] as f64 * inverse);
-        p[0] + (p[1] - p[0]) * u + (p[2] - p[0]) * v
+        // At most 2^12: exact through i32 (one conversion each, where u32 took two).
+        let (u, v) = (c[0] as i32 as f64 * inverse, c[1] as i32 as f64 * inverse);
+        p[0] + e1 * u + e2 * v
     })
 }
 
