@@ -460,11 +460,11 @@ impl<'t> CoarseCodes<'t> {
         let (w, h) = (t.width as i64, t.height as i64);
         if 0 <= x0 && x0 <= x1 && x1 < w && 0 <= y0 && y0 <= y1 && y1 < h {
             // Inside the image (most blocks): one block of bits.
-            return self.rows_range(
+            return self.bits.block(
                 y0 as usize,
                 (y1 - y0 + 1) as usize,
                 x0 as usize,
-                x1 - x0 + 1,
+                (x1 - x0 + 1) as usize,
             );
         }
         let row = |y: i64| t.wrap_t.texel(y, t.height) as usize;
@@ -474,10 +474,15 @@ impl<'t> CoarseCodes<'t> {
         if a <= b {
             let (i0, i1) = (y0.max(0), y1.min(h - 1));
             if i0 <= i1 {
-                add(self.rows_range(i0 as usize, (i1 - i0 + 1) as usize, a as usize, b - a + 1));
+                add(self.bits.block(
+                    i0 as usize,
+                    (i1 - i0 + 1) as usize,
+                    a as usize,
+                    (b - a + 1) as usize,
+                ));
             }
             for y in (y0..=y1.min(i0 - 1)).chain((i1 + 1).max(y0)..=y1) {
-                add(self.rows_range(row(y), 1, a as usize, b - a + 1));
+                add(self.bits.block(row(y), 1, a as usize, (b - a + 1) as usize));
             }
         }
         if x0 < a || x1 > b {
@@ -498,13 +503,6 @@ impl<'t> CoarseCodes<'t> {
             }
         }
         range
-    }
-
-    /// `(some passes, some fails)` among texel rows `y0..y0 + rows`, columns
-    /// `x0..x0 + n`, inside the image ([`PassBits::block`]; `n >= 1`).
-    #[inline(always)]
-    fn rows_range(&self, y0: usize, rows: usize, x0: usize, n: i64) -> (bool, bool) {
-        self.bits.block(y0, rows, x0, n as usize)
     }
 
     /// The classes of the squares that hold `points` (texel space; `N <= 8`,
@@ -636,8 +634,12 @@ impl<'t> CoarseCodes<'t> {
             };
             let x0 = t + ((t as f64) < l) as i64;
             if x0 < u {
-                let (p, f) =
-                    self.rows_range(y0 as usize, (y1 - y0 + 1) as usize, x0 as usize, u - x0);
+                let (p, f) = self.bits.block(
+                    y0 as usize,
+                    (y1 - y0 + 1) as usize,
+                    x0 as usize,
+                    (u - x0) as usize,
+                );
                 range = (range.0 | p, range.1 | f);
             }
             y0 = y1 + 1;

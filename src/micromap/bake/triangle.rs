@@ -1025,19 +1025,19 @@ impl<'a> TriangleBaker<'a> {
         else {
             return self.corner_evidence(|i, j| codes.square_class(i, j), q);
         };
+        // A mixed corner square shows its exact alpha (the coarse codes exist only under
+        // bilinear filtering, see `CoarseTexture::new`).
         let (mut not_opaque, mut not_transparent) = (transparent != 0, opaque != 0);
-        if texture.filter == Filter::Bilinear {
-            let mut mixed = !(opaque | transparent) & 0b111;
-            while mixed != 0 {
-                let k = mixed.trailing_zeros() as usize;
-                mixed &= mixed - 1;
-                let p = q[k];
-                let (i, j) = (floor(p.x), floor(p.y));
-                if p.x > i as f64 && p.y > j as f64 {
-                    let reading = self.mixed_sample(texture, p, (i, j));
-                    not_opaque |= reading.not_opaque;
-                    not_transparent |= reading.not_transparent;
-                }
+        let mut mixed = !(opaque | transparent) & 0b111;
+        while mixed != 0 {
+            let k = mixed.trailing_zeros() as usize;
+            mixed &= mixed - 1;
+            let p = q[k];
+            let (i, j) = (floor(p.x), floor(p.y));
+            if p.x > i as f64 && p.y > j as f64 {
+                let reading = self.mixed_sample(texture, p, (i, j));
+                not_opaque |= reading.not_opaque;
+                not_transparent |= reading.not_transparent;
             }
         }
         (not_opaque, not_transparent)
