@@ -1041,8 +1041,9 @@ mod tests {
         }
     }
 
-    /// [`CoarseCodes::inside_classes`] gives every point's square's class as
-    /// [`CoarseCodes::square_class`] has it at the point's floor, where all points lie in
+    /// [`CoarseCodes::inside_classes`] gives every point's square's class as its four corner
+    /// codes tell it (and as [`CoarseCodes::square_class`] has it) at the point's floor,
+    /// where all points lie in
     /// squares inside the image, and `None` where one does not: on points at and next to
     /// word edges, on the image's first and last inner squares, just past them (0 minus an
     /// ulp, `w - 1`), at NaN, and random, on random textures.
@@ -1107,14 +1108,25 @@ mod tests {
                 );
                 some += 1;
                 for (k, p) in points.iter().enumerate() {
-                    let square = (floor_f64(p.x), floor_f64(p.y));
+                    let (i, j) = (floor_f64(p.x) as usize, floor_f64(p.y) as usize);
                     let class = match (opaque >> k & 1, transparent >> k & 1) {
                         (1, 0) => SquareClass::Opaque,
                         (0, 1) => SquareClass::Transparent,
                         (0, 0) => SquareClass::Mixed,
                         _ => panic!("point {p}: opaque and transparent"),
                     };
-                    assert_eq!(class, coarse.square_class(square.0, square.1), "point {p}");
+                    // The naive class: the square's four corner codes themselves.
+                    let passing = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)]
+                        .iter()
+                        .filter(|&&(x, y)| codes[y * width + x] >= 128)
+                        .count();
+                    let naive = match passing {
+                        4 => SquareClass::Opaque,
+                        0 => SquareClass::Transparent,
+                        _ => SquareClass::Mixed,
+                    };
+                    assert_eq!(class, naive, "point {p}");
+                    assert_eq!(class, coarse.square_class(i as i64, j as i64), "point {p}");
                 }
             }
             assert!(some > 100 && none > 100, "{some} inside, {none} not");
